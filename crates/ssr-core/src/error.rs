@@ -1,0 +1,113 @@
+//! The error type shared by every stage.
+//!
+//! Each variant names the input at fault (a file, a JSON field, a tensor, an
+//! argument) so that a message read in a terminal says what to fix.
+
+use std::path::PathBuf;
+
+/// Result alias used across the workspace.
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// Everything that can go wrong in an ssr stage.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A file that the operation needs does not exist.
+    #[error("missing {what}: `{}` does not exist", path.display())]
+    MissingFile {
+        /// What the file was supposed to hold (e.g. "depth image of camera `cam0`").
+        what: String,
+        /// Where it was looked for.
+        path: PathBuf,
+    },
+    /// Reading or writing a file failed.
+    #[error("`{}`: {source}", path.display())]
+    Io {
+        /// The file or folder involved.
+        path: PathBuf,
+        /// The underlying error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A JSON document could not be parsed (syntax error or missing / mistyped key).
+    #[error("`{}`: invalid JSON: {source}", path.display())]
+    Json {
+        /// The document.
+        path: PathBuf,
+        /// The underlying error (it carries the line, column and key).
+        #[source]
+        source: serde_json::Error,
+    },
+    /// An image could not be decoded or encoded.
+    #[error("`{}`: {source}", path.display())]
+    Image {
+        /// The image file.
+        path: PathBuf,
+        /// The underlying error.
+        #[source]
+        source: image::ImageError,
+    },
+    /// A field of a file parsed but holds a value that cannot be used.
+    #[error("`{}`: field `{field}`: {reason}", file.display())]
+    InvalidField {
+        /// The file holding the field.
+        file: PathBuf,
+        /// The field, as a path into the document (e.g. `cameras[1].rotation`).
+        field: String,
+        /// What is wrong with it, with the expected and found values.
+        reason: String,
+    },
+    /// Two things that must agree in shape do not.
+    #[error("{what}: expected {expected}, found {found}")]
+    ShapeMismatch {
+        /// The value whose shape is wrong (e.g. "depth image of camera 2").
+        what: String,
+        /// The expected shape.
+        expected: String,
+        /// The shape found.
+        found: String,
+    },
+    /// A function argument is outside what the function accepts.
+    #[error("invalid {name}: {reason}")]
+    InvalidArgument {
+        /// The argument.
+        name: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// An error raised by candle (tensor shapes, devices, kernels).
+    #[cfg(feature = "candle")]
+    #[error(transparent)]
+    Candle(#[from] candle_core::Error),
+}
+
+impl Error {
+    /// Shorthand for [`Error::InvalidArgument`].
+    pub fn invalid_argument(name: impl Into<String>, reason: impl Into<String>) -> Self {
+        Self::InvalidArgument {
+            name: name.into(),
+            reason: reason.into(),
+        }
+    }
+
+    /// Shorthand for [`Error::ShapeMismatch`].
+    pub fn shape_mismatch(
+        what: impl Into<String>,
+        expected: impl std::fmt::Display,
+        found: impl std::fmt::Display,
+    ) -> Self {
+        Self::ShapeMismatch {
+            what: what.into(),
+            expected: expected.to_string(),
+            found: found.to_string(),
+        }
+    }
+
+    /// Shorthand for [`Error::Io`].
+    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        Self::Io {
+            path: path.into(),
+            source,
+        }
+    }
+}

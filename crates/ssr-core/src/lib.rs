@@ -1,0 +1,51 @@
+//! The shared vocabulary of the ssr workspace.
+//!
+//! Every stage of the cascade (geometry, detection, encoders, reasoner,
+//! fusion, affordance, simulator) speaks in these types: a [`Heightmap`] over
+//! a [`HeightmapGrid`], [`SceneObject`]s with masks and patches, a
+//! [`Relevance`] per object, an [`AttentionMap`], [`PickHeatmap`] and
+//! [`PlaceHeatmap`], and an [`Action`] of two [`Pose`]s. The stage traits
+//! ([`Detector`], [`Reasoner`], [`AffordanceModel`], [`Policy`], and with
+//! feature `candle` the encoder traits) let a user replace one stage and
+//! keep the rest.
+//!
+//! ```
+//! use nalgebra::Point2;
+//! use ssr_core::{Heightmap, HeightmapGrid, Pixel};
+//!
+//! // The task's grid: 320 rows (world y) x 160 columns (world x), 3.125 mm cells.
+//! let mut hm = Heightmap::empty(HeightmapGrid::ravens());
+//! let cell = hm.grid().world_to_pixel(&Point2::new(0.6, 0.1)).unwrap();
+//! hm.maps_mut().1[(cell.row, cell.col)] = 0.04; // a block top, 4 cm up
+//! let top = hm.pixel_to_world(cell).unwrap();
+//! assert!((top.z - 0.04).abs() < 1e-6);
+//! assert_eq!(cell, Pixel::new(192, 112));
+//! ```
+//!
+//! # Features
+//! - `candle`: device selection, heightmap -> tensor, [`TextEncoder`] and
+//!   [`ImageEncoder`]. Off by default so that the geometry crate needs no candle.
+//! - `cuda`, `metal`: candle's GPU backends (imply `candle`).
+
+#![warn(missing_docs)]
+
+pub mod decision;
+pub mod error;
+pub mod grid;
+pub mod heightmap;
+pub mod io;
+pub mod object;
+pub mod stage;
+#[cfg(feature = "candle")]
+pub mod tensor;
+
+pub use decision::{Action, AttentionMap, PickHeatmap, PlaceHeatmap, Pose, Relevance};
+pub use error::{Error, Result};
+pub use grid::{FloatImage, Grid, Mask, Pixel, Rgb, RgbImage};
+pub use heightmap::{Heightmap, HeightmapGrid, WorkspaceBounds};
+pub use object::{ObjectKind, ObjectLabel, Role, SceneObject, PATCH_SIZE};
+pub use stage::{AffordanceModel, Detector, Observation, Policy, Reasoner};
+#[cfg(feature = "candle")]
+pub use tensor::{
+    heightmap_tensor, rgb_tensor, select_device, ImageEncoder, TextEncoder, TextFeatures,
+};

@@ -1,0 +1,104 @@
+//! Objects on the table as the reasoner sees them.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::grid::{Mask, Pixel, RgbImage};
+
+/// Side of the square patch cropped around each object (the paper's 50 x 50).
+pub const PATCH_SIZE: usize = 50;
+
+/// What an object is, when known (simulation, or a labelled recording).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ObjectKind {
+    /// A 0.04 m cube that the suction gripper can pick.
+    Block,
+    /// A fixed bowl.
+    Bowl,
+}
+
+/// The part an object plays in an instruction.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Role {
+    /// The block to pick (colour X in the task spec).
+    Pick,
+    /// A placement reference: the referenced A block or B bowl.
+    Place,
+}
+
+/// Ground-truth facts about an object, present only where they are known.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ObjectLabel {
+    /// Block or bowl.
+    pub kind: ObjectKind,
+    /// Colour name from the task palette (e.g. `"cyan"`).
+    pub color: String,
+    /// The roles the object plays in the episode's instruction (may be empty).
+    pub roles: Vec<Role>,
+}
+
+/// One object on the heightmap: what a detector produces and the reasoner reads.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneObject {
+    /// Identifier, unique within one observation.
+    pub id: u32,
+    /// Cells of the heightmap that belong to the object.
+    pub mask: Mask,
+    /// The object's centre cell on the heightmap.
+    pub center: Pixel,
+    /// Colour patch of [`PATCH_SIZE`] x [`PATCH_SIZE`] cropped around `center`.
+    pub patch: RgbImage,
+    /// Ground truth, where known.
+    pub label: Option<ObjectLabel>,
+}
+
+impl SceneObject {
+    /// Builds an object, checking that `center` lies in `mask`'s grid and
+    /// that `patch` is square.
+    pub fn new(id: u32, mask: Mask, center: Pixel, patch: RgbImage) -> Result<Self> {
+        if !mask.contains(center) {
+            return Err(Error::invalid_argument(
+                format!("centre of object {id}"),
+                format!(
+                    "pixel ({}, {}) lies outside its {} x {} mask",
+                    center.row,
+                    center.col,
+                    mask.rows(),
+                    mask.cols()
+                ),
+            ));
+        }
+        if patch.rows() != patch.cols() || patch.is_empty() {
+            return Err(Error::shape_mismatch(
+                format!("patch of object {id}"),
+                "a non-empty square",
+                format!("{} x {}", patch.rows(), patch.cols()),
+            ));
+        }
+        Ok(Self {
+            id,
+            mask,
+            center,
+            patch,
+            label: None,
+        })
+    }
+
+    /// The same object with a ground-truth label attached.
+    pub fn with_label(mut self, label: ObjectLabel) -> Self {
+        self.label = Some(label);
+        self
+    }
+
+    /// Whether the ground truth gives this object `role`.
+    pub fn has_role(&self, role: Role) -> bool {
+        self.label.as_ref().is_some_and(|l| l.roles.contains(&role))
+    }
+
+    /// Number of mask cells.
+    pub fn area(&self) -> usize {
+        self.mask.as_slice().iter().filter(|&&m| m).count()
+    }
+}

@@ -1,0 +1,26 @@
+//! # ssr: semantic-spatial reasoning for language-conditioned pick-and-place
+//!
+//! A Rust implementation of "Grounding Object Relations in
+//! Language-Conditioned Robotic Manipulation with Semantic-Spatial
+//! Reasoning" (Luo, Li, Wu). This facade re-exports the workspace's crates,
+//! so one dependency gives every stage; each crate also works alone.
+//!
+//! - [`core`]: the shared types (heightmaps, objects, heatmaps, poses), the
+//!   stage traits and the error type;
+//! - [`geometry`]: cameras, RGB-D -> fused heightmap, pixel <-> world,
+//!   patch cropping and rotation, the external episode format.
+//!
+//! ```no_run
+//! use ssr::geometry::episode::Episode;
+//!
+//! # fn main() -> ssr::core::Result<()> {
+//! let episode = Episode::read("path/to/episode_dir")?;
+//! let fused = episode.fuse()?;
+//! println!("{}: {} cells seen", episode.instruction(), fused.observed_cells());
+//! # Ok(()) }
+//! ```
+
+#![warn(missing_docs)]
+
+pub use ssr_core as core;
+pub use ssr_geometry as geometry;
