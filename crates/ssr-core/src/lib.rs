@@ -15,7 +15,7 @@
 //!
 //! // The task's grid: 320 rows (world y) x 160 columns (world x), 3.125 mm cells.
 //! let mut hm = Heightmap::empty(HeightmapGrid::ravens());
-//! let cell = hm.grid().world_to_pixel(&Point2::new(0.6, 0.1)).unwrap();
+//! let cell = hm.grid().world_to_pixel(&Point2::new(0.601, 0.101)).unwrap();
 //! hm.maps_mut().1[(cell.row, cell.col)] = 0.04; // a block top, 4 cm up
 //! let top = hm.pixel_to_world(cell).unwrap();
 //! assert!((top.z - 0.04).abs() < 1e-6);

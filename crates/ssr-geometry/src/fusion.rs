@@ -258,12 +258,24 @@ mod tests {
         let grid = HeightmapGrid::ravens();
         let mut depth = Grid::new(480, 640, 0.0_f32);
         let mut color = Grid::new(480, 640, [0u8; 3]);
-        // The image centre looks at (0.5, 0); depth 1000 - z gives height z.
-        depth[(240, 320)] = 1000.0 - 0.03;
-        color[(240, 320)] = [1, 2, 3];
+        // The oracle sees 1.587 mm per pixel (image down = world +x, image
+        // right = world +y): pixels (241, 322) and (241, 323) look at
+        // (0.5016, 0.0032) and (0.5016, 0.0048), both in cell (161, 80).
+        // Depth 1000 - z gives height z.
+        depth[(241, 323)] = 1000.0 - 0.03;
+        color[(241, 323)] = [1, 2, 3];
+        // A lower point in the same cell loses.
+        depth[(241, 322)] = 1000.0 - 0.01;
+        color[(241, 322)] = [9, 9, 9];
+        // A point above z_max (0.28) is dropped.
+        depth[(300, 300)] = 1000.0 - 0.29;
         let frame = RgbdFrame::new(color, depth).unwrap();
         let v = view_heightmap(&grid, &cam, &frame).unwrap();
-        let cell = grid.world_to_pixel(&nalgebra::Point2::new(0.5, 0.0)).unwrap();
+        let p = cam.pixel_to_world(323.0, 241.0, 1000.0 - 0.03);
+        let cell = grid.world_to_pixel(&p.xy()).unwrap();
+        assert_eq!(cell, ssr_core::Pixel::new(161, 80));
+        let q = cam.pixel_to_world(322.0, 241.0, 1000.0 - 0.01);
+        assert_eq!(grid.world_to_pixel(&q.xy()), Some(cell));
         assert!((v.height[(cell.row, cell.col)] - 0.03).abs() < 1e-4);
         assert_eq!(v.color[(cell.row, cell.col)], [1, 2, 3]);
         assert_eq!(v.observed.as_slice().iter().filter(|&&o| o).count(), 1);
