@@ -27,7 +27,9 @@ fn main() -> anyhow::Result<()> {
     )?;
     episode.extra.insert(
         "source".into(),
-        serde_json::json!("examples/render_box_episode.rs (ssr_geometry::synthetic::BoxScene::demo)"),
+        serde_json::json!(
+            "examples/render_box_episode.rs (ssr_geometry::synthetic::BoxScene::demo)"
+        ),
     );
     episode.write(&args.out)?;
     println!("wrote {}", args.out.display());

@@ -1,6 +1,8 @@
 //! The shipped external episode (rendered by `examples/render_box_episode.rs`)
 //! reads back through the public facade and fuses into the analytic truth.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly by design
+
 use ssr::core::Pixel;
 use ssr::geometry::{synthetic::BoxScene, Episode};
 
@@ -25,8 +27,13 @@ fn shipped_episode_fuses_into_the_true_heights() {
         }
     }
     // Only cells on footprint edges (side faces, millimetre depth) disagree.
-    assert!(within_2mm as f64 > 0.99 * observed as f64, "{within_2mm} / {observed}");
-    let top = grid.world_to_pixel(&nalgebra::Point2::new(0.401, -0.199)).unwrap();
+    assert!(
+        within_2mm as f64 > 0.99 * observed as f64,
+        "{within_2mm} / {observed}"
+    );
+    let top = grid
+        .world_to_pixel(&nalgebra::Point2::new(0.401, -0.199))
+        .unwrap();
     assert_eq!(top, Pixel::new(96, 48));
     assert_eq!(fused.heightmap.color()[(top.row, top.col)], [78, 121, 167]);
 }

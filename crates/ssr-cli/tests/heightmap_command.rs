@@ -1,5 +1,7 @@
 //! `ssr heightmap` on the shipped episode fixture.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly by design
+
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -18,7 +20,11 @@ fn writes_the_colour_map_and_the_height_array() {
         .arg(&prefix)
         .output()
         .unwrap();
-    assert!(status.status.success(), "{}", String::from_utf8_lossy(&status.stderr));
+    assert!(
+        status.status.success(),
+        "{}",
+        String::from_utf8_lossy(&status.stderr)
+    );
     let summary: serde_json::Value = serde_json::from_slice(&status.stdout).unwrap();
     assert_eq!(summary["rows"], 320);
     assert_eq!(summary["cols"], 160);
@@ -29,7 +35,11 @@ fn writes_the_colour_map_and_the_height_array() {
     let height = ssr_core::io::read_npy_f32(&out.path().join("maps/box.height.npy")).unwrap();
     assert_eq!(height.shape(), (320, 160));
     // The red box (top at 5 cm) is centred at world (0.5, 0.1): row 192, column 80.
-    assert!((height[(192, 80)] - 0.05).abs() < 0.002, "{}", height[(192, 80)]);
+    assert!(
+        (height[(192, 80)] - 0.05).abs() < 0.002,
+        "{}",
+        height[(192, 80)]
+    );
     assert_eq!(color[(192, 80)], [255, 87, 89]);
 }
 
@@ -45,6 +55,9 @@ fn a_bad_episode_fails_with_a_message_naming_it() {
         .unwrap();
     assert!(!result.status.success());
     let err = String::from_utf8_lossy(&result.stderr);
-    assert!(err.contains("missing/episode.json") && err.contains("does not exist"), "{err}");
+    assert!(
+        err.contains("missing/episode.json") && err.contains("does not exist"),
+        "{err}"
+    );
     assert!(!out.path().join("x.color.png").exists());
 }

@@ -211,7 +211,10 @@ mod tests {
     #[test]
     fn from_vec_checks_length() {
         let err = Grid::from_vec(2, 2, vec![1, 2, 3]).unwrap_err();
-        assert!(err.to_string().contains("expected 2 x 2 = 4 elements"), "{err}");
+        assert!(
+            err.to_string().contains("expected 2 x 2 = 4 elements"),
+            "{err}"
+        );
         assert!(Grid::from_vec(2, 2, vec![1, 2, 3, 4]).is_ok());
     }
 

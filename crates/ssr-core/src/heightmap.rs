@@ -121,7 +121,8 @@ impl HeightmapGrid {
         let cols = ((bounds.x[1] - bounds.x[0]) / pixel_size_m).round();
         let rows = ((bounds.y[1] - bounds.y[0]) / pixel_size_m).round();
         const MAX_CELLS_PER_AXIS: f64 = 1.0e5;
-        if !(1.0..=MAX_CELLS_PER_AXIS).contains(&cols) || !(1.0..=MAX_CELLS_PER_AXIS).contains(&rows)
+        if !(1.0..=MAX_CELLS_PER_AXIS).contains(&cols)
+            || !(1.0..=MAX_CELLS_PER_AXIS).contains(&rows)
         {
             return Err(Error::invalid_argument(
                 "pixel size",
@@ -190,10 +191,7 @@ impl HeightmapGrid {
     /// `(r, c)` spans `[r, r + 1) x [c, c + 1)`, its centre is at `+ 0.5`.
     pub fn world_to_pixel_f(&self, p: &Point2<f64>) -> (f64, f64) {
         let s = self.pixel_size_m;
-        (
-            (p.y - self.bounds.y[0]) / s,
-            (p.x - self.bounds.x[0]) / s,
-        )
+        ((p.y - self.bounds.y[0]) / s, (p.x - self.bounds.x[0]) / s)
     }
 
     /// The cell containing `p`, or `None` when `p` lies outside the
@@ -251,7 +249,10 @@ impl Heightmap {
 
     /// Wraps colour and height maps; both must have the grid's shape.
     pub fn new(grid: HeightmapGrid, color: RgbImage, height: FloatImage) -> Result<Self> {
-        for (what, shape) in [("colour map", color.shape()), ("height map", height.shape())] {
+        for (what, shape) in [
+            ("colour map", color.shape()),
+            ("height map", height.shape()),
+        ] {
             if shape != grid.shape() {
                 return Err(Error::shape_mismatch(
                     what,
@@ -297,7 +298,11 @@ impl Heightmap {
     pub fn pixel_to_world(&self, pixel: Pixel) -> Option<Point3<f64>> {
         let h = *self.height.get(pixel)?;
         let xy = self.grid.pixel_to_world(pixel);
-        Some(Point3::new(xy.x, xy.y, self.grid.bounds().z[0] + f64::from(h)))
+        Some(Point3::new(
+            xy.x,
+            xy.y,
+            self.grid.bounds().z[0] + f64::from(h),
+        ))
     }
 }
 
@@ -339,7 +344,10 @@ mod tests {
     fn bounds_edges() {
         let g = HeightmapGrid::ravens();
         // Lower edges are inside, upper edges outside (half-open).
-        assert_eq!(g.world_to_pixel(&Point2::new(0.25, -0.5)), Some(Pixel::new(0, 0)));
+        assert_eq!(
+            g.world_to_pixel(&Point2::new(0.25, -0.5)),
+            Some(Pixel::new(0, 0))
+        );
         assert_eq!(g.world_to_pixel(&Point2::new(0.75, 0.0)), None);
         assert_eq!(g.world_to_pixel(&Point2::new(0.5, 0.5)), None);
         assert_eq!(g.world_to_pixel(&Point2::new(0.2499, 0.0)), None);
@@ -347,17 +355,27 @@ mod tests {
         let last = g.world_to_pixel(&Point2::new(0.75 - 1e-12, 0.5 - 1e-12));
         assert_eq!(last, Some(Pixel::new(319, 159)));
         // Clamped conversion maps outside points to the border cells.
-        assert_eq!(g.world_to_pixel_clamped(&Point2::new(9.0, -9.0)), Pixel::new(0, 159));
+        assert_eq!(
+            g.world_to_pixel_clamped(&Point2::new(9.0, -9.0)),
+            Pixel::new(0, 159)
+        );
         assert_eq!(g.world_to_pixel_clamped(&Point2::new(f64::NAN, 0.0)).col, 0);
     }
 
     #[test]
     fn uneven_extent_clips_into_last_cell() {
         // 0.1 m at 0.03 m per cell: round(3.33) = 3 cells, the last absorbs the rest.
-        let b = WorkspaceBounds { x: [0.0, 0.1], y: [0.0, 0.1], z: [0.0, 1.0] };
+        let b = WorkspaceBounds {
+            x: [0.0, 0.1],
+            y: [0.0, 0.1],
+            z: [0.0, 1.0],
+        };
         let g = HeightmapGrid::new(b, 0.03).unwrap();
         assert_eq!(g.shape(), (3, 3));
-        assert_eq!(g.world_to_pixel(&Point2::new(0.099, 0.0)), Some(Pixel::new(0, 2)));
+        assert_eq!(
+            g.world_to_pixel(&Point2::new(0.099, 0.0)),
+            Some(Pixel::new(0, 2))
+        );
     }
 
     #[test]
@@ -366,9 +384,15 @@ mod tests {
         assert!(HeightmapGrid::new(b, 0.0).is_err());
         assert!(HeightmapGrid::new(b, f64::NAN).is_err());
         assert!(HeightmapGrid::new(b, 10.0).is_err());
-        let bad = WorkspaceBounds { x: [0.75, 0.25], ..b };
+        let bad = WorkspaceBounds {
+            x: [0.75, 0.25],
+            ..b
+        };
         let err = HeightmapGrid::new(bad, 0.003125).unwrap_err().to_string();
-        assert!(err.contains("x axis") && err.contains("[0.75, 0.25]"), "{err}");
+        assert!(
+            err.contains("x axis") && err.contains("[0.75, 0.25]"),
+            "{err}"
+        );
     }
 
     #[test]
@@ -377,6 +401,9 @@ mod tests {
         let err = Heightmap::new(g, Grid::new(320, 160, [0; 3]), Grid::new(160, 320, 0.0))
             .unwrap_err()
             .to_string();
-        assert!(err.contains("height map") && err.contains("160 x 320"), "{err}");
+        assert!(
+            err.contains("height map") && err.contains("160 x 320"),
+            "{err}"
+        );
     }
 }

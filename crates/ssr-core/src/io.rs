@@ -70,7 +70,11 @@ pub fn read_rgb_png(path: &Path) -> Result<RgbImage> {
         }
     };
     let (w, h) = (rgb.width() as usize, rgb.height() as usize);
-    let data = rgb.into_raw().chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+    let data = rgb
+        .into_raw()
+        .chunks_exact(3)
+        .map(|c| [c[0], c[1], c[2]])
+        .collect();
     Grid::from_vec(h, w, data)
 }
 
@@ -117,7 +121,11 @@ pub fn encode_rgb_png(img: &RgbImage) -> Result<Vec<u8>> {
 pub fn encode_u16_png(img: &Grid<u16>) -> Result<Vec<u8>> {
     // image's encoders take 16-bit samples in native byte order (the PNG
     // encoder swaps them to big-endian itself).
-    let raw: Vec<u8> = img.as_slice().iter().flat_map(|v| v.to_ne_bytes()).collect();
+    let raw: Vec<u8> = img
+        .as_slice()
+        .iter()
+        .flat_map(|v| v.to_ne_bytes())
+        .collect();
     encode_png(raw, img.cols(), img.rows(), image::ExtendedColorType::L16)
 }
 
@@ -214,7 +222,9 @@ pub fn read_npy_f32(path: &Path) -> Result<FloatImage> {
         .map(String::from_utf8_lossy)
         .ok_or_else(|| bad("truncated header".into()))?;
     if !header.contains("'descr': '<f4'") || !header.contains("'fortran_order': False") {
-        return Err(bad(format!("expected little-endian float32 in C order, found {header}")));
+        return Err(bad(format!(
+            "expected little-endian float32 in C order, found {header}"
+        )));
     }
     let shape = header
         .split("'shape': (")
@@ -271,17 +281,26 @@ mod tests {
         write_u16_png(&dir.path().join("d.png"), &depth).unwrap();
         assert_eq!(read_u16_png(&dir.path().join("d.png")).unwrap(), depth);
         // A colour PNG is not a depth PNG.
-        let err = read_u16_png(&dir.path().join("c.png")).unwrap_err().to_string();
+        let err = read_u16_png(&dir.path().join("c.png"))
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("c.png") && err.contains("16-bit"), "{err}");
     }
 
     #[test]
     fn missing_and_garbage_files_name_the_path() {
         let dir = tempfile::tempdir().unwrap();
-        let err = read_rgb_png(&dir.path().join("none.png")).unwrap_err().to_string();
-        assert!(err.contains("none.png") && err.contains("does not exist"), "{err}");
+        let err = read_rgb_png(&dir.path().join("none.png"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("none.png") && err.contains("does not exist"),
+            "{err}"
+        );
         std::fs::write(dir.path().join("junk.png"), b"not a png").unwrap();
-        let err = read_rgb_png(&dir.path().join("junk.png")).unwrap_err().to_string();
+        let err = read_rgb_png(&dir.path().join("junk.png"))
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("junk.png"), "{err}");
     }
 
@@ -298,6 +317,9 @@ mod tests {
         let err = write_atomic_with(&path, |_| Err(std::io::Error::other("boom")));
         assert!(err.is_err());
         assert_eq!(std::fs::read(&path).unwrap(), b"world");
-        assert_eq!(std::fs::read_dir(dir.path().join("sub")).unwrap().count(), 1);
+        assert_eq!(
+            std::fs::read_dir(dir.path().join("sub")).unwrap().count(),
+            1
+        );
     }
 }

@@ -30,8 +30,12 @@ pub trait Detector {
 /// Decides which objects an instruction is about.
 pub trait Reasoner {
     /// One relevance score per object of `objects`, in the same order, for `role`.
-    fn relevance(&self, instruction: &str, objects: &[SceneObject], role: Role)
-        -> Result<Relevance>;
+    fn relevance(
+        &self,
+        instruction: &str,
+        objects: &[SceneObject],
+        role: Role,
+    ) -> Result<Relevance>;
 }
 
 /// Predicts where to pick and where to place.

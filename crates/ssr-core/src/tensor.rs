@@ -105,7 +105,15 @@ mod tests {
         height[(3, 5)] = 0.04;
         let t = heightmap_tensor(&hm, &Device::Cpu).unwrap();
         assert_eq!(t.dims(), &[6, 320, 160]);
-        let v: Vec<f32> = t.narrow(1, 3, 1).unwrap().narrow(2, 5, 1).unwrap().flatten_all().unwrap().to_vec1().unwrap();
+        let v: Vec<f32> = t
+            .narrow(1, 3, 1)
+            .unwrap()
+            .narrow(2, 5, 1)
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .to_vec1()
+            .unwrap();
         assert_eq!(v, vec![10.0, 20.0, 30.0, 0.04, 0.04, 0.04]);
         assert!(select_device(true).unwrap().is_cpu());
     }

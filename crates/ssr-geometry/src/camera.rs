@@ -47,7 +47,12 @@ impl Intrinsics {
         {
             return Err(format!("entry [{i}][{j}] is not finite ({})", k[i][j]));
         }
-        for (i, j, what) in [(0, 1, "skew"), (1, 0, "entry"), (2, 0, "entry"), (2, 1, "entry")] {
+        for (i, j, what) in [
+            (0, 1, "skew"),
+            (1, 0, "entry"),
+            (2, 0, "entry"),
+            (2, 1, "entry"),
+        ] {
             if k[i][j] != 0.0 {
                 return Err(format!("{what} [{i}][{j}] must be 0, found {}", k[i][j]));
             }
@@ -154,7 +159,10 @@ impl Camera {
             return Err(format!("position[{i}] is not finite ({})", position[i]));
         }
         let rotation = unit_quaternion_from_xyzw(xyzw)?;
-        Ok(Isometry3::from_parts(Translation3::from(Vector3::from(position)), rotation))
+        Ok(Isometry3::from_parts(
+            Translation3::from(Vector3::from(position)),
+            rotation,
+        ))
     }
 
     /// Image size `(rows, cols)` = `(H, W)`.
@@ -212,7 +220,11 @@ impl Camera {
     /// The camera-frame point seen at `(col, row)` with z-depth `depth`.
     pub fn unproject(&self, col: f64, row: f64, depth: f64) -> Point3<f64> {
         let k = &self.intrinsics;
-        Point3::new((col - k.cx) * depth / k.fx, (row - k.cy) * depth / k.fy, depth)
+        Point3::new(
+            (col - k.cx) * depth / k.fx,
+            (row - k.cy) * depth / k.fy,
+            depth,
+        )
     }
 
     /// The world point seen at `(col, row)` with z-depth `depth`.
@@ -298,10 +310,14 @@ pub fn quaternion_from_pybullet_euler(roll: f64, pitch: f64, yaw: f64) -> UnitQu
 }
 
 /// Parses an `[x, y, z, w]` quaternion, accepting norms within 1e-3 of one.
-pub fn unit_quaternion_from_xyzw(xyzw: [f64; 4]) -> std::result::Result<UnitQuaternion<f64>, String> {
+pub fn unit_quaternion_from_xyzw(
+    xyzw: [f64; 4],
+) -> std::result::Result<UnitQuaternion<f64>, String> {
     let [x, y, z, w] = xyzw;
     if !xyzw.iter().all(|v| v.is_finite()) {
-        return Err(format!("quaternion [{x}, {y}, {z}, {w}] has a non-finite component"));
+        return Err(format!(
+            "quaternion [{x}, {y}, {z}, {w}] has a non-finite component"
+        ));
     }
     let norm = (x * x + y * y + z * z + w * w).sqrt();
     if (norm - 1.0).abs() > 1e-3 {
@@ -327,6 +343,7 @@ mod tests {
 
     /// Quaternions of `ravens/tasks/cameras.py` CONFIG (PyBullet's output).
     #[test]
+    #[allow(clippy::approx_constant)] // PyBullet's printed values, kept as printed
     fn rig_quaternions_match_pybullet() {
         let [front, left, right] = Camera::ravens_rig();
         assert_quat_eq(
@@ -354,7 +371,10 @@ mod tests {
             let axis = cam.optical_axis();
             let t = -cam.position().z / axis.z;
             let hit = cam.position() + axis * t;
-            assert!((hit.x - x).abs() < 1e-3 && (hit.y - y).abs() < 1e-3, "{hit:?}");
+            assert!(
+                (hit.x - x).abs() < 1e-3 && (hit.y - y).abs() < 1e-3,
+                "{hit:?}"
+            );
         }
     }
 
@@ -375,17 +395,27 @@ mod tests {
     fn bad_intrinsics_and_quaternions_are_named() {
         let mut k = Intrinsics::realsense_d415().to_rows();
         k[0][1] = 0.5;
-        assert!(Intrinsics::from_rows(k).unwrap_err().contains("skew [0][1]"));
+        assert!(Intrinsics::from_rows(k)
+            .unwrap_err()
+            .contains("skew [0][1]"));
         k[0][1] = 0.0;
         k[1][1] = -1.0;
         assert!(Intrinsics::from_rows(k).unwrap_err().contains("fy = -1"));
         k[1][1] = f64::NAN;
-        assert!(Intrinsics::from_rows(k).unwrap_err().contains("[1][1] is not finite"));
+        assert!(Intrinsics::from_rows(k)
+            .unwrap_err()
+            .contains("[1][1] is not finite"));
         let err = unit_quaternion_from_xyzw([0.0, 0.0, 0.0, 2.0]).unwrap_err();
-        assert!(err.contains("unit norm") && err.contains("2.000000"), "{err}");
+        assert!(
+            err.contains("unit norm") && err.contains("2.000000"),
+            "{err}"
+        );
         assert!(unit_quaternion_from_xyzw([0.0, f64::NAN, 0.0, 1.0]).is_err());
         assert!(unit_quaternion_from_xyzw([0.0, 0.0, 0.0, 1.0005]).is_ok());
-        assert!(Camera::pose_from_position_xyzw([0.0, f64::INFINITY, 0.0], [0.0, 0.0, 0.0, 1.0]).is_err());
+        assert!(
+            Camera::pose_from_position_xyzw([0.0, f64::INFINITY, 0.0], [0.0, 0.0, 0.0, 1.0])
+                .is_err()
+        );
     }
 
     #[test]

@@ -89,23 +89,32 @@ impl Episode {
     /// An episode from views; fails unless there is at least one view, the
     /// folder names are distinct relative names, and each frame has its
     /// camera's image size.
-    pub fn new(instruction: impl Into<String>, views: Vec<EpisodeView>, grid: HeightmapGrid) -> Result<Self> {
+    pub fn new(
+        instruction: impl Into<String>,
+        views: Vec<EpisodeView>,
+        grid: HeightmapGrid,
+    ) -> Result<Self> {
         let instruction = instruction.into();
         if instruction.trim().is_empty() {
             return Err(Error::invalid_argument("instruction", "must not be empty"));
         }
         if views.is_empty() {
-            return Err(Error::invalid_argument("episode views", "need at least one camera"));
+            return Err(Error::invalid_argument(
+                "episode views",
+                "need at least one camera",
+            ));
         }
         for (i, v) in views.iter().enumerate() {
-            check_dir_name(&v.dir).map_err(|reason| Error::invalid_argument(format!("cameras[{i}].dir"), reason))?;
+            check_dir_name(&v.dir)
+                .map_err(|reason| Error::invalid_argument(format!("cameras[{i}].dir"), reason))?;
             if views[..i].iter().any(|w| w.dir == v.dir) {
                 return Err(Error::invalid_argument(
                     format!("cameras[{i}].dir"),
                     format!("`{}` is used by two cameras", v.dir),
                 ));
             }
-            v.frame.check_size(&v.camera, &format!("camera `{}`", v.dir))?;
+            v.frame
+                .check_size(&v.camera, &format!("camera `{}`", v.dir))?;
         }
         Ok(Self {
             instruction,
@@ -175,7 +184,10 @@ impl Episode {
         let json_path = dir.join(EPISODE_JSON);
         if !json_path.is_file() {
             return Err(Error::MissingFile {
-                what: format!("episode metadata (is `{}` an episode folder?)", dir.display()),
+                what: format!(
+                    "episode metadata (is `{}` an episode folder?)",
+                    dir.display()
+                ),
                 path: json_path,
             });
         }
@@ -193,7 +205,10 @@ impl Episode {
             return Err(field_err("instruction".into(), "must not be empty".into()));
         }
         if file.cameras.is_empty() {
-            return Err(field_err("cameras".into(), "need at least one camera".into()));
+            return Err(field_err(
+                "cameras".into(),
+                "need at least one camera".into(),
+            ));
         }
         let bounds = WorkspaceBounds::from_array(file.workspace_bounds)
             .map_err(|e| field_err("workspace_bounds".into(), error_reason(e)))?;
@@ -205,20 +220,34 @@ impl Episode {
             let field = |name: &str| format!("cameras[{i}].{name}");
             check_dir_name(&entry.dir).map_err(|r| field_err(field("dir"), r))?;
             if views.iter().any(|v: &EpisodeView| v.dir == entry.dir) {
-                return Err(field_err(field("dir"), format!("`{}` is used by two cameras", entry.dir)));
+                return Err(field_err(
+                    field("dir"),
+                    format!("`{}` is used by two cameras", entry.dir),
+                ));
             }
             let [rows, cols] = entry.image_size;
             if rows == 0 || cols == 0 {
-                return Err(field_err(field("image_size"), format!("need [H, W] >= 1, found [{rows}, {cols}]")));
+                return Err(field_err(
+                    field("image_size"),
+                    format!("need [H, W] >= 1, found [{rows}, {cols}]"),
+                ));
             }
-            let intrinsics = Intrinsics::from_rows(entry.intrinsics).map_err(|r| field_err(field("intrinsics"), r))?;
+            let intrinsics = Intrinsics::from_rows(entry.intrinsics)
+                .map_err(|r| field_err(field("intrinsics"), r))?;
             if let Some(j) = entry.position.iter().position(|v| !v.is_finite()) {
-                return Err(field_err(field("position"), format!("component {j} is not finite")));
+                return Err(field_err(
+                    field("position"),
+                    format!("component {j} is not finite"),
+                ));
             }
-            unit_quaternion_from_xyzw(entry.rotation).map_err(|r| field_err(field("rotation"), r))?;
+            unit_quaternion_from_xyzw(entry.rotation)
+                .map_err(|r| field_err(field("rotation"), r))?;
             let [near, far] = entry.zrange;
             if !(near.is_finite() && far.is_finite() && 0.0 < near && near < far) {
-                return Err(field_err(field("zrange"), format!("need 0 < near < far, found [{near}, {far}]")));
+                return Err(field_err(
+                    field("zrange"),
+                    format!("need 0 < near < far, found [{near}, {far}]"),
+                ));
             }
             let pose = Camera::pose_from_position_xyzw(entry.position, entry.rotation)
                 .map_err(|r| field_err(field("rotation"), r))?;
@@ -237,7 +266,10 @@ impl Episode {
             }
             let color = read_rgb_png(&color_path)?;
             let depth_mm = read_u16_png(&depth_path)?;
-            for (path, shape) in [(&color_path, color.shape()), (&depth_path, depth_mm.shape())] {
+            for (path, shape) in [
+                (&color_path, color.shape()),
+                (&depth_path, depth_mm.shape()),
+            ] {
                 if shape != (rows, cols) {
                     return Err(Error::InvalidField {
                         file: path.clone(),
@@ -276,7 +308,10 @@ impl Episode {
         if dir.exists() {
             return Err(Error::invalid_argument(
                 "episode folder",
-                format!("`{}` already exists; refusing to overwrite it", dir.display()),
+                format!(
+                    "`{}` already exists; refusing to overwrite it",
+                    dir.display()
+                ),
             ));
         }
         let parent = match dir.parent() {
@@ -285,9 +320,9 @@ impl Episode {
         };
         std::fs::create_dir_all(&parent).map_err(|e| Error::io(&parent, e))?;
         let tmp = temporary_sibling(dir);
-        let result = self.write_contents(&tmp).and_then(|()| {
-            std::fs::rename(&tmp, dir).map_err(|e| Error::io(dir, e))
-        });
+        let result = self
+            .write_contents(&tmp)
+            .and_then(|()| std::fs::rename(&tmp, dir).map_err(|e| Error::io(dir, e)));
         if result.is_err() {
             // Best effort: the temporary folder is garbage either way.
             let _ = std::fs::remove_dir_all(&tmp);

@@ -15,7 +15,7 @@
 //! crate records which cells received a point, so a truly black surface is
 //! averaged like any other. The two agree on every non-black scene.
 
-use ssr_core::{Error, Grid, Heightmap, HeightmapGrid, Mask, Result, RgbImage, FloatImage};
+use ssr_core::{Error, FloatImage, Grid, Heightmap, HeightmapGrid, Mask, Result, RgbImage};
 
 use crate::camera::Camera;
 use crate::point_cloud::{is_valid_depth, RgbdFrame};
@@ -43,7 +43,11 @@ pub struct FusedHeightmap {
 impl FusedHeightmap {
     /// Number of cells observed by at least one view.
     pub fn observed_cells(&self) -> usize {
-        self.view_count.as_slice().iter().filter(|&&n| n > 0).count()
+        self.view_count
+            .as_slice()
+            .iter()
+            .filter(|&&n| n > 0)
+            .count()
     }
 }
 
@@ -109,7 +113,12 @@ fn bin_view(
             let x = t.x + d * (au * m[(0, 0)] + base[0]);
             let y = t.y + d * (au * m[(1, 0)] + base[1]);
             let z = t.z + d * (au * m[(2, 0)] + base[2]);
-            if !(b.x[0] <= x && x < b.x[1] && b.y[0] <= y && y < b.y[1] && b.z[0] <= z && z < b.z[1])
+            if !(b.x[0] <= x
+                && x < b.x[1]
+                && b.y[0] <= y
+                && y < b.y[1]
+                && b.z[0] <= z
+                && z < b.z[1])
             {
                 continue;
             }
@@ -150,7 +159,11 @@ pub fn fuse_views(grid: &HeightmapGrid, views: &[ViewHeightmap]) -> Result<Fused
     let mut sum = vec![[0u32; 3]; n];
     let mut count = vec![0u8; n];
     for v in views {
-        let (hs, cs, os) = (v.height.as_slice(), v.color.as_slice(), v.observed.as_slice());
+        let (hs, cs, os) = (
+            v.height.as_slice(),
+            v.color.as_slice(),
+            v.observed.as_slice(),
+        );
         for i in 0..n {
             if os[i] {
                 height[i] = height[i].max(hs[i]);
@@ -234,7 +247,11 @@ mod tests {
 
     #[test]
     fn fusion_takes_max_height_and_mean_colour_of_observing_views() {
-        let b = ssr_core::WorkspaceBounds { x: [0.0, 1.0], y: [0.0, 1.0], z: [0.0, 1.0] };
+        let b = ssr_core::WorkspaceBounds {
+            x: [0.0, 1.0],
+            y: [0.0, 1.0],
+            z: [0.0, 1.0],
+        };
         let grid = HeightmapGrid::new(b, 1.0).unwrap();
         let views = [
             view(0.02, [100, 0, 10], true),
@@ -287,9 +304,15 @@ mod tests {
         let cams = Camera::ravens_rig();
         let frame = RgbdFrame::new(Grid::new(480, 640, [0; 3]), Grid::new(480, 640, 0.0)).unwrap();
         let err = fuse_heightmap(&grid, &cams, std::slice::from_ref(&frame)).unwrap_err();
-        assert!(err.to_string().contains("expected 3 (one per camera), found 1"), "{err}");
+        assert!(
+            err.to_string()
+                .contains("expected 3 (one per camera), found 1"),
+            "{err}"
+        );
         let small = RgbdFrame::new(Grid::new(48, 64, [0; 3]), Grid::new(48, 64, 0.0)).unwrap();
-        let err = fuse_heightmap(&grid, &cams[..1], &[small]).unwrap_err().to_string();
+        let err = fuse_heightmap(&grid, &cams[..1], &[small])
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("camera 0") && err.contains("48 x 64"), "{err}");
         let _ = Camera::ravens_realsense(RavensView::Right);
     }

@@ -159,7 +159,10 @@ pub fn rotate_about<T: Interpolate>(
         }
     };
     Grid::from_fn(rows, cols, |p| {
-        let (dx, dy) = (p.col as f64 - rotation.pivot_col, p.row as f64 - rotation.pivot_row);
+        let (dx, dy) = (
+            p.col as f64 - rotation.pivot_col,
+            p.row as f64 - rotation.pivot_row,
+        );
         let x = rotation.pivot_col + c * dx - s * dy;
         let y = rotation.pivot_row + s * dx + c * dy;
         match interpolation {
@@ -169,7 +172,12 @@ pub fn rotate_about<T: Interpolate>(
                 let (fx, fy) = ((x - x0) as f32, (y - y0) as f32);
                 let (x0, y0) = (x0 as i64, y0 as i64);
                 T::blend(
-                    [at(y0, x0), at(y0, x0 + 1), at(y0 + 1, x0), at(y0 + 1, x0 + 1)],
+                    [
+                        at(y0, x0),
+                        at(y0, x0 + 1),
+                        at(y0 + 1, x0),
+                        at(y0 + 1, x0 + 1),
+                    ],
                     [
                         (1.0 - fx) * (1.0 - fy),
                         fx * (1.0 - fy),
@@ -190,12 +198,26 @@ mod tests {
     #[test]
     fn window_is_clamped_inside() {
         let shape = (320, 160);
-        assert_eq!(clamped_window_origin(shape, Pixel::new(100, 80), 50).unwrap(), Pixel::new(75, 55));
-        assert_eq!(clamped_window_origin(shape, Pixel::new(0, 0), 50).unwrap(), Pixel::new(0, 0));
-        assert_eq!(clamped_window_origin(shape, Pixel::new(319, 159), 50).unwrap(), Pixel::new(270, 110));
+        assert_eq!(
+            clamped_window_origin(shape, Pixel::new(100, 80), 50).unwrap(),
+            Pixel::new(75, 55)
+        );
+        assert_eq!(
+            clamped_window_origin(shape, Pixel::new(0, 0), 50).unwrap(),
+            Pixel::new(0, 0)
+        );
+        assert_eq!(
+            clamped_window_origin(shape, Pixel::new(319, 159), 50).unwrap(),
+            Pixel::new(270, 110)
+        );
         // Centres outside the image clamp too.
-        assert_eq!(clamped_window_origin(shape, Pixel::new(999, 999), 50).unwrap(), Pixel::new(270, 110));
-        let err = clamped_window_origin((40, 160), Pixel::new(0, 0), 50).unwrap_err().to_string();
+        assert_eq!(
+            clamped_window_origin(shape, Pixel::new(999, 999), 50).unwrap(),
+            Pixel::new(270, 110)
+        );
+        let err = clamped_window_origin((40, 160), Pixel::new(0, 0), 50)
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("40 x 160"), "{err}");
         assert!(clamped_window_origin(shape, Pixel::new(0, 0), 0).is_err());
     }
@@ -212,7 +234,11 @@ mod tests {
     #[test]
     fn rotation_matches_the_opencv_matrix() {
         // getRotationMatrix2D(center, angle, 1) = [[a, b, (1-a)cx - b cy], [-b, a, b cx + (1-a)cy]].
-        let r = ImageRotation { pivot_col: 80.0, pivot_row: 160.0, angle_rad: 0.3 };
+        let r = ImageRotation {
+            pivot_col: 80.0,
+            pivot_row: 160.0,
+            angle_rad: 0.3,
+        };
         let (a, b) = (0.3f64.cos(), 0.3f64.sin());
         let (x, y) = (17.0, 250.0);
         let want = (
@@ -231,7 +257,11 @@ mod tests {
         let mut img = Grid::new(64, 48, 0.0_f32);
         img[(10, 30)] = 1.0;
         for deg in [0.0_f64, 90.0, 180.0, 270.0] {
-            let rot = ImageRotation { pivot_col: 20.0, pivot_row: 30.0, angle_rad: deg.to_radians() };
+            let rot = ImageRotation {
+                pivot_col: 20.0,
+                pivot_row: 30.0,
+                angle_rad: deg.to_radians(),
+            };
             let (c, r) = rot.apply(30.0, 10.0);
             for interp in [Interpolation::Nearest, Interpolation::Bilinear] {
                 let out = rotate_about(&img, &rot, interp, 0.0);
@@ -242,15 +272,29 @@ mod tests {
             }
         }
         // A half-pixel shift blends bilinearly: 45 degrees about the bright pixel keeps it.
-        let rot = ImageRotation { pivot_col: 30.0, pivot_row: 10.0, angle_rad: PI / 4.0 };
-        assert_eq!(rotate_about(&img, &rot, Interpolation::Bilinear, 0.0)[(10, 30)], 1.0);
+        let rot = ImageRotation {
+            pivot_col: 30.0,
+            pivot_row: 10.0,
+            angle_rad: PI / 4.0,
+        };
+        assert_eq!(
+            rotate_about(&img, &rot, Interpolation::Bilinear, 0.0)[(10, 30)],
+            1.0
+        );
     }
 
     #[test]
     fn rotation_round_trip_of_rgb_and_fill() {
         let img = Grid::from_fn(21, 21, |p| [p.row as u8 * 10, p.col as u8 * 10, 7]);
-        let fwd = ImageRotation { pivot_col: 10.0, pivot_row: 10.0, angle_rad: FRAC_PI_2 };
-        let back = ImageRotation { angle_rad: -FRAC_PI_2, ..fwd };
+        let fwd = ImageRotation {
+            pivot_col: 10.0,
+            pivot_row: 10.0,
+            angle_rad: FRAC_PI_2,
+        };
+        let back = ImageRotation {
+            angle_rad: -FRAC_PI_2,
+            ..fwd
+        };
         let out = rotate_about(
             &rotate_about(&img, &fwd, Interpolation::Nearest, [0; 3]),
             &back,
@@ -259,7 +303,11 @@ mod tests {
         );
         assert_eq!(out, img);
         // Content rotated out of the frame is replaced by the fill value.
-        let shifted = ImageRotation { pivot_col: 0.0, pivot_row: 0.0, angle_rad: PI };
+        let shifted = ImageRotation {
+            pivot_col: 0.0,
+            pivot_row: 0.0,
+            angle_rad: PI,
+        };
         let out = rotate_about(&img, &shifted, Interpolation::Bilinear, [1, 2, 3]);
         assert_eq!(out[(20, 20)], [1, 2, 3]);
     }

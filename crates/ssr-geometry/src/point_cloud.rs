@@ -22,7 +22,11 @@ impl RgbdFrame {
         if color.shape() != depth.shape() {
             return Err(Error::shape_mismatch(
                 "depth image",
-                format!("{} x {} (the colour image's size)", color.rows(), color.cols()),
+                format!(
+                    "{} x {} (the colour image's size)",
+                    color.rows(),
+                    color.cols()
+                ),
                 format!("{} x {}", depth.rows(), depth.cols()),
             ));
         }
@@ -32,7 +36,10 @@ impl RgbdFrame {
     /// Checks that the frame has the camera's image size.
     pub fn check_size(&self, camera: &Camera, what: &str) -> Result<()> {
         let (rows, cols) = camera.image_size();
-        for (name, shape) in [("colour", self.color.shape()), ("depth", self.depth.shape())] {
+        for (name, shape) in [
+            ("colour", self.color.shape()),
+            ("depth", self.depth.shape()),
+        ] {
             if shape != (rows, cols) {
                 return Err(Error::shape_mismatch(
                     format!("{name} image of {what}"),

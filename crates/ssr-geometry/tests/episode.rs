@@ -1,6 +1,8 @@
 //! The external episode format: round trips, and a typed error naming the
 //! file and field for each kind of bad input.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly by design
+
 use std::path::{Path, PathBuf};
 
 use ssr_core::{io, Error, Grid, HeightmapGrid};
@@ -12,7 +14,12 @@ fn small_rig() -> Vec<Camera> {
     Camera::ravens_rig()
         .iter()
         .map(|c| {
-            let k = Intrinsics { fx: 22.5, fy: 22.5, cx: 16.0, cy: 12.0 };
+            let k = Intrinsics {
+                fx: 22.5,
+                fy: 22.5,
+                cx: 16.0,
+                cy: 12.0,
+            };
             Camera::new((24, 32), k, c.z_range(), *c.world_from_camera()).unwrap()
         })
         .collect()
@@ -22,7 +29,8 @@ fn write_small_episode(dir: &Path) -> Episode {
     let cams = small_rig();
     let scene = BoxScene::demo();
     let frames = cams.iter().map(|c| scene.render(c)).collect();
-    let mut ep = Episode::from_cameras("pick the red box", &cams, frames, HeightmapGrid::ravens()).unwrap();
+    let mut ep =
+        Episode::from_cameras("pick the red box", &cams, frames, HeightmapGrid::ravens()).unwrap();
     ep.extra.insert("seed".into(), serde_json::json!(7));
     ep.write(dir).unwrap();
     ep
@@ -30,7 +38,8 @@ fn write_small_episode(dir: &Path) -> Episode {
 
 fn edit_json(dir: &Path, edit: impl FnOnce(&mut serde_json::Value)) {
     let path = dir.join("episode.json");
-    let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
     edit(&mut v);
     std::fs::write(&path, serde_json::to_string(&v).unwrap()).unwrap();
 }
@@ -56,10 +65,22 @@ fn write_then_read_round_trips() {
         assert_eq!(a.dir, b.dir);
         assert_eq!(a.camera.intrinsics(), b.camera.intrinsics());
         assert!((a.camera.position() - b.camera.position()).norm() < 1e-12);
-        assert!(a.camera.world_from_camera().rotation.angle_to(&b.camera.world_from_camera().rotation) < 1e-9);
+        assert!(
+            a.camera
+                .world_from_camera()
+                .rotation
+                .angle_to(&b.camera.world_from_camera().rotation)
+                < 1e-9
+        );
         assert_eq!(a.frame.color, b.frame.color);
         // Depth is stored in whole millimetres.
-        for (x, y) in a.frame.depth.as_slice().iter().zip(b.frame.depth.as_slice()) {
+        for (x, y) in a
+            .frame
+            .depth
+            .as_slice()
+            .iter()
+            .zip(b.frame.depth.as_slice())
+        {
             assert!((x - y).abs() <= 0.0005 + 1e-6, "{x} vs {y}");
         }
     }
@@ -93,10 +114,16 @@ fn missing_files_are_named() {
     let (tmp, dir) = fixture();
     std::fs::remove_file(dir.join("cam1/depth.png")).unwrap();
     let err = read_err(&dir);
-    assert!(err.contains("cam1/depth.png") && err.contains("depth image of camera `cam1`"), "{err}");
+    assert!(
+        err.contains("cam1/depth.png") && err.contains("depth image of camera `cam1`"),
+        "{err}"
+    );
 
     let err = read_err(&tmp.path().join("nowhere"));
-    assert!(err.contains("episode.json") && err.contains("does not exist"), "{err}");
+    assert!(
+        err.contains("episode.json") && err.contains("does not exist"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -106,14 +133,26 @@ fn missing_and_mistyped_keys_are_named() {
         v.as_object_mut().unwrap().remove("pixel_size");
     });
     let err = read_err(&dir);
-    assert!(err.contains("episode.json") && err.contains("missing field `pixel_size`"), "{err}");
+    assert!(
+        err.contains("episode.json") && err.contains("missing field `pixel_size`"),
+        "{err}"
+    );
 
     let (_tmp, dir) = fixture();
-    edit_json(&dir, |v| v["cameras"][2].as_object_mut().unwrap().remove("zrange").map(drop).unwrap());
+    edit_json(&dir, |v| {
+        v["cameras"][2]
+            .as_object_mut()
+            .unwrap()
+            .remove("zrange")
+            .map(drop)
+            .unwrap()
+    });
     assert!(read_err(&dir).contains("missing field `zrange`"));
 
     let (_tmp, dir) = fixture();
-    edit_json(&dir, |v| v["cameras"][0]["image_size"] = serde_json::json!("480x640"));
+    edit_json(&dir, |v| {
+        v["cameras"][0]["image_size"] = serde_json::json!("480x640")
+    });
     assert!(read_err(&dir).contains("invalid type"));
 
     let (_tmp, dir) = fixture();
@@ -124,39 +163,86 @@ fn missing_and_mistyped_keys_are_named() {
 #[test]
 fn image_size_mismatch_is_named() {
     let (_tmp, dir) = fixture();
-    edit_json(&dir, |v| v["cameras"][1]["image_size"] = serde_json::json!([48, 64]));
+    edit_json(&dir, |v| {
+        v["cameras"][1]["image_size"] = serde_json::json!([48, 64])
+    });
     let err = read_err(&dir);
     assert!(
-        err.contains("cam1/color.png") && err.contains("expected 48 x 64") && err.contains("found 24 x 32"),
+        err.contains("cam1/color.png")
+            && err.contains("expected 48 x 64")
+            && err.contains("found 24 x 32"),
         "{err}"
     );
     // A depth image of another size than the colour image.
     let (_tmp, dir) = fixture();
     io::write_u16_png(&dir.join("cam0/depth.png"), &Grid::new(10, 10, 500)).unwrap();
     let err = read_err(&dir);
-    assert!(err.contains("cam0/depth.png") && err.contains("found 10 x 10"), "{err}");
+    assert!(
+        err.contains("cam0/depth.png") && err.contains("found 10 x 10"),
+        "{err}"
+    );
     // A colour image where depth should be.
     let (_tmp, dir) = fixture();
     std::fs::copy(dir.join("cam0/color.png"), dir.join("cam0/depth.png")).unwrap();
     let err = read_err(&dir);
-    assert!(err.contains("cam0/depth.png") && err.contains("16-bit"), "{err}");
+    assert!(
+        err.contains("cam0/depth.png") && err.contains("16-bit"),
+        "{err}"
+    );
 }
 
 #[test]
 fn bad_calibration_values_are_named() {
-    let cases: Vec<(Box<dyn Fn(&mut serde_json::Value)>, &str)> = vec![
-        (Box::new(|v| v["cameras"][1]["rotation"] = serde_json::json!([0.0, 0.0, 0.0, 0.0])), "cameras[1].rotation"),
-        (Box::new(|v| v["cameras"][0]["rotation"] = serde_json::json!([1.0, 1.0, 0.0, 0.0])), "unit norm"),
-        (Box::new(|v| v["cameras"][2]["intrinsics"][0][0] = serde_json::json!(-450.0)), "cameras[2].intrinsics"),
-        (Box::new(|v| v["cameras"][0]["intrinsics"][2][2] = serde_json::json!(0.0)), "[2][2] must be 1"),
-        (Box::new(|v| v["cameras"][0]["zrange"] = serde_json::json!([1.0, 0.1])), "cameras[0].zrange"),
-        (Box::new(|v| v["cameras"][0]["image_size"] = serde_json::json!([0, 32])), "cameras[0].image_size"),
-        (Box::new(|v| v["cameras"][0]["dir"] = serde_json::json!("../elsewhere")), "cameras[0].dir"),
-        (Box::new(|v| v["cameras"][1]["dir"] = serde_json::json!("cam0")), "used by two cameras"),
-        (Box::new(|v| v["cameras"] = serde_json::json!([])), "at least one camera"),
-        (Box::new(|v| v["workspace_bounds"][0] = serde_json::json!([0.75, 0.25])), "workspace_bounds"),
-        (Box::new(|v| v["pixel_size"] = serde_json::json!(0.0)), "pixel_size"),
-        (Box::new(|v| v["instruction"] = serde_json::json!("  ")), "instruction"),
+    type Edit = Box<dyn Fn(&mut serde_json::Value)>;
+    let cases: Vec<(Edit, &str)> = vec![
+        (
+            Box::new(|v| v["cameras"][1]["rotation"] = serde_json::json!([0.0, 0.0, 0.0, 0.0])),
+            "cameras[1].rotation",
+        ),
+        (
+            Box::new(|v| v["cameras"][0]["rotation"] = serde_json::json!([1.0, 1.0, 0.0, 0.0])),
+            "unit norm",
+        ),
+        (
+            Box::new(|v| v["cameras"][2]["intrinsics"][0][0] = serde_json::json!(-450.0)),
+            "cameras[2].intrinsics",
+        ),
+        (
+            Box::new(|v| v["cameras"][0]["intrinsics"][2][2] = serde_json::json!(0.0)),
+            "[2][2] must be 1",
+        ),
+        (
+            Box::new(|v| v["cameras"][0]["zrange"] = serde_json::json!([1.0, 0.1])),
+            "cameras[0].zrange",
+        ),
+        (
+            Box::new(|v| v["cameras"][0]["image_size"] = serde_json::json!([0, 32])),
+            "cameras[0].image_size",
+        ),
+        (
+            Box::new(|v| v["cameras"][0]["dir"] = serde_json::json!("../elsewhere")),
+            "cameras[0].dir",
+        ),
+        (
+            Box::new(|v| v["cameras"][1]["dir"] = serde_json::json!("cam0")),
+            "used by two cameras",
+        ),
+        (
+            Box::new(|v| v["cameras"] = serde_json::json!([])),
+            "at least one camera",
+        ),
+        (
+            Box::new(|v| v["workspace_bounds"][0] = serde_json::json!([0.75, 0.25])),
+            "workspace_bounds",
+        ),
+        (
+            Box::new(|v| v["pixel_size"] = serde_json::json!(0.0)),
+            "pixel_size",
+        ),
+        (
+            Box::new(|v| v["instruction"] = serde_json::json!("  ")),
+            "instruction",
+        ),
     ];
     for (edit, needle) in cases {
         let (_tmp, dir) = fixture();
@@ -164,7 +250,10 @@ fn bad_calibration_values_are_named() {
         let err = Episode::read(&dir).unwrap_err();
         assert!(matches!(err, Error::InvalidField { .. }), "{err:?}");
         let msg = err.to_string();
-        assert!(msg.contains("episode.json") && msg.contains(needle), "want `{needle}` in: {msg}");
+        assert!(
+            msg.contains("episode.json") && msg.contains(needle),
+            "want `{needle}` in: {msg}"
+        );
     }
 }
 
@@ -175,13 +264,18 @@ fn read_back_episode_fuses_like_the_original() {
     let cams = Camera::ravens_rig();
     let scene = BoxScene::demo();
     let frames = cams.iter().map(|c| scene.render(c)).collect();
-    let ep = Episode::from_cameras("pick the red box", &cams, frames, HeightmapGrid::ravens()).unwrap();
+    let ep =
+        Episode::from_cameras("pick the red box", &cams, frames, HeightmapGrid::ravens()).unwrap();
     ep.write(&dir).unwrap();
     let a = ep.fuse().unwrap();
     let b = Episode::read(&dir).unwrap().fuse().unwrap();
     let ha = a.heightmap.height().as_slice();
     let hb = b.heightmap.height().as_slice();
     // Millimetre depth moves points by under a millimetre; most cells agree to 2 mm.
-    let close = ha.iter().zip(hb).filter(|(x, y)| (*x - *y).abs() < 0.002).count();
+    let close = ha
+        .iter()
+        .zip(hb)
+        .filter(|(x, y)| (*x - *y).abs() < 0.002)
+        .count();
     assert!(close as f64 > 0.97 * ha.len() as f64, "{close}");
 }

@@ -1,6 +1,8 @@
 //! A table with boxes, rendered analytically into the three Ravens cameras
 //! and fused back: heights and footprints come out right to one cell.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly by design
+
 use ssr_core::{HeightmapGrid, Pixel};
 use ssr_geometry::synthetic::BoxScene;
 use ssr_geometry::{fuse_heightmap, Camera};
@@ -14,7 +16,10 @@ fn fused_heights_and_footprints_are_right_to_one_cell() {
     let fused = fuse_heightmap(&grid, &cameras, &frames).unwrap();
     let (rows, cols) = grid.shape();
     let truth = |r: i64, c: i64| {
-        let p = grid.pixel_to_world(Pixel::new(r.clamp(0, rows as i64 - 1) as usize, c.clamp(0, cols as i64 - 1) as usize));
+        let p = grid.pixel_to_world(Pixel::new(
+            r.clamp(0, rows as i64 - 1) as usize,
+            c.clamp(0, cols as i64 - 1) as usize,
+        ));
         scene.height_at(p.x, p.y)
     };
     let hm = &fused.heightmap;
@@ -34,7 +39,10 @@ fn fused_heights_and_footprints_are_right_to_one_cell() {
             if want > 0.0 {
                 // Box tops are seen by every camera, in the box's colour.
                 assert!(observed, "box top cell ({r}, {c}) unobserved");
-                assert!((got - want).abs() < 1e-4, "({r}, {c}): height {got}, want {want}");
+                assert!(
+                    (got - want).abs() < 1e-4,
+                    "({r}, {c}): height {got}, want {want}"
+                );
                 let b = scene.boxes.iter().find(|b| {
                     let p = grid.pixel_to_world(Pixel::new(r as usize, c as usize));
                     b.footprint_contains(p.x, p.y)
@@ -44,7 +52,11 @@ fn fused_heights_and_footprints_are_right_to_one_cell() {
             } else {
                 assert!(got < 1e-4, "table cell ({r}, {c}) at height {got}");
                 if observed {
-                    assert_eq!(hm.color()[(r as usize, c as usize)], scene.table_color, "({r}, {c})");
+                    assert_eq!(
+                        hm.color()[(r as usize, c as usize)],
+                        scene.table_color,
+                        "({r}, {c})"
+                    );
                 }
             }
         }
@@ -62,7 +74,9 @@ fn fused_heights_and_footprints_are_right_to_one_cell() {
 fn each_camera_alone_sees_the_box_top() {
     let scene = BoxScene::demo();
     let grid = HeightmapGrid::ravens();
-    let center = grid.world_to_pixel(&nalgebra::Point2::new(0.5, 0.1)).unwrap();
+    let center = grid
+        .world_to_pixel(&nalgebra::Point2::new(0.5, 0.1))
+        .unwrap();
     for cam in Camera::ravens_rig() {
         let frame = scene.render(&cam);
         let v = ssr_geometry::view_heightmap(&grid, &cam, &frame).unwrap();

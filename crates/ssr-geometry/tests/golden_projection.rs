@@ -2,6 +2,9 @@
 //! put them (golden values from `scripts/golden_projection.py`, built from
 //! PyBullet's own quaternions, and the table of the reference report).
 
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly by design
+#![allow(clippy::approx_constant)] // golden values are printed numbers, not constants
+
 use nalgebra::Point3;
 use ssr_geometry::{Camera, RavensView};
 
@@ -23,7 +26,12 @@ fn projections_match_the_golden_table_to_a_thousandth_of_a_pixel() {
     assert_eq!(rows.len(), 32);
     for row in rows {
         let cam = camera(row["camera"].as_str().unwrap());
-        let w: Vec<f64> = row["world"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+        let w: Vec<f64> = row["world"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
         let p = cam.project(&Point3::new(w[0], w[1], w[2])).unwrap();
         let (col, r, depth) = (
             row["col"].as_f64().unwrap(),
@@ -31,7 +39,9 @@ fn projections_match_the_golden_table_to_a_thousandth_of_a_pixel() {
             row["depth"].as_f64().unwrap(),
         );
         assert!(
-            (p.col - col).abs() < 1e-3 && (p.row - r).abs() < 1e-3 && (p.depth - depth).abs() < 1e-6,
+            (p.col - col).abs() < 1e-3
+                && (p.row - r).abs() < 1e-3
+                && (p.depth - depth).abs() < 1e-6,
             "{row}: got ({}, {}, {})",
             p.col,
             p.row,
@@ -53,10 +63,13 @@ fn projections_match_the_reference_report() {
         ([0.5, 0.0, 0.04], [[320.0, 318.1, 0.8556], [320.0, 201.56, 0.99841], [320.0, 201.56, 0.99841], [320.0, 240.0, 999.96]]),
     ];
     for (world, views) in table {
-        for (name, [col, row, depth]) in ["front", "left", "right", "oracle"].into_iter().zip(views) {
+        for (name, [col, row, depth]) in ["front", "left", "right", "oracle"].into_iter().zip(views)
+        {
             let p = camera(name).project(&Point3::from(world)).unwrap();
             assert!(
-                (p.col - col).abs() < 0.051 && (p.row - row).abs() < 0.051 && (p.depth - depth).abs() < 1e-4,
+                (p.col - col).abs() < 0.051
+                    && (p.row - row).abs() < 0.051
+                    && (p.depth - depth).abs() < 1e-4,
                 "{name} {world:?}: got ({}, {}, {})",
                 p.col,
                 p.row,
