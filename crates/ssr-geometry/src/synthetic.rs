@@ -30,14 +30,20 @@ impl SceneBox {
         lx.abs() <= self.half_extents.x && ly.abs() <= self.half_extents.y
     }
 
-    /// Distance along the ray `origin + t * dir` to the first hit, if any
+    /// The first hit of the ray `origin + t * dir` (t > 0) on the box's
+    /// surface: `t` and the world-frame outward normal of the face hit
     /// (slab test in the box frame).
-    fn hit(&self, origin: &Point3<f64>, dir: &Vector3<f64>) -> Option<f64> {
+    pub fn intersect(
+        &self,
+        origin: &Point3<f64>,
+        dir: &Vector3<f64>,
+    ) -> Option<(f64, Vector3<f64>)> {
         let (s, c) = self.yaw_rad.sin_cos();
         let to_local = |v: Vector3<f64>| Vector3::new(c * v.x + s * v.y, -s * v.x + c * v.y, v.z);
         let o = to_local(origin - self.center);
         let d = to_local(*dir);
         let (mut t0, mut t1) = (f64::NEG_INFINITY, f64::INFINITY);
+        let mut entry_axis = (2, 1.0);
         for k in 0..3 {
             let h = self.half_extents[k];
             if d[k].abs() < 1e-15 {
@@ -47,10 +53,26 @@ impl SceneBox {
                 continue;
             }
             let (a, b) = ((-h - o[k]) / d[k], (h - o[k]) / d[k]);
-            t0 = t0.max(a.min(b));
+            let near = a.min(b);
+            if near > t0 {
+                t0 = near;
+                // Entering through the face that the ray moves against.
+                entry_axis = (k, if d[k] > 0.0 { -1.0 } else { 1.0 });
+            }
             t1 = t1.min(a.max(b));
         }
-        (t0 <= t1 && t0 > 0.0).then_some(t0)
+        if !(t0 <= t1 && t0 > 0.0) {
+            return None;
+        }
+        let mut n_local = Vector3::zeros();
+        n_local[entry_axis.0] = entry_axis.1;
+        // Back to the world frame (rotation by +yaw about z).
+        let normal = Vector3::new(
+            c * n_local.x - s * n_local.y,
+            s * n_local.x + c * n_local.y,
+            n_local.z,
+        );
+        Some((t0, normal))
     }
 }
 
@@ -121,7 +143,7 @@ impl BoxScene {
                     }
                 }
                 for b in &self.boxes {
-                    if let Some(t) = b.hit(&origin, &dir) {
+                    if let Some((t, _)) = b.intersect(&origin, &dir) {
                         if best.is_none_or(|(bt, _)| t < bt) {
                             best = Some((t, b.color));
                         }
@@ -138,10 +160,46 @@ impl BoxScene {
 
     /// The true height of the scene's top surface at world `(x, y)`.
     pub fn height_at(&self, x: f64, y: f64) -> f64 {
+        // Only boxes resting on the table are handled exactly; a floating
+        // box reports its top as well.
         self.boxes
             .iter()
             .filter(|b| b.footprint_contains(x, y))
             .map(|b| b.center.z + b.half_extents.z)
             .fold(0.0, f64::max)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn intersect_reports_the_face_normal() {
+        let b = SceneBox {
+            center: Point3::new(0.0, 0.0, 0.02),
+            half_extents: Vector3::new(0.02, 0.02, 0.02),
+            yaw_rad: std::f64::consts::FRAC_PI_4,
+            color: [0; 3],
+        };
+        // Straight down onto the top face.
+        let (t, n) = b
+            .intersect(&Point3::new(0.0, 0.0, 1.0), &-Vector3::z())
+            .unwrap();
+        assert!((t - 0.96).abs() < 1e-12 && (n - Vector3::z()).norm() < 1e-12);
+        // Along world +x into a face rotated by 45 degrees.
+        let (_, n) = b
+            .intersect(&Point3::new(-1.0, 0.01, 0.02), &Vector3::x())
+            .unwrap();
+        let h = std::f64::consts::FRAC_1_SQRT_2;
+        assert!(
+            (n - Vector3::new(-h, -h, 0.0)).norm() < 1e-9
+                || (n - Vector3::new(-h, h, 0.0)).norm() < 1e-9,
+            "{n:?}"
+        );
+        // Missing it.
+        assert!(b
+            .intersect(&Point3::new(1.0, 1.0, 1.0), &Vector3::z())
+            .is_none());
     }
 }

@@ -1,0 +1,191 @@
+//! Datasets: seed ranges that are generated on the fly, and episodes written
+//! to disk in the external episode format.
+//!
+//! Seeds are split so that training, validation and test can never overlap:
+//! each [`Partition`] owns a disjoint range of seeds, and an index `i` of a
+//! partition maps to the seed `partition.first_seed() + i`. The test seeds
+//! are fixed constants: test episode `i` is always seed
+//! [`TEST_FIRST_SEED`]` + i`, on either colour split.
+
+use std::ops::Range;
+
+use serde::{Deserialize, Serialize};
+use ssr_core::{Action, Error, HeightmapGrid, Result};
+
+use crate::execute::oracle_action;
+use crate::palette::ColorSplit;
+use crate::render::{render_topdown, TopDown};
+use crate::scene::Scene;
+
+/// First seed of the training partition.
+pub const TRAIN_FIRST_SEED: u64 = 0;
+/// First seed of the validation partition.
+pub const VALIDATION_FIRST_SEED: u64 = 1_000_000_000;
+/// First seed of the test partition (test episode `i` is this plus `i`).
+pub const TEST_FIRST_SEED: u64 = 2_000_000_000;
+/// Number of seeds each partition owns.
+pub const PARTITION_SIZE: u64 = 1_000_000_000;
+/// Size of the paper's test sets (per colour split).
+pub const TEST_EPISODES: usize = 100;
+
+/// Which part of the seed space a dataset draws from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Partition {
+    /// Training seeds.
+    Train,
+    /// Validation seeds (held apart from training).
+    Validation,
+    /// The fixed test seeds.
+    Test,
+}
+
+impl Partition {
+    /// The partition's first seed.
+    pub fn first_seed(self) -> u64 {
+        match self {
+            Partition::Train => TRAIN_FIRST_SEED,
+            Partition::Validation => VALIDATION_FIRST_SEED,
+            Partition::Test => TEST_FIRST_SEED,
+        }
+    }
+
+    /// `"train"`, `"validation"` or `"test"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Partition::Train => "train",
+            Partition::Validation => "validation",
+            Partition::Test => "test",
+        }
+    }
+}
+
+impl std::str::FromStr for Partition {
+    type Err = String;
+
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "train" => Ok(Partition::Train),
+            "validation" | "val" => Ok(Partition::Validation),
+            "test" => Ok(Partition::Test),
+            other => Err(format!(
+                "unknown partition `{other}` (expected train, validation or test)"
+            )),
+        }
+    }
+}
+
+/// `len` consecutive seeds of a partition, starting at index `offset`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SeedRange {
+    /// The partition.
+    pub partition: Partition,
+    /// Index of the first seed within the partition.
+    pub offset: u64,
+    /// Number of seeds.
+    pub len: u64,
+}
+
+impl SeedRange {
+    /// Seeds `offset .. offset + len` of `partition`; fails if the range
+    /// would leave the partition.
+    pub fn new(partition: Partition, offset: u64, len: u64) -> Result<Self> {
+        match offset.checked_add(len) {
+            Some(end) if end <= PARTITION_SIZE => Ok(Self { partition, offset, len }),
+            _ => Err(Error::invalid_argument(
+                "seed range",
+                format!(
+                    "indices {offset}..{offset}+{len} leave the {} partition ({PARTITION_SIZE} seeds)",
+                    partition.name()
+                ),
+            )),
+        }
+    }
+
+    /// The paper's fixed test set: the first [`TEST_EPISODES`] test seeds.
+    pub fn test_set() -> Self {
+        Self {
+            partition: Partition::Test,
+            offset: 0,
+            len: TEST_EPISODES as u64,
+        }
+    }
+
+    /// The seeds, in order.
+    pub fn seeds(&self) -> Range<u64> {
+        let first = self.partition.first_seed() + self.offset;
+        first..first + self.len
+    }
+}
+
+/// One procedural training sample: the scene, its top-down render and the
+/// oracle's action.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sample {
+    /// The scene with its labels.
+    pub scene: Scene,
+    /// Heightmap, colour map and object ids.
+    pub topdown: TopDown,
+    /// The oracle demonstration.
+    pub action: Action,
+}
+
+/// Scenes of one colour split over a seed range, generated on demand.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ProceduralDataset {
+    /// Colour split.
+    pub split: ColorSplit,
+    /// Seeds.
+    pub seeds: SeedRange,
+    /// Heightmap grid of the renders.
+    pub grid: HeightmapGrid,
+}
+
+impl ProceduralDataset {
+    /// A dataset on the task's grid.
+    pub fn new(split: ColorSplit, seeds: SeedRange) -> Self {
+        Self {
+            split,
+            seeds,
+            grid: HeightmapGrid::ravens(),
+        }
+    }
+
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.seeds.len as usize
+    }
+
+    /// True when the dataset has no sample.
+    pub fn is_empty(&self) -> bool {
+        self.seeds.len == 0
+    }
+
+    /// The seed of sample `index`.
+    pub fn seed(&self, index: usize) -> Result<u64> {
+        if index >= self.len() {
+            return Err(Error::invalid_argument(
+                "sample index",
+                format!("{index} is outside a dataset of {} samples", self.len()),
+            ));
+        }
+        Ok(self.seeds.seeds().start + index as u64)
+    }
+
+    /// Sample `index`: scene, top-down render and oracle action.
+    pub fn get(&self, index: usize) -> Result<Sample> {
+        let scene = Scene::sample(self.split, self.seed(index)?)?;
+        let topdown = render_topdown(&scene.objects, &self.grid);
+        let action = oracle_action(&scene)?;
+        Ok(Sample {
+            scene,
+            topdown,
+            action,
+        })
+    }
+
+    /// Every sample in order.
+    pub fn iter(&self) -> impl Iterator<Item = Result<Sample>> + '_ {
+        (0..self.len()).map(|i| self.get(i))
+    }
+}

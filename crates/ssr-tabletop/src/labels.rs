@@ -1,0 +1,32 @@
+//! Ground-truth objects in the shared vocabulary: what the oracle detector
+//! (the paper's "all mask") hands to the reasoner.
+
+use ssr_core::{Grid, ObjectLabel, Result, SceneObject, PATCH_SIZE};
+use ssr_geometry::crop_patch;
+
+use crate::render::TopDown;
+use crate::scene::Scene;
+
+/// Every object of `scene` with its mask (from the top-down render), centre
+/// cell, 50 x 50 colour patch and label (kind, colour, roles).
+///
+/// Objects whose footprint covers no cell are skipped.
+pub fn ground_truth_objects(scene: &Scene, topdown: &TopDown) -> Result<Vec<SceneObject>> {
+    let grid = topdown.heightmap.grid();
+    let mut out = Vec::with_capacity(scene.objects.len());
+    for o in &scene.objects {
+        let mask: Grid<bool> = topdown.mask(o.id);
+        if !mask.as_slice().iter().any(|&m| m) {
+            continue;
+        }
+        let center = grid.world_to_pixel_clamped(&o.position.xy());
+        let patch = crop_patch(topdown.heightmap.color(), center, PATCH_SIZE)?;
+        let label = ObjectLabel {
+            kind: o.kind,
+            color: o.color.name().to_string(),
+            roles: scene.roles(o.id),
+        };
+        out.push(SceneObject::new(o.id, mask, center, patch)?.with_label(label));
+    }
+    Ok(out)
+}

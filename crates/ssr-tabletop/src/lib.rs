@@ -1,0 +1,49 @@
+//! The tabletop task simulator: the paper's "middle" task on the Ravens
+//! geometry, fast enough that data is never the bottleneck.
+//!
+//! - [`Scene::sample`]: a pure function of (colour split, seed) that obeys
+//!   every rule of the task spec (counts, colours, footprints, the 0.04 m
+//!   unambiguity margin) and carries its labels;
+//! - [`render_topdown`] (the fast path) and [`render_camera`] (the three
+//!   RealSense cameras, fused by `ssr-geometry`), which agree;
+//! - [`oracle_action`] and the kinematic suction executor [`execute`];
+//! - [`ProceduralDataset`] over split-safe [`SeedRange`]s, and
+//!   [`write_episodes`] for datasets on disk in the external episode format.
+//!
+//! ```
+//! use ssr_tabletop::{execute, oracle_action, render_topdown, ColorSplit, Scene};
+//! use ssr_core::HeightmapGrid;
+//!
+//! # fn main() -> ssr_core::Result<()> {
+//! let scene = Scene::sample(ColorSplit::Seen, 7)?;
+//! println!("{}", scene.instruction());
+//! let topdown = render_topdown(&scene.objects, &HeightmapGrid::ravens());
+//! assert_eq!(topdown.heightmap.grid().shape(), (320, 160));
+//! let (outcome, _) = execute(&scene, &oracle_action(&scene)?)?;
+//! assert!(outcome.success_005);
+//! # Ok(()) }
+//! ```
+
+#![warn(missing_docs)]
+
+pub mod dataset;
+pub mod disk;
+pub mod execute;
+pub mod labels;
+pub mod objects;
+pub mod palette;
+pub mod render;
+pub mod rng;
+pub mod scene;
+
+pub use dataset::{Partition, ProceduralDataset, Sample, SeedRange, TEST_EPISODES};
+pub use disk::{scene_episode, write_episodes, Shard, WriteSummary};
+pub use execute::{execute, oracle_action, Outcome};
+pub use labels::ground_truth_objects;
+pub use objects::{surface_at, BowlShape, TableObject, BLOCK_SIZE_M, BOWL};
+pub use palette::{Color, ColorSplit};
+pub use render::{
+    fuse_object_ids, render_camera, render_cameras, render_topdown, CameraView, TopDown,
+};
+pub use rng::SimRng;
+pub use scene::{Direction, InstructionSlots, Paraphrase, Scene, UNAMBIGUITY_MARGIN_M};

@@ -1,0 +1,384 @@
+//! Rendering a scene, two ways that agree:
+//!
+//! - [`render_topdown`]: the heightmap, colour map and object-id mask
+//!   directly (the fast path for training): per cell, the highest surface
+//!   over a 2 x 2 set of sample points, so that it means what a fused
+//!   heightmap means (the highest point that falls in the cell);
+//! - [`render_camera`]: a perspective camera's colour, z-depth and
+//!   object-id segmentation by ray casting, to be fused by `ssr-geometry`
+//!   like any real rig.
+//!
+//! Both shade with the same model: ambient plus Lambertian diffuse under one
+//! fixed light, so the faces of a block differ as in a real image.
+
+use nalgebra::{Point3, Vector3};
+use ssr_core::{Grid, Heightmap, HeightmapGrid, ObjectKind, Pixel, Rgb};
+use ssr_geometry::synthetic::SceneBox;
+use ssr_geometry::{view_heightmap, Camera, RgbdFrame};
+
+use crate::objects::{TableObject, BLOCK_SIZE_M, BOWL};
+
+/// Colour of Ravens' workspace quad (RGB 0.2, 0.2, 0.2).
+pub const TABLE_RGB: Rgb = [51, 51, 51];
+/// The table quad, `[[x_min, x_max], [y_min, y_max]]` (Ravens'
+/// `ur5/workspace.urdf`, slightly larger than the workspace).
+pub const TABLE_EXTENT: [[f64; 2]; 2] = [[0.2495, 0.7505], [-0.4995, 0.4995]];
+
+/// Ambient share of the shading.
+pub const AMBIENT: f64 = 0.55;
+/// Diffuse share of the shading.
+pub const DIFFUSE: f64 = 0.45;
+
+/// Direction towards the light (from above, a little behind and to the right).
+pub fn light_direction() -> Vector3<f64> {
+    Vector3::new(0.3, -0.25, 1.0).normalize()
+}
+
+/// `base` lit on a surface with unit `normal`.
+pub fn shade(base: Rgb, normal: &Vector3<f64>) -> Rgb {
+    let f = AMBIENT + DIFFUSE * normal.dot(&light_direction()).max(0.0);
+    base.map(|c| (f64::from(c) * f).round().clamp(0.0, 255.0) as u8)
+}
+
+/// A top-down render: the heightmap and which object is at each cell.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TopDown {
+    /// Heights and shaded colours.
+    pub heightmap: Heightmap,
+    /// Object id per cell, 0 for the bare table.
+    pub object_ids: Grid<u8>,
+}
+
+impl TopDown {
+    /// The mask of object `id`.
+    pub fn mask(&self, id: u32) -> ssr_core::Mask {
+        self.object_ids.map(|&v| u32::from(v) == id)
+    }
+}
+
+/// Renders the heightmap, colour map and id mask straight from the objects.
+pub fn render_topdown(objects: &[TableObject], grid: &HeightmapGrid) -> TopDown {
+    let (rows, cols) = grid.shape();
+    let table = shade(TABLE_RGB, &Vector3::z());
+    let mut height = Grid::new(rows, cols, 0.0f32);
+    let mut color = Grid::new(rows, cols, table);
+    let mut ids = Grid::new(rows, cols, 0u8);
+    let s = grid.pixel_size_m();
+    for o in objects {
+        let r = o.footprint_radius();
+        let lo =
+            grid.world_to_pixel_clamped(&nalgebra::Point2::new(o.position.x - r, o.position.y - r));
+        let hi =
+            grid.world_to_pixel_clamped(&nalgebra::Point2::new(o.position.x + r, o.position.y + r));
+        for row in lo.row..=hi.row {
+            for col in lo.col..=hi.col {
+                let c = grid.pixel_to_world(Pixel::new(row, col));
+                let mut best: Option<(f64, Vector3<f64>)> = None;
+                for (du, dv) in [(-0.25, -0.25), (0.25, -0.25), (-0.25, 0.25), (0.25, 0.25)] {
+                    if let Some(surf) = o.surface_at(c.x + du * s, c.y + dv * s) {
+                        if best.is_none_or(|(h, _)| surf.height_m > h) {
+                            best = Some((surf.height_m, surf.normal));
+                        }
+                    }
+                }
+                if let Some((h, n)) = best {
+                    let h32 = (h - grid.bounds().z[0]) as f32;
+                    if h32 > height[(row, col)] {
+                        height[(row, col)] = h32;
+                        color[(row, col)] = shade(o.color.rgb(), &n);
+                        ids[(row, col)] = o.id as u8;
+                    }
+                }
+            }
+        }
+    }
+    TopDown {
+        // The maps were built with the grid's shape.
+        heightmap: Heightmap::new(*grid, color, height).unwrap_or_else(|_| Heightmap::empty(*grid)),
+        object_ids: ids,
+    }
+}
+
+/// One perspective camera's render.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CameraView {
+    /// Shaded colour and z-depth (0 where the ray hits nothing).
+    pub frame: RgbdFrame,
+    /// Object id per pixel, 0 for the table and the background.
+    pub segmentation: Grid<u8>,
+}
+
+/// Ray-casts the table and the objects into `camera`.
+///
+/// Each object is only tested on the pixels inside its projected bounding
+/// box, which keeps a 640 x 480 view at a few milliseconds.
+pub fn render_camera(objects: &[TableObject], camera: &Camera) -> CameraView {
+    let (rows, cols) = camera.image_size();
+    let origin = camera.position();
+    let [near, far] = camera.z_range();
+    let mut depth = Grid::new(rows, cols, f32::INFINITY);
+    let mut color = Grid::new(rows, cols, [0u8; 3]);
+    let mut seg = Grid::new(rows, cols, 0u8);
+    let table = shade(TABLE_RGB, &Vector3::z());
+    let [[x0, x1], [y0, y1]] = TABLE_EXTENT;
+    for row in 0..rows {
+        for col in 0..cols {
+            let dir = camera.ray(col as f64, row as f64);
+            if dir.z < 0.0 {
+                let t = -origin.z / dir.z;
+                let p = origin + dir * t;
+                if x0 <= p.x && p.x <= x1 && y0 <= p.y && p.y <= y1 && (near..=far).contains(&t) {
+                    depth[(row, col)] = t as f32;
+                    color[(row, col)] = table;
+                }
+            }
+        }
+    }
+    for o in objects {
+        let Some((r0, r1, c0, c1)) = screen_bounds(o, camera) else {
+            continue;
+        };
+        for row in r0..=r1 {
+            for col in c0..=c1 {
+                let dir = camera.ray(col as f64, row as f64);
+                let hit = match o.kind {
+                    ObjectKind::Block => block_box(o).intersect(&origin, &dir),
+                    ObjectKind::Bowl => intersect_bowl(o, &origin, &dir),
+                };
+                if let Some((t, n)) = hit {
+                    if (near..=far).contains(&t) && (t as f32) < depth[(row, col)] {
+                        depth[(row, col)] = t as f32;
+                        color[(row, col)] = shade(o.color.rgb(), &n);
+                        seg[(row, col)] = o.id as u8;
+                    }
+                }
+            }
+        }
+    }
+    let depth = depth.map(|&d| if d.is_finite() { d } else { 0.0 });
+    CameraView {
+        frame: RgbdFrame { color, depth },
+        segmentation: seg,
+    }
+}
+
+/// Renders every camera of a rig.
+pub fn render_cameras(objects: &[TableObject], cameras: &[Camera]) -> Vec<CameraView> {
+    cameras.iter().map(|c| render_camera(objects, c)).collect()
+}
+
+/// Fuses per-camera segmentations into an object id per heightmap cell:
+/// the id of the highest point over all views (0 where nothing was seen or
+/// the highest point is the table).
+pub fn fuse_object_ids(
+    grid: &HeightmapGrid,
+    cameras: &[Camera],
+    views: &[CameraView],
+) -> ssr_core::Result<Grid<u8>> {
+    let (rows, cols) = grid.shape();
+    let mut best = Grid::new(rows, cols, f32::NEG_INFINITY);
+    let mut ids = Grid::new(rows, cols, 0u8);
+    for (camera, view) in cameras.iter().zip(views) {
+        // Carry the id through the colour channel of the ordinary fusion.
+        let frame = RgbdFrame {
+            color: view.segmentation.map(|&id| [id, 0, 0]),
+            depth: view.frame.depth.clone(),
+        };
+        let v = view_heightmap(grid, camera, &frame)?;
+        for i in 0..rows * cols {
+            if v.observed.as_slice()[i] && v.height.as_slice()[i] > best.as_slice()[i] {
+                best.as_mut_slice()[i] = v.height.as_slice()[i];
+                ids.as_mut_slice()[i] = v.color.as_slice()[i][0];
+            }
+        }
+    }
+    Ok(ids)
+}
+
+fn block_box(o: &TableObject) -> SceneBox {
+    SceneBox {
+        center: o.position,
+        half_extents: Vector3::repeat(BLOCK_SIZE_M / 2.0),
+        yaw_rad: o.yaw_rad,
+        color: o.color.rgb(),
+    }
+}
+
+/// Pixel rectangle `(row_min, row_max, col_min, col_max)` that contains the
+/// object's projection; `None` when it is entirely outside the image.
+fn screen_bounds(o: &TableObject, camera: &Camera) -> Option<(usize, usize, usize, usize)> {
+    let r = o.footprint_radius();
+    let top = o.size()[2] + o.position.z
+        - if o.kind == ObjectKind::Block {
+            BLOCK_SIZE_M / 2.0
+        } else {
+            0.0
+        };
+    let bottom = top - o.size()[2];
+    let (rows, cols) = camera.image_size();
+    let (mut rmin, mut rmax, mut cmin, mut cmax) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for (dx, dy, z) in [
+        (-r, -r, bottom),
+        (r, -r, bottom),
+        (-r, r, bottom),
+        (r, r, bottom),
+        (-r, -r, top),
+        (r, -r, top),
+        (-r, r, top),
+        (r, r, top),
+    ] {
+        let Some(p) = camera.project(&Point3::new(o.position.x + dx, o.position.y + dy, z)) else {
+            // A corner behind the camera: test the whole image.
+            return Some((0, rows - 1, 0, cols - 1));
+        };
+        rmin = rmin.min(p.row);
+        rmax = rmax.max(p.row);
+        cmin = cmin.min(p.col);
+        cmax = cmax.max(p.col);
+    }
+    let clamp = |v: f64, n: usize| v.clamp(0.0, (n - 1) as f64) as usize;
+    if rmax < 0.0 || cmax < 0.0 || rmin > (rows - 1) as f64 || cmin > (cols - 1) as f64 {
+        return None;
+    }
+    Some((
+        clamp(rmin.floor() - 1.0, rows),
+        clamp(rmax.ceil() + 1.0, rows),
+        clamp(cmin.floor() - 1.0, cols),
+        clamp(cmax.ceil() + 1.0, cols),
+    ))
+}
+
+/// First hit of a ray on a bowl (flat bottom, inner conical wall, outer
+/// cylinder side): `t` and the surface normal.
+fn intersect_bowl(
+    o: &TableObject,
+    origin: &Point3<f64>,
+    dir: &Vector3<f64>,
+) -> Option<(f64, Vector3<f64>)> {
+    let q = origin - o.position;
+    let d = dir;
+    let (rb, rr, hh, zb) = (
+        BOWL.bottom_radius_m,
+        BOWL.rim_radius_m,
+        BOWL.height_m,
+        BOWL.bottom_z_m,
+    );
+    let mut best: Option<(f64, Vector3<f64>)> = None;
+    let mut consider = |t: f64, n: Vector3<f64>| {
+        if t > 0.0 && best.is_none_or(|(bt, _)| t < bt) {
+            best = Some((t, n));
+        }
+    };
+    // Flat inner bottom.
+    if d.z.abs() > 1e-15 {
+        let t = (zb - q.z) / d.z;
+        let (px, py) = (q.x + t * d.x, q.y + t * d.y);
+        if px * px + py * py <= rb * rb {
+            consider(t, Vector3::z());
+        }
+    }
+    // Inner wall: radius w(z) = alpha + beta z for z in [zb, hh].
+    let beta = 1.0 / BOWL.wall_slope();
+    let alpha = rb - beta * zb;
+    let w0 = alpha + beta * q.z;
+    let a = d.x * d.x + d.y * d.y - beta * beta * d.z * d.z;
+    let b = 2.0 * (q.x * d.x + q.y * d.y - beta * d.z * w0);
+    let c = q.x * q.x + q.y * q.y - w0 * w0;
+    for t in quadratic_roots(a, b, c) {
+        let p = q + d * t;
+        if (zb..=hh).contains(&p.z) {
+            let r = (p.x * p.x + p.y * p.y).sqrt().max(1e-12);
+            consider(t, Vector3::new(-p.x / r, -p.y / r, beta).normalize());
+        }
+    }
+    // Outer side.
+    let a = d.x * d.x + d.y * d.y;
+    let b = 2.0 * (q.x * d.x + q.y * d.y);
+    let c = q.x * q.x + q.y * q.y - rr * rr;
+    for t in quadratic_roots(a, b, c) {
+        let p = q + d * t;
+        if (0.0..=hh).contains(&p.z) {
+            consider(t, Vector3::new(p.x / rr, p.y / rr, 0.0));
+        }
+    }
+    best
+}
+
+/// Real roots of `a t^2 + b t + c = 0` (the linear case included).
+fn quadratic_roots(a: f64, b: f64, c: f64) -> Vec<f64> {
+    if a.abs() < 1e-14 {
+        return if b.abs() < 1e-14 {
+            Vec::new()
+        } else {
+            vec![-c / b]
+        };
+    }
+    let disc = b * b - 4.0 * a * c;
+    if disc < 0.0 {
+        return Vec::new();
+    }
+    let s = disc.sqrt();
+    // The numerically stable pair.
+    let q = -0.5 * (b + b.signum() * s);
+    let (t1, t2) = (q / a, if q != 0.0 { c / q } else { -b / (2.0 * a) });
+    vec![t1.min(t2), t1.max(t2)]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::palette::Color;
+
+    fn bowl() -> TableObject {
+        TableObject {
+            id: 3,
+            kind: ObjectKind::Bowl,
+            color: Color::Green,
+            position: Point3::new(0.5, 0.0, 0.0),
+            yaw_rad: 0.0,
+        }
+    }
+
+    #[test]
+    fn rays_from_above_see_the_inner_surface() {
+        let o = bowl();
+        let origin = Point3::new(0.5, 0.0, 1.0);
+        for r in [0.0, 0.02, 0.042, 0.05, 0.0565] {
+            let from = Point3::new(0.5 + r, 0.0, 1.0);
+            let (t, n) = intersect_bowl(&o, &from, &-Vector3::z()).unwrap();
+            let want = BOWL.inner_height(r).unwrap();
+            assert!(
+                (1.0 - t - want).abs() < 1e-9,
+                "r {r}: hit at {}, want {want}",
+                1.0 - t
+            );
+            assert!(n.z > 0.0);
+        }
+        assert!(intersect_bowl(&o, &Point3::new(0.6, 0.0, 1.0), &-Vector3::z()).is_none());
+        let _ = origin;
+    }
+
+    #[test]
+    fn rays_from_the_side_hit_the_outer_wall() {
+        let o = bowl();
+        let (t, n) = intersect_bowl(&o, &Point3::new(0.0, 0.0, 0.01), &Vector3::x()).unwrap();
+        assert!((t - (0.5 - BOWL.rim_radius_m)).abs() < 1e-9);
+        assert!((n - -Vector3::x()).norm() < 1e-9);
+    }
+
+    #[test]
+    fn shading_darkens_side_faces() {
+        let top = shade([200, 200, 200], &Vector3::z());
+        let side = shade([200, 200, 200], &Vector3::x());
+        let back = shade([200, 200, 200], &-Vector3::x());
+        assert!(
+            top[0] > side[0] && side[0] > back[0],
+            "{top:?} {side:?} {back:?}"
+        );
+    }
+}

@@ -1,0 +1,315 @@
+//! Scenes of the middle task: a pure function of (colour split, seed).
+//!
+//! Six blocks (one of colour X, three of colour A, two distractors) and six
+//! bowls (three of colour B, three distractors) on the Ravens workspace;
+//! distractor colours come from the split's remaining colours, so the X
+//! block is the only block of its colour. The referenced A block is the
+//! extreme A block in direction `a`, the referenced B bowl the extreme B
+//! bowl in direction `b`; a scene is redrawn unless each leads its runner-up
+//! by at least [`UNAMBIGUITY_MARGIN_M`] along that axis. The target is the
+//! xy midpoint of the two references.
+
+use nalgebra::Point3;
+use serde::{Deserialize, Serialize};
+use ssr_core::{Error, ObjectKind, Result, Role, WorkspaceBounds};
+
+use crate::objects::{TableObject, BLOCK_SIZE_M};
+use crate::palette::{Color, ColorSplit};
+use crate::rng::SimRng;
+
+/// How far the referenced object must lead the runner-up along its axis.
+pub const UNAMBIGUITY_MARGIN_M: f64 = 0.04;
+
+/// Gap kept between footprints (on top of their bounding circles).
+pub const FOOTPRINT_GAP_M: f64 = 0.002;
+
+/// A direction as seen by a person at the robot base facing +x.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Direction {
+    /// Largest y.
+    Left,
+    /// Smallest y.
+    Right,
+    /// Smallest x (nearest the robot).
+    Front,
+    /// Largest x.
+    Back,
+}
+
+impl Direction {
+    /// All four directions.
+    pub const ALL: [Direction; 4] = [
+        Direction::Left,
+        Direction::Right,
+        Direction::Front,
+        Direction::Back,
+    ];
+
+    /// The word in instructions.
+    pub fn name(self) -> &'static str {
+        match self {
+            Direction::Left => "left",
+            Direction::Right => "right",
+            Direction::Front => "front",
+            Direction::Back => "back",
+        }
+    }
+
+    /// How far `p` lies in this direction (larger is more extreme).
+    pub fn key(self, p: &Point3<f64>) -> f64 {
+        match self {
+            Direction::Left => p.y,
+            Direction::Right => -p.y,
+            Direction::Front => -p.x,
+            Direction::Back => p.x,
+        }
+    }
+}
+
+/// The slots of the instruction template.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct InstructionSlots {
+    /// X: the colour of the block to pick.
+    pub pick_color: Color,
+    /// A: the colour of the referenced block.
+    pub block_color: Color,
+    /// B: the colour of the referenced bowl.
+    pub bowl_color: Color,
+    /// a: which A block.
+    pub block_direction: Direction,
+    /// b: which B bowl.
+    pub bowl_direction: Direction,
+}
+
+/// Ways of saying the same instruction.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Paraphrase {
+    /// The paper's template:
+    /// `pick the {X} block in the middle of {a} {A} block and {b} {B} bowl`.
+    Paper,
+    /// With articles:
+    /// `pick the {X} block in the middle of the {a} {A} block and the {b} {B} bowl`.
+    Articles,
+    /// `put the {X} block between the {a} {A} block and the {b} {B} bowl`.
+    Between,
+}
+
+impl Paraphrase {
+    /// Every paraphrase.
+    pub const ALL: [Paraphrase; 3] = [Paraphrase::Paper, Paraphrase::Articles, Paraphrase::Between];
+}
+
+impl InstructionSlots {
+    /// The instruction in the given wording.
+    pub fn render(&self, wording: Paraphrase) -> String {
+        let (x, a, b) = (
+            self.pick_color.name(),
+            self.block_color.name(),
+            self.bowl_color.name(),
+        );
+        let (da, db) = (self.block_direction.name(), self.bowl_direction.name());
+        match wording {
+            Paraphrase::Paper => {
+                format!("pick the {x} block in the middle of {da} {a} block and {db} {b} bowl")
+            }
+            Paraphrase::Articles => {
+                format!(
+                    "pick the {x} block in the middle of the {da} {a} block and the {db} {b} bowl"
+                )
+            }
+            Paraphrase::Between => {
+                format!("put the {x} block between the {da} {a} block and the {db} {b} bowl")
+            }
+        }
+    }
+}
+
+/// One episode's table: objects, instruction and labels.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Scene {
+    /// The colour split it was drawn from.
+    pub split: ColorSplit,
+    /// The seed it was drawn with.
+    pub seed: u64,
+    /// The twelve objects, ids 1 to 12 in this order; ids and order are
+    /// shuffled, so neither reveals an object's role.
+    pub objects: Vec<TableObject>,
+    /// The instruction's slots.
+    pub slots: InstructionSlots,
+    /// The X block (role `pick`).
+    pub target_block_id: u32,
+    /// The referenced A block (role `place`).
+    pub referenced_block_id: u32,
+    /// The referenced B bowl (role `place`).
+    pub referenced_bowl_id: u32,
+    /// Where the X block's centre should end up: the xy midpoint of the
+    /// references, at the height of a block resting on the table.
+    pub target_place_position: Point3<f64>,
+}
+
+impl Scene {
+    /// Draws the scene of `seed` from `split`. Deterministic: the same
+    /// arguments give the same scene on every machine.
+    pub fn sample(split: ColorSplit, seed: u64) -> Result<Self> {
+        let mut rng = SimRng::new(seed);
+        const MAX_ATTEMPTS: usize = 10_000;
+        for _ in 0..MAX_ATTEMPTS {
+            if let Some(scene) = Self::try_sample(split, seed, &mut rng) {
+                return Ok(scene);
+            }
+        }
+        Err(Error::invalid_argument(
+            "scene seed",
+            format!("no valid scene for seed {seed} after {MAX_ATTEMPTS} draws"),
+        ))
+    }
+
+    fn try_sample(split: ColorSplit, seed: u64, rng: &mut SimRng) -> Option<Self> {
+        let mut colors = split.colors();
+        rng.shuffle(&mut colors);
+        let (x, a, b) = (colors[0], colors[1], colors[2]);
+        let rest = &colors[3..];
+        let slots = InstructionSlots {
+            pick_color: x,
+            block_color: a,
+            bowl_color: b,
+            block_direction: *rng.choose(&Direction::ALL),
+            bowl_direction: *rng.choose(&Direction::ALL),
+        };
+        // (kind, colour), bowls first: the big footprints are the hard ones to place.
+        let mut specs: Vec<(ObjectKind, Color)> = Vec::with_capacity(12);
+        specs.extend([b, b, b].map(|c| (ObjectKind::Bowl, c)));
+        for _ in 0..3 {
+            specs.push((ObjectKind::Bowl, *rng.choose(rest)));
+        }
+        specs.push((ObjectKind::Block, x));
+        specs.extend([a, a, a].map(|c| (ObjectKind::Block, c)));
+        for _ in 0..2 {
+            specs.push((ObjectKind::Block, *rng.choose(rest)));
+        }
+        let mut placed: Vec<TableObject> = Vec::with_capacity(12);
+        for (kind, color) in specs {
+            let object = place_object(rng, kind, color, &placed)?;
+            placed.push(object);
+        }
+        // Role lookup by draw order, before the shuffle hides it.
+        let extreme = |first: usize, count: usize, dir: Direction| -> Option<usize> {
+            let mut idx: Vec<usize> = (first..first + count).collect();
+            idx.sort_by(|&i, &j| {
+                dir.key(&placed[j].position)
+                    .total_cmp(&dir.key(&placed[i].position))
+            });
+            let lead = dir.key(&placed[idx[0]].position) - dir.key(&placed[idx[1]].position);
+            (lead >= UNAMBIGUITY_MARGIN_M).then_some(idx[0])
+        };
+        let ref_bowl = extreme(0, 3, slots.bowl_direction)?;
+        let ref_block = extreme(7, 3, slots.block_direction)?;
+        let pick = 6;
+
+        // Shuffle, then number 1..=12 in the new order.
+        let mut order: Vec<usize> = (0..placed.len()).collect();
+        rng.shuffle(&mut order);
+        let mut objects = Vec::with_capacity(12);
+        let mut id_of = vec![0u32; placed.len()];
+        for (new, &old) in order.iter().enumerate() {
+            let id = new as u32 + 1;
+            id_of[old] = id;
+            objects.push(TableObject { id, ..placed[old] });
+        }
+        let (pa, pb) = (placed[ref_block].position, placed[ref_bowl].position);
+        Some(Self {
+            split,
+            seed,
+            objects,
+            slots,
+            target_block_id: id_of[pick],
+            referenced_block_id: id_of[ref_block],
+            referenced_bowl_id: id_of[ref_bowl],
+            target_place_position: Point3::new(
+                (pa.x + pb.x) / 2.0,
+                (pa.y + pb.y) / 2.0,
+                BLOCK_SIZE_M / 2.0,
+            ),
+        })
+    }
+
+    /// The instruction in the paper's wording.
+    pub fn instruction(&self) -> String {
+        self.slots.render(Paraphrase::Paper)
+    }
+
+    /// The object with `id`.
+    pub fn object(&self, id: u32) -> Option<&TableObject> {
+        self.objects.iter().find(|o| o.id == id)
+    }
+
+    /// The roles of object `id`.
+    pub fn roles(&self, id: u32) -> Vec<Role> {
+        let mut roles = Vec::new();
+        if id == self.target_block_id {
+            roles.push(Role::Pick);
+        }
+        if id == self.referenced_block_id || id == self.referenced_bowl_id {
+            roles.push(Role::Place);
+        }
+        roles
+    }
+
+    /// Ids of the objects with `role`, ascending.
+    pub fn ids_with_role(&self, role: Role) -> Vec<u32> {
+        let mut ids: Vec<u32> = match role {
+            Role::Pick => vec![self.target_block_id],
+            Role::Place => vec![self.referenced_block_id, self.referenced_bowl_id],
+        };
+        ids.sort_unstable();
+        ids
+    }
+
+    /// The objects the attention map should cover (the `place` role, as the
+    /// paper trains and the authors' code stores them).
+    pub fn relevant_object_ids(&self) -> Vec<u32> {
+        self.ids_with_role(Role::Place)
+    }
+}
+
+/// Draws a pose for one object that keeps its footprint inside the
+/// workspace and clear of `placed`; `None` when 200 draws all collide.
+fn place_object(
+    rng: &mut SimRng,
+    kind: ObjectKind,
+    color: Color,
+    placed: &[TableObject],
+) -> Option<TableObject> {
+    let ws = WorkspaceBounds::ravens();
+    let probe = TableObject {
+        id: 0,
+        kind,
+        color,
+        position: Point3::origin(),
+        yaw_rad: 0.0,
+    };
+    // A margin of the bounding circle keeps the whole footprint inside.
+    let r = probe.footprint_radius() + 1e-3;
+    let z = match kind {
+        ObjectKind::Block => BLOCK_SIZE_M / 2.0,
+        ObjectKind::Bowl => 0.0,
+    };
+    for _ in 0..200 {
+        let x = rng.uniform(ws.x[0] + r, ws.x[1] - r);
+        let y = rng.uniform(ws.y[0] + r, ws.y[1] - r);
+        let yaw_rad = rng.uniform(0.0, std::f64::consts::TAU);
+        let clear = placed.iter().all(|o| {
+            let d = ((o.position.x - x).powi(2) + (o.position.y - y).powi(2)).sqrt();
+            d >= o.footprint_radius() + probe.footprint_radius() + FOOTPRINT_GAP_M
+        });
+        if clear {
+            return Some(TableObject {
+                position: Point3::new(x, y, z),
+                yaw_rad,
+                ..probe
+            });
+        }
+    }
+    None
+}
