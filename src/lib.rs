@@ -8,7 +8,9 @@
 //! - [`core`]: the shared types (heightmaps, objects, heatmaps, poses), the
 //!   stage traits and the error type;
 //! - [`geometry`]: cameras, RGB-D -> fused heightmap, pixel <-> world,
-//!   patch cropping and rotation, the external episode format.
+//!   patch cropping and rotation, the external episode format;
+//! - [`tabletop`]: the task simulator (scenes, renders, oracle, suction
+//!   execution, datasets).
 //!
 //! ```no_run
 //! use ssr::geometry::episode::Episode;
@@ -24,3 +26,4 @@
 
 pub use ssr_core as core;
 pub use ssr_geometry as geometry;
+pub use ssr_tabletop as tabletop;

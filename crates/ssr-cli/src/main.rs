@@ -1,6 +1,8 @@
 //! `ssr`: the command-line program of the ssr workspace.
 
+mod generate;
 mod heightmap;
+mod show;
 
 use clap::{Parser, Subcommand};
 
@@ -17,12 +19,20 @@ enum Command {
     /// Fuse a recorded episode's RGB-D views into the top-down heightmap
     /// (writes PREFIX.color.png and PREFIX.height.npy).
     Heightmap(heightmap::HeightmapArgs),
+    /// Write simulated episodes of the middle task in the external episode
+    /// format, with labels (atomic per episode, resumable, shardable).
+    Generate(generate::GenerateArgs),
+    /// Write the PNGs of one simulated scene: camera views, fused colour and
+    /// height maps, and a labelled top-down view.
+    Show(show::ShowArgs),
 }
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Heightmap(args) => heightmap::run(&args),
+        Command::Generate(args) => generate::run(&args),
+        Command::Show(args) => show::run(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -13,9 +13,20 @@ use crate::scene::Scene;
 /// Objects whose footprint covers no cell are skipped.
 pub fn ground_truth_objects(scene: &Scene, topdown: &TopDown) -> Result<Vec<SceneObject>> {
     let grid = topdown.heightmap.grid();
+    let max_id = scene
+        .objects
+        .iter()
+        .map(|o| o.id)
+        .max()
+        .unwrap_or(0)
+        .min(255) as u8;
+    let mut masks = topdown.masks(max_id);
     let mut out = Vec::with_capacity(scene.objects.len());
     for o in &scene.objects {
-        let mask: Grid<bool> = topdown.mask(o.id);
+        let Some(slot) = masks.get_mut(o.id as usize) else {
+            continue;
+        };
+        let mask: Grid<bool> = std::mem::replace(slot, Grid::new(0, 0, false));
         if !mask.as_slice().iter().any(|&m| m) {
             continue;
         }

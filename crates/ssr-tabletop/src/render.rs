@@ -29,15 +29,20 @@ pub const AMBIENT: f64 = 0.55;
 /// Diffuse share of the shading.
 pub const DIFFUSE: f64 = 0.45;
 
-/// Direction towards the light (from above, a little behind and to the right).
+/// Direction towards the light (from above, a little behind and to the
+/// right): `(0.3, -0.25, 1.0)` normalised.
 pub fn light_direction() -> Vector3<f64> {
-    Vector3::new(0.3, -0.25, 1.0).normalize()
+    // Precomputed: this sits in the per-cell shading loop.
+    const NORM: f64 = 1.073_545_527_679_194_5; // sqrt(0.3^2 + 0.25^2 + 1)
+    Vector3::new(0.3 / NORM, -0.25 / NORM, 1.0 / NORM)
 }
 
 /// `base` lit on a surface with unit `normal`.
 pub fn shade(base: Rgb, normal: &Vector3<f64>) -> Rgb {
     let f = AMBIENT + DIFFUSE * normal.dot(&light_direction()).max(0.0);
-    base.map(|c| (f64::from(c) * f).round().clamp(0.0, 255.0) as u8)
+    // `+ 0.5` then a saturating cast rounds these non-negative values
+    // without a libm call (this runs per cell).
+    base.map(|c| (f64::from(c) * f + 0.5).min(255.0) as u8)
 }
 
 /// A top-down render: the heightmap and which object is at each cell.
@@ -54,6 +59,22 @@ impl TopDown {
     pub fn mask(&self, id: u32) -> ssr_core::Mask {
         self.object_ids.map(|&v| u32::from(v) == id)
     }
+
+    /// The masks of objects `0..=max_id` in one pass over the cells
+    /// (entry 0 is the bare table).
+    pub fn masks(&self, max_id: u8) -> Vec<ssr_core::Mask> {
+        let (rows, cols) = self.object_ids.shape();
+        let mut masks = vec![vec![false; rows * cols]; usize::from(max_id) + 1];
+        for (i, &id) in self.object_ids.as_slice().iter().enumerate() {
+            if let Some(m) = masks.get_mut(usize::from(id)) {
+                m[i] = true;
+            }
+        }
+        masks
+            .into_iter()
+            .map(|m| Grid::from_vec(rows, cols, m).unwrap_or_else(|_| Grid::new(rows, cols, false)))
+            .collect()
+    }
 }
 
 /// Renders the heightmap, colour map and id mask straight from the objects.
@@ -64,7 +85,11 @@ pub fn render_topdown(objects: &[TableObject], grid: &HeightmapGrid) -> TopDown 
     let mut color = Grid::new(rows, cols, table);
     let mut ids = Grid::new(rows, cols, 0u8);
     let s = grid.pixel_size_m();
+    let z0 = grid.bounds().z[0];
     for o in objects {
+        let sampler = TopSampler::new(o);
+        // Block tops are flat: one shade per block.
+        let top_color = shade(o.color.rgb(), &Vector3::z());
         let r = o.footprint_radius();
         let lo =
             grid.world_to_pixel_clamped(&nalgebra::Point2::new(o.position.x - r, o.position.y - r));
@@ -73,21 +98,16 @@ pub fn render_topdown(objects: &[TableObject], grid: &HeightmapGrid) -> TopDown 
         for row in lo.row..=hi.row {
             for col in lo.col..=hi.col {
                 let c = grid.pixel_to_world(Pixel::new(row, col));
-                let mut best: Option<(f64, Vector3<f64>)> = None;
-                for (du, dv) in [(-0.25, -0.25), (0.25, -0.25), (-0.25, 0.25), (0.25, 0.25)] {
-                    if let Some(surf) = o.surface_at(c.x + du * s, c.y + dv * s) {
-                        if best.is_none_or(|(h, _)| surf.height_m > h) {
-                            best = Some((surf.height_m, surf.normal));
-                        }
-                    }
-                }
-                if let Some((h, n)) = best {
-                    let h32 = (h - grid.bounds().z[0]) as f32;
-                    if h32 > height[(row, col)] {
-                        height[(row, col)] = h32;
-                        color[(row, col)] = shade(o.color.rgb(), &n);
-                        ids[(row, col)] = o.id as u8;
-                    }
+                let h = sampler.cell_max(c.x, c.y, s / 2.0);
+                let h32 = (h - z0) as f32;
+                let i = row * cols + col;
+                if h32 > height.as_slice()[i] {
+                    height.as_mut_slice()[i] = h32;
+                    color.as_mut_slice()[i] = match sampler.wall_normal(c.x, c.y) {
+                        None => top_color,
+                        Some(n) => shade(o.color.rgb(), &n),
+                    };
+                    ids.as_mut_slice()[i] = o.id as u8;
                 }
             }
         }
@@ -96,6 +116,119 @@ pub fn render_topdown(objects: &[TableObject], grid: &HeightmapGrid) -> TopDown 
         // The maps were built with the grid's shape.
         heightmap: Heightmap::new(*grid, color, height).unwrap_or_else(|_| Heightmap::empty(*grid)),
         object_ids: ids,
+    }
+}
+
+/// An object's surface seen from above with its trigonometry done once:
+/// the same surface as [`TableObject::surface_at`], fast enough for the
+/// per-cell loop of [`render_topdown`].
+enum TopSampler {
+    Block {
+        x: f64,
+        y: f64,
+        s: f64,
+        c: f64,
+        top: f64,
+    },
+    Bowl {
+        x: f64,
+        y: f64,
+        z: f64,
+    },
+}
+
+impl TopSampler {
+    fn new(o: &TableObject) -> Self {
+        match o.kind {
+            ObjectKind::Block => {
+                let (s, c) = o.yaw_rad.sin_cos();
+                Self::Block {
+                    x: o.position.x,
+                    y: o.position.y,
+                    s,
+                    c,
+                    top: o.position.z + BLOCK_SIZE_M / 2.0,
+                }
+            }
+            ObjectKind::Bowl => Self::Bowl {
+                x: o.position.x,
+                y: o.position.y,
+                z: o.position.z,
+            },
+        }
+    }
+
+    /// Height at `(px, py)`; `-inf` outside the footprint.
+    #[inline]
+    fn height(&self, px: f64, py: f64) -> f64 {
+        match *self {
+            Self::Block { x, y, s, c, top } => {
+                let (dx, dy) = (px - x, py - y);
+                let h = BLOCK_SIZE_M / 2.0;
+                if (c * dx + s * dy).abs() <= h && (-s * dx + c * dy).abs() <= h {
+                    top
+                } else {
+                    f64::NEG_INFINITY
+                }
+            }
+            Self::Bowl { x, y, z } => {
+                let (dx, dy) = (px - x, py - y);
+                let r2 = dx * dx + dy * dy;
+                if r2 > BOWL.rim_radius_m * BOWL.rim_radius_m {
+                    f64::NEG_INFINITY
+                } else if r2 <= BOWL.bottom_radius_m * BOWL.bottom_radius_m {
+                    z + BOWL.bottom_z_m
+                } else {
+                    z + BOWL.bottom_z_m + (r2.sqrt() - BOWL.bottom_radius_m) * BOWL.wall_slope()
+                }
+            }
+        }
+    }
+
+    /// The highest point of the surface over the square cell of half-side
+    /// `half` centred on `(cx, cy)` (`-inf` when the footprint misses the
+    /// cell): what a fused heightmap holds where a camera sees the cell
+    /// well. Exact: a separating-axis test for blocks, nearest and farthest
+    /// points of the cell for bowls (whose height grows with the radius).
+    #[inline]
+    fn cell_max(&self, cx: f64, cy: f64, half: f64) -> f64 {
+        match *self {
+            Self::Block { x, y, s, c, top } => {
+                let (dx, dy) = (cx - x, cy - y);
+                let h = BLOCK_SIZE_M / 2.0;
+                let spread = s.abs() + c.abs();
+                let overlaps = dx.abs() <= h * spread + half
+                    && dy.abs() <= h * spread + half
+                    && (c * dx + s * dy).abs() <= h + half * spread
+                    && (-s * dx + c * dy).abs() <= h + half * spread;
+                if overlaps {
+                    top
+                } else {
+                    f64::NEG_INFINITY
+                }
+            }
+            Self::Bowl { x, y, z } => {
+                let (dx, dy) = ((cx - x).abs(), (cy - y).abs());
+                let (nx, ny) = ((dx - half).max(0.0), (dy - half).max(0.0));
+                let rr = BOWL.rim_radius_m;
+                if nx * nx + ny * ny > rr * rr {
+                    return f64::NEG_INFINITY;
+                }
+                let far = ((dx + half).powi(2) + (dy + half).powi(2)).sqrt().min(rr);
+                z + BOWL.inner_height(far).unwrap_or(BOWL.height_m)
+            }
+        }
+    }
+
+    /// The normal at `(px, py)` where it is not +z (a bowl's inner wall).
+    fn wall_normal(&self, px: f64, py: f64) -> Option<Vector3<f64>> {
+        let Self::Bowl { x, y, .. } = *self else {
+            return None;
+        };
+        let (dx, dy) = (px - x, py - y);
+        let r = (dx * dx + dy * dy).sqrt();
+        (r > BOWL.bottom_radius_m && r <= BOWL.rim_radius_m)
+            .then(|| Vector3::new(-dx / r, -dy / r, 1.0 / BOWL.wall_slope()).normalize())
     }
 }
 
@@ -369,6 +502,38 @@ mod tests {
         let (t, n) = intersect_bowl(&o, &Point3::new(0.0, 0.0, 0.01), &Vector3::x()).unwrap();
         assert!((t - (0.5 - BOWL.rim_radius_m)).abs() < 1e-9);
         assert!((n - -Vector3::x()).norm() < 1e-9);
+    }
+
+    #[test]
+    fn top_sampler_matches_surface_at() {
+        let block = TableObject {
+            id: 1,
+            kind: ObjectKind::Block,
+            color: Color::Red,
+            position: Point3::new(0.4, 0.1, 0.02),
+            yaw_rad: 0.7,
+        };
+        for o in [bowl(), block] {
+            let sampler = TopSampler::new(&o);
+            let mut rng = crate::rng::SimRng::new(1);
+            for _ in 0..5000 {
+                let (x, y) = (
+                    o.position.x + rng.uniform(-0.07, 0.07),
+                    o.position.y + rng.uniform(-0.07, 0.07),
+                );
+                let a = o.surface_at(x, y).map(|s| (s.height_m, s.normal));
+                let h = sampler.height(x, y);
+                let b = (h > f64::NEG_INFINITY)
+                    .then(|| (h, sampler.wall_normal(x, y).unwrap_or_else(Vector3::z)));
+                match (a, b) {
+                    (None, None) => {}
+                    (Some(a), Some(b)) => {
+                        assert!((a.0 - b.0).abs() < 1e-12 && (a.1 - b.1).norm() < 1e-12)
+                    }
+                    other => panic!("{other:?} at ({x}, {y})"),
+                }
+            }
+        }
     }
 
     #[test]

@@ -1,0 +1,149 @@
+//! `ssr show`: the PNGs a person wants to look at for one scene.
+
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+use ssr_core::io::write_rgb_png;
+use ssr_core::{Grid, HeightmapGrid, Mask, Rgb, RgbImage, Role};
+use ssr_geometry::{fuse_heightmap, Camera};
+use ssr_tabletop::{render_cameras, render_topdown, ColorSplit, Scene};
+
+/// Arguments of `ssr show`.
+#[derive(Debug, Args)]
+pub struct ShowArgs {
+    /// Colour split: seen or unseen.
+    #[arg(long, default_value = "seen")]
+    split: ColorSplit,
+    /// The scene's seed (any seed, test seeds included).
+    #[arg(long)]
+    seed: u64,
+    /// Output folder.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+/// Outline colour of the `place` references.
+const PLACE_OUTLINE: Rgb = [255, 255, 255];
+/// Outline colour of the block to pick.
+const PICK_OUTLINE: Rgb = [255, 0, 255];
+/// Colour of the target mark.
+const TARGET_MARK: Rgb = [0, 255, 255];
+/// Heights are drawn from black (table) to white (this height and above).
+const HEIGHT_SCALE_M: f32 = 0.05;
+
+/// Runs the command.
+pub fn run(args: &ShowArgs) -> anyhow::Result<()> {
+    let scene = Scene::sample(args.split, args.seed)?;
+    let grid = HeightmapGrid::ravens();
+    let cameras = Camera::ravens_rig();
+    let views = render_cameras(&scene.objects, &cameras);
+    let mut written = Vec::new();
+    for (i, (view, name)) in views.iter().zip(["front", "left", "right"]).enumerate() {
+        let path = args.out.join(format!("cam{i}_{name}.png"));
+        write_rgb_png(&path, &view.frame.color)?;
+        written.push(path);
+    }
+    let frames: Vec<_> = views.iter().map(|v| v.frame.clone()).collect();
+    let fused = fuse_heightmap(&grid, &cameras, &frames)?;
+    let color_path = args.out.join("fused_color.png");
+    write_rgb_png(&color_path, fused.heightmap.color())?;
+    let height_path = args.out.join("fused_height.png");
+    write_rgb_png(&height_path, &height_image(fused.heightmap.height()))?;
+    written.extend([color_path, height_path]);
+
+    // The labelled view: top-down colours, references outlined, target marked.
+    let top = render_topdown(&scene.objects, &grid);
+    let mut labelled = top.heightmap.color().clone();
+    for role in [Role::Place, Role::Pick] {
+        let outline = if role == Role::Pick {
+            PICK_OUTLINE
+        } else {
+            PLACE_OUTLINE
+        };
+        for id in scene.ids_with_role(role) {
+            draw_outline(&mut labelled, &top.mask(id), outline);
+        }
+    }
+    let target = grid.world_to_pixel_clamped(&scene.target_place_position.xy());
+    draw_cross(&mut labelled, target.row, target.col, 5, TARGET_MARK);
+    let labelled = upscale(&labelled, 2);
+    let caption = scene.instruction().replace(' ', "_");
+    let labelled_path = args.out.join(format!(
+        "labelled_{}_{}_{caption}.png",
+        args.split.name(),
+        args.seed
+    ));
+    write_rgb_png(&labelled_path, &labelled)?;
+    written.push(labelled_path);
+    let text_path = args.out.join("instruction.txt");
+    ssr_core::io::write_atomic(&text_path, format!("{}\n", scene.instruction()).as_bytes())?;
+    written.push(text_path);
+
+    println!("{}", scene.instruction());
+    println!(
+        "white outline: place references (block {}, bowl {}); magenta: block to pick ({}); cyan cross: target",
+        scene.referenced_block_id, scene.referenced_bowl_id, scene.target_block_id
+    );
+    for p in &written {
+        println!("wrote {}", display(p));
+    }
+    Ok(())
+}
+
+fn display(p: &Path) -> String {
+    p.display().to_string()
+}
+
+/// Heights as grey levels, 0 m black to [`HEIGHT_SCALE_M`] white.
+fn height_image(height: &Grid<f32>) -> RgbImage {
+    height.map(|&h| {
+        let v = ((h / HEIGHT_SCALE_M).clamp(0.0, 1.0) * 255.0).round() as u8;
+        [v, v, v]
+    })
+}
+
+/// Paints the cells of `mask` that touch a cell outside it.
+fn draw_outline(img: &mut RgbImage, mask: &Mask, color: Rgb) {
+    let (rows, cols) = mask.shape();
+    for r in 0..rows {
+        for c in 0..cols {
+            if !mask[(r, c)] {
+                continue;
+            }
+            let edge = r == 0
+                || c == 0
+                || r + 1 == rows
+                || c + 1 == cols
+                || !mask[(r - 1, c)]
+                || !mask[(r + 1, c)]
+                || !mask[(r, c - 1)]
+                || !mask[(r, c + 1)];
+            if edge {
+                img[(r, c)] = color;
+            }
+        }
+    }
+}
+
+/// A `+` of half-size `arm` centred on `(row, col)`, clipped to the image.
+fn draw_cross(img: &mut RgbImage, row: usize, col: usize, arm: usize, color: Rgb) {
+    for d in 0..=2 * arm {
+        if let Some(r) = (row + d).checked_sub(arm) {
+            if let Some(px) = img.get_mut(ssr_core::Pixel::new(r, col)) {
+                *px = color;
+            }
+        }
+        if let Some(c) = (col + d).checked_sub(arm) {
+            if let Some(px) = img.get_mut(ssr_core::Pixel::new(row, c)) {
+                *px = color;
+            }
+        }
+    }
+}
+
+/// Nearest-neighbour enlargement by an integer factor.
+fn upscale(img: &RgbImage, k: usize) -> RgbImage {
+    Grid::from_fn(img.rows() * k, img.cols() * k, |p| {
+        img[(p.row / k, p.col / k)]
+    })
+}
