@@ -6,6 +6,8 @@
 //!   (oracle action, per-object masks and patches);
 //! - path (b): scene + the three RealSense renders + fusion into the heightmap.
 
+#![allow(clippy::expect_used)] // a benchmark aborts loudly on a broken scene
+
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};

@@ -158,33 +158,6 @@ impl TopSampler {
         }
     }
 
-    /// Height at `(px, py)`; `-inf` outside the footprint.
-    #[inline]
-    fn height(&self, px: f64, py: f64) -> f64 {
-        match *self {
-            Self::Block { x, y, s, c, top } => {
-                let (dx, dy) = (px - x, py - y);
-                let h = BLOCK_SIZE_M / 2.0;
-                if (c * dx + s * dy).abs() <= h && (-s * dx + c * dy).abs() <= h {
-                    top
-                } else {
-                    f64::NEG_INFINITY
-                }
-            }
-            Self::Bowl { x, y, z } => {
-                let (dx, dy) = (px - x, py - y);
-                let r2 = dx * dx + dy * dy;
-                if r2 > BOWL.rim_radius_m * BOWL.rim_radius_m {
-                    f64::NEG_INFINITY
-                } else if r2 <= BOWL.bottom_radius_m * BOWL.bottom_radius_m {
-                    z + BOWL.bottom_z_m
-                } else {
-                    z + BOWL.bottom_z_m + (r2.sqrt() - BOWL.bottom_radius_m) * BOWL.wall_slope()
-                }
-            }
-        }
-    }
-
     /// The highest point of the surface over the square cell of half-side
     /// `half` centred on `(cx, cy)` (`-inf` when the footprint misses the
     /// cell): what a fused heightmap holds where a camera sees the cell
@@ -505,7 +478,7 @@ mod tests {
     }
 
     #[test]
-    fn top_sampler_matches_surface_at() {
+    fn cell_max_is_the_highest_point_of_the_cell() {
         let block = TableObject {
             id: 1,
             kind: ObjectKind::Block,
@@ -513,24 +486,32 @@ mod tests {
             position: Point3::new(0.4, 0.1, 0.02),
             yaw_rad: 0.7,
         };
+        let half = 0.003125 / 2.0;
         for o in [bowl(), block] {
             let sampler = TopSampler::new(&o);
             let mut rng = crate::rng::SimRng::new(1);
-            for _ in 0..5000 {
-                let (x, y) = (
+            for _ in 0..2000 {
+                let (cx, cy) = (
                     o.position.x + rng.uniform(-0.07, 0.07),
                     o.position.y + rng.uniform(-0.07, 0.07),
                 );
-                let a = o.surface_at(x, y).map(|s| (s.height_m, s.normal));
-                let h = sampler.height(x, y);
-                let b = (h > f64::NEG_INFINITY)
-                    .then(|| (h, sampler.wall_normal(x, y).unwrap_or_else(Vector3::z)));
-                match (a, b) {
-                    (None, None) => {}
-                    (Some(a), Some(b)) => {
-                        assert!((a.0 - b.0).abs() < 1e-12 && (a.1 - b.1).norm() < 1e-12)
+                // Dense sampling of the exact surface over the cell.
+                let mut dense = f64::NEG_INFINITY;
+                for i in 0..=20 {
+                    for j in 0..=20 {
+                        let (x, y) = (
+                            cx - half + half * 0.1 * i as f64,
+                            cy - half + half * 0.1 * j as f64,
+                        );
+                        if let Some(s) = o.surface_at(x, y) {
+                            dense = dense.max(s.height_m);
+                        }
                     }
-                    other => panic!("{other:?} at ({x}, {y})"),
+                }
+                let exact = sampler.cell_max(cx, cy, half);
+                assert!(exact >= dense - 1e-12, "{exact} < {dense} at ({cx}, {cy})");
+                if dense > f64::NEG_INFINITY {
+                    assert!(exact - dense < 5e-4, "{exact} vs {dense} at ({cx}, {cy})");
                 }
             }
         }
