@@ -120,3 +120,17 @@ fn generated_episodes_read_back_and_resume() {
         Shard::parse("2/2").is_err() && Shard::parse("x").is_err() && Shard::parse("0/0").is_err()
     );
 }
+
+#[test]
+fn episodes_on_disk_are_byte_identical_across_runs() {
+    let tmp = tempfile::tempdir().unwrap();
+    let seeds = SeedRange::new(Partition::Train, 7, 1).unwrap();
+    for run in ["a", "b"] {
+        write_episodes(&tmp.path().join(run), ColorSplit::Seen, seeds, Shard::ALL, |_, _| {}).unwrap();
+    }
+    for file in ["episode.json", "cam0/color.png", "cam1/depth.png", "cam2/color.png"] {
+        let a = std::fs::read(tmp.path().join("a/seen-0000000007").join(file)).unwrap();
+        let b = std::fs::read(tmp.path().join("b/seen-0000000007").join(file)).unwrap();
+        assert!(a == b, "{file} differs between runs");
+    }
+}
