@@ -126,9 +126,21 @@ fn episodes_on_disk_are_byte_identical_across_runs() {
     let tmp = tempfile::tempdir().unwrap();
     let seeds = SeedRange::new(Partition::Train, 7, 1).unwrap();
     for run in ["a", "b"] {
-        write_episodes(&tmp.path().join(run), ColorSplit::Seen, seeds, Shard::ALL, |_, _| {}).unwrap();
+        write_episodes(
+            &tmp.path().join(run),
+            ColorSplit::Seen,
+            seeds,
+            Shard::ALL,
+            |_, _| {},
+        )
+        .unwrap();
     }
-    for file in ["episode.json", "cam0/color.png", "cam1/depth.png", "cam2/color.png"] {
+    for file in [
+        "episode.json",
+        "cam0/color.png",
+        "cam1/depth.png",
+        "cam2/color.png",
+    ] {
         let a = std::fs::read(tmp.path().join("a/seen-0000000007").join(file)).unwrap();
         let b = std::fs::read(tmp.path().join("b/seen-0000000007").join(file)).unwrap();
         assert!(a == b, "{file} differs between runs");

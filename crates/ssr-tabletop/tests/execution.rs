@@ -6,6 +6,15 @@ use nalgebra::Point3;
 use ssr_core::{Action, ObjectKind, Pose};
 use ssr_tabletop::{execute, oracle_action, ColorSplit, Scene, BOWL};
 
+/// A block of the scene other than the X block.
+fn other_block(scene: &Scene) -> &ssr_tabletop::TableObject {
+    scene
+        .objects
+        .iter()
+        .find(|o| o.kind == ObjectKind::Block && o.id != scene.target_block_id)
+        .unwrap()
+}
+
 fn pose(x: f64, y: f64) -> Pose {
     Pose {
         position: Point3::new(x, y, 0.05),
@@ -72,11 +81,7 @@ fn picking_a_bowl_or_the_table_picks_nothing() {
 fn placing_onto_a_block_or_into_a_bowl_rests_on_it() {
     let scene = Scene::sample(ColorSplit::Seen, 12).unwrap();
     let oracle = oracle_action(&scene).unwrap();
-    let other = scene
-        .objects
-        .iter()
-        .find(|o| o.kind == ObjectKind::Block && o.id != scene.target_block_id)
-        .unwrap();
+    let other = other_block(&scene);
     let (outcome, after) = execute(
         &scene,
         &Action {
@@ -164,11 +169,7 @@ fn suction_offset_and_turn_are_kept() {
 fn picking_the_wrong_block_is_a_failure_and_bad_poses_are_errors() {
     let scene = Scene::sample(ColorSplit::Seen, 15).unwrap();
     let oracle = oracle_action(&scene).unwrap();
-    let other = scene
-        .objects
-        .iter()
-        .find(|o| o.kind == ObjectKind::Block && o.id != scene.target_block_id)
-        .unwrap();
+    let other = other_block(&scene);
     let (outcome, _) = execute(
         &scene,
         &Action {
