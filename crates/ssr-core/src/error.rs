@@ -20,6 +20,16 @@ pub enum Error {
         /// Where it was looked for.
         path: PathBuf,
     },
+    /// A model asset (weights, tokenizer) is not where it was looked for.
+    #[error("missing {what}: looked for `{}`; {hint}", path.display())]
+    MissingAsset {
+        /// The asset (e.g. "CLIP weights (model.safetensors)").
+        what: String,
+        /// Where it was looked for.
+        path: PathBuf,
+        /// How to provide it.
+        hint: String,
+    },
     /// Reading or writing a file failed.
     #[error("`{}`: {source}", path.display())]
     Io {

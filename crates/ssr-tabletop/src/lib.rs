@@ -6,7 +6,7 @@
 //!   unambiguity margin) and carries its labels;
 //! - [`render_topdown`] (the fast path) and [`render_camera`] (the three
 //!   RealSense cameras, fused by `ssr-geometry`), which agree;
-//! - [`oracle_action`] and the kinematic suction executor [`execute`];
+//! - [`oracle_action`] and the kinematic suction executor [`execute()`];
 //! - [`ProceduralDataset`] over split-safe [`SeedRange`]s, and
 //!   [`write_episodes`] for datasets on disk in the external episode format.
 //!
