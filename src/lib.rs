@@ -9,6 +9,8 @@
 //!   stage traits and the error type;
 //! - [`geometry`]: cameras, RGB-D -> fused heightmap, pixel <-> world,
 //!   patch cropping and rotation, the external episode format;
+//! - [`clip`]: encoders (pretrained CLIP ViT-B/32, a light offline pair,
+//!   the frozen-feature cache);
 //! - [`tabletop`]: the task simulator (scenes, renders, oracle, suction
 //!   execution, datasets).
 //!
@@ -24,6 +26,7 @@
 
 #![warn(missing_docs)]
 
+pub use ssr_clip as clip;
 pub use ssr_core as core;
 pub use ssr_geometry as geometry;
 pub use ssr_tabletop as tabletop;

@@ -5,6 +5,8 @@
 //!   exact preprocessing ([`preprocess`]) and tokenizer, weights from local
 //!   files ([`ClipFiles::from_dir`]) or, with feature `hub`, from the
 //!   Hugging Face hub;
+//! - [`LightEncoders`]: a word-level text encoder and a small patch CNN
+//!   that train from scratch, for machines without the pretrained weights;
 //! - [`FeatureCache`]: frozen features computed once per distinct patch.
 //!
 //! ```no_run
@@ -23,11 +25,13 @@
 
 pub mod cache;
 pub mod config;
+pub mod light;
 pub mod model;
 pub mod preprocess;
 pub mod tokenizer;
 
 pub use cache::FeatureCache;
 pub use config::{ClipSpec, TextSpec, VisionSpec};
+pub use light::{LightConfig, LightEncoders, LightTextEncoder, PatchCnn, WordTokenizer};
 pub use model::{l2_normalize, Clip, ClipFiles, CLIP_REPO, CLIP_REVISION};
 pub use tokenizer::{ClipTokenizer, TokenBatch, CONTEXT_LENGTH};
