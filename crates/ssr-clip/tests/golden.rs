@@ -61,6 +61,36 @@ fn tokenizer_matches_transformers() {
     }
 }
 
+/// The in-code fixture builder makes the same tokenizer as transformers
+/// from the same words.
+#[test]
+fn fixture_builder_matches_the_transformers_tokenizer() {
+    let g = golden();
+    let words = [
+        "pick", "the", "cyan", "block", "in", "middle", "of", "left", "bowl",
+    ];
+    let json = ssr_clip::tokenizer::fixture_tokenizer_json(&words);
+    let tok = ClipTokenizer::new(json.parse().unwrap(), std::path::Path::new("<fixture>")).unwrap();
+    for (text, ids) in g["texts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(g["input_ids"].as_array().unwrap())
+    {
+        let want: Vec<u32> = ids
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_u64().unwrap() as u32)
+            .collect();
+        assert_eq!(
+            tok.encode_ids(text.as_str().unwrap()).unwrap(),
+            want,
+            "{text}"
+        );
+    }
+}
+
 #[test]
 fn features_match_transformers_to_1e_4() {
     let g = golden();
