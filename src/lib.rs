@@ -11,6 +11,7 @@
 //!   patch cropping and rotation, the external episode format;
 //! - [`clip`]: encoders (pretrained CLIP ViT-B/32, a light offline pair,
 //!   the frozen-feature cache);
+//! - [`fusion`]: object selection from relevance scores and the attention map;
 //! - [`tabletop`]: the task simulator (scenes, renders, oracle, suction
 //!   execution, datasets).
 //!
@@ -28,5 +29,6 @@
 
 pub use ssr_clip as clip;
 pub use ssr_core as core;
+pub use ssr_fusion as fusion;
 pub use ssr_geometry as geometry;
 pub use ssr_tabletop as tabletop;
