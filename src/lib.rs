@@ -12,6 +12,8 @@
 //! - [`clip`]: encoders (pretrained CLIP ViT-B/32, a light offline pair,
 //!   the frozen-feature cache);
 //! - [`fusion`]: object selection from relevance scores and the attention map;
+//! - [`reasoner`]: the semantic-spatial reasoner (object-token transformer
+//!   and its losses);
 //! - [`tabletop`]: the task simulator (scenes, renders, oracle, suction
 //!   execution, datasets).
 //!
@@ -31,4 +33,5 @@ pub use ssr_clip as clip;
 pub use ssr_core as core;
 pub use ssr_fusion as fusion;
 pub use ssr_geometry as geometry;
+pub use ssr_reasoner as reasoner;
 pub use ssr_tabletop as tabletop;

@@ -1,0 +1,77 @@
+//! The reasoner's forward pass and training step on the CPU.
+//!
+//! - `paper`: the `paper()` preset (8 layers, 512 wide, 32 heads,
+//!   feed-forward 16), 24 tokens (12 words + 12 objects);
+//! - `torch_like`: the configuration of the PyTorch reference measured on
+//!   this kind of machine (8 layers, 512 wide, 8 heads, feed-forward 2048,
+//!   30 tokens: forward 55 ms at batch 1 and 1.47 s at batch 64; training
+//!   step 307 ms and 5.67 s), for a like-for-like ratio.
+
+#![allow(clippy::expect_used)] // a benchmark aborts loudly on a broken setup
+
+use std::hint::black_box;
+
+use candle_core::{DType, Device, Tensor};
+use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarBuilder, VarMap};
+use criterion::{criterion_group, criterion_main, Criterion};
+use ssr::core::Role;
+use ssr::reasoner::model::zeros_batch;
+use ssr::reasoner::{ReasonerConfig, ReasonerModel};
+
+fn bench_reasoner(c: &mut Criterion) {
+    let dev = Device::Cpu;
+    let torch_like = ReasonerConfig {
+        heads: 8,
+        ff_dim: 2048,
+        max_words: 20,
+        max_objects: 12,
+        ..ReasonerConfig::paper()
+    };
+    let mut group = c.benchmark_group("reasoner");
+    group.sample_size(10);
+    for (name, cfg, words, objects) in [
+        ("paper", ReasonerConfig::paper(), 12, 12),
+        ("torch_like", torch_like, 18, 12),
+    ] {
+        let varmap = VarMap::new();
+        let model = ReasonerModel::new(
+            cfg.clone(),
+            VarBuilder::from_varmap(&varmap, DType::F32, &dev),
+        )
+        .expect("model");
+        let mut opt = AdamW::new(
+            varmap.all_vars(),
+            ParamsAdamW {
+                lr: 1e-4,
+                weight_decay: 0.0,
+                ..Default::default()
+            },
+        )
+        .expect("adam");
+        let tokens = words + objects;
+        for b in [1usize, 64] {
+            let batch = zeros_batch(&cfg, b, words, objects, &dev).expect("batch");
+            let labels = Tensor::zeros((b, objects), DType::F32, &dev).expect("labels");
+            group.bench_function(
+                format!("cpu_reasoner_{name}_f32_b{b}_t{tokens}_forward"),
+                |bench| bench.iter(|| black_box(model.forward(&batch, false).expect("forward"))),
+            );
+            group.bench_function(
+                format!("cpu_reasoner_{name}_f32_b{b}_t{tokens}_train_step"),
+                |bench| {
+                    bench.iter(|| {
+                        let scores = model.forward(&batch, true).expect("forward");
+                        let loss = model
+                            .loss(&scores[&Role::Place], &labels, &batch.object_mask)
+                            .expect("loss");
+                        opt.backward_step(&loss).expect("step");
+                    })
+                },
+            );
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_reasoner);
+criterion_main!(benches);
