@@ -27,6 +27,8 @@
 
 pub mod config;
 pub mod model;
+pub mod stage;
 
 pub use config::{LossKind, ReasonerConfig};
 pub use model::{loss, masked_softmax, ReasonerBatch, ReasonerModel};
+pub use stage::{single_batch, ReasonerStage};
