@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 use ssr_core::io::write_rgb_png;
 use ssr_core::{Grid, HeightmapGrid, Mask, Rgb, RgbImage, Role};
-use ssr_geometry::{fuse_heightmap, Camera};
+use ssr_geometry::{fuse_camera_frames, Camera};
 use ssr_tabletop::{render_cameras, render_topdown, ColorSplit, Scene};
 
 /// Arguments of `ssr show`.
@@ -43,8 +43,7 @@ pub fn run(args: &ShowArgs) -> anyhow::Result<()> {
         write_rgb_png(&path, &view.frame.color)?;
         written.push(path);
     }
-    let frames: Vec<_> = views.iter().map(|v| v.frame.clone()).collect();
-    let fused = fuse_heightmap(&grid, &cameras, &frames)?;
+    let fused = fuse_camera_frames(&grid, cameras.iter().zip(views.iter().map(|v| &v.frame)))?;
     let color_path = args.out.join("fused_color.png");
     write_rgb_png(&color_path, fused.heightmap.color())?;
     let height_path = args.out.join("fused_height.png");

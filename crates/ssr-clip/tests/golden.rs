@@ -36,17 +36,11 @@ fn assert_close(got: &[f32], want: &[f32], tol: f32, what: &str) {
     assert!(worst <= tol, "{what}: max |diff| = {worst}");
 }
 
-#[test]
-fn tokenizer_matches_transformers() {
+/// `tok` gives the golden input ids for the golden texts.
+fn assert_golden_ids(tok: &ClipTokenizer) {
     let g = golden();
-    let tok = ClipTokenizer::from_file(&fixture().join("tokenizer.json")).unwrap();
-    assert_eq!((tok.sot_id(), tok.eot_id()), (49406, 49407));
-    for (text, ids) in g["texts"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .zip(g["input_ids"].as_array().unwrap())
-    {
+    let texts = g["texts"].as_array().unwrap();
+    for (text, ids) in texts.iter().zip(g["input_ids"].as_array().unwrap()) {
         let want: Vec<u32> = ids
             .as_array()
             .unwrap()
@@ -61,34 +55,23 @@ fn tokenizer_matches_transformers() {
     }
 }
 
+#[test]
+fn tokenizer_matches_transformers() {
+    let tok = ClipTokenizer::from_file(&fixture().join("tokenizer.json")).unwrap();
+    assert_eq!((tok.sot_id(), tok.eot_id()), (49406, 49407));
+    assert_golden_ids(&tok);
+}
+
 /// The in-code fixture builder makes the same tokenizer as transformers
 /// from the same words.
 #[test]
 fn fixture_builder_matches_the_transformers_tokenizer() {
-    let g = golden();
     let words = [
         "pick", "the", "cyan", "block", "in", "middle", "of", "left", "bowl",
     ];
     let json = ssr_clip::tokenizer::fixture_tokenizer_json(&words);
     let tok = ClipTokenizer::new(json.parse().unwrap(), std::path::Path::new("<fixture>")).unwrap();
-    for (text, ids) in g["texts"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .zip(g["input_ids"].as_array().unwrap())
-    {
-        let want: Vec<u32> = ids
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|v| v.as_u64().unwrap() as u32)
-            .collect();
-        assert_eq!(
-            tok.encode_ids(text.as_str().unwrap()).unwrap(),
-            want,
-            "{text}"
-        );
-    }
+    assert_golden_ids(&tok);
 }
 
 #[test]

@@ -27,7 +27,7 @@ use ssr_core::io::{encode_rgb_png, encode_u16_png, read_rgb_png, read_u16_png, t
 use ssr_core::{Error, Grid, HeightmapGrid, Result, WorkspaceBounds};
 
 use crate::camera::{unit_quaternion_from_xyzw, Camera, Intrinsics};
-use crate::fusion::{fuse_heightmap, FusedHeightmap};
+use crate::fusion::{fuse_camera_frames, FusedHeightmap};
 use crate::point_cloud::{is_valid_depth, RgbdFrame};
 
 /// Name of the metadata file inside an episode folder.
@@ -174,8 +174,7 @@ impl Episode {
 
     /// Fuses every view into the episode's heightmap grid.
     pub fn fuse(&self) -> Result<FusedHeightmap> {
-        let frames: Vec<RgbdFrame> = self.views.iter().map(|v| v.frame.clone()).collect();
-        fuse_heightmap(&self.grid, &self.cameras(), &frames)
+        fuse_camera_frames(&self.grid, self.views.iter().map(|v| (&v.camera, &v.frame)))
     }
 
     /// Reads and validates the episode in folder `dir`.

@@ -220,9 +220,17 @@ pub fn fuse_heightmap(
             frames.len(),
         ));
     }
-    let views = cameras
-        .iter()
-        .zip(frames)
+    fuse_camera_frames(grid, cameras.iter().zip(frames))
+}
+
+/// [`fuse_heightmap`] over `(camera, frame)` pairs, for callers that keep
+/// each frame next to its camera (no copies).
+pub fn fuse_camera_frames<'a>(
+    grid: &HeightmapGrid,
+    views: impl IntoIterator<Item = (&'a Camera, &'a RgbdFrame)>,
+) -> Result<FusedHeightmap> {
+    let views = views
+        .into_iter()
         .enumerate()
         .map(|(i, (camera, frame))| {
             frame.check_size(camera, &format!("camera {i}"))?;

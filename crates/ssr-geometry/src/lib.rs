@@ -41,7 +41,9 @@ pub use camera::{
     RavensView,
 };
 pub use episode::Episode;
-pub use fusion::{fuse_heightmap, fuse_views, view_heightmap, FusedHeightmap, ViewHeightmap};
+pub use fusion::{
+    fuse_camera_frames, fuse_heightmap, fuse_views, view_heightmap, FusedHeightmap, ViewHeightmap,
+};
 pub use image_ops::{
     clamped_window_origin, crop_patch, rotate_about, ImageRotation, Interpolate, Interpolation,
 };

@@ -90,7 +90,12 @@ pub fn execute(scene: &Scene, action: &Action) -> Result<(Outcome, Vec<TableObje
             objects,
         ));
     };
-    let index = objects.iter().position(|o| o.id == id).unwrap_or(0);
+    let index = objects.iter().position(|o| o.id == id).ok_or_else(|| {
+        Error::invalid_argument(
+            "scene",
+            format!("picked object {id} is not in the scene's object list"),
+        )
+    })?;
     let held = objects[index];
     // The block turns with the cup; its offset to the cup turns with it.
     let turn = action.place.yaw_rad - action.pick.yaw_rad;
