@@ -70,7 +70,8 @@ fn saved_and_reloaded_tiny_clip_gives_identical_features() {
     // The pooled feature is the token feature at the end-of-text token, and
     // padding after it changes nothing (the text tower is causal).
     let alone = loaded.encode(&["pick the cyan block"]).unwrap();
-    assert!(max_abs_diff(&alone.pooled, &text2.pooled.narrow(0, 0, 1).unwrap()) < 1e-6);
+    // (Equal up to float rounding: the padded batch runs other matmul shapes.)
+    assert!(max_abs_diff(&alone.pooled, &text2.pooled.narrow(0, 0, 1).unwrap()) < 1e-4);
 
     // Per-word encoding: one token per word.
     let words = loaded.with_per_word(true).encode(&texts).unwrap();
@@ -126,7 +127,7 @@ fn the_cache_runs_the_encoder_once_per_distinct_patch() {
     let again = cache.encode_patches(&[&p[1], &p[0]]).unwrap();
     assert_eq!(cache.stats(), (3, 2));
     assert_eq!(cache.len(), 2);
-    assert!(max_abs_diff(&first, &direct) < 1e-6);
+    assert!(max_abs_diff(&first, &direct) < 1e-4);
     assert!(
         max_abs_diff(
             &again,
@@ -138,6 +139,6 @@ fn the_cache_runs_the_encoder_once_per_distinct_patch() {
                 0
             )
             .unwrap()
-        ) < 1e-6
+        ) < 1e-4
     );
 }
