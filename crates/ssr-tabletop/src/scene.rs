@@ -271,6 +271,61 @@ impl Scene {
     pub fn relevant_object_ids(&self) -> Vec<u32> {
         self.ids_with_role(Role::Place)
     }
+
+    /// The same table with the instruction's directions replaced by
+    /// `block_direction` and `bowl_direction`, references, target and labels
+    /// recomputed; `None` when either new reference would be ambiguous
+    /// (leads its runner-up by less than [`UNAMBIGUITY_MARGIN_M`]).
+    ///
+    /// This is the paper's augmentation: one scene, every direction pair.
+    pub fn with_directions(
+        &self,
+        block_direction: Direction,
+        bowl_direction: Direction,
+    ) -> Option<Self> {
+        let extreme = |kind: ObjectKind, color: Color, dir: Direction| -> Option<&TableObject> {
+            let mut candidates: Vec<&TableObject> = self
+                .objects
+                .iter()
+                .filter(|o| o.kind == kind && o.color == color)
+                .collect();
+            candidates.sort_by(|a, b| dir.key(&b.position).total_cmp(&dir.key(&a.position)));
+            let lead = match candidates.as_slice() {
+                [first, second, ..] => dir.key(&first.position) - dir.key(&second.position),
+                [_] => f64::INFINITY,
+                [] => return None,
+            };
+            (lead >= UNAMBIGUITY_MARGIN_M).then(|| candidates[0])
+        };
+        let block = extreme(ObjectKind::Block, self.slots.block_color, block_direction)?;
+        let bowl = extreme(ObjectKind::Bowl, self.slots.bowl_color, bowl_direction)?;
+        let (pa, pb) = (block.position, bowl.position);
+        Some(Self {
+            slots: InstructionSlots {
+                block_direction,
+                bowl_direction,
+                ..self.slots
+            },
+            referenced_block_id: block.id,
+            referenced_bowl_id: bowl.id,
+            target_place_position: Point3::new(
+                (pa.x + pb.x) / 2.0,
+                (pa.y + pb.y) / 2.0,
+                BLOCK_SIZE_M / 2.0,
+            ),
+            ..self.clone()
+        })
+    }
+
+    /// Every unambiguous rewrite of the scene over the 16 direction pairs
+    /// (the scene's own pair included).
+    pub fn direction_rewrites(&self) -> Vec<Self> {
+        Direction::ALL
+            .iter()
+            .flat_map(|&a| Direction::ALL.iter().map(move |&b| (a, b)))
+            .filter_map(|(a, b)| self.with_directions(a, b))
+            .collect()
+    }
 }
 
 /// Draws a pose for one object that keeps its footprint inside the

@@ -172,3 +172,22 @@ fn scenes_are_deterministic_to_the_byte() {
         Scene::sample(ColorSplit::Unseen, 5).unwrap().objects
     );
 }
+
+#[test]
+fn direction_rewrites_recompute_references_and_keep_the_rules() {
+    let mut total = 0;
+    for seed in 0..300 {
+        let scene = Scene::sample(ColorSplit::Seen, seed).unwrap();
+        let rewrites = scene.direction_rewrites();
+        // The scene's own pair is always among them, unchanged.
+        assert!(rewrites.contains(&scene), "seed {seed}");
+        for r in &rewrites {
+            assert_eq!(r.objects, scene.objects);
+            check(r);
+        }
+        total += rewrites.len();
+    }
+    // Most pairs are unambiguous on most tables (16 pairs per scene at most).
+    println!("{total} rewrites of 300 scenes");
+    assert!(total > 300 * 4, "{total}");
+}
