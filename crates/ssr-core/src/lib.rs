@@ -38,6 +38,8 @@ pub mod object;
 pub mod stage;
 #[cfg(feature = "candle")]
 pub mod tensor;
+#[cfg(feature = "candle")]
+pub mod train;
 
 pub use decision::{Action, AttentionMap, PickHeatmap, PlaceHeatmap, Pose, Relevance};
 pub use error::{Error, Result};

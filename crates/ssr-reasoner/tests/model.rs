@@ -4,7 +4,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly by design
 
 use candle_core::{DType, Device, Tensor, D};
-use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarBuilder, VarMap};
+use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarMap};
 use ssr_core::Role;
 use ssr_reasoner::config::LossKind;
 use ssr_reasoner::model::zeros_batch;
@@ -12,7 +12,8 @@ use ssr_reasoner::{loss, masked_softmax, ReasonerBatch, ReasonerConfig, Reasoner
 
 fn model(cfg: ReasonerConfig) -> (VarMap, ReasonerModel) {
     let varmap = VarMap::new();
-    let vb = VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu);
+    // Seeded: the same initial weights on every run.
+    let vb = ssr_core::train::seeded_var_builder(&varmap, 11, DType::F32, &Device::Cpu);
     let m = ReasonerModel::new(cfg, vb).unwrap();
     (varmap, m)
 }
