@@ -18,6 +18,11 @@ fn golden() -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(fixture().join("golden.json")).unwrap()).unwrap()
 }
 
+/// A tensor's values in row-major order.
+fn flat(t: &candle_core::Tensor) -> Vec<f32> {
+    t.flatten_all().unwrap().to_vec1().unwrap()
+}
+
 fn floats(v: &serde_json::Value) -> Vec<f32> {
     v.as_array()
         .unwrap()
@@ -87,7 +92,7 @@ fn features_match_transformers_to_1e_4() {
         .collect();
     for (text, want) in texts.iter().zip(g["text"].as_array().unwrap()) {
         let f = clip.encode_text(&[text]).unwrap();
-        let tokens: Vec<f32> = f.tokens.flatten_all().unwrap().to_vec1().unwrap();
+        let tokens = flat(&f.tokens);
         let want_tokens: Vec<f32> = want["tokens"]
             .as_array()
             .unwrap()
@@ -100,7 +105,7 @@ fn features_match_transformers_to_1e_4() {
             1e-4,
             &format!("token features of `{text}`"),
         );
-        let pooled: Vec<f32> = f.pooled.flatten_all().unwrap().to_vec1().unwrap();
+        let pooled = flat(&f.pooled);
         assert_close(
             &pooled,
             &floats(&want["pooled"]),
@@ -139,26 +144,14 @@ fn features_match_transformers_to_1e_4() {
         )
         .unwrap();
         // CLIP's preprocessing, bit for bit up to float rounding.
-        let pixels: Vec<f32> = clip
-            .pixels(&[&img])
-            .unwrap()
-            .flatten_all()
-            .unwrap()
-            .to_vec1()
-            .unwrap();
+        let pixels = flat(&clip.pixels(&[&img]).unwrap());
         assert_close(
             &pixels,
             &floats(&want["pixels"]),
             1e-5,
             &format!("pixels of image {k}"),
         );
-        let feats: Vec<f32> = clip
-            .encode_patches(&[&img])
-            .unwrap()
-            .flatten_all()
-            .unwrap()
-            .to_vec1()
-            .unwrap();
+        let feats = flat(&clip.encode_patches(&[&img]).unwrap());
         assert_close(
             &feats,
             &floats(&want["features"]),

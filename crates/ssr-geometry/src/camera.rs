@@ -289,6 +289,47 @@ impl Camera {
 
 use std::f64::consts::PI;
 
+/// Every pixel's ray direction of a camera, computed without a rotation per
+/// pixel: `R (a_u, b_v, 1) = a_u R[:,0] + (b_v R[:,1] + R[:,2])`, the column
+/// term precomputed per column and the row term per row. Each direction
+/// equals [`Camera::ray`] (camera-frame z = 1), for renderers that cast a
+/// ray through every pixel.
+#[derive(Debug, Clone)]
+pub struct PixelRays {
+    col_terms: Vec<Vector3<f64>>,
+    row_terms: Vec<Vector3<f64>>,
+}
+
+impl PixelRays {
+    /// The rays of `camera`'s image.
+    pub fn new(camera: &Camera) -> Self {
+        let k = camera.intrinsics();
+        let rot = camera.world_from_camera().rotation.to_rotation_matrix();
+        let m = rot.matrix();
+        let (c0, c1, c2) = (
+            m.column(0).into_owned(),
+            m.column(1).into_owned(),
+            m.column(2).into_owned(),
+        );
+        let (rows, cols) = camera.image_size();
+        Self {
+            col_terms: (0..cols).map(|u| c0 * ((u as f64 - k.cx) / k.fx)).collect(),
+            row_terms: (0..rows)
+                .map(|v| c1 * ((v as f64 - k.cy) / k.fy) + c2)
+                .collect(),
+        }
+    }
+
+    /// The direction through pixel `(row, col)`.
+    ///
+    /// # Panics
+    /// Outside the camera's image, like slice indexing.
+    #[inline]
+    pub fn at(&self, row: usize, col: usize) -> Vector3<f64> {
+        self.col_terms[col] + self.row_terms[row]
+    }
+}
+
 /// The three agent views of the Ravens rig.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum RavensView {
@@ -389,6 +430,16 @@ mod tests {
         assert!((p - r).norm() < 1e-12);
         // Behind the camera.
         assert!(cam.project(&Point3::new(-1.0, 2.0, 2.0)).is_none());
+    }
+
+    #[test]
+    fn precomputed_rays_equal_the_cameras_rays() {
+        for cam in Camera::ravens_rig() {
+            let rays = PixelRays::new(&cam);
+            for (row, col) in [(0, 0), (240, 320), (479, 639), (17, 600)] {
+                assert!((rays.at(row, col) - cam.ray(col as f64, row as f64)).norm() < 1e-12);
+            }
+        }
     }
 
     #[test]

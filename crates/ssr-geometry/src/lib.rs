@@ -37,8 +37,8 @@ pub mod point_cloud;
 pub mod synthetic;
 
 pub use camera::{
-    quaternion_from_pybullet_euler, unit_quaternion_from_xyzw, Camera, Intrinsics, Projection,
-    RavensView,
+    quaternion_from_pybullet_euler, unit_quaternion_from_xyzw, Camera, Intrinsics, PixelRays,
+    Projection, RavensView,
 };
 pub use episode::Episode;
 pub use fusion::{

@@ -5,7 +5,7 @@
 use nalgebra::{Point3, Vector3};
 use ssr_core::{Grid, Rgb};
 
-use crate::camera::Camera;
+use crate::camera::{Camera, PixelRays};
 use crate::point_cloud::RgbdFrame;
 
 /// A box resting anywhere, rotated about world z.
@@ -129,10 +129,11 @@ impl BoxScene {
         let [near, far] = camera.z_range();
         let mut depth = Grid::new(rows, cols, 0.0_f32);
         let mut color = Grid::new(rows, cols, [0u8; 3]);
+        let rays = PixelRays::new(camera);
         for row in 0..rows {
             for col in 0..cols {
                 // `ray` has camera-frame z = 1, so the hit parameter is the z-depth.
-                let dir = camera.ray(col as f64, row as f64);
+                let dir = rays.at(row, col);
                 let mut best: Option<(f64, Rgb)> = None;
                 if dir.z < 0.0 {
                     let t = -origin.z / dir.z;

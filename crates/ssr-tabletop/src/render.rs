@@ -14,7 +14,7 @@
 use nalgebra::{Point3, Vector3};
 use ssr_core::{Grid, Heightmap, HeightmapGrid, ObjectKind, Pixel, Rgb};
 use ssr_geometry::synthetic::SceneBox;
-use ssr_geometry::{view_heightmap, Camera, RgbdFrame};
+use ssr_geometry::{view_heightmap, Camera, PixelRays, RgbdFrame};
 
 use crate::objects::{TableObject, BLOCK_SIZE_M, BOWL};
 
@@ -220,6 +220,7 @@ pub struct CameraView {
 /// box, which keeps a 640 x 480 view at a few milliseconds.
 pub fn render_camera(objects: &[TableObject], camera: &Camera) -> CameraView {
     let (rows, cols) = camera.image_size();
+    let rays = PixelRays::new(camera);
     let origin = camera.position();
     let [near, far] = camera.z_range();
     let mut depth = Grid::new(rows, cols, f32::INFINITY);
@@ -229,7 +230,7 @@ pub fn render_camera(objects: &[TableObject], camera: &Camera) -> CameraView {
     let [[x0, x1], [y0, y1]] = TABLE_EXTENT;
     for row in 0..rows {
         for col in 0..cols {
-            let dir = camera.ray(col as f64, row as f64);
+            let dir = rays.at(row, col);
             if dir.z < 0.0 {
                 let t = -origin.z / dir.z;
                 let p = origin + dir * t;
@@ -246,7 +247,7 @@ pub fn render_camera(objects: &[TableObject], camera: &Camera) -> CameraView {
         };
         for row in r0..=r1 {
             for col in c0..=c1 {
-                let dir = camera.ray(col as f64, row as f64);
+                let dir = rays.at(row, col);
                 let hit = match o.kind {
                     ObjectKind::Block => block_box(o).intersect(&origin, &dir),
                     ObjectKind::Bowl => intersect_bowl(o, &origin, &dir),
