@@ -55,6 +55,59 @@ pub fn temporary_sibling(path: &Path) -> PathBuf {
     path.with_file_name(format!(".{name}.tmp-{}-{n}", std::process::id()))
 }
 
+/// Replaces the folder `dir` by one that `fill` writes, as atomically as
+/// a file system allows: `fill` writes into a temporary sibling folder;
+/// then the old folder (if any) is renamed to [`previous_sibling`], the new
+/// one renamed into place, and the old one removed. An interrupted write
+/// leaves either the old folder at `dir` or, between the two renames, the
+/// old folder at its `previous` name: [`resolve_replaced_dir`] finds it.
+pub fn replace_dir_atomic(dir: &Path, fill: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    let parent = match dir.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&parent).map_err(|e| Error::io(&parent, e))?;
+    let tmp = temporary_sibling(dir);
+    std::fs::create_dir_all(&tmp).map_err(|e| Error::io(&tmp, e))?;
+    if let Err(e) = fill(&tmp) {
+        // Best effort: the temporary folder is garbage either way.
+        let _ = std::fs::remove_dir_all(&tmp);
+        return Err(e);
+    }
+    let previous = previous_sibling(dir);
+    if previous.exists() {
+        std::fs::remove_dir_all(&previous).map_err(|e| Error::io(&previous, e))?;
+    }
+    if dir.exists() {
+        std::fs::rename(dir, &previous).map_err(|e| Error::io(dir, e))?;
+    }
+    std::fs::rename(&tmp, dir).map_err(|e| Error::io(dir, e))?;
+    if previous.exists() {
+        std::fs::remove_dir_all(&previous).map_err(|e| Error::io(&previous, e))?;
+    }
+    Ok(())
+}
+
+/// Where [`replace_dir_atomic`] keeps the old folder while it swaps.
+pub fn previous_sibling(dir: &Path) -> PathBuf {
+    let name = dir
+        .file_name()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    dir.with_file_name(format!(".{name}.previous"))
+}
+
+/// `dir` if it exists, else the old folder that an interrupted
+/// [`replace_dir_atomic`] left at [`previous_sibling`], else `dir`.
+pub fn resolve_replaced_dir(dir: &Path) -> PathBuf {
+    let previous = previous_sibling(dir);
+    if !dir.exists() && previous.is_dir() {
+        previous
+    } else {
+        dir.to_path_buf()
+    }
+}
+
 /// Reads a PNG as an RGB image; RGBA loses its alpha, grey is replicated.
 pub fn read_rgb_png(path: &Path) -> Result<RgbImage> {
     let img = open_image(path)?;
@@ -269,6 +322,28 @@ mod tests {
         let path = dir.path().join("a.npy");
         write_npy_f32(&path, &img).unwrap();
         assert_eq!(read_npy_f32(&path).unwrap(), img);
+    }
+
+    #[test]
+    fn replacing_a_folder_keeps_the_old_one_until_the_new_one_is_complete() {
+        let root = tempfile::tempdir().unwrap();
+        let dir = root.path().join("ckpt");
+        replace_dir_atomic(&dir, |d| write_atomic(&d.join("a"), b"1")).unwrap();
+        assert_eq!(std::fs::read(dir.join("a")).unwrap(), b"1");
+        // A failing fill leaves the old folder untouched and no litter.
+        let err = replace_dir_atomic(&dir, |d| {
+            write_atomic(&d.join("a"), b"2")?;
+            Err(Error::invalid_argument("fill", "interrupted"))
+        });
+        assert!(err.is_err());
+        assert_eq!(std::fs::read(dir.join("a")).unwrap(), b"1");
+        assert_eq!(std::fs::read_dir(root.path()).unwrap().count(), 1);
+        replace_dir_atomic(&dir, |d| write_atomic(&d.join("b"), b"3")).unwrap();
+        assert!(!dir.join("a").exists());
+        assert_eq!(std::fs::read(dir.join("b")).unwrap(), b"3");
+        // A crash between the two renames: the old folder is found.
+        std::fs::rename(&dir, previous_sibling(&dir)).unwrap();
+        assert_eq!(resolve_replaced_dir(&dir), previous_sibling(&dir));
     }
 
     #[test]

@@ -29,6 +29,8 @@
 
 #![warn(missing_docs)]
 
+#[cfg(feature = "candle")]
+pub mod conv;
 pub mod decision;
 pub mod error;
 pub mod grid;

@@ -92,6 +92,30 @@ pub trait ImageEncoder {
     fn encode_patches(&self, patches: &[&RgbImage]) -> Result<Tensor>;
 }
 
+// Borrowed and boxed encoders are encoders too, so that stages can hold
+// `&dyn TextEncoder` or `Box<dyn ImageEncoder>` as well as concrete types.
+macro_rules! forward_encoders {
+    ($($wrapper:ty),*) => {$(
+        impl<T: TextEncoder + ?Sized> TextEncoder for $wrapper {
+            fn dim(&self) -> usize {
+                (**self).dim()
+            }
+            fn encode(&self, texts: &[&str]) -> Result<TextFeatures> {
+                (**self).encode(texts)
+            }
+        }
+        impl<T: ImageEncoder + ?Sized> ImageEncoder for $wrapper {
+            fn dim(&self) -> usize {
+                (**self).dim()
+            }
+            fn encode_patches(&self, patches: &[&RgbImage]) -> Result<Tensor> {
+                (**self).encode_patches(patches)
+            }
+        }
+    )*};
+}
+forward_encoders!(&T, Box<T>);
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -169,16 +169,36 @@ pub struct AdamW {
 impl AdamW {
     /// An optimiser over every float variable of `varmap`.
     pub fn new(varmap: &VarMap, params: ParamsAdamW) -> Result<Self> {
-        let data = varmap
-            .data()
-            .lock()
-            .map_err(|_| Error::invalid_argument("VarMap", "its lock is poisoned"))?;
-        let mut named: Vec<(String, Var)> = data
-            .iter()
-            .filter(|(_, v)| v.dtype().is_float())
-            .map(|(k, v)| (k.clone(), v.clone()))
-            .collect();
+        Self::over(&[("", varmap)], params)
+    }
+
+    /// An optimiser over the float variables of several `VarMap`s (a model
+    /// and the encoders trained with it, say). Each map's names get its
+    /// prefix (`"encoders."`) in the saved state, so that two maps may use
+    /// the same names.
+    pub fn over(varmaps: &[(&str, &VarMap)], params: ParamsAdamW) -> Result<Self> {
+        let mut named: Vec<(String, Var)> = Vec::new();
+        for (prefix, varmap) in varmaps {
+            let data = varmap
+                .data()
+                .lock()
+                .map_err(|_| Error::invalid_argument("VarMap", "its lock is poisoned"))?;
+            named.extend(
+                data.iter()
+                    .filter(|(_, v)| v.dtype().is_float())
+                    .map(|(k, v)| (format!("{prefix}{k}"), v.clone())),
+            );
+        }
         named.sort_by(|a, b| a.0.cmp(&b.0));
+        if let Some(w) = named.windows(2).find(|w| w[0].0 == w[1].0) {
+            return Err(Error::invalid_argument(
+                "optimizer variables",
+                format!(
+                    "two variables are both named `{}`; give the maps distinct prefixes",
+                    w[0].0
+                ),
+            ));
+        }
         let mut opt = Self {
             names: Vec::with_capacity(named.len()),
             vars: Vec::with_capacity(named.len()),
