@@ -6,8 +6,9 @@
 use std::path::Path;
 
 use candle_core::{DType, Device, Module, Tensor, D};
-use candle_nn::{Conv2d, Conv2dConfig, Embedding, Linear, VarBuilder, VarMap};
+use candle_nn::{Conv2dConfig, Embedding, Linear, VarBuilder, VarMap};
 use serde::{Deserialize, Serialize};
+use ssr_core::conv::GemmConv2d;
 use ssr_core::io::{temporary_sibling, write_atomic};
 use ssr_core::{Error, ImageEncoder, Result, RgbImage, TextEncoder, TextFeatures};
 use tokenizers::Tokenizer;
@@ -30,7 +31,8 @@ pub struct LightConfig {
     pub max_tokens: usize,
     /// Channels of the CNN's three stride-2 convolutions. Default [16, 32, 64].
     pub channels: [usize; 3],
-    /// Side the patches are resized to before the CNN. Default 50 (the paper's patch).
+    /// Side the patches are resized to before the CNN (the task preset: 25,
+    /// half the paper's 50 x 50 patch).
     pub patch_size: usize,
 }
 
@@ -48,7 +50,10 @@ impl LightConfig {
             dim: 64,
             max_tokens: 32,
             channels: [16, 32, 64],
-            patch_size: ssr_core::PATCH_SIZE,
+            // Half the paper's 50 x 50 patch: colour and shape survive, and
+            // the CNN (trained with the reasoner on every step) costs a
+            // quarter (a training step at batch 32: 0.40 s instead of 0.71 s).
+            patch_size: ssr_core::PATCH_SIZE / 2,
         }
     }
 
@@ -198,10 +203,18 @@ impl TextEncoder for LightTextEncoder {
 }
 
 /// A small CNN for object patches: three 3 x 3 stride-2 convolutions with
-/// ReLU, global average pooling, a linear head.
+/// ReLU, then a linear head over the flattened final feature map.
+///
+/// The head reads the whole map, not its average: which colour sits at the
+/// centre of the patch (the object) and which at its edge (a neighbour)
+/// is the information the reasoner needs, and global average pooling
+/// erases it. (With average pooling the CPU reasoner had learnt only 0.12
+/// place exact-set accuracy after 750 steps.)
 #[derive(Debug, Clone)]
 pub struct PatchCnn {
-    convs: Vec<Conv2d>,
+    // im2col + matmul convolutions: candle's own conv2d backward is slow on
+    // a CPU, and these train with the reasoner.
+    convs: Vec<GemmConv2d>,
     head: Linear,
     patch_size: usize,
     dim: usize,
@@ -218,16 +231,17 @@ impl PatchCnn {
         let mut convs = Vec::with_capacity(3);
         let mut c_in = 3;
         for (i, &c) in cfg.channels.iter().enumerate() {
-            convs.push(candle_nn::conv2d(
+            convs.push(GemmConv2d::new(candle_nn::conv2d(
                 c_in,
                 c,
                 3,
                 conv,
                 vb.pp(format!("conv{i}")),
-            )?);
+            )?));
             c_in = c;
         }
-        let head = candle_nn::linear(c_in, cfg.dim, vb.pp("head"))?;
+        let side = (0..cfg.channels.len()).fold(cfg.patch_size, |s, _| s.saturating_sub(1) / 2 + 1);
+        let head = candle_nn::linear(c_in * side * side, cfg.dim, vb.pp("head"))?;
         Ok(Self {
             convs,
             head,
@@ -265,11 +279,14 @@ impl PatchCnn {
     /// # Shapes
     /// pixels: `(N, 3, S, S)`; output: `(N, dim)`.
     pub fn forward(&self, pixels: &Tensor) -> Result<Tensor> {
-        let mut x = pixels.clone();
+        // (H, W, N, C) between the layers: see `GemmConv2d::forward_spatial_major`.
+        let mut x = pixels.permute((2, 3, 0, 1))?.contiguous()?;
         for c in &self.convs {
-            x = c.forward(&x)?.relu()?;
+            x = c.forward_spatial_major(&x)?.relu()?;
         }
-        Ok(self.head.forward(&x.mean(D::Minus1)?.mean(D::Minus1)?)?)
+        let (h, w, n, c) = x.dims4()?;
+        let flat = x.permute((2, 0, 1, 3))?.reshape((n, h * w * c))?;
+        Ok(self.head.forward(&flat)?)
     }
 }
 
@@ -305,10 +322,22 @@ pub const LIGHT_CONFIG_JSON: &str = "light_encoders.json";
 pub const LIGHT_WEIGHTS: &str = "light_encoders.safetensors";
 
 impl LightEncoders {
-    /// Freshly initialised encoders.
+    /// Freshly initialised encoders (candle's unseeded initialisation).
     pub fn new(config: LightConfig, device: &Device) -> Result<Self> {
         let varmap = VarMap::new();
         let vb = VarBuilder::from_varmap(&varmap, DType::F32, device);
+        Self::build(config, varmap, vb)
+    }
+
+    /// Freshly initialised encoders, the same for the same `seed` (see
+    /// [`ssr_core::train::seeded_var_builder`]).
+    pub fn seeded(config: LightConfig, seed: u64, device: &Device) -> Result<Self> {
+        let varmap = VarMap::new();
+        let vb = ssr_core::train::seeded_var_builder(&varmap, seed, DType::F32, device);
+        Self::build(config, varmap, vb)
+    }
+
+    fn build(config: LightConfig, varmap: VarMap, vb: VarBuilder) -> Result<Self> {
         let text = LightTextEncoder::new(&config, vb.pp("text"))?;
         let image = PatchCnn::new(&config, vb.pp("image"))?;
         Ok(Self {
