@@ -2,10 +2,18 @@
 //! instruction's word features and every object's patch feature and
 //! position, score how relevant each object is, per role.
 //!
-//! [`ReasonerModel`] is the authors' object-token transformer (word tokens
-//! and object tokens, learned slot and type embeddings, a post-norm
-//! encoder, an MLP head per role); [`loss`] holds the paper's softmax-L1
-//! loss and a per-object binary cross-entropy.
+//! - [`ReasonerModel`]: the authors' object-token transformer (word tokens
+//!   and object tokens, learned slot and type embeddings, a post-norm
+//!   encoder, an MLP head per role); [`loss`] holds the paper's softmax-L1
+//!   loss and a per-object binary cross-entropy;
+//! - [`data`]: examples (an instruction and labelled objects), batching
+//!   them through the encoders, and the simulator's examples;
+//! - [`ReasonerTrainer`]: AdamW with a warm-up + cosine schedule,
+//!   validation, atomic checkpoints and exact resume;
+//! - [`metrics`]: exact-set accuracy, precision and recall of the
+//!   selected objects;
+//! - [`TrainedReasoner`] and [`ReasonerStage`]: the stage behind
+//!   [`ssr_core::Reasoner`].
 //!
 //! ```
 //! use candle_core::{DType, Device};
@@ -25,10 +33,22 @@
 
 #![warn(missing_docs)]
 
+pub mod checkpoint;
 pub mod config;
+pub mod data;
+pub mod encoders;
+pub mod metrics;
 pub mod model;
 pub mod stage;
+pub mod train;
 
+pub use checkpoint::{CheckpointMeta, TrainedReasoner, DEFAULT_WEIGHTS_DIR};
 pub use config::{LossKind, ReasonerConfig};
+#[cfg(feature = "tabletop")]
+pub use data::ProceduralExamples;
+pub use data::{encode_batch, label_batch, ExampleSource, ReasonerExample};
+pub use encoders::{EncoderSpec, Encoders};
+pub use metrics::{evaluate, ReasonerMetrics, RoleCounts};
 pub use model::{loss, masked_softmax, ReasonerBatch, ReasonerModel};
-pub use stage::{single_batch, ReasonerStage};
+pub use stage::{score_examples, ReasonerStage};
+pub use train::{ReasonerTrainer, StepStats, TrainConfig, TrainEvent};

@@ -15,8 +15,8 @@ use crate::config::{LossKind, ReasonerConfig};
 /// A value far below any score, used to mask padded positions.
 const MASKED: f64 = -1e9;
 
-/// One post-norm transformer encoder layer (PyTorch's
-/// `TransformerEncoderLayer` with `norm_first = False`, ReLU).
+/// One transformer encoder layer, PyTorch's `TransformerEncoderLayer`
+/// with ReLU: post-norm (`norm_first = False`, the authors') or pre-norm.
 #[derive(Debug, Clone)]
 struct EncoderLayer {
     q: Linear,
@@ -29,6 +29,7 @@ struct EncoderLayer {
     norm2: (Tensor, Tensor),
     heads: usize,
     dropout: Dropout,
+    norm_first: bool,
 }
 
 fn layer_norm_params(d: usize, vb: VarBuilder) -> Result<(Tensor, Tensor)> {
@@ -52,13 +53,12 @@ impl EncoderLayer {
             norm2: layer_norm_params(d, vb.pp("norm2"))?,
             heads: cfg.heads,
             dropout: Dropout::new(cfg.dropout),
+            norm_first: cfg.norm_first,
         })
     }
 
-    /// # Shapes
-    /// x: `(B, T, D)`; key_bias: `(B, 1, 1, T)` (0 for real tokens, a large
-    /// negative value for padding); output `(B, T, D)`.
-    fn forward(&self, x: &Tensor, key_bias: &Tensor, train: bool) -> Result<Tensor> {
+    /// Self-attention (output projection and dropout included).
+    fn attention(&self, x: &Tensor, key_bias: &Tensor, train: bool) -> Result<Tensor> {
         let (b, t, d) = x.dims3()?;
         let dh = d / self.heads;
         let split = |y: Tensor| -> candle_core::Result<Tensor> {
@@ -75,20 +75,27 @@ impl EncoderLayer {
             .dropout
             .forward(&ops::softmax(&scores, D::Minus1)?, train)?;
         let ctx = weights.matmul(&v)?.transpose(1, 2)?.reshape((b, t, d))?;
-        let attn = self.dropout.forward(&self.out.forward(&ctx)?, train)?;
-        let x = ops::layer_norm_slow(&(x + attn)?, &self.norm1.0, &self.norm1.1, 1e-5)?;
-        let ff = self.ff2.forward(
-            &self
-                .dropout
-                .forward(&self.ff1.forward(&x)?.relu()?, train)?,
-        )?;
-        let ff = self.dropout.forward(&ff, train)?;
-        Ok(ops::layer_norm_slow(
-            &(x + ff)?,
-            &self.norm2.0,
-            &self.norm2.1,
-            1e-5,
-        )?)
+        Ok(self.dropout.forward(&self.out.forward(&ctx)?, train)?)
+    }
+
+    /// The feed-forward block (dropout included).
+    fn feed_forward(&self, x: &Tensor, train: bool) -> Result<Tensor> {
+        let h = self.dropout.forward(&self.ff1.forward(x)?.relu()?, train)?;
+        Ok(self.dropout.forward(&self.ff2.forward(&h)?, train)?)
+    }
+
+    /// # Shapes
+    /// x: `(B, T, D)`; key_bias: `(B, 1, 1, T)` (0 for real tokens, a large
+    /// negative value for padding); output `(B, T, D)`.
+    fn forward(&self, x: &Tensor, key_bias: &Tensor, train: bool) -> Result<Tensor> {
+        let norm = |y: &Tensor, (w, b): &(Tensor, Tensor)| ops::layer_norm_slow(y, w, b, 1e-5);
+        if self.norm_first {
+            let x = (x + self.attention(&norm(x, &self.norm1)?, key_bias, train)?)?;
+            Ok((&x + self.feed_forward(&norm(&x, &self.norm2)?, train)?)?)
+        } else {
+            let x = norm(&(x + self.attention(x, key_bias, train)?)?, &self.norm1)?;
+            Ok(norm(&(&x + self.feed_forward(&x, train)?)?, &self.norm2)?)
+        }
     }
 }
 
@@ -167,6 +174,8 @@ pub struct ReasonerModel {
     slots: Embedding,
     types: Embedding,
     layers: Vec<EncoderLayer>,
+    /// The last layer norm of a pre-norm stack (PyTorch's encoder `norm`).
+    final_norm: Option<(Tensor, Tensor)>,
     heads: Vec<(Role, RoleHead)>,
 }
 
@@ -208,6 +217,11 @@ impl ReasonerModel {
             )?,
             types: candle_nn::embedding(2, cfg.embed_dim, vb.pp("type_embedding"))?,
             layers,
+            final_norm: if cfg.norm_first {
+                Some(layer_norm_params(cfg.d_model(), vb.pp("encoder.norm"))?)
+            } else {
+                None
+            },
             heads,
             cfg,
         })
@@ -287,6 +301,9 @@ impl ReasonerModel {
         for layer in &self.layers {
             x = layer.forward(&x, &key_bias, train)?;
         }
+        if let Some((w, b)) = &self.final_norm {
+            x = ops::layer_norm_slow(&x, w, b, 1e-5)?;
+        }
         let object_tokens = x.narrow(1, w, m)?;
         let mut out = BTreeMap::new();
         for (role, head) in &self.heads {
@@ -335,6 +352,15 @@ pub fn loss(kind: LossKind, scores: &Tensor, labels: &Tensor, mask: &Tensor) -> 
             let soft = (scores.abs()?.neg()?.exp()? + 1.0)?.log()?;
             let per = ((pos - labels.mul(scores)?)? + soft)?;
             (per * mask)?.sum_all()?.broadcast_div(&n)?
+        }
+        LossKind::SoftmaxCrossEntropy => {
+            let bias = ((mask.ones_like()? - mask)? * MASKED)?;
+            let log_p = ops::log_softmax(&(scores + bias)?, D::Minus1)?;
+            let target = (labels * mask)?;
+            let count = target.sum_keepdim(D::Minus1)?.clamp(1.0, f64::MAX)?;
+            let target = target.broadcast_div(&count)?;
+            let examples = scores.dim(0)?.max(1) as f64;
+            ((target * log_p)?.sum_all()?.neg()? / examples)?
         }
     })
 }

@@ -1,46 +1,67 @@
 //! The reasoner as a cascade stage: encoders plus the model behind
 //! [`ssr_core::Reasoner`].
 
-use candle_core::{DType, Tensor};
+use std::collections::BTreeMap;
+
 use ssr_core::{Error, ImageEncoder, Reasoner, Relevance, Result, Role, SceneObject, TextEncoder};
 
-use crate::model::{masked_softmax, ReasonerBatch, ReasonerModel};
+use crate::data::{encode_batch, ReasonerExample};
+use crate::model::{masked_softmax, ReasonerModel};
 
-/// Builds a one-example batch from encoded words and objects.
-///
-/// Positions are the objects' centre cells normalised by their mask's
-/// size: `(row / H, col / W)`, as the authors' code encodes them.
-pub fn single_batch(
-    text: &ssr_core::TextFeatures,
-    patches: &Tensor,
-    objects: &[SceneObject],
-) -> Result<ReasonerBatch> {
-    let device = patches.device();
-    let (b, w, _) = text.tokens.dims3()?;
-    if b != 1 {
-        return Err(Error::shape_mismatch("text batch", 1, b));
+/// Relevance probabilities of every example, per role: a softmax over each
+/// example's own objects (padding excluded), in the objects' order.
+pub fn score_examples(
+    model: &ReasonerModel,
+    text: &dyn TextEncoder,
+    image: &dyn ImageEncoder,
+    examples: &[ReasonerExample],
+) -> Result<Vec<BTreeMap<Role, Vec<f32>>>> {
+    if examples.is_empty() {
+        return Ok(Vec::new());
     }
-    let m = objects.len();
-    if patches.dim(0)? != m {
-        return Err(Error::shape_mismatch(
-            "patch features",
-            format!("{m} (one per object)"),
-            patches.dim(0)?,
+    let batch = encode_batch(text, image, examples)?;
+    let scores = model.forward(&batch, false)?;
+    let mut out: Vec<BTreeMap<Role, Vec<f32>>> = vec![BTreeMap::new(); examples.len()];
+    for (role, s) in scores {
+        let probs = masked_softmax(&s, &batch.object_mask)?.to_vec2::<f32>()?;
+        for ((slot, row), e) in out.iter_mut().zip(probs).zip(examples) {
+            slot.insert(role, row[..e.objects.len()].to_vec());
+        }
+    }
+    Ok(out)
+}
+
+/// Relevance of `objects` to `instruction` for `role`, as [`Reasoner`] reports it.
+pub(crate) fn relevance_of(
+    model: &ReasonerModel,
+    text: &dyn TextEncoder,
+    image: &dyn ImageEncoder,
+    instruction: &str,
+    objects: &[SceneObject],
+    role: Role,
+) -> Result<Relevance> {
+    if objects.is_empty() {
+        return Ok(Relevance { scores: Vec::new() });
+    }
+    if !model.config().roles.contains(&role) {
+        return Err(Error::invalid_argument(
+            "role",
+            format!(
+                "the model has no {role:?} head (heads: {:?})",
+                model.config().roles
+            ),
         ));
     }
-    let mut pos = Vec::with_capacity(2 * m);
-    for o in objects {
-        let (rows, cols) = o.mask.shape();
-        pos.push(o.center.row as f32 / rows.max(1) as f32);
-        pos.push(o.center.col as f32 / cols.max(1) as f32);
-    }
-    Ok(ReasonerBatch {
-        words: text.tokens.clone(),
-        word_mask: text.mask.to_dtype(DType::F32)?.reshape((1, w))?,
-        objects: patches.unsqueeze(0)?,
-        positions: Tensor::from_vec(pos, (1, m, 2), device)?,
-        object_mask: Tensor::ones((1, m), DType::F32, device)?,
-    })
+    let example = ReasonerExample {
+        instruction: instruction.to_string(),
+        objects: objects.to_vec(),
+    };
+    let mut scores = score_examples(model, text, image, std::slice::from_ref(&example))?;
+    let scores = scores
+        .pop()
+        .and_then(|mut s| s.remove(&role))
+        .unwrap_or_default();
+    Ok(Relevance { scores })
 }
 
 /// Text encoder + image encoder + reasoner model.
@@ -60,26 +81,13 @@ impl<T: TextEncoder, I: ImageEncoder> Reasoner for ReasonerStage<T, I> {
         objects: &[SceneObject],
         role: Role,
     ) -> Result<Relevance> {
-        if objects.is_empty() {
-            return Ok(Relevance { scores: Vec::new() });
-        }
-        let text = self.text.encode(&[instruction])?;
-        let patches: Vec<&ssr_core::RgbImage> = objects.iter().map(|o| &o.patch).collect();
-        let features = self.image.encode_patches(&patches)?;
-        let batch = single_batch(&text, &features, objects)?;
-        let scores = self.model.forward(&batch, false)?;
-        let s = scores.get(&role).ok_or_else(|| {
-            Error::invalid_argument(
-                "role",
-                format!(
-                    "the model has no {role:?} head (heads: {:?})",
-                    self.model.config().roles
-                ),
-            )
-        })?;
-        let probs = masked_softmax(s, &batch.object_mask)?
-            .squeeze(0)?
-            .to_vec1::<f32>()?;
-        Ok(Relevance { scores: probs })
+        relevance_of(
+            &self.model,
+            &self.text,
+            &self.image,
+            instruction,
+            objects,
+            role,
+        )
     }
 }

@@ -160,11 +160,35 @@ fn losses_have_their_reference_values() {
         .to_scalar()
         .unwrap();
     assert!(bce.is_finite() && bce < 1e-6);
+    // Softmax cross-entropy at uniform scores: -ln(1/4), whatever the targets.
+    let ce: f32 = loss(LossKind::SoftmaxCrossEntropy, &zeros, &labels, &mask)
+        .unwrap()
+        .to_scalar()
+        .unwrap();
+    assert!((ce - 4f32.ln()).abs() < 1e-6, "{ce}");
+    // A padded object is ignored: 3 real objects, one relevant.
+    let mask3 = Tensor::new(&[[1f32, 1., 1., 0.]], &dev).unwrap();
+    let s = Tensor::new(&[[2f32, 0., 0., 50.]], &dev).unwrap();
+    let ce: f32 = loss(LossKind::SoftmaxCrossEntropy, &s, &labels, &mask3)
+        .unwrap()
+        .to_scalar()
+        .unwrap();
+    let want = -(e * e / (e * e + 2.)).ln();
+    assert!((ce - want).abs() < 1e-5, "{ce} vs {want}");
 }
 
 #[test]
 fn every_parameter_receives_gradient() {
-    let (varmap, m) = model(ReasonerConfig::tiny());
+    for norm_first in [false, true] {
+        every_parameter_receives_gradient_with(norm_first);
+    }
+}
+
+fn every_parameter_receives_gradient_with(norm_first: bool) {
+    let (varmap, m) = model(ReasonerConfig {
+        norm_first,
+        ..ReasonerConfig::tiny()
+    });
     let batch = random_batch(m.config(), 2, 6, 5, 3);
     let labels = Tensor::new(
         &[[1f32, 0., 1., 0., 0.], [0., 1., 0., 0., 1.]],
@@ -204,6 +228,8 @@ fn every_parameter_receives_gradient() {
     ] {
         assert!(data.contains_key(first), "{first}");
     }
+    // Only a pre-norm stack has the final layer norm.
+    assert_eq!(data.contains_key("encoder.norm.weight"), norm_first);
 }
 
 #[test]

@@ -1,0 +1,205 @@
+//! The reasoner's checkpoint folder, and loading it as a cascade stage.
+//!
+//! A checkpoint is one folder, replaced atomically as a whole
+//! ([`ssr_core::io::replace_dir_atomic`]):
+//!
+//! | file | what |
+//! |---|---|
+//! | `reasoner.json` | [`CheckpointMeta`]: model config, encoder spec, training config, step, validation history |
+//! | `reasoner.safetensors` | the model's weights |
+//! | `light_encoders.json`, `light_encoders.safetensors` | the light encoders (when they are the encoders) |
+//! | `optimizer.safetensors` | AdamW's moments and step (training checkpoints only) |
+
+use std::path::{Path, PathBuf};
+
+use candle_core::{DType, Device};
+use candle_nn::{VarBuilder, VarMap};
+use serde::{Deserialize, Serialize};
+use ssr_clip::ClipFiles;
+use ssr_core::io::{resolve_replaced_dir, write_atomic};
+use ssr_core::{Error, Reasoner, Relevance, Result, Role, SceneObject};
+
+use crate::config::ReasonerConfig;
+use crate::encoders::{EncoderSpec, Encoders};
+use crate::model::ReasonerModel;
+use crate::stage::relevance_of;
+use crate::train::TrainConfig;
+
+/// Checkpoint metadata file.
+pub const REASONER_JSON: &str = "reasoner.json";
+/// Model weights file.
+pub const REASONER_WEIGHTS: &str = "reasoner.safetensors";
+/// Optimiser state file.
+pub const OPTIMIZER_STATE: &str = "optimizer.safetensors";
+/// The checkpoint format this version writes and reads.
+pub const CHECKPOINT_FORMAT: u32 = 1;
+/// Where the CLI looks for trained reasoner weights by default.
+pub const DEFAULT_WEIGHTS_DIR: &str = "weights/reasoner";
+
+/// One validation pass during training.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ValidationRecord {
+    /// Steps taken when it ran.
+    pub step: u64,
+    /// Mean training loss over the steps since the previous record.
+    pub train_loss: f64,
+    /// Exact-set accuracy per role (`"place"`, `"pick"`).
+    pub exact: std::collections::BTreeMap<Role, f64>,
+    /// Seconds spent in training steps so far (validation excluded).
+    pub elapsed_s: f64,
+}
+
+/// Everything `reasoner.json` holds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CheckpointMeta {
+    /// [`CHECKPOINT_FORMAT`].
+    pub format: u32,
+    /// The model's sizes.
+    pub reasoner: ReasonerConfig,
+    /// The encoders.
+    pub encoder: EncoderSpec,
+    /// How it was trained (absent for weights saved outside a trainer).
+    pub training: Option<TrainConfig>,
+    /// Optimiser steps taken.
+    pub step: u64,
+    /// Seconds spent in training steps (example generation included,
+    /// validation and saving excluded), over every resumed run.
+    #[serde(default)]
+    pub elapsed_s: f64,
+    /// Validation passes so far.
+    pub history: Vec<ValidationRecord>,
+}
+
+impl CheckpointMeta {
+    /// Reads `dir/reasoner.json` (or the old folder an interrupted save left).
+    pub fn read(dir: &Path) -> Result<Self> {
+        let dir = resolve_replaced_dir(dir);
+        let path = dir.join(REASONER_JSON);
+        if !path.is_file() {
+            return Err(Error::MissingAsset {
+                what: "reasoner checkpoint".into(),
+                path,
+                hint: "train one with `ssr train reasoner --out DIR`, or pass `--weights DIR`"
+                    .into(),
+            });
+        }
+        let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
+        let meta: Self = serde_json::from_str(&text).map_err(|source| Error::Json {
+            path: path.clone(),
+            source,
+        })?;
+        if meta.format != CHECKPOINT_FORMAT {
+            return Err(Error::InvalidField {
+                file: path,
+                field: "format".into(),
+                reason: format!(
+                    "format {} is not the supported format {CHECKPOINT_FORMAT}",
+                    meta.format
+                ),
+            });
+        }
+        meta.reasoner.validate()?;
+        Ok(meta)
+    }
+
+    /// Writes `dir/reasoner.json` atomically.
+    pub fn write(&self, dir: &Path) -> Result<()> {
+        let path = dir.join(REASONER_JSON);
+        let json = serde_json::to_vec_pretty(self).map_err(|source| Error::Json {
+            path: path.clone(),
+            source,
+        })?;
+        write_atomic(&path, &json)
+    }
+}
+
+/// Saves a `VarMap` as safetensors at `path` atomically.
+pub(crate) fn save_varmap(varmap: &VarMap, path: &Path) -> Result<()> {
+    let tmp = ssr_core::io::temporary_sibling(path);
+    varmap.save(&tmp).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        Error::InvalidField {
+            file: path.to_path_buf(),
+            field: "safetensors".into(),
+            reason: e.to_string(),
+        }
+    })?;
+    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+}
+
+/// Builds the model of `cfg` under `varmap` and fills it from `path`.
+pub(crate) fn load_model(
+    cfg: &ReasonerConfig,
+    varmap: &VarMap,
+    path: &Path,
+    device: &Device,
+) -> Result<ReasonerModel> {
+    let model = ReasonerModel::new(
+        cfg.clone(),
+        VarBuilder::from_varmap(varmap, DType::F32, device),
+    )?;
+    if !path.is_file() {
+        return Err(Error::MissingFile {
+            what: "reasoner weights".into(),
+            path: path.to_path_buf(),
+        });
+    }
+    // `VarMap::load` sets the values of the variables the model holds.
+    let mut varmap = varmap.clone();
+    varmap.load(path).map_err(|e| Error::InvalidField {
+        file: path.to_path_buf(),
+        field: "tensors".into(),
+        reason: e.to_string(),
+    })?;
+    Ok(model)
+}
+
+/// A trained reasoner with its encoders: the cascade's stage one, loaded
+/// from a checkpoint folder.
+#[derive(Debug)]
+pub struct TrainedReasoner {
+    /// What the checkpoint says about itself.
+    pub meta: CheckpointMeta,
+    /// The model.
+    pub model: ReasonerModel,
+    /// Its encoders.
+    pub encoders: Encoders,
+    /// The folder it was loaded from.
+    pub dir: PathBuf,
+}
+
+impl TrainedReasoner {
+    /// Loads the checkpoint in `dir`. CLIP-based checkpoints need
+    /// `clip_files`; light ones carry their encoders.
+    pub fn load(dir: &Path, clip_files: Option<&ClipFiles>, device: &Device) -> Result<Self> {
+        let meta = CheckpointMeta::read(dir)?;
+        let dir = resolve_replaced_dir(dir);
+        let varmap = VarMap::new();
+        let model = load_model(&meta.reasoner, &varmap, &dir.join(REASONER_WEIGHTS), device)?;
+        let encoders = Encoders::load(&meta.encoder, &dir, clip_files, device)?;
+        Ok(Self {
+            meta,
+            model,
+            encoders,
+            dir,
+        })
+    }
+}
+
+impl Reasoner for TrainedReasoner {
+    fn relevance(
+        &self,
+        instruction: &str,
+        objects: &[SceneObject],
+        role: Role,
+    ) -> Result<Relevance> {
+        relevance_of(
+            &self.model,
+            self.encoders.text(),
+            self.encoders.image(),
+            instruction,
+            objects,
+            role,
+        )
+    }
+}

@@ -1,0 +1,236 @@
+//! Examples for training and evaluating the reasoner, and turning a list
+//! of them into one padded batch through the encoders.
+//!
+//! An example is an instruction plus every object on the table, each with
+//! its label (kind, colour, roles); the labels are the targets. Sources of
+//! examples implement [`ExampleSource`]; with feature `tabletop`,
+//! [`ProceduralExamples`] draws them from the task simulator.
+
+use std::collections::BTreeMap;
+
+use candle_core::{DType, Tensor};
+use ssr_core::{Error, ImageEncoder, Result, RgbImage, Role, SceneObject, TextEncoder};
+
+use crate::model::ReasonerBatch;
+
+/// One instruction and the objects it is about (each labelled for training).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReasonerExample {
+    /// The instruction.
+    pub instruction: String,
+    /// Every object on the table; `label.roles` are the targets.
+    pub objects: Vec<SceneObject>,
+}
+
+impl ReasonerExample {
+    /// Indices of the objects that have `role`; fails when an object has no
+    /// label (an unlabelled example cannot be a target).
+    pub fn relevant(&self, role: Role) -> Result<Vec<usize>> {
+        let mut out = Vec::new();
+        for (i, o) in self.objects.iter().enumerate() {
+            let label = o.label.as_ref().ok_or_else(|| {
+                Error::invalid_argument(
+                    "reasoner example",
+                    format!(
+                        "object {i} (id {}) of `{}` has no label",
+                        o.id, self.instruction
+                    ),
+                )
+            })?;
+            if label.roles.contains(&role) {
+                out.push(i);
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// A numbered collection of examples (a dataset).
+pub trait ExampleSource {
+    /// Number of distinct examples.
+    fn len(&self) -> usize;
+
+    /// True when there is no example.
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Example `index`. `variant` picks an augmentation of it where the
+    /// source augments (the same `(index, variant)` gives the same example);
+    /// sources that do not augment ignore it.
+    fn example(&self, index: usize, variant: u64) -> Result<ReasonerExample>;
+}
+
+/// Encodes `examples` into one batch padded to the longest instruction and
+/// the largest object count. Positions are each object's centre cell
+/// divided by its mask's size, `(row / H, col / W)`, as the authors' code
+/// encodes them.
+///
+/// The features are computed here, inside the autograd graph, so that
+/// encoders trained with the reasoner receive gradient.
+pub fn encode_batch(
+    text: &dyn TextEncoder,
+    image: &dyn ImageEncoder,
+    examples: &[ReasonerExample],
+) -> Result<ReasonerBatch> {
+    if examples.is_empty() {
+        return Err(Error::invalid_argument(
+            "reasoner examples",
+            "need at least one example",
+        ));
+    }
+    if let Some(i) = examples.iter().position(|e| e.objects.is_empty()) {
+        return Err(Error::invalid_argument(
+            "reasoner examples",
+            format!("example {i} (`{}`) has no object", examples[i].instruction),
+        ));
+    }
+    let instructions: Vec<&str> = examples.iter().map(|e| e.instruction.as_str()).collect();
+    let words = text.encode(&instructions)?;
+    let b = examples.len();
+    let w = words.tokens.dim(1)?;
+    let m = examples.iter().map(|e| e.objects.len()).max().unwrap_or(1);
+
+    let patches: Vec<&RgbImage> = examples
+        .iter()
+        .flat_map(|e| e.objects.iter().map(|o| &o.patch))
+        .collect();
+    let features = image.encode_patches(&patches)?;
+    let (n, d) = features.dims2()?;
+    if n != patches.len() {
+        return Err(Error::shape_mismatch("patch features", patches.len(), n));
+    }
+    let device = features.device().clone();
+    // Row `n` of the padded table is zeros: the feature of padded slots.
+    let table = Tensor::cat(
+        &[
+            &features,
+            &Tensor::zeros((1, d), features.dtype(), &device)?,
+        ],
+        0,
+    )?;
+    let mut rows = Vec::with_capacity(b * m);
+    let mut positions = Vec::with_capacity(b * m * 2);
+    let mut mask = Vec::with_capacity(b * m);
+    let mut next = 0u32;
+    for e in examples {
+        for o in &e.objects {
+            rows.push(next);
+            next += 1;
+            let (h, w) = o.mask.shape();
+            positions.push(o.center.row as f32 / h.max(1) as f32);
+            positions.push(o.center.col as f32 / w.max(1) as f32);
+            mask.push(1f32);
+        }
+        for _ in e.objects.len()..m {
+            rows.push(n as u32);
+            positions.extend([0f32, 0f32]);
+            mask.push(0f32);
+        }
+    }
+    let rows = Tensor::from_vec(rows, b * m, &device)?;
+    Ok(ReasonerBatch {
+        words: words.tokens.to_dtype(DType::F32)?,
+        word_mask: words.mask.to_dtype(DType::F32)?.reshape((b, w))?,
+        objects: table
+            .index_select(&rows, 0)?
+            .to_dtype(DType::F32)?
+            .reshape((b, m, d))?,
+        positions: Tensor::from_vec(positions, (b, m, 2), &device)?,
+        object_mask: Tensor::from_vec(mask, (b, m), &device)?,
+    })
+}
+
+/// The binary targets of `examples` for each of `roles`, padded like
+/// [`encode_batch`] pads the objects.
+///
+/// # Shapes
+/// each tensor: `(B, M)`, f32.
+pub fn label_batch(
+    examples: &[ReasonerExample],
+    roles: &[Role],
+    device: &candle_core::Device,
+) -> Result<BTreeMap<Role, Tensor>> {
+    let b = examples.len();
+    let m = examples.iter().map(|e| e.objects.len()).max().unwrap_or(1);
+    let mut out = BTreeMap::new();
+    for &role in roles {
+        let mut data = vec![0f32; b * m];
+        for (i, e) in examples.iter().enumerate() {
+            for j in e.relevant(role)? {
+                data[i * m + j] = 1.0;
+            }
+        }
+        out.insert(role, Tensor::from_vec(data, (b, m), device)?);
+    }
+    Ok(out)
+}
+
+#[cfg(feature = "tabletop")]
+pub use procedural::ProceduralExamples;
+
+#[cfg(feature = "tabletop")]
+mod procedural {
+    use ssr_core::Result;
+    use ssr_tabletop::{
+        ground_truth_objects, render_topdown, Paraphrase, ProceduralDataset, Scene,
+    };
+
+    use super::{ExampleSource, ReasonerExample};
+
+    /// Examples from the task simulator: scene `index` of a procedural
+    /// dataset, with ground-truth object masks and patches from its
+    /// top-down render (the paper's "all mask" setting).
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    pub struct ProceduralExamples {
+        /// The scenes.
+        pub dataset: ProceduralDataset,
+        /// The paper's augmentation: each `variant` rewrites the scene's
+        /// instruction with one of its unambiguous direction pairs (the
+        /// scene's own pair among them), labels recomputed.
+        pub augment_directions: bool,
+        /// Each `variant` also picks one of the instruction's wordings
+        /// ([`Paraphrase::ALL`]); off, the paper's template is used.
+        pub paraphrase: bool,
+    }
+
+    impl ProceduralExamples {
+        /// The dataset's scenes as they are (paper wording, no augmentation).
+        pub fn plain(dataset: ProceduralDataset) -> Self {
+            Self {
+                dataset,
+                augment_directions: false,
+                paraphrase: false,
+            }
+        }
+    }
+
+    impl ExampleSource for ProceduralExamples {
+        fn len(&self) -> usize {
+            self.dataset.len()
+        }
+
+        fn example(&self, index: usize, variant: u64) -> Result<ReasonerExample> {
+            let mut scene = Scene::sample(self.dataset.split, self.dataset.seed(index)?)?;
+            // Directions change labels, not the table: render once.
+            let topdown = render_topdown(&scene.objects, &self.dataset.grid);
+            if self.augment_directions {
+                let mut rewrites = scene.direction_rewrites();
+                if !rewrites.is_empty() {
+                    let k = (variant % rewrites.len() as u64) as usize;
+                    scene = rewrites.swap_remove(k);
+                }
+            }
+            let wording = if self.paraphrase {
+                // Different bits of the variant than the direction choice.
+                Paraphrase::ALL[((variant >> 32) % Paraphrase::ALL.len() as u64) as usize]
+            } else {
+                Paraphrase::Paper
+            };
+            Ok(ReasonerExample {
+                instruction: scene.slots.render(wording),
+                objects: ground_truth_objects(&scene, &topdown)?,
+            })
+        }
+    }
+}
