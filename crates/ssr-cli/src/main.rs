@@ -1,8 +1,11 @@
 //! `ssr`: the command-line program of the ssr workspace.
 
+mod clip_files;
+mod eval_reasoner;
 mod generate;
 mod heightmap;
 mod show;
+mod train_reasoner;
 
 use clap::{Parser, Subcommand};
 
@@ -25,6 +28,19 @@ enum Command {
     /// Write the PNGs of one simulated scene: camera views, fused colour and
     /// height maps, and a labelled top-down view.
     Show(show::ShowArgs),
+    /// Train a stage of the cascade.
+    #[command(subcommand)]
+    Train(TrainCommand),
+    /// Exact-set accuracy, precision and recall of a trained reasoner on
+    /// the fixed test scenes (ground-truth object masks).
+    EvalReasoner(eval_reasoner::EvalReasonerArgs),
+}
+
+#[derive(Debug, Subcommand)]
+enum TrainCommand {
+    /// Train the semantic-spatial reasoner on procedural scenes
+    /// (validation, atomic checkpoints, `--resume`).
+    Reasoner(train_reasoner::TrainReasonerArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -33,6 +49,8 @@ fn main() -> std::process::ExitCode {
         Command::Heightmap(args) => heightmap::run(&args),
         Command::Generate(args) => generate::run(&args),
         Command::Show(args) => show::run(&args),
+        Command::Train(TrainCommand::Reasoner(args)) => train_reasoner::run(&args),
+        Command::EvalReasoner(args) => eval_reasoner::run(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

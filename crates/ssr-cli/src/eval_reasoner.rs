@@ -1,0 +1,136 @@
+//! `ssr eval-reasoner`: exact-set accuracy, precision and recall of a
+//! trained reasoner's selections on the fixed test scenes, with
+//! ground-truth object masks (the paper's "all mask" setting).
+
+use std::path::PathBuf;
+use std::str::FromStr;
+
+use clap::Args;
+use ssr_core::{select_device, Role};
+use ssr_fusion::Selection;
+use ssr_reasoner::{
+    evaluate, EncoderSpec, ProceduralExamples, TrainedReasoner, DEFAULT_WEIGHTS_DIR,
+};
+use ssr_tabletop::{ColorSplit, Partition, ProceduralDataset, SeedRange};
+
+use crate::clip_files::ClipArgs;
+
+/// A selection rule on the command line: `above-mean`, `top-k:K` or `threshold:T`.
+#[derive(Debug, Clone, Copy)]
+pub struct SelectionArg(pub Selection);
+
+impl FromStr for SelectionArg {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let bad = || format!("`{s}` is not a selection: use above-mean, top-k:K or threshold:T");
+        Ok(Self(match s.split_once(':') {
+            None if s == "above-mean" => Selection::AboveMean,
+            Some(("top-k", k)) => Selection::TopK(k.parse().map_err(|_| bad())?),
+            Some(("threshold", t)) => {
+                let t: f32 = t.parse().map_err(|_| bad())?;
+                if !t.is_finite() {
+                    return Err(bad());
+                }
+                Selection::Threshold(t)
+            }
+            _ => return Err(bad()),
+        }))
+    }
+}
+
+/// Arguments of `ssr eval-reasoner`.
+#[derive(Debug, Args)]
+pub struct EvalReasonerArgs {
+    /// Colour split of the test scenes: seen or unseen.
+    #[arg(long, default_value = "seen")]
+    split: ColorSplit,
+    /// Test episodes (test seeds 0..N; the paper's test set is the first 100).
+    #[arg(long, default_value_t = 200)]
+    episodes: u64,
+    /// Checkpoint folder of the reasoner.
+    #[arg(long, default_value = DEFAULT_WEIGHTS_DIR)]
+    weights: PathBuf,
+    /// Selection rule: above-mean (the paper's), top-k:K or threshold:T.
+    #[arg(long, default_value = "above-mean")]
+    select: SelectionArg,
+    /// Examples per forward pass.
+    #[arg(long, default_value_t = 50)]
+    batch_size: usize,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    json: bool,
+    /// Stay on the CPU even when a GPU is available.
+    #[arg(long)]
+    cpu: bool,
+    #[command(flatten)]
+    clip: ClipArgs,
+}
+
+/// Runs the command.
+pub fn run(args: &EvalReasonerArgs) -> anyhow::Result<()> {
+    let device = select_device(args.cpu)?;
+    let meta = ssr_reasoner::CheckpointMeta::read(&args.weights)?;
+    let clip_files = match meta.encoder {
+        EncoderSpec::Clip { .. } => Some(args.clip.files()?),
+        EncoderSpec::Light { .. } => None,
+    };
+    let reasoner = TrainedReasoner::load(&args.weights, clip_files.as_ref(), &device)?;
+    let source = ProceduralExamples::plain(ProceduralDataset::new(
+        args.split,
+        SeedRange::new(Partition::Test, 0, args.episodes)?,
+    ));
+    let started = std::time::Instant::now();
+    let metrics = evaluate(
+        &reasoner.model,
+        reasoner.encoders.text(),
+        reasoner.encoders.image(),
+        &source,
+        args.episodes as usize,
+        args.batch_size,
+        args.select.0,
+    )?;
+    let ms_per_episode = started.elapsed().as_secs_f64() * 1000.0 / args.episodes.max(1) as f64;
+    let role = |r: Role| metrics.roles.get(&r).copied().unwrap_or_default();
+    let (place, pick) = (role(Role::Place), role(Role::Pick));
+    if args.json {
+        let out = serde_json::json!({
+            "split": args.split.name(),
+            "episodes": args.episodes,
+            "weights": args.weights.display().to_string(),
+            "encoder": reasoner.meta.encoder.name(),
+            "trained_steps": reasoner.meta.step,
+            "selection": format!("{:?}", args.select.0),
+            "place_exact": place.exact_rate(),
+            "place_precision": place.precision(),
+            "place_recall": place.recall(),
+            "pick_exact": pick.exact_rate(),
+            "pick_precision": pick.precision(),
+            "pick_recall": pick.recall(),
+            "ms_per_episode": ms_per_episode,
+        });
+        println!("{out}");
+    } else {
+        println!(
+            "reasoner {} ({} encoders, {} steps) on {} {} test episodes, selection {:?}:",
+            args.weights.display(),
+            reasoner.meta.encoder.name(),
+            reasoner.meta.step,
+            args.episodes,
+            args.split.name(),
+            args.select.0
+        );
+        println!("| role  | exact set | precision | recall |");
+        println!("|-------|-----------|-----------|--------|");
+        for (name, c) in [("place", place), ("pick", pick)] {
+            println!(
+                "| {name:<5} | {:>9.3} | {:>9.3} | {:>6.3} |",
+                c.exact_rate(),
+                c.precision(),
+                c.recall()
+            );
+        }
+        println!("{ms_per_episode:.1} ms per episode (scene generation included)");
+    }
+    Ok(())
+}

@@ -1,0 +1,261 @@
+//! `ssr train reasoner`: train the semantic-spatial reasoner on procedural
+//! scenes, with validation, checkpoints and resume.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use clap::{Args, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+use ssr_core::{select_device, Role};
+use ssr_reasoner::{
+    EncoderSpec, LossKind, ProceduralExamples, ReasonerConfig, ReasonerTrainer, TrainConfig,
+    TrainEvent, DEFAULT_WEIGHTS_DIR,
+};
+use ssr_tabletop::{ColorSplit, Partition, ProceduralDataset, SeedRange};
+
+use crate::clip_files::ClipArgs;
+
+/// Which encoders feed the reasoner.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum EncoderChoice {
+    /// Word embeddings and a patch CNN, trained with the reasoner (offline).
+    Light,
+    /// Frozen CLIP ViT-B/32 (needs its weights).
+    Clip,
+}
+
+/// Model sizes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Preset {
+    /// Trains in minutes on a laptop CPU (light encoders, width 64).
+    Cpu,
+    /// The paper's sizes (CLIP features, width 512).
+    Paper,
+    /// For tests (width 8 encoders).
+    Tiny,
+}
+
+/// The loss.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum LossChoice {
+    /// The paper's L1 between softmaxes.
+    SoftmaxL1,
+    /// Per-object binary cross-entropy.
+    Bce,
+    /// Cross-entropy of the softmax over objects against normalised labels.
+    SoftmaxCe,
+}
+
+/// Arguments of `ssr train reasoner`.
+#[derive(Debug, Args)]
+pub struct TrainReasonerArgs {
+    /// Encoders.
+    #[arg(long, value_enum, default_value = "light")]
+    encoder: EncoderChoice,
+    /// Model sizes (default: cpu with light encoders, paper with CLIP).
+    #[arg(long, value_enum)]
+    preset: Option<Preset>,
+    /// Loss (default: the preset's, the paper's softmax-L1).
+    #[arg(long, value_enum)]
+    loss: Option<LossChoice>,
+    /// Training scenes (train seeds 0..N, seen colours).
+    #[arg(long, default_value_t = 100_000)]
+    scenes: usize,
+    /// Optimiser steps.
+    #[arg(long, default_value_t = 3000)]
+    steps: u64,
+    /// Examples per step.
+    #[arg(long, default_value_t = 32)]
+    batch_size: usize,
+    /// Peak learning rate.
+    #[arg(long, default_value_t = 1e-3)]
+    lr: f64,
+    /// Warm-up steps.
+    #[arg(long, default_value_t = 100)]
+    warmup: u64,
+    /// Seed of initialisation, batch order and augmentation.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Turn off the direction-pair augmentation.
+    #[arg(long)]
+    no_augment: bool,
+    /// Also train on the instruction's paraphrases (wording drawn per example).
+    #[arg(long)]
+    paraphrase: bool,
+    /// Validation scenes (validation seeds, seen colours).
+    #[arg(long, default_value_t = 200)]
+    validation_scenes: usize,
+    /// Validate every this many steps.
+    #[arg(long, default_value_t = 250)]
+    validate_every: u64,
+    /// Checkpoint every this many steps.
+    #[arg(long, default_value_t = 250)]
+    checkpoint_every: u64,
+    /// Checkpoint folder (weights, config, optimiser state).
+    #[arg(long, default_value = DEFAULT_WEIGHTS_DIR)]
+    out: PathBuf,
+    /// Continue the run saved in `--out` (its own settings are used; only
+    /// `--steps` may raise the total).
+    #[arg(long)]
+    resume: bool,
+    /// Stay on the CPU even when a GPU is available.
+    #[arg(long)]
+    cpu: bool,
+    #[command(flatten)]
+    clip: ClipArgs,
+}
+
+impl TrainReasonerArgs {
+    fn configs(&self) -> (ReasonerConfig, EncoderSpec, TrainConfig) {
+        let preset = self.preset.unwrap_or(match self.encoder {
+            EncoderChoice::Light => Preset::Cpu,
+            EncoderChoice::Clip => Preset::Paper,
+        });
+        let mut model = match preset {
+            Preset::Cpu => ReasonerConfig::cpu(),
+            Preset::Paper => ReasonerConfig::paper(),
+            Preset::Tiny => ReasonerConfig::tiny(),
+        };
+        match self.loss {
+            Some(LossChoice::SoftmaxL1) => model.loss = LossKind::SoftmaxL1,
+            Some(LossChoice::Bce) => model.loss = LossKind::BinaryCrossEntropy,
+            Some(LossChoice::SoftmaxCe) => model.loss = LossKind::SoftmaxCrossEntropy,
+            None => {}
+        }
+        let encoder = match (self.encoder, preset) {
+            (EncoderChoice::Light, Preset::Tiny) => EncoderSpec::Light {
+                config: ssr_clip::LightConfig::tiny(),
+            },
+            (EncoderChoice::Light, _) => EncoderSpec::light(),
+            (EncoderChoice::Clip, _) => EncoderSpec::clip(),
+        };
+        // The model reads whatever width the encoders produce.
+        let (text_dim, image_dim) = encoder.dims();
+        model.text_dim = text_dim;
+        model.image_dim = image_dim;
+        let train = TrainConfig {
+            scenes: self.scenes,
+            augment: !self.no_augment,
+            paraphrase: self.paraphrase,
+            batch_size: self.batch_size,
+            steps: self.steps,
+            learning_rate: self.lr,
+            warmup_steps: self.warmup,
+            seed: self.seed,
+            validation_scenes: self.validation_scenes,
+            validate_every: self.validate_every,
+            checkpoint_every: self.checkpoint_every,
+            ..TrainConfig::cpu()
+        };
+        (model, encoder, train)
+    }
+}
+
+fn train_source(config: &TrainConfig) -> anyhow::Result<ProceduralExamples> {
+    Ok(ProceduralExamples {
+        dataset: ProceduralDataset::new(
+            ColorSplit::Seen,
+            SeedRange::new(Partition::Train, 0, config.scenes as u64)?,
+        ),
+        augment_directions: config.augment,
+        paraphrase: config.paraphrase,
+    })
+}
+
+fn role_summary(exact: &std::collections::BTreeMap<Role, f64>) -> String {
+    exact
+        .iter()
+        .map(|(r, v)| format!("{} {:.3}", ssr_reasoner::model::role_name(*r), v))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Runs the command.
+pub fn run(args: &TrainReasonerArgs) -> anyhow::Result<()> {
+    let device = select_device(args.cpu)?;
+    let clip_files = match args.encoder {
+        EncoderChoice::Clip => Some(args.clip.files()?),
+        EncoderChoice::Light => None,
+    };
+    let mut trainer = if args.resume {
+        let mut t = ReasonerTrainer::resume(&args.out, clip_files.as_ref(), &device)
+            .with_context(|| format!("cannot resume from {}", args.out.display()))?;
+        t.extend_steps(args.steps);
+        t
+    } else {
+        let (model, encoder, train) = args.configs();
+        ReasonerTrainer::new(model, &encoder, train, clip_files.as_ref(), &device)?
+    };
+    let config = trainer.config().clone();
+    let train = train_source(&config)?;
+    let validation = ProceduralExamples::plain(ProceduralDataset::new(
+        ColorSplit::Seen,
+        SeedRange::new(Partition::Validation, 0, config.validation_scenes as u64)?,
+    ));
+    println!(
+        "training the reasoner ({} encoders) on {} scenes{}: {} steps of {} from step {}, checkpoints in {}",
+        trainer.encoders().spec().name(),
+        config.scenes,
+        if config.augment { " with augmentation" } else { "" },
+        config.steps,
+        config.batch_size,
+        trainer.step(),
+        args.out.display()
+    );
+    let bar = ProgressBar::new(config.steps);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{bar:30} {pos}/{len} steps [{elapsed_precise} < {eta_precise}] {msg}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_position(trainer.step());
+    let mut smoothed: Option<(f64, f64)> = None;
+    let mut last_validation = String::from("not yet validated");
+    trainer.fit(
+        &train,
+        (config.validation_scenes > 0).then_some(&validation as _),
+        Some(&args.out),
+        config.steps,
+        &mut |event| match event {
+            TrainEvent::Step(s) => {
+                let acc = s.exact.get(&Role::Place).copied().unwrap_or(0.0);
+                let (l, a) = smoothed.map_or((s.loss, acc), |(l, a)| {
+                    (0.95 * l + 0.05 * s.loss, 0.95 * a + 0.05 * acc)
+                });
+                smoothed = Some((l, a));
+                bar.set_position(s.step);
+                bar.set_message(format!(
+                    "loss {l:.4} batch place exact {a:.3} lr {:.1e} | val {last_validation}",
+                    s.learning_rate
+                ));
+            }
+            TrainEvent::Validated(r) => {
+                last_validation = role_summary(&r.exact);
+                let line = format!(
+                    "step {:>6}: train loss {:.4}, validation exact {} ({:.0} s of training)",
+                    r.step, r.train_loss, last_validation, r.elapsed_s
+                );
+                // A hidden bar (output not a terminal) drops its printlns.
+                if bar.is_hidden() {
+                    println!("{line}");
+                } else {
+                    bar.println(line);
+                }
+            }
+            TrainEvent::Saved(_) => {}
+        },
+    )?;
+    bar.finish_and_clear();
+    let meta = trainer.meta();
+    println!(
+        "done: {} steps in {:.0} s of training; validation exact {}; weights in {}",
+        meta.step,
+        meta.elapsed_s,
+        meta.history
+            .last()
+            .map_or_else(|| "not run".to_string(), |r| role_summary(&r.exact)),
+        args.out.display()
+    );
+    Ok(())
+}
