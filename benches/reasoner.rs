@@ -5,7 +5,9 @@
 //! - `torch_like`: the configuration of the PyTorch reference measured on
 //!   this kind of machine (8 layers, 512 wide, 8 heads, feed-forward 2048,
 //!   30 tokens: forward 55 ms at batch 1 and 1.47 s at batch 64; training
-//!   step 307 ms and 5.67 s), for a like-for-like ratio.
+//!   step 307 ms and 5.67 s), for a like-for-like ratio;
+//! - `reasoner_training`: the default `ssr train reasoner` step (CPU
+//!   preset, light encoders, batch 32 of procedural scenes).
 
 #![allow(clippy::expect_used)] // a benchmark aborts loudly on a broken setup
 
@@ -16,7 +18,11 @@ use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarBuilder, VarMap};
 use criterion::{criterion_group, criterion_main, Criterion};
 use ssr::core::Role;
 use ssr::reasoner::model::zeros_batch;
-use ssr::reasoner::{ReasonerConfig, ReasonerModel};
+use ssr::reasoner::{
+    score_examples, EncoderSpec, ExampleSource, ProceduralExamples, ReasonerConfig, ReasonerModel,
+    ReasonerTrainer, TrainConfig,
+};
+use ssr::tabletop::{ColorSplit, Partition, ProceduralDataset, SeedRange};
 
 fn bench_reasoner(c: &mut Criterion) {
     let dev = Device::Cpu;
@@ -73,5 +79,71 @@ fn bench_reasoner(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_reasoner);
+/// One full training step of what `ssr train reasoner` runs by default: the
+/// `cpu()` preset with the light encoders trained jointly, batch 32 of
+/// procedural scenes (scene generation and patch encoding included).
+fn bench_cpu_training_step(c: &mut Criterion) {
+    let dev = Device::Cpu;
+    let mut trainer = ReasonerTrainer::new(
+        ReasonerConfig::cpu(),
+        &EncoderSpec::light(),
+        TrainConfig::cpu(),
+        None,
+        &dev,
+    )
+    .expect("trainer");
+    let source = ProceduralExamples {
+        dataset: ProceduralDataset::new(
+            ColorSplit::Seen,
+            SeedRange::new(Partition::Train, 0, 1000).expect("seeds"),
+        ),
+        augment_directions: true,
+        paraphrase: true,
+    };
+    let mut group = c.benchmark_group("reasoner_training");
+    group.sample_size(10);
+    let mut step = 0u64;
+    group.bench_function("cpu_reasoner_cpu_preset_light_b32_train_step", |bench| {
+        bench.iter(|| {
+            let plan = trainer.batch_plan(step, source.len());
+            let examples: Vec<_> = plan
+                .iter()
+                .map(|&(i, v)| source.example(i, v).expect("example"))
+                .collect();
+            step += 1;
+            black_box(trainer.train_step(&examples).expect("step"))
+        })
+    });
+    let examples: Vec<_> = (0..32)
+        .map(|i| source.example(i, 0).expect("example"))
+        .collect();
+    group.bench_function(
+        "cpu_reasoner_cpu_preset_light_b32_generate_examples",
+        |bench| {
+            bench.iter(|| {
+                black_box(
+                    (0..32)
+                        .map(|i| source.example(i, i as u64).expect("example"))
+                        .collect::<Vec<_>>(),
+                )
+            })
+        },
+    );
+    group.bench_function("cpu_reasoner_cpu_preset_light_b32_score", |bench| {
+        bench.iter(|| {
+            black_box(
+                score_examples(
+                    trainer.model(),
+                    trainer.encoders().text(),
+                    trainer.encoders().image(),
+                    &examples,
+                )
+                .expect("score"),
+            )
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench_reasoner, bench_cpu_training_step);
 criterion_main!(benches);
