@@ -9,7 +9,7 @@ use candle_core::{DType, Device, Module, Tensor, D};
 use candle_nn::{Conv2dConfig, Embedding, Linear, VarBuilder, VarMap};
 use serde::{Deserialize, Serialize};
 use ssr_core::conv::GemmConv2d;
-use ssr_core::io::{temporary_sibling, write_atomic};
+use ssr_core::io::write_atomic;
 use ssr_core::{Error, ImageEncoder, Result, RgbImage, TextEncoder, TextFeatures};
 use tokenizers::Tokenizer;
 
@@ -352,17 +352,7 @@ impl LightEncoders {
     /// `dir`, each atomically.
     pub fn save(&self, dir: &Path) -> Result<()> {
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-        let weights = dir.join(LIGHT_WEIGHTS);
-        let tmp = temporary_sibling(&weights);
-        self.varmap.save(&tmp).map_err(|e| {
-            let _ = std::fs::remove_file(&tmp);
-            Error::InvalidField {
-                file: weights.clone(),
-                field: "safetensors".into(),
-                reason: e.to_string(),
-            }
-        })?;
-        std::fs::rename(&tmp, &weights).map_err(|e| Error::io(&weights, e))?;
+        ssr_core::train::save_varmap(&self.varmap, &dir.join(LIGHT_WEIGHTS))?;
         let json = serde_json::to_vec_pretty(&self.config).map_err(|source| Error::Json {
             path: dir.join(LIGHT_CONFIG_JSON),
             source,

@@ -152,6 +152,21 @@ pub fn seeded_var_builder(
     )
 }
 
+/// Saves every variable of `varmap` as safetensors at `path`, atomically
+/// (temporary sibling + rename).
+pub fn save_varmap(varmap: &VarMap, path: &Path) -> Result<()> {
+    let tmp = temporary_sibling(path);
+    varmap.save(&tmp).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        Error::InvalidField {
+            file: path.to_path_buf(),
+            field: "safetensors".into(),
+            reason: e.to_string(),
+        }
+    })?;
+    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+}
+
 /// AdamW with decoupled weight decay, the update of `candle_nn::AdamW`,
 /// over the float variables of a `VarMap` (in name order), with its
 /// moments and step count saved and restored by [`AdamW::save_state`] and

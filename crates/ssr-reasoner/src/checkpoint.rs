@@ -113,20 +113,6 @@ impl CheckpointMeta {
     }
 }
 
-/// Saves a `VarMap` as safetensors at `path` atomically.
-pub(crate) fn save_varmap(varmap: &VarMap, path: &Path) -> Result<()> {
-    let tmp = ssr_core::io::temporary_sibling(path);
-    varmap.save(&tmp).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        Error::InvalidField {
-            file: path.to_path_buf(),
-            field: "safetensors".into(),
-            reason: e.to_string(),
-        }
-    })?;
-    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
-}
-
 /// Builds the model of `cfg` under `varmap` and fills it from `path`.
 pub(crate) fn load_model(
     cfg: &ReasonerConfig,

@@ -17,18 +17,18 @@ use candle_nn::{ParamsAdamW, VarMap};
 use serde::{Deserialize, Serialize};
 use ssr_clip::ClipFiles;
 use ssr_core::io::{replace_dir_atomic, resolve_replaced_dir};
-use ssr_core::train::{seeded_var_builder, AdamW};
-use ssr_core::{Error, Result, Role};
-use ssr_fusion::Selection;
+use ssr_core::train::{save_varmap, seeded_var_builder, AdamW};
+use ssr_core::{Error, Relevance, Result, Role};
+use ssr_fusion::{select, Selection};
 
 use crate::checkpoint::{
-    load_model, save_varmap, CheckpointMeta, ValidationRecord, CHECKPOINT_FORMAT, OPTIMIZER_STATE,
+    load_model, CheckpointMeta, ValidationRecord, CHECKPOINT_FORMAT, OPTIMIZER_STATE,
     REASONER_WEIGHTS,
 };
 use crate::config::ReasonerConfig;
 use crate::data::{encode_batch, label_batch, ExampleSource, ReasonerExample};
 use crate::encoders::{EncoderSpec, Encoders};
-use crate::metrics::{evaluate, ReasonerMetrics};
+use crate::metrics::{evaluate, ReasonerMetrics, RoleCounts};
 use crate::model::{masked_softmax, ReasonerModel};
 
 /// How a reasoner is trained.
@@ -490,7 +490,7 @@ impl ReasonerTrainer {
     }
 }
 
-/// Exact-set accuracy over a batch, selecting above the mean.
+/// Exact-set accuracy over a batch, with the deployed selection rule.
 fn batch_exact(
     scores: &Tensor,
     examples: &[ReasonerExample],
@@ -498,14 +498,17 @@ fn batch_exact(
     mask: &Tensor,
 ) -> Result<f64> {
     let probs = masked_softmax(&scores.detach(), mask)?.to_vec2::<f32>()?;
-    let mut exact = 0usize;
+    let mut counts = RoleCounts::default();
     for (row, e) in probs.iter().zip(examples) {
-        let s = &row[..e.objects.len()];
-        let mean = 1.0 / s.len() as f32;
-        let chosen: Vec<usize> = (0..s.len()).filter(|&i| s[i] > mean).collect();
-        exact += usize::from(chosen == e.relevant(role)?);
+        let relevance = Relevance {
+            scores: row[..e.objects.len()].to_vec(),
+        };
+        counts.add(
+            &select(&relevance, Selection::AboveMean)?,
+            &e.relevant(role)?,
+        );
     }
-    Ok(exact as f64 / examples.len().max(1) as f64)
+    Ok(counts.exact_rate())
 }
 
 #[cfg(test)]
