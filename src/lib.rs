@@ -14,8 +14,10 @@
 //! - [`fusion`]: object selection from relevance scores and the attention map;
 //! - [`reasoner`]: the semantic-spatial reasoner (object-token transformer
 //!   and its losses);
+//! - [`affordance`]: the two-stream affordance network (pick attention,
+//!   FFT place transport), its trainer, and the CLIPort agents;
 //! - [`tabletop`]: the task simulator (scenes, renders, oracle, suction
-//!   execution, datasets).
+//!   execution, datasets, the evaluation harness).
 //!
 //! ```no_run
 //! use ssr::geometry::episode::Episode;
@@ -29,6 +31,7 @@
 
 #![warn(missing_docs)]
 
+pub use ssr_affordance as affordance;
 pub use ssr_clip as clip;
 pub use ssr_core as core;
 pub use ssr_fusion as fusion;

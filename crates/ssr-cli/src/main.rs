@@ -1,10 +1,12 @@
 //! `ssr`: the command-line program of the ssr workspace.
 
 mod clip_files;
+mod eval_agent;
 mod eval_reasoner;
 mod generate;
 mod heightmap;
 mod show;
+mod train_affordance;
 mod train_reasoner;
 
 use clap::{Parser, Subcommand};
@@ -34,6 +36,9 @@ enum Command {
     /// Exact-set accuracy, precision and recall of a trained reasoner on
     /// the fixed test scenes (ground-truth object masks).
     EvalReasoner(eval_reasoner::EvalReasonerArgs),
+    /// Success rates of an agent (cliport, cliport-oracle) on the fixed
+    /// test episodes, executed in the simulator.
+    Eval(eval_agent::EvalArgs),
 }
 
 #[derive(Debug, Subcommand)]
@@ -41,6 +46,9 @@ enum TrainCommand {
     /// Train the semantic-spatial reasoner on procedural scenes
     /// (validation, atomic checkpoints, `--resume`).
     Reasoner(train_reasoner::TrainReasonerArgs),
+    /// Train the two-stream affordance network (pick attention, place
+    /// transport) on the simulator's demonstrations.
+    Affordance(train_affordance::TrainAffordanceArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -50,7 +58,9 @@ fn main() -> std::process::ExitCode {
         Command::Generate(args) => generate::run(&args),
         Command::Show(args) => show::run(&args),
         Command::Train(TrainCommand::Reasoner(args)) => train_reasoner::run(&args),
+        Command::Train(TrainCommand::Affordance(args)) => train_affordance::run(&args),
         Command::EvalReasoner(args) => eval_reasoner::run(&args),
+        Command::Eval(args) => eval_agent::run(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -14,7 +14,8 @@
 
 use std::sync::Mutex;
 
-use candle_core::{Device, Tensor};
+use candle_core::{CpuStorage, CustomOp1, DType, Device, Layout, Shape, Tensor};
+use rayon::prelude::*;
 use candle_nn::Conv2d;
 
 use crate::error::{Error, Result};
@@ -82,12 +83,46 @@ impl GemmConv2d {
             return Err(Error::shape_mismatch("convolution input channels", ci, c));
         }
         let (stride, padding) = (cfg.stride, cfg.padding);
-        let key = (h, w, kh, kw, stride, padding);
-        let indices = self.indices_for(key, x.device())?;
+        if (kh, kw, stride, padding) == (1, 1, 1, 0) {
+            // A pointwise convolution is already a matrix product: no gather.
+            let kernel = weight.reshape((co, ci))?.t()?;
+            let out = x.reshape((h * w * n, c))?.matmul(&kernel)?;
+            return Ok(self.add_bias(out)?.reshape((h, w, n, co))?);
+        }
         let (ho, wo) = (
             out_side(h, kh, stride, padding)?,
             out_side(w, kw, stride, padding)?,
         );
+        let kernel = weight
+            .permute((0, 2, 3, 1))?
+            .reshape((co, kh * kw * ci))?
+            .t()?;
+        let cols = if x.device().is_cpu() && x.dtype() == DType::F32 {
+            // One pass each way (see `Im2Col`), where the gather costs a
+            // zero fill, a scatter and three copies in backward.
+            x.contiguous()?.apply_op1(Im2Col {
+                kh,
+                kw,
+                stride,
+                padding,
+            })?
+        } else {
+            self.gather_columns(x, (kh, kw, stride, padding))?
+        };
+        let out = self.add_bias(cols.matmul(&kernel)?)?;
+        Ok(out.reshape((ho, wo, n, co))?)
+    }
+
+    /// The im2col matrix by `index_select` over whole rows (the path on
+    /// devices without the CPU op).
+    fn gather_columns(&self, x: &Tensor, geometry: (usize, usize, usize, usize)) -> Result<Tensor> {
+        let (h, w, n, c) = x.dims4()?;
+        let (kh, kw, stride, padding) = geometry;
+        let (ho, wo) = (
+            out_side(h, kh, stride, padding)?,
+            out_side(w, kw, stride, padding)?,
+        );
+        let indices = self.indices_for((h, w, kh, kw, stride, padding), x.device())?;
         let x = if padding > 0 {
             x.pad_with_zeros(0, padding, padding)?
                 .pad_with_zeros(1, padding, padding)?
@@ -96,29 +131,27 @@ impl GemmConv2d {
         };
         let (hp, wp) = (h + 2 * padding, w + 2 * padding);
         // Rows (oy, ox, ky, kx) of N*C values each, then (oy, ox, n) x (ky, kx, c).
-        let cols = x
-            .reshape((hp * wp, n * c))?
+        Ok(x.reshape((hp * wp, n * c))?
             .index_select(&indices, 0)?
             .reshape((ho * wo, kh * kw, n, c))?
             .transpose(1, 2)?
             .contiguous()?
-            .reshape((ho * wo * n, kh * kw * c))?;
-        let kernel = weight
-            .permute((0, 2, 3, 1))?
-            .reshape((co, kh * kw * ci))?
-            .t()?;
-        let out = cols.matmul(&kernel)?;
-        let out = match self.conv.bias() {
-            // The bias as a rank-one product rather than a broadcast add:
-            // its gradient is then a matrix product too, where candle's
-            // backward of a broadcast is a slow strided sum over the rows.
+            .reshape((ho * wo * n, kh * kw * c))?)
+    }
+
+    /// `out` (rows x C_out) plus the bias on every row, as a rank-one
+    /// product rather than a broadcast add: its gradient is then a matrix
+    /// product too, where candle's backward of a broadcast is a slow
+    /// strided sum over the rows.
+    fn add_bias(&self, out: Tensor) -> Result<Tensor> {
+        Ok(match self.conv.bias() {
             Some(b) => {
-                let ones = Tensor::ones((ho * wo * n, 1), out.dtype(), out.device())?;
+                let (rows, co) = out.dims2()?;
+                let ones = Tensor::ones((rows, 1), out.dtype(), out.device())?;
                 (out + ones.matmul(&b.reshape((1, co))?)?)?
             }
             None => out,
-        };
-        Ok(out.reshape((ho, wo, n, co))?)
+        })
     }
 
     fn indices_for(&self, key: IndexKey, device: &Device) -> Result<Tensor> {
@@ -134,6 +167,147 @@ impl GemmConv2d {
         let t = im2col_indices(key, device)?;
         *cache = Some((key, t.clone()));
         Ok(t)
+    }
+}
+
+/// im2col of a spatial-major `(H, W, N, C)` map: the `(Ho Wo N, kh kw C)`
+/// matrix whose row `(oy, ox, n)` holds the zero-padded window of output
+/// cell `(oy, ox)` of sample `n`, ordered `(ky, kx, c)`. Its backward is
+/// col2im, summing each window back onto the cells it read, written
+/// race-free by input row.
+#[derive(Debug, Clone, Copy)]
+struct Im2Col {
+    kh: usize,
+    kw: usize,
+    stride: usize,
+    padding: usize,
+}
+
+impl Im2Col {
+    /// The input cell that output `o` reads at kernel offset `k`, if any.
+    fn source(&self, o: usize, k: usize, side: usize) -> Option<usize> {
+        let i = (o * self.stride + k).checked_sub(self.padding)?;
+        (i < side).then_some(i)
+    }
+}
+
+fn contiguous_f32<'a>(s: &'a CpuStorage, l: &Layout) -> candle_core::Result<&'a [f32]> {
+    match (s, l.contiguous_offsets()) {
+        (CpuStorage::F32(v), Some((a, b))) => Ok(&v[a..b]),
+        _ => Err(candle_core::Error::Msg(
+            "im2col: the input must be a contiguous f32 tensor".into(),
+        )),
+    }
+}
+
+fn dims4(l: &Layout) -> candle_core::Result<(usize, usize, usize, usize)> {
+    match *l.shape().dims() {
+        [a, b, c, d] => Ok((a, b, c, d)),
+        _ => Err(candle_core::Error::Msg("im2col: expected (H, W, N, C)".into())),
+    }
+}
+
+impl CustomOp1 for Im2Col {
+    fn name(&self) -> &'static str {
+        "im2col"
+    }
+
+    fn cpu_fwd(&self, s: &CpuStorage, l: &Layout) -> candle_core::Result<(CpuStorage, Shape)> {
+        let (h, w, n, c) = dims4(l)?;
+        let x = contiguous_f32(s, l)?;
+        let err = |e: Error| candle_core::Error::Msg(e.to_string());
+        let ho = out_side(h, self.kh, self.stride, self.padding).map_err(err)?;
+        let wo = out_side(w, self.kw, self.stride, self.padding).map_err(err)?;
+        let k = self.kh * self.kw * c;
+        let mut out = vec![0f32; ho * wo * n * k];
+        out.par_chunks_mut(wo * n * k)
+            .enumerate()
+            .for_each(|(oy, row)| {
+                for ky in 0..self.kh {
+                    let Some(iy) = self.source(oy, ky, h) else {
+                        continue;
+                    };
+                    for ox in 0..wo {
+                        for kx in 0..self.kw {
+                            let Some(ix) = self.source(ox, kx, w) else {
+                                continue;
+                            };
+                            for b in 0..n {
+                                let dst = (ox * n + b) * k + (ky * self.kw + kx) * c;
+                                let src = ((iy * w + ix) * n + b) * c;
+                                row[dst..dst + c].copy_from_slice(&x[src..src + c]);
+                            }
+                        }
+                    }
+                }
+            });
+        Ok((CpuStorage::F32(out), Shape::from((ho * wo * n, k))))
+    }
+
+    fn bwd(&self, arg: &Tensor, _res: &Tensor, grad: &Tensor) -> candle_core::Result<Option<Tensor>> {
+        let (h, w, n, c) = arg.dims4()?;
+        let grad = grad.contiguous()?;
+        Ok(Some(grad.apply_op1_no_bwd(&Col2Im {
+            op: *self,
+            h,
+            w,
+            n,
+            c,
+        })?))
+    }
+}
+
+/// The adjoint of [`Im2Col`].
+struct Col2Im {
+    op: Im2Col,
+    h: usize,
+    w: usize,
+    n: usize,
+    c: usize,
+}
+
+impl CustomOp1 for Col2Im {
+    fn name(&self) -> &'static str {
+        "col2im"
+    }
+
+    fn cpu_fwd(&self, s: &CpuStorage, l: &Layout) -> candle_core::Result<(CpuStorage, Shape)> {
+        let g = contiguous_f32(s, l)?;
+        let Self { op, h, w, n, c } = *self;
+        let err = |e: Error| candle_core::Error::Msg(e.to_string());
+        let ho = out_side(h, op.kh, op.stride, op.padding).map_err(err)?;
+        let wo = out_side(w, op.kw, op.stride, op.padding).map_err(err)?;
+        let k = op.kh * op.kw * c;
+        let mut out = vec![0f32; h * w * n * c];
+        // Output cells `o` with `o * stride + k - padding == i`.
+        let readers = |i: usize, k: usize, outs: usize| -> Option<usize> {
+            let t = (i + op.padding).checked_sub(k)?;
+            (t % op.stride == 0 && t / op.stride < outs).then_some(t / op.stride)
+        };
+        out.par_chunks_mut(w * n * c)
+            .enumerate()
+            .for_each(|(iy, row)| {
+                for ky in 0..op.kh {
+                    let Some(oy) = readers(iy, ky, ho) else {
+                        continue;
+                    };
+                    for ix in 0..w {
+                        for kx in 0..op.kw {
+                            let Some(ox) = readers(ix, kx, wo) else {
+                                continue;
+                            };
+                            for b in 0..n {
+                                let src = ((oy * wo + ox) * n + b) * k + (ky * op.kw + kx) * c;
+                                let dst = (ix * n + b) * c;
+                                for (d, v) in row[dst..dst + c].iter_mut().zip(&g[src..src + c]) {
+                                    *d += v;
+                                }
+                            }
+                        }
+                    }
+                }
+            });
+        Ok((CpuStorage::F32(out), Shape::from((h, w, n, c))))
     }
 }
 
@@ -202,7 +376,8 @@ mod tests {
     #[test]
     fn equals_candles_convolution_in_value_and_gradient() {
         let dev = Device::Cpu;
-        for (h, w, k, stride, padding) in [(9, 7, 3, 2, 1), (8, 8, 3, 1, 1), (10, 6, 2, 2, 0)] {
+        let cases = [(9, 7, 3, 2, 1), (8, 8, 3, 1, 1), (10, 6, 2, 2, 0), (5, 4, 1, 1, 0), (6, 6, 1, 2, 0)];
+        for (h, w, k, stride, padding) in cases {
             let x = Var::from_vec(ramp(&[2, 3, h, w], 2.0), (2, 3, h, w), &dev).unwrap();
             let wt = Var::from_vec(ramp(&[4, 3, k, k], 1.0), (4, 3, k, k), &dev).unwrap();
             let b = Var::from_vec(vec![0.1f32, -0.2, 0.3, 0.0], 4, &dev).unwrap();
@@ -243,6 +418,40 @@ mod tests {
                     "gradient differs ({h}x{w}, k {k}, s {stride})"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn the_cpu_im2col_equals_the_gather_in_value_and_gradient() {
+        let dev = Device::Cpu;
+        for (h, w, k, stride, padding) in [(9, 7, 3, 2, 1), (6, 5, 3, 1, 1), (8, 6, 2, 2, 0)] {
+            let x = Var::from_vec(ramp(&[h, w, 2, 3], 2.0), (h, w, 2, 3), &dev).unwrap();
+            let wt = Tensor::zeros((4, 3, k, k), DType::F32, &dev).unwrap();
+            let cfg = Conv2dConfig {
+                padding,
+                stride,
+                ..Default::default()
+            };
+            let conv = GemmConv2d::new(Conv2d::new(wt, None, cfg));
+            let gathered = conv
+                .gather_columns(x.as_tensor(), (k, k, stride, padding))
+                .unwrap();
+            let op = x
+                .as_tensor()
+                .apply_op1(Im2Col {
+                    kh: k,
+                    kw: k,
+                    stride,
+                    padding,
+                })
+                .unwrap();
+            assert_eq!(gathered.dims(), op.dims());
+            assert!(max_diff(&gathered, &op) < 1e-6);
+            let probe = Tensor::from_vec(ramp(op.dims(), 3.0), op.dims(), &dev).unwrap();
+            let ga = (gathered * &probe).unwrap().sum_all().unwrap().backward().unwrap();
+            let gb = (op * &probe).unwrap().sum_all().unwrap().backward().unwrap();
+            let (a, b) = (ga.get(x.as_tensor()).unwrap(), gb.get(x.as_tensor()).unwrap());
+            assert!(max_diff(a, b) < 1e-5, "col2im {h}x{w} k {k} s {stride}");
         }
     }
 

@@ -133,6 +133,79 @@ impl SimpleBackend for SeededInit {
     }
 }
 
+/// One step of SplitMix64 as a pure hash of `z`: the trainers key batch
+/// orders and augmentation draws on it, independent of any crate's RNG, so
+/// that runs stay reproducible across versions.
+pub fn splitmix64(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// The permutation of `0..n` that a run with `seed` uses in `epoch`
+/// (Fisher-Yates over [`splitmix64`]).
+pub fn epoch_permutation(seed: u64, epoch: u64, n: usize) -> Vec<usize> {
+    let mut state = splitmix64(seed ^ splitmix64(epoch.wrapping_add(0x5EED)));
+    let mut order: Vec<usize> = (0..n).collect();
+    for i in (1..n).rev() {
+        state = splitmix64(state);
+        let j = (state % (i as u64 + 1)) as usize;
+        order.swap(i, j);
+    }
+    order
+}
+
+/// Draws `(index, variant)` pairs for batches over a source of `n`
+/// examples: a fresh [`epoch_permutation`] every epoch, and a variant (a
+/// hash that augmentation can key on) per draw. The pair of draw `d`
+/// depends only on `(seed, d)`, so a resumed run draws what the original
+/// would have.
+#[derive(Debug, Clone, Default)]
+pub struct BatchOrder {
+    seed: u64,
+    cached: Option<(u64, Vec<usize>)>,
+}
+
+impl BatchOrder {
+    /// The order of a run with `seed`.
+    pub fn new(seed: u64) -> Self {
+        Self { seed, cached: None }
+    }
+
+    /// The pairs of the batch at `step` (draws `step * batch .. (step + 1) * batch`).
+    pub fn batch(&mut self, step: u64, batch: usize, n: usize) -> Vec<(usize, u64)> {
+        let b = batch as u64;
+        (0..b)
+            .map(|i| {
+                let draw = step * b + i;
+                let epoch = draw / n.max(1) as u64;
+                if self.cached.as_ref().is_none_or(|(e, _)| *e != epoch) {
+                    self.cached = Some((epoch, epoch_permutation(self.seed, epoch, n)));
+                }
+                let index = self
+                    .cached
+                    .as_ref()
+                    .map_or(0, |(_, order)| order[(draw % n.max(1) as u64) as usize]);
+                (index, splitmix64(self.seed.wrapping_add(splitmix64(draw))))
+            })
+            .collect()
+    }
+}
+
+/// The learning rate of step `step` (0-based) of a `steps`-long run: a
+/// linear warm-up over `warmup` steps to `peak`, then a cosine down to
+/// `final_fraction * peak` at the last step (and flat after it).
+pub fn warmup_cosine(peak: f64, warmup: u64, steps: u64, final_fraction: f64, step: u64) -> f64 {
+    if step < warmup {
+        return peak * (step + 1) as f64 / warmup as f64;
+    }
+    let span = steps.saturating_sub(warmup).max(1) as f64;
+    let t = ((step - warmup) as f64 / span).min(1.0);
+    let floor = peak * final_fraction;
+    floor + (peak - floor) * 0.5 * (1.0 + (std::f64::consts::PI * t).cos())
+}
+
 /// A `VarBuilder` over `varmap` whose new parameters are drawn from `seed`:
 /// building the same model with the same seed gives the same weights on
 /// every run. Existing variables of the map are reused as they are.
@@ -347,6 +420,35 @@ mod tests {
 
     fn values(t: &Tensor) -> Vec<f32> {
         t.flatten_all().unwrap().to_vec1().unwrap()
+    }
+
+    #[test]
+    fn every_epoch_is_a_permutation_and_epochs_differ() {
+        let a = epoch_permutation(3, 0, 50);
+        let b = epoch_permutation(3, 1, 50);
+        let mut sorted = a.clone();
+        sorted.sort_unstable();
+        assert_eq!(sorted, (0..50).collect::<Vec<_>>());
+        assert_ne!(a, b);
+        assert_eq!(a, epoch_permutation(3, 0, 50));
+    }
+
+    #[test]
+    fn batches_cover_each_example_once_per_epoch_and_replay() {
+        let mut order = BatchOrder::new(7);
+        let mut seen: Vec<usize> = (0..5).flat_map(|s| order.batch(s, 4, 20)).map(|(i, _)| i).collect();
+        seen.sort_unstable();
+        assert_eq!(seen, (0..20).collect::<Vec<_>>());
+        let mut again = BatchOrder::new(7);
+        assert_eq!(again.batch(3, 4, 20), order.batch(3, 4, 20));
+    }
+
+    #[test]
+    fn warmup_then_cosine_to_the_floor() {
+        assert!((warmup_cosine(1e-3, 100, 1000, 0.05, 0) - 1e-5).abs() < 1e-12);
+        assert!((warmup_cosine(1e-3, 100, 1000, 0.05, 100) - 1e-3).abs() < 1e-12);
+        assert!((warmup_cosine(1e-3, 100, 1000, 0.05, 1000) - 0.05e-3).abs() < 1e-12);
+        assert!((warmup_cosine(1e-3, 0, 1000, 1.0, 500) - 1e-3).abs() < 1e-12);
     }
 
     #[test]

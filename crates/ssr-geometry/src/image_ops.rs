@@ -148,8 +148,21 @@ pub fn rotate_about<T: Interpolate>(
     interpolation: Interpolation,
     fill: T,
 ) -> Grid<T> {
+    warp_se2(image, rotation, (0.0, 0.0), interpolation, fill)
+}
+
+/// Rotates `image` by `rotation`, then shifts it by `shift` = `(dx, dy)`
+/// pixels (columns, rows): CLIPort's SE(2) augmentation (`perturb`), which
+/// applies the same transform to every channel and to the label pixels
+/// ([`ImageRotation::apply`] plus the shift). Sources outside read `fill`.
+pub fn warp_se2<T: Interpolate>(
+    image: &Grid<T>,
+    rotation: &ImageRotation,
+    shift: (f64, f64),
+    interpolation: Interpolation,
+    fill: T,
+) -> Grid<T> {
     let (rows, cols) = image.shape();
-    let (s, c) = rotation.angle_rad.sin_cos();
     let src = image.as_slice();
     let at = |r: i64, q: i64| -> T {
         if r >= 0 && q >= 0 && (r as usize) < rows && (q as usize) < cols {
@@ -159,12 +172,7 @@ pub fn rotate_about<T: Interpolate>(
         }
     };
     Grid::from_fn(rows, cols, |p| {
-        let (dx, dy) = (
-            p.col as f64 - rotation.pivot_col,
-            p.row as f64 - rotation.pivot_row,
-        );
-        let x = rotation.pivot_col + c * dx - s * dy;
-        let y = rotation.pivot_row + s * dx + c * dy;
+        let (x, y) = rotation.invert(p.col as f64 - shift.0, p.row as f64 - shift.1);
         match interpolation {
             Interpolation::Nearest => at(y.round() as i64, x.round() as i64),
             Interpolation::Bilinear => {
@@ -194,6 +202,23 @@ pub fn rotate_about<T: Interpolate>(
 mod tests {
     use super::*;
     use std::f64::consts::{FRAC_PI_2, PI};
+
+    #[test]
+    fn a_warp_moves_a_pixel_where_its_label_goes() {
+        let mut img = Grid::new(40, 30, 0.0_f32);
+        img[(10, 20)] = 1.0;
+        let rotation = ImageRotation {
+            pivot_col: 15.0,
+            pivot_row: 20.0,
+            angle_rad: FRAC_PI_2,
+        };
+        let shift = (3.0, -4.0);
+        let out = warp_se2(&img, &rotation, shift, Interpolation::Nearest, 0.0);
+        let (x, y) = rotation.apply(20.0, 10.0);
+        let (x, y) = ((x + shift.0).round() as usize, (y + shift.1).round() as usize);
+        assert_eq!(out[(y, x)], 1.0);
+        assert_eq!(out.as_slice().iter().filter(|&&v| v == 1.0).count(), 1);
+    }
 
     #[test]
     fn window_is_clamped_inside() {

@@ -45,6 +45,7 @@ pub use fusion::{
     fuse_camera_frames, fuse_heightmap, fuse_views, view_heightmap, FusedHeightmap, ViewHeightmap,
 };
 pub use image_ops::{
-    clamped_window_origin, crop_patch, rotate_about, ImageRotation, Interpolate, Interpolation,
+    clamped_window_origin, crop_patch, rotate_about, warp_se2, ImageRotation, Interpolate,
+    Interpolation,
 };
 pub use point_cloud::{camera_points, world_points, PointCloud, RgbdFrame};

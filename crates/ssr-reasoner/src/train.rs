@@ -17,7 +17,7 @@ use candle_nn::{ParamsAdamW, VarMap};
 use serde::{Deserialize, Serialize};
 use ssr_clip::ClipFiles;
 use ssr_core::io::{replace_dir_atomic, resolve_replaced_dir};
-use ssr_core::train::{save_varmap, seeded_var_builder, AdamW};
+use ssr_core::train::{save_varmap, seeded_var_builder, splitmix64, warmup_cosine, AdamW, BatchOrder};
 use ssr_core::{Error, Relevance, Result, Role};
 use ssr_fusion::{select, Selection};
 
@@ -117,14 +117,13 @@ impl TrainConfig {
     /// The learning rate of step `step` (0-based): linear warm-up, then a
     /// cosine from the peak down to `final_lr_fraction` of it at the last step.
     pub fn learning_rate_at(&self, step: u64) -> f64 {
-        let peak = self.learning_rate;
-        if step < self.warmup_steps {
-            return peak * (step + 1) as f64 / self.warmup_steps as f64;
-        }
-        let span = self.steps.saturating_sub(self.warmup_steps).max(1) as f64;
-        let t = ((step - self.warmup_steps) as f64 / span).min(1.0);
-        let floor = peak * self.final_lr_fraction;
-        floor + (peak - floor) * 0.5 * (1.0 + (std::f64::consts::PI * t).cos())
+        warmup_cosine(
+            self.learning_rate,
+            self.warmup_steps,
+            self.steps,
+            self.final_lr_fraction,
+            step,
+        )
     }
 }
 
@@ -152,27 +151,6 @@ pub enum TrainEvent {
     Saved(u64),
 }
 
-/// SplitMix64, for the batch order (independent of any crate's RNG so that
-/// runs stay reproducible across versions).
-fn splitmix(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
-/// The permutation of `0..n` used in `epoch` (Fisher-Yates).
-fn epoch_order(seed: u64, epoch: u64, n: usize) -> Vec<usize> {
-    let mut state = splitmix(seed ^ splitmix(epoch.wrapping_add(0x5EED)));
-    let mut order: Vec<usize> = (0..n).collect();
-    for i in (1..n).rev() {
-        state = splitmix(state);
-        let j = (state % (i as u64 + 1)) as usize;
-        order.swap(i, j);
-    }
-    order
-}
-
 /// Trains a reasoner (and its light encoders) with AdamW.
 pub struct ReasonerTrainer {
     config: TrainConfig,
@@ -185,7 +163,7 @@ pub struct ReasonerTrainer {
     history: Vec<ValidationRecord>,
     elapsed_s: f64,
     loss_since_record: (f64, u64),
-    order: Option<(u64, Vec<usize>)>,
+    order: BatchOrder,
     device: Device,
 }
 
@@ -223,8 +201,9 @@ impl ReasonerTrainer {
             seeded_var_builder(&varmap, config.seed, DType::F32, device),
         )?;
         let encoders =
-            Encoders::build(encoder, splitmix(config.seed ^ 0xE1C0), clip_files, device)?;
+            Encoders::build(encoder, splitmix64(config.seed ^ 0xE1C0), clip_files, device)?;
         let optimizer = Self::optimizer(&varmap, &encoders, &config)?;
+        let order = BatchOrder::new(config.seed);
         Ok(Self {
             config,
             model_config,
@@ -236,7 +215,7 @@ impl ReasonerTrainer {
             history: Vec::new(),
             elapsed_s: 0.0,
             loss_since_record: (0.0, 0),
-            order: None,
+            order,
             device: device.clone(),
         })
     }
@@ -280,6 +259,7 @@ impl ReasonerTrainer {
             });
         }
         let elapsed_s = meta.elapsed_s;
+        let order = BatchOrder::new(config.seed);
         Ok(Self {
             model_config: meta.reasoner.clone(),
             config,
@@ -291,7 +271,7 @@ impl ReasonerTrainer {
             history: meta.history,
             elapsed_s,
             loss_since_record: (0.0, 0),
-            order: None,
+            order,
             device: device.clone(),
         })
     }
@@ -336,24 +316,7 @@ impl ReasonerTrainer {
     /// The `(index, variant)` pairs of the batch at `step` over a source of
     /// `n` examples: a fresh permutation every epoch, a variant per draw.
     pub fn batch_plan(&mut self, step: u64, n: usize) -> Vec<(usize, u64)> {
-        let b = self.config.batch_size as u64;
-        (0..b)
-            .map(|i| {
-                let draw = step * b + i;
-                let epoch = draw / n as u64;
-                if self.order.as_ref().is_none_or(|(e, _)| *e != epoch) {
-                    self.order = Some((epoch, epoch_order(self.config.seed, epoch, n)));
-                }
-                let index = self
-                    .order
-                    .as_ref()
-                    .map_or(0, |(_, order)| order[(draw % n as u64) as usize]);
-                (
-                    index,
-                    splitmix(self.config.seed.wrapping_add(splitmix(draw))),
-                )
-            })
-            .collect()
+        self.order.batch(step, self.config.batch_size, n)
     }
 
     /// One optimiser step on `examples`.
@@ -531,14 +494,4 @@ mod tests {
         assert!((c.learning_rate_at(5000) - 0.05e-3).abs() < 1e-12);
     }
 
-    #[test]
-    fn every_epoch_is_a_permutation_and_epochs_differ() {
-        let a = epoch_order(3, 0, 50);
-        let b = epoch_order(3, 1, 50);
-        let mut sorted = a.clone();
-        sorted.sort_unstable();
-        assert_eq!(sorted, (0..50).collect::<Vec<_>>());
-        assert_ne!(a, b);
-        assert_eq!(a, epoch_order(3, 0, 50));
-    }
 }

@@ -28,6 +28,7 @@
 
 pub mod dataset;
 pub mod disk;
+pub mod evaluate;
 pub mod execute;
 pub mod labels;
 pub mod objects;
@@ -38,6 +39,7 @@ pub mod scene;
 
 pub use dataset::{Partition, ProceduralDataset, Sample, SeedRange, TEST_EPISODES};
 pub use disk::{scene_episode, write_episodes, Shard, WriteSummary};
+pub use evaluate::{observe, run_episodes, EpisodeOutcome, EpisodeReport};
 pub use execute::{execute, oracle_action, Outcome};
 pub use labels::ground_truth_objects;
 pub use objects::{surface_at, BowlShape, TableObject, BLOCK_SIZE_M, BOWL};

@@ -1,0 +1,235 @@
+//! The affordance checkpoint folder, and loading it as a cascade stage.
+//!
+//! | file | what |
+//! |---|---|
+//! | `affordance.json` | [`AffordanceMeta`]: network sizes, training config, step, validation history |
+//! | `affordance.safetensors` | the weights (sentence encoder included) |
+//! | `optimizer.safetensors` | AdamW's moments and step (training checkpoints only) |
+//!
+//! The folder is replaced atomically as a whole
+//! ([`ssr_core::io::replace_dir_atomic`]).
+
+use std::path::{Path, PathBuf};
+
+use candle_core::{DType, Device};
+use candle_nn::{ops::softmax_last_dim, VarBuilder, VarMap};
+use serde::{Deserialize, Serialize};
+use ssr_core::io::{resolve_replaced_dir, write_atomic};
+use ssr_core::{
+    AffordanceModel, AttentionMap, Error, FloatImage, Grid, Heightmap, PickHeatmap, Pixel,
+    PlaceHeatmap, Result,
+};
+
+use crate::config::AffordanceConfig;
+use crate::data::AttentionSource;
+use crate::metrics::{network_cell, DemoMetrics};
+use crate::model::AffordanceNet;
+use crate::train::TrainConfig;
+
+/// Checkpoint metadata file.
+pub const AFFORDANCE_JSON: &str = "affordance.json";
+/// Weights file.
+pub const AFFORDANCE_WEIGHTS: &str = "affordance.safetensors";
+/// Optimiser state file.
+pub const OPTIMIZER_STATE: &str = "optimizer.safetensors";
+/// The format this version writes and reads.
+pub const CHECKPOINT_FORMAT: u32 = 1;
+/// Where the CLI looks for the CLIPort-oracle weights (attention map input).
+pub const DEFAULT_ORACLE_DIR: &str = "weights/cliport-oracle";
+/// Where the CLI looks for the plain CLIPort weights (no attention map).
+pub const DEFAULT_CLIPORT_DIR: &str = "weights/cliport";
+
+/// One validation pass during training.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ValidationRecord {
+    /// Steps taken when it ran.
+    pub step: u64,
+    /// Mean training loss since the previous record.
+    pub train_loss: f64,
+    /// The validation metrics.
+    pub metrics: DemoMetrics,
+    /// Seconds in training steps so far.
+    pub elapsed_s: f64,
+}
+
+/// Everything `affordance.json` holds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AffordanceMeta {
+    /// [`CHECKPOINT_FORMAT`].
+    pub format: u32,
+    /// The network's sizes.
+    pub network: AffordanceConfig,
+    /// How it was trained (absent for weights saved outside a trainer).
+    pub training: Option<TrainConfig>,
+    /// Optimiser steps taken.
+    pub step: u64,
+    /// Seconds in training steps (demonstration generation included).
+    pub elapsed_s: f64,
+    /// Validation passes so far.
+    pub history: Vec<ValidationRecord>,
+}
+
+impl AffordanceMeta {
+    /// Reads `dir/affordance.json` (or the old folder an interrupted save left).
+    pub fn read(dir: &Path) -> Result<Self> {
+        let dir = resolve_replaced_dir(dir);
+        let path = dir.join(AFFORDANCE_JSON);
+        if !path.is_file() {
+            return Err(Error::MissingAsset {
+                what: "affordance checkpoint".into(),
+                path,
+                hint: "train one with `ssr train affordance --out DIR`, or pass --weights DIR"
+                    .into(),
+            });
+        }
+        let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
+        let meta: Self =
+            serde_json::from_str(&text).map_err(|source| Error::Json { path: path.clone(), source })?;
+        if meta.format != CHECKPOINT_FORMAT {
+            return Err(Error::InvalidField {
+                file: path,
+                field: "format".into(),
+                reason: format!(
+                    "this version reads format {CHECKPOINT_FORMAT}, found {}",
+                    meta.format
+                ),
+            });
+        }
+        meta.network.validate().map_err(|e| Error::InvalidField {
+            file: path.clone(),
+            field: "network".into(),
+            reason: e.to_string(),
+        })?;
+        Ok(meta)
+    }
+
+    /// Writes `dir/affordance.json` atomically.
+    pub fn write(&self, dir: &Path) -> Result<()> {
+        let path = dir.join(AFFORDANCE_JSON);
+        let json = serde_json::to_vec_pretty(self).map_err(|source| Error::Json {
+            path: path.clone(),
+            source,
+        })?;
+        write_atomic(&path, &json)
+    }
+
+    /// The attention map the network was trained with.
+    pub fn attention(&self) -> AttentionSource {
+        if self.network.attention_input {
+            AttentionSource::Oracle
+        } else {
+            AttentionSource::None
+        }
+    }
+}
+
+/// Builds the network of `config` and loads the weights at `path` into it.
+pub(crate) fn load_network(
+    config: &AffordanceConfig,
+    varmap: &VarMap,
+    path: &Path,
+    device: &Device,
+) -> Result<AffordanceNet> {
+    let net = AffordanceNet::new(
+        config.clone(),
+        VarBuilder::from_varmap(varmap, DType::F32, device),
+    )?;
+    if !path.is_file() {
+        return Err(Error::MissingFile {
+            what: "affordance weights".into(),
+            path: path.to_path_buf(),
+        });
+    }
+    let mut varmap = varmap.clone();
+    varmap.load(path).map_err(|e| Error::InvalidField {
+        file: path.to_path_buf(),
+        field: "tensors".into(),
+        reason: e.to_string(),
+    })?;
+    Ok(net)
+}
+
+/// A trained affordance network: the cascade's stage two, loaded from a
+/// checkpoint folder.
+#[derive(Debug)]
+pub struct TrainedAffordance {
+    /// What the checkpoint says about itself.
+    pub meta: AffordanceMeta,
+    /// The folder it was read from.
+    pub dir: PathBuf,
+    net: AffordanceNet,
+}
+
+impl TrainedAffordance {
+    /// Loads the checkpoint folder `dir` onto `device`.
+    pub fn load(dir: &Path, device: &Device) -> Result<Self> {
+        let meta = AffordanceMeta::read(dir)?;
+        let dir = resolve_replaced_dir(dir);
+        let varmap = VarMap::new();
+        let net = load_network(&meta.network, &varmap, &dir.join(AFFORDANCE_WEIGHTS), device)?;
+        Ok(Self { meta, dir, net })
+    }
+
+    /// Wraps a network (for example one a trainer holds).
+    pub fn from_network(net: AffordanceNet, meta: AffordanceMeta) -> Self {
+        Self {
+            meta,
+            dir: PathBuf::new(),
+            net,
+        }
+    }
+
+    /// The network.
+    pub fn network(&self) -> &AffordanceNet {
+        &self.net
+    }
+}
+
+/// Spreads network-cell probabilities `(rows, cols)` over the heightmap's
+/// cells (each network cell covers `f x f` of them, sharing its mass).
+pub(crate) fn to_heightmap_cells(probs: &[f32], rows: usize, cols: usize, f: usize) -> FloatImage {
+    let share = 1.0 / (f * f) as f32;
+    Grid::from_fn(rows * f, cols * f, |p| {
+        probs[(p.row / f) * cols + p.col / f] * share
+    })
+}
+
+impl AffordanceModel for TrainedAffordance {
+    fn pick(
+        &self,
+        heightmap: &Heightmap,
+        instruction: &str,
+        attention: Option<&AttentionMap>,
+    ) -> Result<PickHeatmap> {
+        let planes = self.net.planes(heightmap, attention.map(|a| &a.image))?;
+        let sentence = self.net.sentences(&[instruction])?;
+        let logits = self.net.pick_logits(&[&planes], &sentence)?;
+        let probs = softmax_last_dim(&logits)?.squeeze(0)?.to_vec1::<f32>()?;
+        Ok(PickHeatmap {
+            probs: to_heightmap_cells(&probs, planes.rows, planes.cols, self.net.config().downsample),
+        })
+    }
+
+    fn place(
+        &self,
+        heightmap: &Heightmap,
+        instruction: &str,
+        attention: Option<&AttentionMap>,
+        pick: Pixel,
+    ) -> Result<PlaceHeatmap> {
+        let planes = self.net.planes(heightmap, attention.map(|a| &a.image))?;
+        let sentence = self.net.sentences(&[instruction])?;
+        let f = self.net.config().downsample;
+        let logits = self
+            .net
+            .place_logits(&[&planes], &[network_cell(pick, f)], &sentence)?;
+        let probs = softmax_last_dim(&logits)?.squeeze(0)?.to_vec1::<f32>()?;
+        let plane = planes.rows * planes.cols;
+        PlaceHeatmap::new(
+            probs
+                .chunks(plane)
+                .map(|c| to_heightmap_cells(c, planes.rows, planes.cols, f))
+                .collect(),
+        )
+    }
+}

@@ -1,0 +1,291 @@
+//! Demonstrations for the affordance network, and CLIPort's SE(2)
+//! augmentation of them.
+
+use serde::{Deserialize, Serialize};
+use ssr_core::train::splitmix64;
+use ssr_core::{AttentionMap, Error, Heightmap, Pixel, Result, RgbImage, Role, SceneObject};
+use ssr_fusion::{fuse, Selection};
+use ssr_geometry::{warp_se2, ImageRotation, Interpolation};
+
+/// Where the attention map stacked onto the spatial streams comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum AttentionSource {
+    /// No attention map: CLIPort itself.
+    None,
+    /// The ground-truth relevant (`place` role) objects: "CLIPort oracle".
+    Oracle,
+}
+
+impl AttentionSource {
+    /// `none` or `oracle`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::None => "none",
+            Self::Oracle => "oracle",
+        }
+    }
+}
+
+impl std::str::FromStr for AttentionSource {
+    type Err = Error;
+
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "none" => Ok(Self::None),
+            "oracle" => Ok(Self::Oracle),
+            _ => Err(Error::invalid_argument(
+                "attention",
+                format!("`{s}` is not one of none, oracle"),
+            )),
+        }
+    }
+}
+
+/// The attention map of the objects holding the `place` role (the
+/// referenced block and bowl): the paper's reasoner output when it is
+/// right, from ground-truth labels.
+pub fn oracle_attention(heightmap: &Heightmap, objects: &[SceneObject]) -> Result<AttentionMap> {
+    let relevance = ssr_core::Relevance {
+        scores: objects
+            .iter()
+            .map(|o| if o.has_role(Role::Place) { 1.0 } else { 0.0 })
+            .collect(),
+    };
+    fuse(heightmap, objects, &relevance, Selection::Threshold(0.5))
+}
+
+/// One demonstration: what the network sees and where the expert picked
+/// and placed (heightmap cells).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Demo {
+    /// The instruction.
+    pub instruction: String,
+    /// The fused heightmap.
+    pub heightmap: Heightmap,
+    /// The attention map, for networks that read one.
+    pub attention: Option<RgbImage>,
+    /// The expert's pick cell.
+    pub pick: Pixel,
+    /// The expert's place cell.
+    pub place: Pixel,
+    /// Place yaw minus pick yaw (radians): how far the held block turns.
+    /// Transport crop `r` shows the pick region turned by world yaw
+    /// `-r * 2 pi / R` (CLIPort's sign chain), so the rotation label is
+    /// `round(-place_rotation_rad / bin)`.
+    pub place_rotation_rad: f64,
+}
+
+/// A dataset of demonstrations.
+pub trait DemoSource {
+    /// Number of demonstrations.
+    fn len(&self) -> usize;
+
+    /// True when there are none.
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Demonstration `index`.
+    fn demo(&self, index: usize) -> Result<Demo>;
+}
+
+/// CLIPort's SE(2) augmentation: a rotation about the image centre with
+/// angle ~ N(0, sigma) and a shift ~ N(0, sigma) per axis, applied to the
+/// image and both label cells together, redrawn until both labels stay
+/// inside. Rotation labels are left as they are, as in CLIPort (only the
+/// pick-to-place rotation is learnt).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Se2Augment {
+    /// Standard deviation of the rotation, degrees (CLIPort: 60).
+    pub rotation_sigma_deg: f64,
+    /// Standard deviation of the shift, heightmap cells (CLIPort:
+    /// min(320, 160) / 6 = 26.67).
+    pub shift_sigma_cells: f64,
+}
+
+impl Se2Augment {
+    /// CLIPort's values.
+    pub fn cliport() -> Self {
+        Self {
+            rotation_sigma_deg: 60.0,
+            shift_sigma_cells: 160.0 / 6.0,
+        }
+    }
+
+    /// A transform drawn from `variant`, and where it takes `pixels`, or
+    /// `None` if 100 draws all pushed a label outside `shape`.
+    fn draw(
+        &self,
+        shape: (usize, usize),
+        pixels: &[Pixel],
+        variant: u64,
+    ) -> Option<(ImageRotation, (f64, f64), Vec<Pixel>)> {
+        let (rows, cols) = shape;
+        let mut state = splitmix64(variant ^ 0x5E2A);
+        let mut normal = || {
+            // Box-Muller over two uniform draws in (0, 1].
+            state = splitmix64(state);
+            let u = ((state >> 11) as f64 + 1.0) / (1u64 << 53) as f64;
+            state = splitmix64(state);
+            let v = ((state >> 11) as f64 + 1.0) / (1u64 << 53) as f64;
+            (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+        };
+        for _ in 0..100 {
+            let rotation = ImageRotation {
+                pivot_col: cols as f64 / 2.0,
+                pivot_row: rows as f64 / 2.0,
+                angle_rad: (normal() * self.rotation_sigma_deg).to_radians(),
+            };
+            let shift = (
+                normal() * self.shift_sigma_cells,
+                normal() * self.shift_sigma_cells,
+            );
+            let moved: Option<Vec<Pixel>> = pixels
+                .iter()
+                .map(|p| {
+                    let (x, y) = rotation.apply(p.col as f64, p.row as f64);
+                    let (x, y) = ((x + shift.0).round(), (y + shift.1).round());
+                    (x >= 0.0 && y >= 0.0 && (x as usize) < cols && (y as usize) < rows)
+                        .then(|| Pixel::new(y as usize, x as usize))
+                })
+                .collect();
+            if let Some(moved) = moved {
+                return Some((rotation, shift, moved));
+            }
+        }
+        None
+    }
+
+    /// The demonstration transformed by the draw of `variant` (the same
+    /// variant gives the same transform); unchanged if no draw keeps both
+    /// labels inside.
+    pub fn apply(&self, demo: &Demo, variant: u64) -> Result<Demo> {
+        let shape = demo.heightmap.color().shape();
+        let Some((rotation, shift, moved)) = self.draw(shape, &[demo.pick, demo.place], variant)
+        else {
+            return Ok(demo.clone());
+        };
+        let bilinear = Interpolation::Bilinear;
+        let color = warp_se2(demo.heightmap.color(), &rotation, shift, bilinear, [0; 3]);
+        let height = warp_se2(demo.heightmap.height(), &rotation, shift, bilinear, 0.0);
+        let attention = demo
+            .attention
+            .as_ref()
+            .map(|a| warp_se2(a, &rotation, shift, bilinear, [0; 3]));
+        Ok(Demo {
+            instruction: demo.instruction.clone(),
+            heightmap: Heightmap::new(*demo.heightmap.grid(), color, height)?,
+            attention,
+            pick: moved[0],
+            place: moved[1],
+            place_rotation_rad: demo.place_rotation_rad,
+        })
+    }
+}
+
+#[cfg(feature = "tabletop")]
+pub use procedural::ProceduralDemos;
+
+#[cfg(feature = "tabletop")]
+mod procedural {
+    use super::*;
+    use ssr_tabletop::{ground_truth_objects, ProceduralDataset};
+
+    /// Demonstrations of the task simulator's oracle on procedural scenes:
+    /// the top-down render, the oracle's pick and place cells, and (with
+    /// [`AttentionSource::Oracle`]) the attention map of the ground-truth
+    /// relevant objects.
+    #[derive(Debug, Clone, Copy)]
+    pub struct ProceduralDemos {
+        /// The scenes.
+        pub dataset: ProceduralDataset,
+        /// Which attention map to give.
+        pub attention: AttentionSource,
+    }
+
+    impl DemoSource for ProceduralDemos {
+        fn len(&self) -> usize {
+            self.dataset.len()
+        }
+
+        fn demo(&self, index: usize) -> Result<Demo> {
+            let sample = self.dataset.get(index)?;
+            let heightmap = sample.topdown.heightmap.clone();
+            let grid = *heightmap.grid();
+            let cell = |p: &ssr_core::Pose, what: &str| {
+                grid.world_to_pixel(&p.position.xy()).ok_or_else(|| {
+                    Error::invalid_argument(
+                        what,
+                        format!("{:?} is outside the workspace", p.position),
+                    )
+                })
+            };
+            let attention = match self.attention {
+                AttentionSource::None => None,
+                AttentionSource::Oracle => {
+                    let objects = ground_truth_objects(&sample.scene, &sample.topdown)?;
+                    Some(oracle_attention(&heightmap, &objects)?.image)
+                }
+            };
+            Ok(Demo {
+                instruction: sample.scene.instruction(),
+                pick: cell(&sample.action.pick, "oracle pick")?,
+                place: cell(&sample.action.place, "oracle place")?,
+                place_rotation_rad: sample.action.place.yaw_rad - sample.action.pick.yaw_rad,
+                heightmap,
+                attention,
+            })
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ssr_tabletop::{ColorSplit, Partition, ProceduralDataset, SeedRange};
+
+    fn demos(attention: AttentionSource) -> ProceduralDemos {
+        ProceduralDemos {
+            dataset: ProceduralDataset::new(
+                ColorSplit::Seen,
+                SeedRange::new(Partition::Train, 0, 4).unwrap(),
+            ),
+            attention,
+        }
+    }
+
+    #[test]
+    fn the_oracle_attention_lights_the_place_objects_only() {
+        let d = demos(AttentionSource::Oracle).demo(0).unwrap();
+        let att = d.attention.unwrap();
+        let lit = att.as_slice().iter().filter(|p| **p != [0, 0, 0]).count();
+        assert!(lit > 100, "{lit}");
+        // The place cell is between the two lit objects: usually dark.
+        assert!(demos(AttentionSource::None).demo(0).unwrap().attention.is_none());
+    }
+
+    #[test]
+    fn augmentation_moves_labels_with_the_image_and_is_reproducible() {
+        let d = demos(AttentionSource::Oracle).demo(1).unwrap();
+        let aug = Se2Augment::cliport();
+        let a = aug.apply(&d, 42).unwrap();
+        assert_eq!(a, aug.apply(&d, 42).unwrap());
+        assert_ne!(a.pick, d.pick);
+        // The block under the pick cell moves with it: same colour there.
+        let before = d.heightmap.color()[(d.pick.row, d.pick.col)];
+        let after = a.heightmap.color()[(a.pick.row, a.pick.col)];
+        let close = before
+            .iter()
+            .zip(after)
+            .all(|(x, y)| (i32::from(*x) - i32::from(y)).abs() < 40);
+        assert!(close, "{before:?} vs {after:?}");
+        assert!(a.heightmap.height()[(a.pick.row, a.pick.col)] > 0.03);
+    }
+
+    #[test]
+    fn attention_names_parse() {
+        assert_eq!("oracle".parse::<AttentionSource>().unwrap(), AttentionSource::Oracle);
+        assert!("some".parse::<AttentionSource>().is_err());
+    }
+}

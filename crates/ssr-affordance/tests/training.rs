@@ -1,0 +1,203 @@
+//! The affordance network learns: gradients reach every parameter, a tiny
+//! network overfits a few demonstrations, checkpoints round-trip, and a
+//! resumed run continues exactly.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly by design
+
+use candle_core::{DType, Device};
+use candle_nn::{VarBuilder, VarMap};
+use ssr_affordance::{
+    AffordanceConfig, AffordanceNet, AffordanceTrainer, AttentionSource, DemoSource,
+    ProceduralDemos, TrainConfig, TrainedAffordance,
+};
+use ssr_core::{AffordanceModel, Pixel};
+use ssr_tabletop::{ColorSplit, Partition, ProceduralDataset, SeedRange};
+
+fn demos(n: u64) -> ProceduralDemos {
+    ProceduralDemos {
+        dataset: ProceduralDataset::new(
+            ColorSplit::Seen,
+            SeedRange::new(Partition::Train, 0, n).unwrap(),
+        ),
+        attention: AttentionSource::Oracle,
+    }
+}
+
+fn tiny_run(steps: u64) -> TrainConfig {
+    TrainConfig {
+        demos: 4,
+        augment: None,
+        batch_size: 4,
+        steps,
+        learning_rate: 3e-3,
+        warmup_steps: 5,
+        final_lr_fraction: 1.0,
+        validation_demos: 4,
+        validate_every: 1000,
+        checkpoint_every: 1000,
+        ..TrainConfig::cpu()
+    }
+}
+
+#[test]
+fn every_parameter_receives_gradient() {
+    let device = Device::Cpu;
+    let trainer = AffordanceTrainer::new(AffordanceConfig::tiny(), tiny_run(1), &device).unwrap();
+    let source = demos(2);
+    let batch: Vec<_> = (0..2).map(|i| source.demo(i).unwrap()).collect();
+    let (pick, place) = trainer.losses(&batch).unwrap();
+    let grads = (pick + place).unwrap().backward().unwrap();
+    let data = trainer.varmap().data().lock().unwrap();
+    let mut missing = Vec::new();
+    for (name, var) in data.iter() {
+        match grads.get(var.as_tensor()) {
+            Some(g) => {
+                let norm = g.sqr().unwrap().sum_all().unwrap().to_scalar::<f32>().unwrap();
+                if !(norm > 0.0) {
+                    missing.push(format!("{name} (zero)"));
+                }
+            }
+            None => missing.push(name.clone()),
+        }
+    }
+    assert!(missing.is_empty(), "no gradient for {missing:?}");
+    // The first layers in particular.
+    for first in ["sentence.words.words.weight", "pick.spatial.stem.weight", "query.semantic.stem.weight"] {
+        assert!(data.contains_key(first), "{first} is not a parameter");
+    }
+}
+
+#[test]
+fn a_tiny_network_overfits_a_few_demonstrations() {
+    let device = Device::Cpu;
+    let mut trainer =
+        AffordanceTrainer::new(AffordanceConfig::tiny(), tiny_run(150), &device).unwrap();
+    let source = demos(4);
+    let first = trainer.losses(&(0..4).map(|i| source.demo(i).unwrap()).collect::<Vec<_>>());
+    let (p0, q0) = first.unwrap();
+    let start = p0.to_scalar::<f32>().unwrap() + q0.to_scalar::<f32>().unwrap();
+    trainer.fit(&source, None, None, 150, &mut |_| {}).unwrap();
+    let (p1, q1) = trainer
+        .losses(&(0..4).map(|i| source.demo(i).unwrap()).collect::<Vec<_>>())
+        .unwrap();
+    let end = p1.to_scalar::<f32>().unwrap() + q1.to_scalar::<f32>().unwrap();
+    assert!(end < 0.3 * start, "loss {start} -> {end}");
+    let m = trainer.evaluate(&source, 4).unwrap();
+    assert_eq!(m.pick_hit, 1.0, "{m:?}");
+    assert_eq!(m.place_005, 1.0, "{m:?}");
+}
+
+#[test]
+fn checkpoints_round_trip_and_resume_exactly() {
+    let device = Device::Cpu;
+    let dir = tempfile::tempdir().unwrap();
+    let ckpt = dir.path().join("ckpt");
+    let source = demos(4);
+    let config = TrainConfig {
+        batch_size: 2,
+        ..tiny_run(4)
+    };
+    let mut straight = AffordanceTrainer::new(AffordanceConfig::tiny(), config.clone(), &device).unwrap();
+    straight.fit(&source, None, None, 4, &mut |_| {}).unwrap();
+
+    let mut first = AffordanceTrainer::new(AffordanceConfig::tiny(), config, &device).unwrap();
+    first.fit(&source, None, Some(&ckpt), 2, &mut |_| {}).unwrap();
+    let mut resumed = AffordanceTrainer::resume(&ckpt, &device).unwrap();
+    assert_eq!(resumed.step(), 2);
+    resumed.fit(&source, None, None, 4, &mut |_| {}).unwrap();
+
+    let a = straight.varmap().data().lock().unwrap();
+    let b = resumed.varmap().data().lock().unwrap();
+    assert_eq!(a.len(), b.len());
+    for (name, var) in a.iter() {
+        let d = (var.as_tensor() - b[name].as_tensor())
+            .unwrap()
+            .abs()
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .max(0)
+            .unwrap()
+            .to_scalar::<f32>()
+            .unwrap();
+        assert_eq!(d, 0.0, "{name} differs after resume");
+    }
+    drop((a, b));
+
+    // The checkpoint loads as a stage with the trainer's scores, and its
+    // heatmaps are distributions over the heightmap.
+    first.save(&ckpt).unwrap();
+    let stage = TrainedAffordance::load(&ckpt, &device).unwrap();
+    let demo = source.demo(0).unwrap();
+    let attention = ssr_core::AttentionMap {
+        image: demo.attention.clone().unwrap(),
+        selected: vec![],
+    };
+    let pick = stage.pick(&demo.heightmap, &demo.instruction, Some(&attention)).unwrap();
+    assert_eq!(pick.probs.shape(), (320, 160));
+    let total: f32 = pick.probs.as_slice().iter().sum();
+    assert!((total - 1.0).abs() < 1e-3, "{total}");
+    let place = stage
+        .place(&demo.heightmap, &demo.instruction, Some(&attention), Pixel::new(100, 50))
+        .unwrap();
+    assert_eq!(place.rotations(), 2);
+    let total: f32 = place.probs.iter().flat_map(|p| p.as_slice()).sum();
+    assert!((total - 1.0).abs() < 1e-3, "{total}");
+    let planes = first
+        .network()
+        .planes(&demo.heightmap, demo.attention.as_ref())
+        .unwrap();
+    let s = first.network().sentences(&[&demo.instruction]).unwrap();
+    let direct = candle_nn::ops::softmax_last_dim(&first.network().pick_logits(&[&planes], &s).unwrap())
+        .unwrap()
+        .flatten_all()
+        .unwrap()
+        .max(0)
+        .unwrap()
+        .to_scalar::<f32>()
+        .unwrap();
+    let staged = pick.probs.as_slice().iter().copied().fold(0.0f32, f32::max) * 16.0;
+    assert!((direct - staged).abs() < 1e-5, "{direct} vs {staged}");
+}
+
+#[test]
+fn broken_checkpoints_are_named() {
+    let device = Device::Cpu;
+    let dir = tempfile::tempdir().unwrap();
+    let e = TrainedAffordance::load(&dir.path().join("nothing"), &device).unwrap_err();
+    assert!(e.to_string().contains("affordance checkpoint"), "{e}");
+    let ckpt = dir.path().join("ckpt");
+    let trainer = AffordanceTrainer::new(AffordanceConfig::tiny(), tiny_run(1), &device).unwrap();
+    trainer.save(&ckpt).unwrap();
+    std::fs::write(ckpt.join("affordance.safetensors"), b"truncated").unwrap();
+    let e = TrainedAffordance::load(&ckpt, &device).unwrap_err();
+    assert!(e.to_string().contains("affordance.safetensors"), "{e}");
+    std::fs::write(ckpt.join("affordance.json"), b"{").unwrap();
+    let e = TrainedAffordance::load(&ckpt, &device).unwrap_err();
+    assert!(e.to_string().contains("affordance.json"), "{e}");
+}
+
+#[test]
+fn the_paper_preset_builds_and_runs_both_forward_passes() {
+    let device = Device::Cpu;
+    let varmap = VarMap::new();
+    let vb = VarBuilder::from_varmap(&varmap, DType::F32, &device);
+    let net = AffordanceNet::new(AffordanceConfig::paper(), vb).unwrap();
+    let source = demos(1);
+    let demo = source.demo(0).unwrap();
+    let planes = net.planes(&demo.heightmap, demo.attention.as_ref()).unwrap();
+    assert_eq!((planes.rows, planes.cols), (320, 160));
+    let s = net.sentences(&[&demo.instruction]).unwrap();
+    let pick = net.pick_logits(&[&planes], &s).unwrap();
+    assert_eq!(pick.dims(), &[1, 320 * 160]);
+    let place = net.place_logits(&[&planes], &[demo.pick], &s).unwrap();
+    assert_eq!(place.dims(), &[1, 36 * 320 * 160]);
+    let finite = place
+        .abs()
+        .unwrap()
+        .max(1)
+        .unwrap()
+        .to_vec1::<f32>()
+        .unwrap();
+    assert!(finite.iter().all(|v| v.is_finite()));
+}

@@ -1,0 +1,231 @@
+//! `ssr train affordance`: train the two-stream affordance network from
+//! the simulator's demonstrations, with validation, checkpoints and resume.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use clap::{Args, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+use ssr_affordance::{
+    AffordanceConfig, AffordanceTrainer, AttentionSource, ProceduralDemos, Se2Augment,
+    TrainConfig, TrainEvent, DEFAULT_CLIPORT_DIR, DEFAULT_ORACLE_DIR,
+};
+use ssr_core::select_device;
+use ssr_tabletop::{ColorSplit, Partition, ProceduralDataset, SeedRange};
+
+/// Which attention map the network reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum AttentionChoice {
+    /// The ground-truth relevant objects ("CLIPort oracle").
+    Oracle,
+    /// None (CLIPort itself).
+    None,
+}
+
+/// Network sizes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Preset {
+    /// Trains on a laptop CPU (80 x 40 cells, one rotation).
+    Cpu,
+    /// CLIPort's sizes (slow on a CPU).
+    Paper,
+    /// For tests.
+    Tiny,
+}
+
+/// Arguments of `ssr train affordance`.
+#[derive(Debug, Args)]
+pub struct TrainAffordanceArgs {
+    /// The attention map stacked onto the spatial streams.
+    #[arg(long, value_enum, default_value = "oracle")]
+    attention: AttentionChoice,
+    /// Network sizes.
+    #[arg(long, value_enum, default_value = "cpu")]
+    preset: Preset,
+    /// Training demonstrations (train seeds 0..N, seen colours).
+    #[arg(long, default_value_t = 1000)]
+    demos: usize,
+    /// Optimiser steps.
+    #[arg(long, default_value_t = 3000)]
+    steps: u64,
+    /// Demonstrations per step.
+    #[arg(long, default_value_t = 8)]
+    batch_size: usize,
+    /// Peak learning rate.
+    #[arg(long, default_value_t = 1e-3)]
+    lr: f64,
+    /// Warm-up steps.
+    #[arg(long, default_value_t = 100)]
+    warmup: u64,
+    /// Seed of initialisation, batch order and augmentation.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Turn off CLIPort's SE(2) augmentation.
+    #[arg(long)]
+    no_augment: bool,
+    /// Standard deviation of the augmentation's rotation, degrees.
+    #[arg(long, default_value_t = 60.0)]
+    rotation_sigma: f64,
+    /// Validation demonstrations (validation seeds, seen colours).
+    #[arg(long, default_value_t = 64)]
+    validation_demos: usize,
+    /// Validate every this many steps.
+    #[arg(long, default_value_t = 250)]
+    validate_every: u64,
+    /// Checkpoint every this many steps.
+    #[arg(long, default_value_t = 250)]
+    checkpoint_every: u64,
+    /// Checkpoint folder (default: weights/cliport-oracle or weights/cliport).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Continue the run saved in the checkpoint folder (only `--steps` may
+    /// raise its total).
+    #[arg(long)]
+    resume: bool,
+    /// Stay on the CPU even when a GPU is available.
+    #[arg(long)]
+    cpu: bool,
+}
+
+impl TrainAffordanceArgs {
+    fn attention(&self) -> AttentionSource {
+        match self.attention {
+            AttentionChoice::Oracle => AttentionSource::Oracle,
+            AttentionChoice::None => AttentionSource::None,
+        }
+    }
+
+    fn out(&self) -> PathBuf {
+        self.out.clone().unwrap_or_else(|| {
+            PathBuf::from(match self.attention() {
+                AttentionSource::Oracle => DEFAULT_ORACLE_DIR,
+                AttentionSource::None => DEFAULT_CLIPORT_DIR,
+            })
+        })
+    }
+
+    fn configs(&self) -> (AffordanceConfig, TrainConfig) {
+        let network = match self.preset {
+            Preset::Cpu => AffordanceConfig::cpu(),
+            Preset::Paper => AffordanceConfig::paper(),
+            Preset::Tiny => AffordanceConfig::tiny(),
+        };
+        let train = TrainConfig {
+            demos: self.demos,
+            attention: self.attention(),
+            augment: (!self.no_augment).then_some(Se2Augment {
+                rotation_sigma_deg: self.rotation_sigma,
+                ..Se2Augment::cliport()
+            }),
+            batch_size: self.batch_size,
+            steps: self.steps,
+            learning_rate: self.lr,
+            warmup_steps: self.warmup,
+            seed: self.seed,
+            validation_demos: self.validation_demos,
+            validate_every: self.validate_every,
+            checkpoint_every: self.checkpoint_every,
+            ..TrainConfig::cpu()
+        };
+        (network, train)
+    }
+}
+
+fn summary(m: &ssr_affordance::DemoMetrics) -> String {
+    format!(
+        "pick hit {:.3}, place within 0.10 m {:.3} (0.05 m {:.3})",
+        m.pick_hit, m.place_010, m.place_005
+    )
+}
+
+/// Runs the command.
+pub fn run(args: &TrainAffordanceArgs) -> anyhow::Result<()> {
+    let device = select_device(args.cpu)?;
+    let out = args.out();
+    let mut trainer = if args.resume {
+        let mut t = AffordanceTrainer::resume(&out, &device)
+            .with_context(|| format!("cannot resume from {}", out.display()))?;
+        t.extend_steps(args.steps);
+        t
+    } else {
+        let (network, train) = args.configs();
+        AffordanceTrainer::new(network, train, &device)?
+    };
+    let config = trainer.config().clone();
+    let demos = |partition, n: usize| -> anyhow::Result<ProceduralDemos> {
+        Ok(ProceduralDemos {
+            dataset: ProceduralDataset::new(
+                ColorSplit::Seen,
+                SeedRange::new(partition, 0, n as u64)?,
+            ),
+            attention: config.attention,
+        })
+    };
+    let train = demos(Partition::Train, config.demos)?;
+    let validation = demos(Partition::Validation, config.validation_demos)?;
+    println!(
+        "training the affordance network (attention {}) on {} demonstrations{}: {} steps of {} from step {}, checkpoints in {}",
+        config.attention.name(),
+        config.demos,
+        if config.augment.is_some() { " with SE(2) augmentation" } else { "" },
+        config.steps,
+        config.batch_size,
+        trainer.step(),
+        out.display()
+    );
+    let bar = ProgressBar::new(config.steps);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{bar:30} {pos}/{len} steps [{elapsed_precise} < {eta_precise}] {msg}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_position(trainer.step());
+    let mut smoothed: Option<(f64, f64)> = None;
+    let mut last_validation = String::from("not yet validated");
+    trainer.fit(
+        &train,
+        (config.validation_demos > 0).then_some(&validation as _),
+        Some(&out),
+        config.steps,
+        &mut |event| match event {
+            TrainEvent::Step(s) => {
+                let (p, q) = smoothed.map_or((s.pick_loss, s.place_loss), |(p, q)| {
+                    (0.95 * p + 0.05 * s.pick_loss, 0.95 * q + 0.05 * s.place_loss)
+                });
+                smoothed = Some((p, q));
+                bar.set_position(s.step);
+                bar.set_message(format!(
+                    "loss pick {p:.3} place {q:.3} lr {:.1e} | val {last_validation}",
+                    s.learning_rate
+                ));
+            }
+            TrainEvent::Validated(r) => {
+                last_validation = summary(&r.metrics);
+                let line = format!(
+                    "step {:>6}: train loss {:.4}, validation {} ({:.0} s of training)",
+                    r.step, r.train_loss, last_validation, r.elapsed_s
+                );
+                // A hidden bar (output not a terminal) drops its printlns.
+                if bar.is_hidden() {
+                    println!("{line}");
+                } else {
+                    bar.println(line);
+                }
+            }
+            TrainEvent::Saved(_) => {}
+        },
+    )?;
+    bar.finish_and_clear();
+    let meta = trainer.meta();
+    println!(
+        "done: {} steps in {:.0} s of training; validation {}; weights in {}",
+        meta.step,
+        meta.elapsed_s,
+        meta.history
+            .last()
+            .map_or_else(|| "not run".to_string(), |r| summary(&r.metrics)),
+        out.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,118 @@
+//! `ssr train affordance` and `ssr eval` end to end, tiny preset.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly by design
+
+use std::process::Command;
+
+fn ssr(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_ssr"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn ok(out: &std::process::Output) -> String {
+    assert!(
+        out.status.success(),
+        "{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+fn train(out: &str, attention: &str, steps: &str, resume: bool) -> std::process::Output {
+    let mut args = vec![
+        "train",
+        "affordance",
+        "--preset",
+        "tiny",
+        "--attention",
+        attention,
+        "--demos",
+        "4",
+        "--steps",
+        steps,
+        "--batch-size",
+        "2",
+        "--validation-demos",
+        "2",
+        "--validate-every",
+        "2",
+        "--checkpoint-every",
+        "2",
+        "--out",
+        out,
+    ];
+    if resume {
+        args.push("--resume");
+    }
+    ssr(&args)
+}
+
+#[test]
+fn train_resume_and_evaluate_both_agents() {
+    let tmp = tempfile::tempdir().unwrap();
+    let oracle = tmp.path().join("oracle");
+    let oracle_s = oracle.to_str().unwrap();
+    let first = ok(&train(oracle_s, "oracle", "2", false));
+    assert!(first.contains("step      2: train loss"), "{first}");
+    let second = ok(&train(oracle_s, "oracle", "4", true));
+    assert!(second.contains("from step 2"), "{second}");
+    assert!(second.contains("done: 4 steps"), "{second}");
+
+    let json = ok(&ssr(&[
+        "eval",
+        "--agent",
+        "cliport-oracle",
+        "--episodes",
+        "2",
+        "--weights",
+        oracle_s,
+        "--json",
+    ]));
+    let v: serde_json::Value = serde_json::from_str(json.trim()).unwrap();
+    for key in [
+        "agent",
+        "split",
+        "episodes",
+        "success_at_0.10",
+        "success_at_0.05",
+        "pick_accuracy",
+        "ms_per_decision",
+    ] {
+        assert!(v.get(key).is_some(), "missing {key} in {json}");
+    }
+    assert_eq!(v["agent"], "cliport-oracle");
+    assert_eq!(v["episodes"], 2);
+    assert_eq!(v["trained_steps"], 4);
+
+    // Weights trained with the attention map do not serve the plain agent.
+    let wrong = ssr(&["eval", "--agent", "cliport", "--episodes", "1", "--weights", oracle_s]);
+    assert!(!wrong.status.success());
+    assert!(String::from_utf8_lossy(&wrong.stderr).contains("trained with attention"));
+
+    let plain = tmp.path().join("plain");
+    let plain_s = plain.to_str().unwrap();
+    ok(&train(plain_s, "none", "2", false));
+    let table = ok(&ssr(&[
+        "eval", "--agent", "cliport", "--split", "unseen", "--episodes", "2", "--weights", plain_s,
+    ]));
+    assert!(table.contains("success at 0.10 m"), "{table}");
+}
+
+#[test]
+fn missing_weights_say_how_to_get_them() {
+    let tmp = tempfile::tempdir().unwrap();
+    let none = tmp.path().join("none");
+    let out = ssr(&[
+        "eval",
+        "--agent",
+        "cliport-oracle",
+        "--weights",
+        none.to_str().unwrap(),
+    ]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("ssr train affordance"), "{err}");
+}

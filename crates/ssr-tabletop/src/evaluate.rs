@@ -1,0 +1,147 @@
+//! The evaluation harness: any [`Policy`] on fixed test episodes, scored
+//! by executing its action in the simulator (TASK_SPEC's protocol).
+
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+use ssr_core::{HeightmapGrid, Observation, Policy, Result};
+
+use crate::dataset::SeedRange;
+use crate::execute::{execute, Outcome};
+use crate::labels::ground_truth_objects;
+use crate::palette::ColorSplit;
+use crate::render::render_topdown;
+use crate::scene::Scene;
+
+/// Rates over a set of episodes, with the JSON keys of the paper's table.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeReport {
+    /// Episodes run.
+    pub episodes: usize,
+    /// The X block ended within 0.10 m of the target (the paper's criterion).
+    #[serde(rename = "success_at_0.10")]
+    pub success_010: f64,
+    /// Within 0.05 m.
+    #[serde(rename = "success_at_0.05")]
+    pub success_005: f64,
+    /// The suction cup picked the X block.
+    pub pick_accuracy: f64,
+    /// Mean wall time of one `Policy::act` (observation to poses), ms.
+    pub ms_per_decision: f64,
+}
+
+/// One episode: the scene and what the policy's action did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EpisodeOutcome {
+    /// The scene's seed.
+    pub seed: u64,
+    /// What happened.
+    pub outcome: Outcome,
+    /// Wall time of the decision, ms.
+    pub decision_ms: f64,
+}
+
+/// The observation of `scene` a policy sees: the instruction, the fused
+/// top-down heightmap, and the ground-truth objects (for oracle stages).
+pub fn observe(scene: &Scene, grid: &HeightmapGrid) -> Result<Observation> {
+    let topdown = render_topdown(&scene.objects, grid);
+    let objects = ground_truth_objects(scene, &topdown)?;
+    Ok(Observation {
+        instruction: scene.instruction(),
+        heightmap: topdown.heightmap,
+        ground_truth: Some(objects),
+    })
+}
+
+/// Runs `policy` once on each scene of `seeds` (colours of `split`),
+/// calling `each` after every episode.
+pub fn run_episodes(
+    policy: &mut dyn Policy,
+    split: ColorSplit,
+    seeds: SeedRange,
+    each: &mut dyn FnMut(&EpisodeOutcome),
+) -> Result<EpisodeReport> {
+    let grid = HeightmapGrid::ravens();
+    let (mut s010, mut s005, mut picks, mut ms) = (0usize, 0usize, 0usize, 0.0f64);
+    let n = seeds.len as usize;
+    for seed in seeds.seeds() {
+        let scene = Scene::sample(split, seed)?;
+        let observation = observe(&scene, &grid)?;
+        let clock = Instant::now();
+        let action = policy.act(&observation)?;
+        let decision_ms = clock.elapsed().as_secs_f64() * 1e3;
+        let (outcome, _) = execute(&scene, &action)?;
+        s010 += usize::from(outcome.success_010);
+        s005 += usize::from(outcome.success_005);
+        picks += usize::from(outcome.picked_target);
+        ms += decision_ms;
+        each(&EpisodeOutcome {
+            seed,
+            outcome,
+            decision_ms,
+        });
+    }
+    let rate = |k: usize| if n == 0 { 0.0 } else { k as f64 / n as f64 };
+    Ok(EpisodeReport {
+        episodes: n,
+        success_010: rate(s010),
+        success_005: rate(s005),
+        pick_accuracy: rate(picks),
+        ms_per_decision: if n == 0 { 0.0 } else { ms / n as f64 },
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dataset::Partition;
+    use crate::execute::oracle_action;
+    use ssr_core::{Action, Error};
+
+    /// Acts as the oracle, reading the scene back from its seed.
+    struct Oracle {
+        split: ColorSplit,
+        seeds: Vec<u64>,
+        next: usize,
+    }
+
+    impl Policy for Oracle {
+        fn act(&mut self, _: &Observation) -> Result<Action> {
+            let seed = *self
+                .seeds
+                .get(self.next)
+                .ok_or_else(|| Error::invalid_argument("oracle", "out of seeds"))?;
+            self.next += 1;
+            oracle_action(&Scene::sample(self.split, seed)?)
+        }
+    }
+
+    #[test]
+    fn the_oracle_succeeds_everywhere_and_a_fixed_action_nowhere() {
+        let seeds = SeedRange::new(Partition::Test, 0, 10).unwrap();
+        let mut oracle = Oracle {
+            split: ColorSplit::Seen,
+            seeds: seeds.seeds().collect(),
+            next: 0,
+        };
+        let mut count = 0;
+        let r = run_episodes(&mut oracle, ColorSplit::Seen, seeds, &mut |_| count += 1).unwrap();
+        assert_eq!((r.episodes, count), (10, 10));
+        assert_eq!((r.success_010, r.success_005, r.pick_accuracy), (1.0, 1.0, 1.0));
+
+        struct Corner;
+        impl Policy for Corner {
+            fn act(&mut self, _: &Observation) -> Result<Action> {
+                let p = ssr_core::Pose {
+                    position: nalgebra::Point3::new(0.251, -0.499, 0.0),
+                    yaw_rad: 0.0,
+                };
+                Ok(Action { pick: p, place: p })
+            }
+        }
+        let r = run_episodes(&mut Corner, ColorSplit::Seen, seeds, &mut |_| {}).unwrap();
+        assert_eq!(r.pick_accuracy, 0.0);
+        let json = serde_json::to_value(r).unwrap();
+        assert!(json.get("success_at_0.10").is_some());
+    }
+}

@@ -1,0 +1,185 @@
+//! Latency and memory of the affordance network, side by side with the
+//! CLIPort PyTorch figures of `reference/baselines.md`:
+//!
+//! ```text
+//! cargo run --release --example affordance_latency -- [paper|cpu|both] [runs]
+//! ```
+//!
+//! Prints the median of `runs` timings (default 3) of the pick forward,
+//! the place forward, the pick and place training steps (forward,
+//! backward, AdamW) at batch 1 (and batch 8 for the compact preset), the
+//! transport correlation by FFT against the direct convolution at the
+//! preset's size, and the peak resident memory. Paper-size steps take
+//! seconds to minutes each, which is why this is a command and not a
+//! criterion benchmark (criterion needs at least ten samples).
+
+use std::time::Instant;
+
+use anyhow::Result;
+use candle_core::{DType, Device, Tensor, Var};
+use candle_nn::{ParamsAdamW, VarBuilder, VarMap};
+use ssr::affordance::{
+    correlate, correlate_direct, AffordanceConfig, AffordanceNet, DemoSource, ProceduralDemos,
+};
+use ssr::core::train::AdamW;
+use ssr::core::Pixel;
+use ssr::tabletop::{ColorSplit, Partition, ProceduralDataset, SeedRange};
+
+fn median_s(runs: usize, mut f: impl FnMut() -> Result<()>) -> Result<f64> {
+    let mut times = Vec::with_capacity(runs);
+    for _ in 0..runs {
+        let t = Instant::now();
+        f()?;
+        times.push(t.elapsed().as_secs_f64());
+    }
+    times.sort_by(f64::total_cmp);
+    Ok(times[times.len() / 2])
+}
+
+/// Peak resident set size of this process so far (Linux), GB.
+fn peak_rss_gb() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1e6)
+}
+
+fn row(what: &str, ours: f64, cliport: Option<f64>) {
+    match cliport {
+        Some(c) => println!("| {what} | {ours:.3} s | {c:.2} s | {:.2}x |", c / ours),
+        None => println!("| {what} | {ours:.3} s | | |"),
+    }
+}
+
+fn preset(name: &str, config: AffordanceConfig, runs: usize) -> Result<()> {
+    let device = Device::Cpu;
+    let varmap = VarMap::new();
+    let vb = VarBuilder::from_varmap(&varmap, DType::F32, &device);
+    let net = AffordanceNet::new(config.clone(), vb)?;
+    let params: usize = varmap.all_vars().iter().map(|v| v.elem_count()).sum();
+    let demos = ProceduralDemos {
+        dataset: ProceduralDataset::new(ColorSplit::Seen, SeedRange::new(Partition::Train, 0, 8)?),
+        attention: ssr::affordance::AttentionSource::Oracle,
+    };
+    let demo = demos.demo(0)?;
+    let planes = net.planes(&demo.heightmap, demo.attention.as_ref())?;
+    let ds = config.downsample;
+    let pick = Pixel::new(demo.pick.row / ds, demo.pick.col / ds);
+    let mut opt = AdamW::new(&varmap, ParamsAdamW::default())?;
+    let paper = name == "paper";
+    println!(
+        "\n### `{name}` preset ({:.1} M parameters, {} x {} cells, {} rotations)\n",
+        params as f64 / 1e6,
+        planes.rows,
+        planes.cols,
+        config.rotations
+    );
+    println!("| work (median of {runs}) | ours | CLIPort PyTorch | speed-up |");
+    println!("|---|---|---|---|");
+    let text = demo.instruction.as_str();
+    let pick_fwd = median_s(runs, || {
+        let s = net.sentences(&[text])?;
+        net.pick_logits(&[&planes], &s)?;
+        Ok(())
+    })?;
+    row("pick forward, batch 1", pick_fwd, paper.then_some(3.67));
+    let place_fwd = median_s(runs, || {
+        let s = net.sentences(&[text])?;
+        net.place_logits(&[&planes], &[pick], &s)?;
+        Ok(())
+    })?;
+    row("place forward, batch 1", place_fwd, paper.then_some(10.85));
+    let peak = peak_rss_gb();
+    let target = |k: usize| Tensor::new(vec![k as u32], &device);
+    let pick_step = median_s(runs, || {
+        let s = net.sentences(&[text])?;
+        let loss = candle_nn::loss::cross_entropy(&net.pick_logits(&[&planes], &s)?, &target(5)?)?;
+        opt.backward_step(&loss)?;
+        Ok(())
+    })?;
+    row("pick training step, batch 1", pick_step, paper.then_some(11.68));
+    let place_step = median_s(runs, || {
+        let s = net.sentences(&[text])?;
+        let logits = net.place_logits(&[&planes], &[pick], &s)?;
+        opt.backward_step(&candle_nn::loss::cross_entropy(&logits, &target(5)?)?)?;
+        Ok(())
+    })?;
+    row("place training step, batch 1", place_step, paper.then_some(299.9));
+    if !paper {
+        let batch: Vec<_> = (0..8).map(|i| demos.demo(i)).collect::<ssr::core::Result<_>>()?;
+        let planes: Vec<_> = batch
+            .iter()
+            .map(|d| net.planes(&d.heightmap, d.attention.as_ref()))
+            .collect::<ssr::core::Result<_>>()?;
+        let refs: Vec<_> = planes.iter().collect();
+        let texts: Vec<&str> = batch.iter().map(|d| d.instruction.as_str()).collect();
+        let picks: Vec<Pixel> = batch
+            .iter()
+            .map(|d| Pixel::new(d.pick.row / ds, d.pick.col / ds))
+            .collect();
+        let targets = Tensor::new(vec![5u32; 8], &device)?;
+        let step = median_s(runs, || {
+            let s = net.sentences(&texts)?;
+            let a = candle_nn::loss::cross_entropy(&net.pick_logits(&refs, &s)?, &targets)?;
+            let b = candle_nn::loss::cross_entropy(&net.place_logits(&refs, &picks, &s)?, &targets)?;
+            opt.backward_step(&(a + b)?)?;
+            Ok(())
+        })?;
+        row("pick + place training step, batch 8", step, None);
+    }
+    // The correlation alone, at this preset's size.
+    let side = config.crop_side();
+    let (hk, wk) = (planes.rows + side, planes.cols + side);
+    let (r, c) = (config.rotations, config.transport_channels);
+    let key = Var::randn(0f32, 1.0, (1, c, hk, wk), &device)?;
+    let kernels = Var::randn(0f32, 1.0, (1, r, c, side, side), &device)?;
+    let fft = median_s(runs, || {
+        correlate(key.as_tensor(), kernels.as_tensor())?;
+        Ok(())
+    })?;
+    let direct = median_s(runs, || {
+        correlate_direct(key.as_tensor(), kernels.as_tensor())?;
+        Ok(())
+    })?;
+    println!(
+        "| correlation forward ({r} x {c} x {side}^2 over {hk} x {wk}): FFT vs direct conv2d | {fft:.3} s | {direct:.3} s (candle direct) | {:.1}x |",
+        direct / fft
+    );
+    let fft_b = median_s(runs, || {
+        correlate(key.as_tensor(), kernels.as_tensor())?.sum_all()?.backward()?;
+        Ok(())
+    })?;
+    let direct_b = median_s(1, || {
+        correlate_direct(key.as_tensor(), kernels.as_tensor())?
+            .sum_all()?
+            .backward()?;
+        Ok(())
+    })?;
+    println!(
+        "| correlation forward + backward: FFT vs direct conv2d | {fft_b:.3} s | {direct_b:.3} s (candle direct, 1 run) | {:.1}x |",
+        direct_b / fft_b
+    );
+    if let Some(gb) = peak {
+        println!(
+            "\nPeak resident memory after the two forwards: {gb:.2} GB{}",
+            if paper { " (CLIPort: 3.8 GB)" } else { "" }
+        );
+    }
+    Ok(())
+}
+
+fn main() -> Result<()> {
+    let which = std::env::args().nth(1).unwrap_or_else(|| "both".into());
+    let runs: usize = std::env::args()
+        .nth(2)
+        .map(|s| s.parse())
+        .transpose()?
+        .unwrap_or(3);
+    if which == "cpu" || which == "both" {
+        preset("cpu", AffordanceConfig::cpu(), runs)?;
+    }
+    if which == "paper" || which == "both" {
+        preset("paper", AffordanceConfig::paper(), runs)?;
+    }
+    Ok(())
+}
