@@ -97,16 +97,26 @@ fn preset(name: &str, config: AffordanceConfig, runs: usize) -> Result<()> {
         opt.backward_step(&loss)?;
         Ok(())
     })?;
-    row("pick training step, batch 1", pick_step, paper.then_some(11.68));
+    row(
+        "pick training step, batch 1",
+        pick_step,
+        paper.then_some(11.68),
+    );
     let place_step = median_s(runs, || {
         let s = net.sentences(&[text])?;
         let logits = net.place_logits(&[&planes], &[pick], &s)?;
         opt.backward_step(&candle_nn::loss::cross_entropy(&logits, &target(5)?)?)?;
         Ok(())
     })?;
-    row("place training step, batch 1", place_step, paper.then_some(299.9));
+    row(
+        "place training step, batch 1",
+        place_step,
+        paper.then_some(299.9),
+    );
     if !paper {
-        let batch: Vec<_> = (0..8).map(|i| demos.demo(i)).collect::<ssr::core::Result<_>>()?;
+        let batch: Vec<_> = (0..8)
+            .map(|i| demos.demo(i))
+            .collect::<ssr::core::Result<_>>()?;
         let planes: Vec<_> = batch
             .iter()
             .map(|d| net.planes(&d.heightmap, d.attention.as_ref()))
@@ -121,7 +131,8 @@ fn preset(name: &str, config: AffordanceConfig, runs: usize) -> Result<()> {
         let step = median_s(runs, || {
             let s = net.sentences(&texts)?;
             let a = candle_nn::loss::cross_entropy(&net.pick_logits(&refs, &s)?, &targets)?;
-            let b = candle_nn::loss::cross_entropy(&net.place_logits(&refs, &picks, &s)?, &targets)?;
+            let b =
+                candle_nn::loss::cross_entropy(&net.place_logits(&refs, &picks, &s)?, &targets)?;
             opt.backward_step(&(a + b)?)?;
             Ok(())
         })?;
@@ -146,7 +157,9 @@ fn preset(name: &str, config: AffordanceConfig, runs: usize) -> Result<()> {
         direct / fft
     );
     let fft_b = median_s(runs, || {
-        correlate(key.as_tensor(), kernels.as_tensor())?.sum_all()?.backward()?;
+        correlate(key.as_tensor(), kernels.as_tensor())?
+            .sum_all()?
+            .backward()?;
         Ok(())
     })?;
     let direct_b = median_s(1, || {

@@ -83,8 +83,10 @@ impl AffordanceMeta {
             });
         }
         let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
-        let meta: Self =
-            serde_json::from_str(&text).map_err(|source| Error::Json { path: path.clone(), source })?;
+        let meta: Self = serde_json::from_str(&text).map_err(|source| Error::Json {
+            path: path.clone(),
+            source,
+        })?;
         if meta.format != CHECKPOINT_FORMAT {
             return Err(Error::InvalidField {
                 file: path,
@@ -166,7 +168,12 @@ impl TrainedAffordance {
         let meta = AffordanceMeta::read(dir)?;
         let dir = resolve_replaced_dir(dir);
         let varmap = VarMap::new();
-        let net = load_network(&meta.network, &varmap, &dir.join(AFFORDANCE_WEIGHTS), device)?;
+        let net = load_network(
+            &meta.network,
+            &varmap,
+            &dir.join(AFFORDANCE_WEIGHTS),
+            device,
+        )?;
         Ok(Self { meta, dir, net })
     }
 
@@ -206,7 +213,12 @@ impl AffordanceModel for TrainedAffordance {
         let logits = self.net.pick_logits(&[&planes], &sentence)?;
         let probs = softmax_last_dim(&logits)?.squeeze(0)?.to_vec1::<f32>()?;
         Ok(PickHeatmap {
-            probs: to_heightmap_cells(&probs, planes.rows, planes.cols, self.net.config().downsample),
+            probs: to_heightmap_cells(
+                &probs,
+                planes.rows,
+                planes.cols,
+                self.net.config().downsample,
+            ),
         })
     }
 

@@ -30,7 +30,9 @@ impl SpatialConfig {
     /// feature: the decoder stages' inputs, then the head's.
     pub fn lateral_levels(&self) -> Vec<i32> {
         let bottom = -(self.encoder.len() as i32 - 1);
-        (0..=self.decoder.len() as i32).map(|j| bottom + j).collect()
+        (0..=self.decoder.len() as i32)
+            .map(|j| bottom + j)
+            .collect()
     }
 
     /// Channels of each lateral feature.
@@ -282,9 +284,7 @@ impl AffordanceConfig {
 
     /// Input sides of every stream must be multiples of this.
     pub fn granularity(&self) -> usize {
-        self.spatial
-            .granularity()
-            .max(self.semantic.granularity())
+        self.spatial.granularity().max(self.semantic.granularity())
     }
 
     /// Checks that the streams fit together and the sizes make sense.
@@ -332,7 +332,8 @@ impl AffordanceConfig {
             );
         }
         let crop = self.crop_side();
-        if crop == 0 || crop % 2 != 0 || self.crop_cells % self.downsample != 0 {
+        if crop == 0 || !crop.is_multiple_of(2) || !self.crop_cells.is_multiple_of(self.downsample)
+        {
             return bad(
                 "crop_cells",
                 format!(
@@ -341,7 +342,7 @@ impl AffordanceConfig {
                 ),
             );
         }
-        if crop % self.granularity() != 0 {
+        if !crop.is_multiple_of(self.granularity()) {
             return bad(
                 "crop_cells",
                 format!(

@@ -49,9 +49,13 @@ pub fn correlate(key: &Tensor, kernels: &Tensor) -> Result<Tensor> {
 /// the reference for [`correlate`], and its path on GPUs.
 pub fn correlate_direct(key: &Tensor, kernels: &Tensor) -> Result<Tensor> {
     let (n, c, hk, wk, r, kh, kw) = check_shapes(key, kernels)?;
-    let out = key
-        .reshape((1, n * c, hk, wk))?
-        .conv2d(&kernels.reshape((n * r, c, kh, kw))?, 0, 1, 1, n)?;
+    let out = key.reshape((1, n * c, hk, wk))?.conv2d(
+        &kernels.reshape((n * r, c, kh, kw))?,
+        0,
+        1,
+        1,
+        n,
+    )?;
     Ok(out.reshape((n, r, hk - kh + 1, wk - kw + 1))?)
 }
 
@@ -294,7 +298,10 @@ impl CustomOp2 for KeyGradient {
     ) -> candle_core::Result<(CpuStorage, Shape)> {
         let [n, r, ho, wo] = dims::<4>(l1)?;
         let [_, _, c, kh, kw] = dims::<5>(l2)?;
-        let (g, ker) = (f32_slice(s1, l1, "gradient")?, f32_slice(s2, l2, "kernels")?);
+        let (g, ker) = (
+            f32_slice(s1, l1, "gradient")?,
+            f32_slice(s2, l2, "kernels")?,
+        );
         let (hk, wk) = (self.hk, self.wk);
         let plan = Plan::new(hk, wk);
         let mut out = vec![0f32; n * c * hk * wk];
@@ -425,9 +432,14 @@ mod tests {
             let direct = correlate_direct(key.as_tensor(), ker.as_tensor()).unwrap();
             assert_eq!(fast.dims(), &[n, r, hk - kh + 1, wk - kw + 1]);
             assert!(max_rel_diff(&fast, &direct) < 1e-5, "values {hk}x{wk}");
-            let probe = Tensor::from_vec(ramp(fast.elem_count(), 3, 3.0), fast.dims(), &dev)
+            let probe =
+                Tensor::from_vec(ramp(fast.elem_count(), 3, 3.0), fast.dims(), &dev).unwrap();
+            let gf = (fast * &probe)
+                .unwrap()
+                .sum_all()
+                .unwrap()
+                .backward()
                 .unwrap();
-            let gf = (fast * &probe).unwrap().sum_all().unwrap().backward().unwrap();
             let gd = (direct * &probe)
                 .unwrap()
                 .sum_all()

@@ -185,7 +185,174 @@ impl Se2Augment {
 }
 
 #[cfg(feature = "tabletop")]
+pub use disk::DiskDemos;
+#[cfg(feature = "tabletop")]
 pub use procedural::ProceduralDemos;
+
+#[cfg(feature = "tabletop")]
+mod disk {
+    use std::path::{Path, PathBuf};
+
+    use nalgebra::Point3;
+    use serde::Deserialize;
+    use serde_json::Value;
+    use ssr_core::{Error, Grid, Pixel, Result};
+    use ssr_geometry::Episode;
+    use ssr_tabletop::{render_topdown, Color, TableObject, BLOCK_SIZE_M};
+
+    use super::{AttentionSource, Demo, DemoSource};
+
+    /// Demonstrations stored as labelled episodes in the external episode
+    /// format (`ssr generate` writes them): the heightmap is fused from the
+    /// episode's own cameras, the expert picks the target block's top and
+    /// places at `target_place_position`, and the oracle attention map
+    /// covers the footprints of `relevant_object_ids` (from the objects'
+    /// poses in `episode.json`).
+    #[derive(Debug, Clone)]
+    pub struct DiskDemos {
+        dirs: Vec<PathBuf>,
+        /// Which attention map to give.
+        pub attention: AttentionSource,
+    }
+
+    #[derive(Deserialize)]
+    struct LabelledObject {
+        id: u32,
+        kind: ssr_core::ObjectKind,
+        color: Color,
+        position: Point3<f64>,
+        orientation: [f64; 4],
+    }
+
+    impl DiskDemos {
+        /// The episode folders directly under `root` (those holding an
+        /// `episode.json`), in name order, at most `limit` of them.
+        pub fn open(root: &Path, attention: AttentionSource, limit: usize) -> Result<Self> {
+            let entries = std::fs::read_dir(root).map_err(|e| Error::io(root, e))?;
+            let mut dirs: Vec<PathBuf> = entries
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.join("episode.json").is_file())
+                .collect();
+            dirs.sort();
+            dirs.truncate(limit);
+            if dirs.is_empty() {
+                return Err(Error::MissingAsset {
+                    what: "demonstration episodes".into(),
+                    path: root.to_path_buf(),
+                    hint: "write labelled episodes there with `ssr generate --out DIR`".into(),
+                });
+            }
+            Ok(Self { dirs, attention })
+        }
+    }
+
+    fn field<'a>(episode: &'a Episode, dir: &Path, name: &str) -> Result<&'a Value> {
+        episode.extra.get(name).ok_or_else(|| Error::InvalidField {
+            file: dir.join("episode.json"),
+            field: name.into(),
+            reason: "missing: demonstrations need the simulator's labels".into(),
+        })
+    }
+
+    fn parse<T: serde::de::DeserializeOwned>(value: &Value, dir: &Path, name: &str) -> Result<T> {
+        serde_json::from_value(value.clone()).map_err(|e| Error::InvalidField {
+            file: dir.join("episode.json"),
+            field: name.into(),
+            reason: e.to_string(),
+        })
+    }
+
+    impl DemoSource for DiskDemos {
+        fn len(&self) -> usize {
+            self.dirs.len()
+        }
+
+        fn demo(&self, index: usize) -> Result<Demo> {
+            let dir = self.dirs.get(index).ok_or_else(|| {
+                Error::invalid_argument(
+                    "demonstration index",
+                    format!("{index} is outside {} episodes", self.dirs.len()),
+                )
+            })?;
+            let episode = Episode::read(dir)?;
+            let heightmap = episode.fuse()?.heightmap;
+            let grid = *heightmap.grid();
+            let objects: Vec<LabelledObject> =
+                parse(field(&episode, dir, "objects")?, dir, "objects")?;
+            let target: u32 = parse(
+                field(&episode, dir, "target_block_id")?,
+                dir,
+                "target_block_id",
+            )?;
+            let place: Point3<f64> = parse(
+                field(&episode, dir, "target_place_position")?,
+                dir,
+                "target_place_position",
+            )?;
+            let block =
+                objects
+                    .iter()
+                    .find(|o| o.id == target)
+                    .ok_or_else(|| Error::InvalidField {
+                        file: dir.join("episode.json"),
+                        field: "target_block_id".into(),
+                        reason: format!("no object has id {target}"),
+                    })?;
+            let cell = |p: &Point3<f64>, what: &str| -> Result<Pixel> {
+                grid.world_to_pixel(&p.xy())
+                    .ok_or_else(|| Error::InvalidField {
+                        file: dir.join("episode.json"),
+                        field: what.into(),
+                        reason: format!("{p:?} is outside the workspace"),
+                    })
+            };
+            let attention = match self.attention {
+                AttentionSource::None => None,
+                AttentionSource::Oracle => {
+                    let relevant: Vec<u32> = parse(
+                        field(&episode, dir, "relevant_object_ids")?,
+                        dir,
+                        "relevant_object_ids",
+                    )?;
+                    let table: Vec<TableObject> = objects
+                        .iter()
+                        .filter(|o| relevant.contains(&o.id))
+                        .map(|o| TableObject {
+                            id: o.id,
+                            kind: o.kind,
+                            color: o.color,
+                            position: o.position,
+                            // A rotation about z: (0, 0, sin(yaw/2), cos(yaw/2)).
+                            yaw_rad: 2.0 * o.orientation[2].atan2(o.orientation[3]),
+                        })
+                        .collect();
+                    let ids = render_topdown(&table, &grid).object_ids;
+                    let color = heightmap.color();
+                    Some(Grid::from_fn(color.rows(), color.cols(), |p| {
+                        if ids[(p.row, p.col)] != 0 {
+                            color[(p.row, p.col)]
+                        } else {
+                            [0; 3]
+                        }
+                    }))
+                }
+            };
+            let top = Point3::new(
+                block.position.x,
+                block.position.y,
+                block.position.z + BLOCK_SIZE_M / 2.0,
+            );
+            Ok(Demo {
+                instruction: episode.instruction().to_string(),
+                pick: cell(&top, "objects")?,
+                place: cell(&place, "target_place_position")?,
+                place_rotation_rad: 0.0,
+                heightmap,
+                attention,
+            })
+        }
+    }
+}
 
 #[cfg(feature = "tabletop")]
 mod procedural {
@@ -262,7 +429,11 @@ mod tests {
         let lit = att.as_slice().iter().filter(|p| **p != [0, 0, 0]).count();
         assert!(lit > 100, "{lit}");
         // The place cell is between the two lit objects: usually dark.
-        assert!(demos(AttentionSource::None).demo(0).unwrap().attention.is_none());
+        assert!(demos(AttentionSource::None)
+            .demo(0)
+            .unwrap()
+            .attention
+            .is_none());
     }
 
     #[test]
@@ -284,8 +455,36 @@ mod tests {
     }
 
     #[test]
+    fn episodes_on_disk_give_the_procedural_demonstrations() {
+        let tmp = tempfile::tempdir().unwrap();
+        let scene = ssr_tabletop::Scene::sample(ColorSplit::Seen, 0).unwrap();
+        let grid = ssr_core::HeightmapGrid::ravens();
+        let episode =
+            ssr_tabletop::scene_episode(&scene, &ssr_geometry::Camera::ravens_rig(), grid).unwrap();
+        episode.write(tmp.path().join("seen-0000000000")).unwrap();
+        let disk = DiskDemos::open(tmp.path(), AttentionSource::Oracle, 10).unwrap();
+        assert_eq!(disk.len(), 1);
+        let a = disk.demo(0).unwrap();
+        let b = demos(AttentionSource::Oracle).demo(0).unwrap();
+        assert_eq!((a.pick, a.place), (b.pick, b.place));
+        assert_eq!(a.instruction, b.instruction);
+        // Fused views against the direct render: the lit areas agree closely.
+        let lit = |img: &RgbImage| img.as_slice().iter().filter(|p| **p != [0; 3]).count() as f64;
+        let (la, lb) = (
+            lit(a.attention.as_ref().unwrap()),
+            lit(b.attention.as_ref().unwrap()),
+        );
+        assert!((la - lb).abs() / lb < 0.15, "{la} vs {lb}");
+        let e = DiskDemos::open(&tmp.path().join("nothing"), AttentionSource::None, 1).unwrap_err();
+        assert!(e.to_string().contains("nothing"), "{e}");
+    }
+
+    #[test]
     fn attention_names_parse() {
-        assert_eq!("oracle".parse::<AttentionSource>().unwrap(), AttentionSource::Oracle);
+        assert_eq!(
+            "oracle".parse::<AttentionSource>().unwrap(),
+            AttentionSource::Oracle
+        );
         assert!("some".parse::<AttentionSource>().is_err());
     }
 }

@@ -15,10 +15,8 @@ pub const COLOR_STD: f32 = 0.072_764_66;
 pub const DEPTH_MEAN: f32 = 0.005_092_61;
 /// See [`DEPTH_MEAN`].
 pub const DEPTH_STD: f32 = 0.009_039_67;
-/// CLIP's per-channel colour mean (on 0..1), for the semantic stream.
-pub const CLIP_MEAN: [f32; 3] = [0.481_454_66, 0.457_827_5, 0.408_210_73];
-/// CLIP's per-channel colour standard deviation.
-pub const CLIP_STD: [f32; 3] = [0.268_629_54, 0.261_302_58, 0.275_777_11];
+// The semantic stream normalises colour as CLIP does.
+use ssr_clip::preprocess::{CLIP_MEAN, CLIP_STD};
 
 /// Raw input planes at the networks' resolution, channel-major
 /// `(C, rows, cols)`: colour (0..255), height (m), and the attention map's
@@ -235,7 +233,9 @@ mod tests {
     use ssr_geometry::{rotate_about, Interpolation};
 
     fn planes(rows: usize, cols: usize) -> Planes {
-        let data = (0..4 * rows * cols).map(|i| (i * 37 % 101) as f32).collect();
+        let data = (0..4 * rows * cols)
+            .map(|i| (i * 37 % 101) as f32)
+            .collect();
         Planes {
             rows,
             cols,

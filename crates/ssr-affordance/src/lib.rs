@@ -53,9 +53,9 @@ pub use checkpoint::{
 };
 pub use config::{AffordanceConfig, EncoderStage, SemanticConfig, SpatialConfig};
 pub use correlate::{correlate, correlate_direct};
-#[cfg(feature = "tabletop")]
-pub use data::ProceduralDemos;
 pub use data::{oracle_attention, AttentionSource, Demo, DemoSource, Se2Augment};
+#[cfg(feature = "tabletop")]
+pub use data::{DiskDemos, ProceduralDemos};
 pub use input::Planes;
 pub use metrics::{evaluate_demos, DemoMetrics};
 pub use model::{AffordanceNet, SentenceEncoder};

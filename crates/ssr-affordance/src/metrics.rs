@@ -92,7 +92,13 @@ pub fn evaluate_demos(
         }
         start = end;
     }
-    let rate = |k: usize| if count == 0 { 0.0 } else { k as f64 / count as f64 };
+    let rate = |k: usize| {
+        if count == 0 {
+            0.0
+        } else {
+            k as f64 / count as f64
+        }
+    };
     Ok(DemoMetrics {
         demos: count,
         pick_hit: rate(pick),

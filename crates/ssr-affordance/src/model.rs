@@ -71,7 +71,12 @@ struct TwoStreams {
 }
 
 impl TwoStreams {
-    fn new(config: &AffordanceConfig, out: usize, conv_fusion: bool, vb: VarBuilder) -> Result<Self> {
+    fn new(
+        config: &AffordanceConfig,
+        out: usize,
+        conv_fusion: bool,
+        vb: VarBuilder,
+    ) -> Result<Self> {
         let spatial = SpatialStream::new(
             &config.spatial,
             config.spatial_channels(),
@@ -258,7 +263,9 @@ impl AffordanceNet {
         let crops: Vec<&Planes> = crops.iter().collect();
         let qx = stack(&crops, side, side, 0, 0, self.spatial_input(), dev)?;
         let qrgb = stack(&crops, side, side, 0, 0, StreamInput::Semantic, dev)?;
-        let owner: Vec<u32> = (0..n as u32).flat_map(|b| std::iter::repeat_n(b, r)).collect();
+        let owner: Vec<u32> = (0..n as u32)
+            .flat_map(|b| std::iter::repeat_n(b, r))
+            .collect();
         let qsentence = sentence.index_select(&Tensor::new(owner, dev)?, 0)?;
         let query = to_nchw(&self.query.forward(&qx, &qrgb, &qsentence)?)?; // (N R, C, s, s)
         let c = self.config.transport_channels;
@@ -279,7 +286,10 @@ mod tests {
     fn tiny() -> (AffordanceNet, VarMap) {
         let varmap = VarMap::new();
         let vb = ssr_core::train::seeded_var_builder(&varmap, 1, DType::F32, &Device::Cpu);
-        (AffordanceNet::new(AffordanceConfig::tiny(), vb).unwrap(), varmap)
+        (
+            AffordanceNet::new(AffordanceConfig::tiny(), vb).unwrap(),
+            varmap,
+        )
     }
 
     fn scene_planes(net: &AffordanceNet) -> Planes {
@@ -302,7 +312,9 @@ mod tests {
         let (net, _) = tiny();
         let p = scene_planes(&net);
         assert_eq!((p.rows, p.cols), (80, 40));
-        let s = net.sentences(&["pick the red block", "put it there"]).unwrap();
+        let s = net
+            .sentences(&["pick the red block", "put it there"])
+            .unwrap();
         assert_eq!(s.dims(), &[2, 8]);
         let pick = net.pick_logits(&[&p, &p], &s).unwrap();
         assert_eq!(pick.dims(), &[2, 80 * 40]);

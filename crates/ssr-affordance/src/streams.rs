@@ -90,7 +90,10 @@ impl DoubleConv {
     }
 
     fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        self.1.forward(&self.0.forward(x)?.relu()?)?.relu().map_err(Into::into)
+        self.1
+            .forward(&self.0.forward(x)?.relu()?)?
+            .relu()
+            .map_err(Into::into)
     }
 }
 
@@ -228,9 +231,11 @@ impl SemanticStream {
         }
         let mut x = self
             .bottleneck
-            .forward(features.last().ok_or_else(|| {
-                Error::invalid_argument("semantic encoder", "has no stage")
-            })?)?
+            .forward(
+                features
+                    .last()
+                    .ok_or_else(|| Error::invalid_argument("semantic encoder", "has no stage"))?,
+            )?
             .relu()?;
         let mut lat = laterals.iter();
         let missing = || Error::invalid_argument("lateral features", "too few for the decoder");

@@ -30,8 +30,13 @@ use crate::model::AffordanceNet;
 /// How an affordance network is trained.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrainConfig {
-    /// Training demonstrations (procedural train seeds `0..demos`).
+    /// Training demonstrations (procedural train seeds `0..demos`, or the
+    /// first `demos` episodes of `demos_dir`).
     pub demos: usize,
+    /// A folder of labelled episodes to train on instead of procedural
+    /// scenes (see `DiskDemos`).
+    #[serde(default)]
+    pub demos_dir: Option<std::path::PathBuf>,
     /// The attention map the network reads.
     pub attention: AttentionSource,
     /// CLIPort's SE(2) augmentation, or none.
@@ -64,6 +69,7 @@ impl TrainConfig {
     pub fn cpu() -> Self {
         Self {
             demos: 1000,
+            demos_dir: None,
             attention: AttentionSource::Oracle,
             augment: Some(Se2Augment::cliport()),
             batch_size: 8,
@@ -218,7 +224,12 @@ impl AffordanceTrainer {
         })?;
         config.validate()?;
         let varmap = VarMap::new();
-        let net = load_network(&meta.network, &varmap, &dir.join(AFFORDANCE_WEIGHTS), device)?;
+        let net = load_network(
+            &meta.network,
+            &varmap,
+            &dir.join(AFFORDANCE_WEIGHTS),
+            device,
+        )?;
         let mut optimizer = Self::optimizer(&varmap, &config)?;
         optimizer.load_state(&dir.join(OPTIMIZER_STATE))?;
         if optimizer.steps() != meta.step {
@@ -296,10 +307,19 @@ impl AffordanceTrainer {
         let (rows, cols) = (planes[0].rows, planes[0].cols);
         let texts: Vec<&str> = demos.iter().map(|d| d.instruction.as_str()).collect();
         let sentence = net.sentences(&texts)?;
-        let picks: Vec<_> = demos.iter().map(|d| network_cell(d.pick, cfg.downsample)).collect();
-        let places: Vec<_> = demos.iter().map(|d| network_cell(d.place, cfg.downsample)).collect();
+        let picks: Vec<_> = demos
+            .iter()
+            .map(|d| network_cell(d.pick, cfg.downsample))
+            .collect();
+        let places: Vec<_> = demos
+            .iter()
+            .map(|d| network_cell(d.place, cfg.downsample))
+            .collect();
         let r = cfg.rotations;
-        let pick_targets: Vec<u32> = picks.iter().map(|p| (p.row * cols + p.col) as u32).collect();
+        let pick_targets: Vec<u32> = picks
+            .iter()
+            .map(|p| (p.row * cols + p.col) as u32)
+            .collect();
         let place_targets: Vec<u32> = demos
             .iter()
             .zip(&places)

@@ -52,8 +52,14 @@ fn every_parameter_receives_gradient() {
     for (name, var) in data.iter() {
         match grads.get(var.as_tensor()) {
             Some(g) => {
-                let norm = g.sqr().unwrap().sum_all().unwrap().to_scalar::<f32>().unwrap();
-                if !(norm > 0.0) {
+                let norm = g
+                    .sqr()
+                    .unwrap()
+                    .sum_all()
+                    .unwrap()
+                    .to_scalar::<f32>()
+                    .unwrap();
+                if norm.is_nan() || norm <= 0.0 {
                     missing.push(format!("{name} (zero)"));
                 }
             }
@@ -62,7 +68,11 @@ fn every_parameter_receives_gradient() {
     }
     assert!(missing.is_empty(), "no gradient for {missing:?}");
     // The first layers in particular.
-    for first in ["sentence.words.words.weight", "pick.spatial.stem.weight", "query.semantic.stem.weight"] {
+    for first in [
+        "sentence.words.words.weight",
+        "pick.spatial.stem.weight",
+        "query.semantic.stem.weight",
+    ] {
         assert!(data.contains_key(first), "{first} is not a parameter");
     }
 }
@@ -97,11 +107,14 @@ fn checkpoints_round_trip_and_resume_exactly() {
         batch_size: 2,
         ..tiny_run(4)
     };
-    let mut straight = AffordanceTrainer::new(AffordanceConfig::tiny(), config.clone(), &device).unwrap();
+    let mut straight =
+        AffordanceTrainer::new(AffordanceConfig::tiny(), config.clone(), &device).unwrap();
     straight.fit(&source, None, None, 4, &mut |_| {}).unwrap();
 
     let mut first = AffordanceTrainer::new(AffordanceConfig::tiny(), config, &device).unwrap();
-    first.fit(&source, None, Some(&ckpt), 2, &mut |_| {}).unwrap();
+    first
+        .fit(&source, None, Some(&ckpt), 2, &mut |_| {})
+        .unwrap();
     let mut resumed = AffordanceTrainer::resume(&ckpt, &device).unwrap();
     assert_eq!(resumed.step(), 2);
     resumed.fit(&source, None, None, 4, &mut |_| {}).unwrap();
@@ -133,12 +146,19 @@ fn checkpoints_round_trip_and_resume_exactly() {
         image: demo.attention.clone().unwrap(),
         selected: vec![],
     };
-    let pick = stage.pick(&demo.heightmap, &demo.instruction, Some(&attention)).unwrap();
+    let pick = stage
+        .pick(&demo.heightmap, &demo.instruction, Some(&attention))
+        .unwrap();
     assert_eq!(pick.probs.shape(), (320, 160));
     let total: f32 = pick.probs.as_slice().iter().sum();
     assert!((total - 1.0).abs() < 1e-3, "{total}");
     let place = stage
-        .place(&demo.heightmap, &demo.instruction, Some(&attention), Pixel::new(100, 50))
+        .place(
+            &demo.heightmap,
+            &demo.instruction,
+            Some(&attention),
+            Pixel::new(100, 50),
+        )
         .unwrap();
     assert_eq!(place.rotations(), 2);
     let total: f32 = place.probs.iter().flat_map(|p| p.as_slice()).sum();
@@ -148,14 +168,15 @@ fn checkpoints_round_trip_and_resume_exactly() {
         .planes(&demo.heightmap, demo.attention.as_ref())
         .unwrap();
     let s = first.network().sentences(&[&demo.instruction]).unwrap();
-    let direct = candle_nn::ops::softmax_last_dim(&first.network().pick_logits(&[&planes], &s).unwrap())
-        .unwrap()
-        .flatten_all()
-        .unwrap()
-        .max(0)
-        .unwrap()
-        .to_scalar::<f32>()
-        .unwrap();
+    let direct =
+        candle_nn::ops::softmax_last_dim(&first.network().pick_logits(&[&planes], &s).unwrap())
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .max(0)
+            .unwrap()
+            .to_scalar::<f32>()
+            .unwrap();
     let staged = pick.probs.as_slice().iter().copied().fold(0.0f32, f32::max) * 16.0;
     assert!((direct - staged).abs() < 1e-5, "{direct} vs {staged}");
 }
@@ -185,7 +206,9 @@ fn the_paper_preset_builds_and_runs_both_forward_passes() {
     let net = AffordanceNet::new(AffordanceConfig::paper(), vb).unwrap();
     let source = demos(1);
     let demo = source.demo(0).unwrap();
-    let planes = net.planes(&demo.heightmap, demo.attention.as_ref()).unwrap();
+    let planes = net
+        .planes(&demo.heightmap, demo.attention.as_ref())
+        .unwrap();
     assert_eq!((planes.rows, planes.cols), (320, 160));
     let s = net.sentences(&[&demo.instruction]).unwrap();
     let pick = net.pick_logits(&[&planes], &s).unwrap();

@@ -7,8 +7,8 @@ use anyhow::Context;
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use ssr_affordance::{
-    AffordanceConfig, AffordanceTrainer, AttentionSource, ProceduralDemos, Se2Augment,
-    TrainConfig, TrainEvent, DEFAULT_CLIPORT_DIR, DEFAULT_ORACLE_DIR,
+    AffordanceConfig, AffordanceTrainer, AttentionSource, DemoSource, DiskDemos, ProceduralDemos,
+    Se2Augment, TrainConfig, TrainEvent, DEFAULT_CLIPORT_DIR, DEFAULT_ORACLE_DIR,
 };
 use ssr_core::select_device;
 use ssr_tabletop::{ColorSplit, Partition, ProceduralDataset, SeedRange};
@@ -45,6 +45,10 @@ pub struct TrainAffordanceArgs {
     /// Training demonstrations (train seeds 0..N, seen colours).
     #[arg(long, default_value_t = 1000)]
     demos: usize,
+    /// Train on the labelled episodes in this folder (`ssr generate`
+    /// writes them) instead of procedural scenes.
+    #[arg(long)]
+    demos_dir: Option<PathBuf>,
     /// Optimiser steps.
     #[arg(long, default_value_t = 3000)]
     steps: u64,
@@ -112,6 +116,7 @@ impl TrainAffordanceArgs {
         };
         let train = TrainConfig {
             demos: self.demos,
+            demos_dir: self.demos_dir.clone(),
             attention: self.attention(),
             augment: (!self.no_augment).then_some(Se2Augment {
                 rotation_sigma_deg: self.rotation_sigma,
@@ -161,12 +166,19 @@ pub fn run(args: &TrainAffordanceArgs) -> anyhow::Result<()> {
             attention: config.attention,
         })
     };
-    let train = demos(Partition::Train, config.demos)?;
+    let train: Box<dyn DemoSource> = match &config.demos_dir {
+        Some(dir) => Box::new(DiskDemos::open(dir, config.attention, config.demos)?),
+        None => Box::new(demos(Partition::Train, config.demos)?),
+    };
     let validation = demos(Partition::Validation, config.validation_demos)?;
     println!(
-        "training the affordance network (attention {}) on {} demonstrations{}: {} steps of {} from step {}, checkpoints in {}",
+        "training the affordance network (attention {}) on {} demonstrations{}{}: {} steps of {} from step {}, checkpoints in {}",
         config.attention.name(),
-        config.demos,
+        train.len(),
+        config
+            .demos_dir
+            .as_ref()
+            .map_or_else(String::new, |d| format!(" from {}", d.display())),
         if config.augment.is_some() { " with SE(2) augmentation" } else { "" },
         config.steps,
         config.batch_size,
@@ -184,14 +196,17 @@ pub fn run(args: &TrainAffordanceArgs) -> anyhow::Result<()> {
     let mut smoothed: Option<(f64, f64)> = None;
     let mut last_validation = String::from("not yet validated");
     trainer.fit(
-        &train,
+        train.as_ref(),
         (config.validation_demos > 0).then_some(&validation as _),
         Some(&out),
         config.steps,
         &mut |event| match event {
             TrainEvent::Step(s) => {
                 let (p, q) = smoothed.map_or((s.pick_loss, s.place_loss), |(p, q)| {
-                    (0.95 * p + 0.05 * s.pick_loss, 0.95 * q + 0.05 * s.place_loss)
+                    (
+                        0.95 * p + 0.05 * s.pick_loss,
+                        0.95 * q + 0.05 * s.place_loss,
+                    )
                 });
                 smoothed = Some((p, q));
                 bar.set_position(s.step);

@@ -88,7 +88,15 @@ fn train_resume_and_evaluate_both_agents() {
     assert_eq!(v["trained_steps"], 4);
 
     // Weights trained with the attention map do not serve the plain agent.
-    let wrong = ssr(&["eval", "--agent", "cliport", "--episodes", "1", "--weights", oracle_s]);
+    let wrong = ssr(&[
+        "eval",
+        "--agent",
+        "cliport",
+        "--episodes",
+        "1",
+        "--weights",
+        oracle_s,
+    ]);
     assert!(!wrong.status.success());
     assert!(String::from_utf8_lossy(&wrong.stderr).contains("trained with attention"));
 
@@ -96,7 +104,15 @@ fn train_resume_and_evaluate_both_agents() {
     let plain_s = plain.to_str().unwrap();
     ok(&train(plain_s, "none", "2", false));
     let table = ok(&ssr(&[
-        "eval", "--agent", "cliport", "--split", "unseen", "--episodes", "2", "--weights", plain_s,
+        "eval",
+        "--agent",
+        "cliport",
+        "--split",
+        "unseen",
+        "--episodes",
+        "2",
+        "--weights",
+        plain_s,
     ]));
     assert!(table.contains("success at 0.10 m"), "{table}");
 }
@@ -115,4 +131,33 @@ fn missing_weights_say_how_to_get_them() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("ssr train affordance"), "{err}");
+}
+
+#[test]
+fn trains_from_episodes_on_disk() {
+    let tmp = tempfile::tempdir().unwrap();
+    let episodes = tmp.path().join("episodes");
+    let episodes_s = episodes.to_str().unwrap();
+    ok(&ssr(&["generate", "--episodes", "2", "--out", episodes_s]));
+    let out = tmp.path().join("ckpt");
+    let log = ok(&ssr(&[
+        "train",
+        "affordance",
+        "--preset",
+        "tiny",
+        "--demos",
+        "2",
+        "--demos-dir",
+        episodes_s,
+        "--steps",
+        "1",
+        "--batch-size",
+        "2",
+        "--validation-demos",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    assert!(log.contains("on 2 demonstrations from"), "{log}");
+    assert!(log.contains("done: 1 steps"), "{log}");
 }

@@ -15,8 +15,8 @@
 use std::sync::Mutex;
 
 use candle_core::{CpuStorage, CustomOp1, DType, Device, Layout, Shape, Tensor};
-use rayon::prelude::*;
 use candle_nn::Conv2d;
+use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 
@@ -203,7 +203,9 @@ fn contiguous_f32<'a>(s: &'a CpuStorage, l: &Layout) -> candle_core::Result<&'a 
 fn dims4(l: &Layout) -> candle_core::Result<(usize, usize, usize, usize)> {
     match *l.shape().dims() {
         [a, b, c, d] => Ok((a, b, c, d)),
-        _ => Err(candle_core::Error::Msg("im2col: expected (H, W, N, C)".into())),
+        _ => Err(candle_core::Error::Msg(
+            "im2col: expected (H, W, N, C)".into(),
+        )),
     }
 }
 
@@ -244,7 +246,12 @@ impl CustomOp1 for Im2Col {
         Ok((CpuStorage::F32(out), Shape::from((ho * wo * n, k))))
     }
 
-    fn bwd(&self, arg: &Tensor, _res: &Tensor, grad: &Tensor) -> candle_core::Result<Option<Tensor>> {
+    fn bwd(
+        &self,
+        arg: &Tensor,
+        _res: &Tensor,
+        grad: &Tensor,
+    ) -> candle_core::Result<Option<Tensor>> {
         let (h, w, n, c) = arg.dims4()?;
         let grad = grad.contiguous()?;
         Ok(Some(grad.apply_op1_no_bwd(&Col2Im {
@@ -376,7 +383,13 @@ mod tests {
     #[test]
     fn equals_candles_convolution_in_value_and_gradient() {
         let dev = Device::Cpu;
-        let cases = [(9, 7, 3, 2, 1), (8, 8, 3, 1, 1), (10, 6, 2, 2, 0), (5, 4, 1, 1, 0), (6, 6, 1, 2, 0)];
+        let cases = [
+            (9, 7, 3, 2, 1),
+            (8, 8, 3, 1, 1),
+            (10, 6, 2, 2, 0),
+            (5, 4, 1, 1, 0),
+            (6, 6, 1, 2, 0),
+        ];
         for (h, w, k, stride, padding) in cases {
             let x = Var::from_vec(ramp(&[2, 3, h, w], 2.0), (2, 3, h, w), &dev).unwrap();
             let wt = Var::from_vec(ramp(&[4, 3, k, k], 1.0), (4, 3, k, k), &dev).unwrap();
@@ -448,9 +461,22 @@ mod tests {
             assert_eq!(gathered.dims(), op.dims());
             assert!(max_diff(&gathered, &op) < 1e-6);
             let probe = Tensor::from_vec(ramp(op.dims(), 3.0), op.dims(), &dev).unwrap();
-            let ga = (gathered * &probe).unwrap().sum_all().unwrap().backward().unwrap();
-            let gb = (op * &probe).unwrap().sum_all().unwrap().backward().unwrap();
-            let (a, b) = (ga.get(x.as_tensor()).unwrap(), gb.get(x.as_tensor()).unwrap());
+            let ga = (gathered * &probe)
+                .unwrap()
+                .sum_all()
+                .unwrap()
+                .backward()
+                .unwrap();
+            let gb = (op * &probe)
+                .unwrap()
+                .sum_all()
+                .unwrap()
+                .backward()
+                .unwrap();
+            let (a, b) = (
+                ga.get(x.as_tensor()).unwrap(),
+                gb.get(x.as_tensor()).unwrap(),
+            );
             assert!(max_diff(a, b) < 1e-5, "col2im {h}x{w} k {k} s {stride}");
         }
     }

@@ -436,7 +436,10 @@ mod tests {
     #[test]
     fn batches_cover_each_example_once_per_epoch_and_replay() {
         let mut order = BatchOrder::new(7);
-        let mut seen: Vec<usize> = (0..5).flat_map(|s| order.batch(s, 4, 20)).map(|(i, _)| i).collect();
+        let mut seen: Vec<usize> = (0..5)
+            .flat_map(|s| order.batch(s, 4, 20))
+            .map(|(i, _)| i)
+            .collect();
         seen.sort_unstable();
         assert_eq!(seen, (0..20).collect::<Vec<_>>());
         let mut again = BatchOrder::new(7);

@@ -215,7 +215,10 @@ mod tests {
         let shift = (3.0, -4.0);
         let out = warp_se2(&img, &rotation, shift, Interpolation::Nearest, 0.0);
         let (x, y) = rotation.apply(20.0, 10.0);
-        let (x, y) = ((x + shift.0).round() as usize, (y + shift.1).round() as usize);
+        let (x, y) = (
+            (x + shift.0).round() as usize,
+            (y + shift.1).round() as usize,
+        );
         assert_eq!(out[(y, x)], 1.0);
         assert_eq!(out.as_slice().iter().filter(|&&v| v == 1.0).count(), 1);
     }

@@ -17,7 +17,9 @@ use candle_nn::{ParamsAdamW, VarMap};
 use serde::{Deserialize, Serialize};
 use ssr_clip::ClipFiles;
 use ssr_core::io::{replace_dir_atomic, resolve_replaced_dir};
-use ssr_core::train::{save_varmap, seeded_var_builder, splitmix64, warmup_cosine, AdamW, BatchOrder};
+use ssr_core::train::{
+    save_varmap, seeded_var_builder, splitmix64, warmup_cosine, AdamW, BatchOrder,
+};
 use ssr_core::{Error, Relevance, Result, Role};
 use ssr_fusion::{select, Selection};
 
@@ -200,8 +202,12 @@ impl ReasonerTrainer {
             model_config.clone(),
             seeded_var_builder(&varmap, config.seed, DType::F32, device),
         )?;
-        let encoders =
-            Encoders::build(encoder, splitmix64(config.seed ^ 0xE1C0), clip_files, device)?;
+        let encoders = Encoders::build(
+            encoder,
+            splitmix64(config.seed ^ 0xE1C0),
+            clip_files,
+            device,
+        )?;
         let optimizer = Self::optimizer(&varmap, &encoders, &config)?;
         let order = BatchOrder::new(config.seed);
         Ok(Self {
@@ -493,5 +499,4 @@ mod tests {
         assert!((c.learning_rate_at(1000) - 0.05e-3).abs() < 1e-12);
         assert!((c.learning_rate_at(5000) - 0.05e-3).abs() < 1e-12);
     }
-
 }

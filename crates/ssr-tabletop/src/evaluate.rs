@@ -127,7 +127,10 @@ mod tests {
         let mut count = 0;
         let r = run_episodes(&mut oracle, ColorSplit::Seen, seeds, &mut |_| count += 1).unwrap();
         assert_eq!((r.episodes, count), (10, 10));
-        assert_eq!((r.success_010, r.success_005, r.pick_accuracy), (1.0, 1.0, 1.0));
+        assert_eq!(
+            (r.success_010, r.success_005, r.pick_accuracy),
+            (1.0, 1.0, 1.0)
+        );
 
         struct Corner;
         impl Policy for Corner {
