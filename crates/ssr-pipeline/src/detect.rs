@@ -1,0 +1,220 @@
+//! Object detectors behind [`Detector`].
+
+use serde::{Deserialize, Serialize};
+use ssr_core::{
+    Detector, Error, Grid, Heightmap, Observation, Pixel, Result, SceneObject, PATCH_SIZE,
+};
+use ssr_geometry::crop_patch;
+
+/// The observation's ground-truth objects (masks from the simulator or a
+/// labelled recording): the paper's "all mask" setting.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct OracleDetector;
+
+impl Detector for OracleDetector {
+    fn detect(&self, observation: &Observation) -> Result<Vec<SceneObject>> {
+        observation.ground_truth.clone().ok_or_else(|| {
+            Error::invalid_argument(
+                "observation",
+                "the oracle detector needs ground-truth objects, and this observation has none \
+                 (use the segmenting detector on recorded episodes)",
+            )
+        })
+    }
+}
+
+/// Thresholds of [`SegmentingDetector`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SegmentConfig {
+    /// A cell belongs to an object when it is at least this high above
+    /// the table (metres).
+    pub min_height_m: f32,
+    /// Neighbouring cells join when their chromaticities (r, g, b over
+    /// their sum) differ by at most this (L1).
+    pub max_chroma_step: f32,
+    /// ... and their brightnesses (channel sums, 0..765) by at most this
+    /// fraction of the brighter one (shading on a bowl's wall changes
+    /// brightness smoothly; a neighbour of another colour changes hue).
+    pub max_brightness_step: f32,
+    /// Components smaller than this many cells are noise.
+    pub min_cells: usize,
+}
+
+impl Default for SegmentConfig {
+    fn default() -> Self {
+        Self {
+            min_height_m: 0.004,
+            max_chroma_step: 0.08,
+            max_brightness_step: 0.35,
+            min_cells: 30,
+        }
+    }
+}
+
+/// Finds objects in the fused heightmap alone, with nothing from ground
+/// truth: cells above the table, grouped into 4-connected components that
+/// split wherever the colour changes (so touching objects of different
+/// colours separate), small components dropped; each object gets its mask,
+/// the cell nearest its centroid inside the mask, and the 50 x 50 colour
+/// patch around that cell. Works on any rig's fused heightmap.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct SegmentingDetector {
+    /// Thresholds.
+    pub config: SegmentConfig,
+}
+
+impl SegmentingDetector {
+    /// The objects of a heightmap, ids 1.. in row-major order of their
+    /// first cell.
+    pub fn segment(&self, heightmap: &Heightmap) -> Result<Vec<SceneObject>> {
+        let cfg = self.config;
+        let (rows, cols) = heightmap.color().shape();
+        let color = heightmap.color().as_slice();
+        let height = heightmap.height().as_slice();
+        let occupied: Vec<bool> = height.iter().map(|&h| h >= cfg.min_height_m).collect();
+        let chroma = |i: usize| {
+            let [r, g, b] = color[i].map(f32::from);
+            let s = (r + g + b).max(1.0);
+            ([r / s, g / s, b / s], s)
+        };
+        let joins = |a: usize, b: usize| {
+            let ((ca, sa), (cb, sb)) = (chroma(a), chroma(b));
+            let dc: f32 = ca.iter().zip(cb).map(|(x, y)| (x - y).abs()).sum();
+            let db = (sa - sb).abs() / sa.max(sb);
+            dc <= cfg.max_chroma_step && db <= cfg.max_brightness_step
+        };
+        let mut label = vec![0u32; rows * cols];
+        let mut objects = Vec::new();
+        let mut stack = Vec::new();
+        let mut next = 1u32;
+        for start in 0..rows * cols {
+            if !occupied[start] || label[start] != 0 {
+                continue;
+            }
+            label[start] = next;
+            stack.push(start);
+            let mut cells = Vec::new();
+            while let Some(i) = stack.pop() {
+                cells.push(i);
+                let (r, c) = (i / cols, i % cols);
+                let mut visit = |j: usize| {
+                    if occupied[j] && label[j] == 0 && joins(i, j) {
+                        label[j] = next;
+                        stack.push(j);
+                    }
+                };
+                if r > 0 {
+                    visit(i - cols);
+                }
+                if r + 1 < rows {
+                    visit(i + cols);
+                }
+                if c > 0 {
+                    visit(i - 1);
+                }
+                if c + 1 < cols {
+                    visit(i + 1);
+                }
+            }
+            if cells.len() >= cfg.min_cells {
+                objects.push(self.object(objects.len() as u32 + 1, &cells, heightmap)?);
+            }
+            next += 1;
+        }
+        Ok(objects)
+    }
+
+    fn object(&self, id: u32, cells: &[usize], heightmap: &Heightmap) -> Result<SceneObject> {
+        let (rows, cols) = heightmap.color().shape();
+        let n = cells.len() as f64;
+        let (mr, mc) = cells.iter().fold((0.0, 0.0), |(r, c), &i| {
+            (r + (i / cols) as f64, c + (i % cols) as f64)
+        });
+        let (mr, mc) = (mr / n, mc / n);
+        let mut mask = Grid::new(rows, cols, false);
+        for &i in cells {
+            mask.as_mut_slice()[i] = true;
+        }
+        // The centroid: for a bowl seen from above (a ring, or a ring and
+        // its bottom) it is the centre even though it may fall outside
+        // the mask.
+        let center = Pixel::new(
+            (mr.round() as usize).min(rows - 1),
+            (mc.round() as usize).min(cols - 1),
+        );
+        let patch = crop_patch(heightmap.color(), center, PATCH_SIZE)?;
+        SceneObject::new(id, mask, center, patch)
+    }
+}
+
+impl Detector for SegmentingDetector {
+    fn detect(&self, observation: &Observation) -> Result<Vec<SceneObject>> {
+        self.segment(&observation.heightmap)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ssr_core::HeightmapGrid;
+    use ssr_geometry::{fuse_heightmap, Camera};
+    use ssr_tabletop::{render_cameras, render_topdown, ColorSplit, Scene};
+
+    /// Scenes where every object was found once, centre within 1 cm.
+    fn score(heightmaps: impl Iterator<Item = (Scene, Heightmap)>) -> (usize, usize, Vec<String>) {
+        let detector = SegmentingDetector::default();
+        let (mut good, mut total, mut notes) = (0, 0, Vec::new());
+        for (scene, hm) in heightmaps {
+            total += 1;
+            let found = detector.segment(&hm).unwrap();
+            let grid = hm.grid();
+            let mut matched = 0;
+            for o in &scene.objects {
+                let hit = found.iter().filter(|f| {
+                    let c = grid.pixel_to_world(f.center);
+                    ((c.x - o.position.x).powi(2) + (c.y - o.position.y).powi(2)).sqrt() < 0.01
+                });
+                matched += usize::from(hit.count() == 1);
+            }
+            if matched == scene.objects.len() && found.len() == scene.objects.len() {
+                good += 1;
+            } else {
+                notes.push(format!(
+                    "seed {}: {} found, {} of {} matched",
+                    scene.seed,
+                    found.len(),
+                    matched,
+                    scene.objects.len()
+                ));
+            }
+        }
+        (good, total, notes)
+    }
+
+    #[test]
+    fn finds_every_object_of_topdown_renders() {
+        let grid = HeightmapGrid::ravens();
+        let (good, total, notes) = score((0..100).map(|seed| {
+            let scene = Scene::sample(ColorSplit::Seen, seed).unwrap();
+            let hm = render_topdown(&scene.objects, &grid).heightmap;
+            (scene, hm)
+        }));
+        assert!(good * 100 >= total * 95, "{good}/{total}: {notes:?}");
+    }
+
+    #[test]
+    fn finds_every_object_of_fused_camera_views() {
+        let grid = HeightmapGrid::ravens();
+        let cams = Camera::ravens_rig();
+        let (good, total, notes) = score((0..40).map(|seed| {
+            let scene = Scene::sample(ColorSplit::Unseen, seed).unwrap();
+            let frames: Vec<_> = render_cameras(&scene.objects, &cams)
+                .into_iter()
+                .map(|v| v.frame)
+                .collect();
+            let hm = fuse_heightmap(&grid, &cams, &frames).unwrap().heightmap;
+            (scene, hm)
+        }));
+        assert!(good * 100 >= total * 95, "{good}/{total}: {notes:?}");
+    }
+}
