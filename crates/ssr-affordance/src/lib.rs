@@ -3,7 +3,7 @@
 //!
 //! - [`AffordanceNet`]: pick attention (a spatial and a semantic stream,
 //!   added) and place transport (key and query streams fused by a 1 x 1
-//!   convolution, correlated by FFT: [`correlate`]), with the attention map
+//!   convolution, correlated by FFT: [`correlate()`]), with the attention map
 //!   of the selected objects stacked onto the spatial streams' input;
 //!   [`AffordanceConfig::paper`] has CLIPort's sizes,
 //!   [`AffordanceConfig::cpu`] trains on a laptop CPU;
