@@ -16,6 +16,7 @@
 //!   and its losses);
 //! - [`affordance`]: the two-stream affordance network (pick attention,
 //!   FFT place transport), its trainer, and the CLIPort agents;
+//! - [`pipeline`]: detectors and the cascade policy;
 //! - [`tabletop`]: the task simulator (scenes, renders, oracle, suction
 //!   execution, datasets, the evaluation harness).
 //!
@@ -36,5 +37,6 @@ pub use ssr_clip as clip;
 pub use ssr_core as core;
 pub use ssr_fusion as fusion;
 pub use ssr_geometry as geometry;
+pub use ssr_pipeline as pipeline;
 pub use ssr_reasoner as reasoner;
 pub use ssr_tabletop as tabletop;

@@ -59,5 +59,5 @@ pub use data::{DiskDemos, ProceduralDemos};
 pub use input::Planes;
 pub use metrics::{evaluate_demos, DemoMetrics};
 pub use model::{AffordanceNet, SentenceEncoder};
-pub use policy::{cell_pose, AffordancePolicy};
+pub use policy::{cell_pose, decide, AffordanceDecision, AffordancePolicy};
 pub use train::{AffordanceTrainer, StepStats, TrainConfig, TrainEvent};

@@ -2,8 +2,8 @@
 //! oracle attention map.
 
 use ssr_core::{
-    Action, AffordanceModel, AttentionMap, Error, Heightmap, Observation, Pixel, Policy, Pose,
-    Result,
+    Action, AffordanceModel, AttentionMap, Error, Heightmap, Observation, PickHeatmap, Pixel,
+    PlaceHeatmap, Policy, Pose, Result,
 };
 
 use crate::data::{oracle_attention, AttentionSource};
@@ -54,18 +54,51 @@ impl<M: AffordanceModel> AffordancePolicy<M> {
         observation: &Observation,
         attention: Option<&AttentionMap>,
     ) -> Result<Action> {
-        let hm = &observation.heightmap;
-        let text = &observation.instruction;
-        let pick = self.model.pick(hm, text, attention)?.argmax();
-        let place = self.model.place(hm, text, attention, pick)?;
-        let (r, cell) = place.argmax();
-        // Crop r is the pick region turned by world yaw -r * bin, so the
-        // block turns by -rotation_rad(r) (CLIPort's sign chain).
-        Ok(Action {
-            pick: cell_pose(hm, pick, 0.0)?,
-            place: cell_pose(hm, cell, -place.rotation_rad(r))?,
-        })
+        Ok(decide(&self.model, observation, attention)?.action)
     }
+}
+
+/// An affordance model's decision with the heatmaps it came from.
+#[derive(Debug, Clone)]
+pub struct AffordanceDecision {
+    /// The pick probabilities.
+    pub pick: PickHeatmap,
+    /// The place probabilities (crop at the chosen pick cell).
+    pub place: PlaceHeatmap,
+    /// The chosen pick cell.
+    pub pick_cell: Pixel,
+    /// The chosen place rotation index and cell.
+    pub place_cell: (usize, Pixel),
+    /// The poses.
+    pub action: Action,
+}
+
+/// CLIPort's `act`: pick at the pick heatmap's argmax, place at the place
+/// heatmap's argmax given that pick.
+pub fn decide<M: AffordanceModel + ?Sized>(
+    model: &M,
+    observation: &Observation,
+    attention: Option<&AttentionMap>,
+) -> Result<AffordanceDecision> {
+    let hm = &observation.heightmap;
+    let text = &observation.instruction;
+    let pick = model.pick(hm, text, attention)?;
+    let pick_cell = pick.argmax();
+    let place = model.place(hm, text, attention, pick_cell)?;
+    let (r, cell) = place.argmax();
+    // Crop r is the pick region turned by world yaw -r * bin, so the block
+    // turns by -rotation_rad(r) (CLIPort's sign chain).
+    let action = Action {
+        pick: cell_pose(hm, pick_cell, 0.0)?,
+        place: cell_pose(hm, cell, -place.rotation_rad(r))?,
+    };
+    Ok(AffordanceDecision {
+        pick,
+        place,
+        pick_cell,
+        place_cell: (r, cell),
+        action,
+    })
 }
 
 impl<M: AffordanceModel> Policy for AffordancePolicy<M> {

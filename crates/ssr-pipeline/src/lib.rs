@@ -3,10 +3,15 @@
 //!
 //! - [`detect`]: [`OracleDetector`] (the observation's ground-truth
 //!   objects, the paper's "all mask") and [`SegmentingDetector`], which
-//!   finds objects in the fused heightmap alone (the paper used ViLD).
+//!   finds objects in the fused heightmap alone (the paper used ViLD);
+//! - [`CascadePolicy`]: detector, reasoner, fusion and affordance model as
+//!   one [`ssr_core::Policy`] (the `ssr-all-mask` and `ssr-detector`
+//!   agents).
 
 #![warn(missing_docs)]
 
+pub mod cascade;
 pub mod detect;
 
+pub use cascade::{CascadeDecision, CascadePolicy};
 pub use detect::{OracleDetector, SegmentConfig, SegmentingDetector};

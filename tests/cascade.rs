@@ -1,0 +1,111 @@
+//! The cascade on an episode written to disk and read back: detector ->
+//! shipped reasoner -> fusion -> affordance network -> poses, with both
+//! detectors.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly by design
+
+use std::path::Path;
+
+use candle_core::{DType, Device};
+use candle_nn::VarMap;
+use ssr::affordance::{AffordanceConfig, AffordanceMeta, AffordanceNet, TrainedAffordance};
+use ssr::core::{HeightmapGrid, Observation};
+use ssr::fusion::Selection;
+use ssr::geometry::{Camera, Episode};
+use ssr::pipeline::{CascadePolicy, OracleDetector, SegmentingDetector};
+use ssr::reasoner::TrainedReasoner;
+use ssr::tabletop::{ground_truth_objects, render_topdown, scene_episode, ColorSplit, Scene};
+
+fn untrained_affordance() -> TrainedAffordance {
+    let varmap = VarMap::new();
+    let vb = ssr::core::train::seeded_var_builder(&varmap, 3, DType::F32, &Device::Cpu);
+    let config = AffordanceConfig::cpu();
+    let net = AffordanceNet::new(config.clone(), vb).unwrap();
+    let meta = AffordanceMeta {
+        format: 1,
+        network: config,
+        training: None,
+        step: 0,
+        elapsed_s: 0.0,
+        history: vec![],
+    };
+    TrainedAffordance::from_network(net, meta)
+}
+
+fn reasoner() -> TrainedReasoner {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("weights/reasoner");
+    TrainedReasoner::load(&dir, None, &Device::Cpu).unwrap()
+}
+
+#[test]
+fn the_cascade_runs_on_an_episode_read_back_from_disk() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = Scene::sample(ColorSplit::Seen, 7).unwrap();
+    let grid = HeightmapGrid::ravens();
+    scene_episode(&scene, &Camera::ravens_rig(), grid)
+        .unwrap()
+        .write(tmp.path().join("episode"))
+        .unwrap();
+    let episode = Episode::read(tmp.path().join("episode")).unwrap();
+    let observation = Observation {
+        instruction: episode.instruction().to_string(),
+        heightmap: episode.fuse().unwrap().heightmap,
+        ground_truth: None,
+    };
+    let policy = CascadePolicy {
+        detector: SegmentingDetector::default(),
+        reasoner: reasoner(),
+        affordance: untrained_affordance(),
+        selection: Selection::AboveMean,
+    };
+    let d = policy.decide(&observation).unwrap();
+    assert_eq!(d.objects.len(), 12);
+    let mut selected = d.attention.selected.clone();
+    selected.sort_unstable();
+    // The detector's ids are its own: compare the selected objects' places.
+    let relevant: Vec<_> = scene
+        .relevant_object_ids()
+        .iter()
+        .map(|&id| scene.object(id).unwrap().position)
+        .collect();
+    assert_eq!(selected.len(), relevant.len());
+    for id in selected {
+        let o = d.objects.iter().find(|o| o.id == id).unwrap();
+        let c = grid.pixel_to_world(o.center);
+        assert!(
+            relevant
+                .iter()
+                .any(|p| ((p.x - c.x).powi(2) + (p.y - c.y).powi(2)).sqrt() < 0.01),
+            "selected object {id} at {c:?} is not a referenced one"
+        );
+    }
+    let bounds = grid.bounds();
+    for pose in [d.affordance.action.pick, d.affordance.action.place] {
+        assert!(bounds.contains_xy(&pose.position.xy()), "{pose:?}");
+    }
+}
+
+#[test]
+fn the_oracle_detector_reads_ground_truth_and_refuses_without_it() {
+    let scene = Scene::sample(ColorSplit::Seen, 3).unwrap();
+    let grid = HeightmapGrid::ravens();
+    let top = render_topdown(&scene.objects, &grid);
+    let mut observation = Observation {
+        instruction: scene.instruction(),
+        ground_truth: Some(ground_truth_objects(&scene, &top).unwrap()),
+        heightmap: top.heightmap,
+    };
+    let policy = CascadePolicy {
+        detector: OracleDetector,
+        reasoner: reasoner(),
+        affordance: untrained_affordance(),
+        selection: Selection::AboveMean,
+    };
+    let d = policy.decide(&observation).unwrap();
+    let mut selected = d.attention.selected.clone();
+    selected.sort_unstable();
+    assert_eq!(selected, scene.relevant_object_ids());
+    observation.ground_truth = None;
+    let e = policy.decide(&observation).unwrap_err().to_string();
+    assert!(e.contains("ground-truth"), "{e}");
+}
