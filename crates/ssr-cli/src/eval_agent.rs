@@ -8,10 +8,13 @@ use clap::{Args, ValueEnum};
 use ssr_affordance::{
     AffordancePolicy, AttentionSource, TrainedAffordance, DEFAULT_CLIPORT_DIR, DEFAULT_ORACLE_DIR,
 };
-use ssr_core::select_device;
+use ssr_core::{select_device, Action, Detector, HeightmapGrid, Observation, Policy, Role};
+use ssr_fusion::Selection;
+use ssr_pipeline::{CascadePolicy, OracleDetector, SegmentingDetector};
+use ssr_reasoner::{TrainedReasoner, DEFAULT_WEIGHTS_DIR};
 use ssr_tabletop::{run_episodes, ColorSplit, Partition, SeedRange};
 
-/// The agents of the paper's table that this build can run.
+/// The agents of the paper's table.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum Agent {
     /// The affordance network without an attention map.
@@ -19,6 +22,11 @@ pub enum Agent {
     /// The affordance network given the ground-truth relevant objects'
     /// attention map.
     CliportOracle,
+    /// Ground-truth object masks -> reasoner -> fusion -> affordance.
+    SsrAllMask,
+    /// Segmenting detector -> reasoner -> fusion -> affordance (nothing
+    /// from ground truth).
+    SsrDetector,
 }
 
 impl Agent {
@@ -26,20 +34,23 @@ impl Agent {
         match self {
             Self::Cliport => "cliport",
             Self::CliportOracle => "cliport-oracle",
+            Self::SsrAllMask => "ssr-all-mask",
+            Self::SsrDetector => "ssr-detector",
         }
     }
 
+    /// The attention map the affordance weights must have been trained with.
     fn attention(self) -> AttentionSource {
         match self {
             Self::Cliport => AttentionSource::None,
-            Self::CliportOracle => AttentionSource::Oracle,
+            _ => AttentionSource::Oracle,
         }
     }
 
     fn default_weights(self) -> &'static str {
         match self {
             Self::Cliport => DEFAULT_CLIPORT_DIR,
-            Self::CliportOracle => DEFAULT_ORACLE_DIR,
+            _ => DEFAULT_ORACLE_DIR,
         }
     }
 }
@@ -57,15 +68,38 @@ pub struct EvalArgs {
     #[arg(long, default_value_t = 100)]
     episodes: u64,
     /// Checkpoint folder of the affordance network (default:
-    /// weights/cliport or weights/cliport-oracle).
+    /// weights/cliport for cliport, weights/cliport-oracle otherwise).
     #[arg(long)]
     weights: Option<PathBuf>,
+    /// Checkpoint folder of the reasoner (ssr agents).
+    #[arg(long, default_value = DEFAULT_WEIGHTS_DIR)]
+    reasoner_weights: PathBuf,
     /// Print one JSON object instead of a table.
     #[arg(long)]
     json: bool,
     /// Stay on the CPU even when a GPU is available.
     #[arg(long)]
     cpu: bool,
+}
+
+/// A cascade that also counts how often its selection was exactly the
+/// ground-truth relevant objects.
+struct Counting<D> {
+    policy: CascadePolicy<D, TrainedReasoner, TrainedAffordance>,
+    exact: usize,
+    episodes: usize,
+}
+
+impl<D: Detector> Policy for Counting<D> {
+    fn act(&mut self, observation: &Observation) -> ssr_core::Result<Action> {
+        let d = self.policy.decide(observation)?;
+        if let Some(truth) = &observation.ground_truth {
+            let grid: &HeightmapGrid = observation.heightmap.grid();
+            self.exact += usize::from(d.selects_exactly(truth, Role::Place, grid, 0.01));
+        }
+        self.episodes += 1;
+        Ok(d.affordance.action)
+    }
 }
 
 /// Runs the command.
@@ -88,9 +122,52 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         );
     }
     let steps = model.meta.step;
-    let mut policy = AffordancePolicy { model, attention };
     let seeds = SeedRange::new(Partition::Test, 0, args.episodes)?;
-    let report = run_episodes(&mut policy, args.split, seeds, &mut |_| {})?;
+    let load_reasoner = || {
+        TrainedReasoner::load(&args.reasoner_weights, None, &device).with_context(|| {
+            format!(
+                "cannot load the reasoner from {}",
+                args.reasoner_weights.display()
+            )
+        })
+    };
+    let (report, relevance) = match args.agent {
+        Agent::Cliport | Agent::CliportOracle => {
+            let mut policy = AffordancePolicy { model, attention };
+            (
+                run_episodes(&mut policy, args.split, seeds, &mut |_| {})?,
+                None,
+            )
+        }
+        Agent::SsrAllMask => {
+            let mut policy = Counting {
+                policy: CascadePolicy {
+                    detector: OracleDetector,
+                    reasoner: load_reasoner()?,
+                    affordance: model,
+                    selection: Selection::AboveMean,
+                },
+                exact: 0,
+                episodes: 0,
+            };
+            let r = run_episodes(&mut policy, args.split, seeds, &mut |_| {})?;
+            (r, Some(policy.exact as f64 / policy.episodes.max(1) as f64))
+        }
+        Agent::SsrDetector => {
+            let mut policy = Counting {
+                policy: CascadePolicy {
+                    detector: SegmentingDetector::default(),
+                    reasoner: load_reasoner()?,
+                    affordance: model,
+                    selection: Selection::AboveMean,
+                },
+                exact: 0,
+                episodes: 0,
+            };
+            let r = run_episodes(&mut policy, args.split, seeds, &mut |_| {})?;
+            (r, Some(policy.exact as f64 / policy.episodes.max(1) as f64))
+        }
+    };
     if args.json {
         let mut value = serde_json::to_value(report)?;
         if let Some(map) = value.as_object_mut() {
@@ -98,11 +175,14 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
             map.insert("split".into(), args.split.name().into());
             map.insert("weights".into(), weights.display().to_string().into());
             map.insert("trained_steps".into(), steps.into());
+            if let Some(r) = relevance {
+                map.insert("relevance_exact".into(), r.into());
+            }
         }
         println!("{}", serde_json::to_string(&value)?);
     } else {
         println!(
-            "{} on {} {} test episodes (weights {}, {} steps)",
+            "{} on {} {} test episodes (affordance weights {}, {} steps)",
             args.agent.name(),
             report.episodes,
             args.split.name(),
@@ -112,6 +192,9 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         println!("  success at 0.10 m  {:.3}", report.success_010);
         println!("  success at 0.05 m  {:.3}", report.success_005);
         println!("  pick accuracy      {:.3}", report.pick_accuracy);
+        if let Some(r) = relevance {
+            println!("  relevance exact    {r:.3}");
+        }
         println!("  ms per decision    {:.1}", report.ms_per_decision);
     }
     Ok(())

@@ -36,8 +36,8 @@ enum Command {
     /// Exact-set accuracy, precision and recall of a trained reasoner on
     /// the fixed test scenes (ground-truth object masks).
     EvalReasoner(eval_reasoner::EvalReasonerArgs),
-    /// Success rates of an agent (cliport, cliport-oracle) on the fixed
-    /// test episodes, executed in the simulator.
+    /// Success rates of an agent (cliport, cliport-oracle, ssr-all-mask,
+    /// ssr-detector) on the fixed test episodes, executed in the simulator.
     Eval(eval_agent::EvalArgs),
 }
 

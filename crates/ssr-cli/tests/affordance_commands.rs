@@ -87,6 +87,26 @@ fn train_resume_and_evaluate_both_agents() {
     assert_eq!(v["episodes"], 2);
     assert_eq!(v["trained_steps"], 4);
 
+    // The cascades read the shipped reasoner and report relevance_exact.
+    let reasoner = concat!(env!("CARGO_MANIFEST_DIR"), "/../../weights/reasoner");
+    for agent in ["ssr-all-mask", "ssr-detector"] {
+        let json = ok(&ssr(&[
+            "eval",
+            "--agent",
+            agent,
+            "--episodes",
+            "2",
+            "--weights",
+            oracle_s,
+            "--reasoner-weights",
+            reasoner,
+            "--json",
+        ]));
+        let v: serde_json::Value = serde_json::from_str(json.trim()).unwrap();
+        let r = v["relevance_exact"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&r), "{json}");
+    }
+
     // Weights trained with the attention map do not serve the plain agent.
     let wrong = ssr(&[
         "eval",

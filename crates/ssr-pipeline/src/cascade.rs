@@ -21,6 +21,34 @@ pub struct CascadeDecision {
     pub affordance: AffordanceDecision,
 }
 
+impl CascadeDecision {
+    /// True when the selected objects are exactly the objects of `truth`
+    /// holding `role`, matched by centre within `tolerance_m` (detected
+    /// objects carry their own ids, so they are matched by place).
+    pub fn selects_exactly(
+        &self,
+        truth: &[SceneObject],
+        role: Role,
+        grid: &ssr_core::HeightmapGrid,
+        tolerance_m: f64,
+    ) -> bool {
+        let near = |a: &SceneObject, b: &SceneObject| {
+            let (p, q) = (grid.pixel_to_world(a.center), grid.pixel_to_world(b.center));
+            (p - q).norm() <= tolerance_m
+        };
+        let selected: Vec<&SceneObject> = self
+            .objects
+            .iter()
+            .filter(|o| self.attention.selected.contains(&o.id))
+            .collect();
+        let relevant: Vec<&SceneObject> = truth.iter().filter(|o| o.has_role(role)).collect();
+        selected.len() == relevant.len()
+            && relevant
+                .iter()
+                .all(|r| selected.iter().filter(|s| near(r, s)).count() == 1)
+    }
+}
+
 /// The paper's agent: the detector's objects scored by the reasoner
 /// (`place` role), the selected objects fused into the attention map, and
 /// the affordance model's argmax pick and place.
