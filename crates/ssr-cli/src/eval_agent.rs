@@ -3,57 +3,15 @@
 
 use std::path::PathBuf;
 
-use anyhow::Context;
-use clap::{Args, ValueEnum};
-use ssr_affordance::{
-    AffordancePolicy, AttentionSource, TrainedAffordance, DEFAULT_CLIPORT_DIR, DEFAULT_ORACLE_DIR,
-};
+use clap::Args;
+use ssr_affordance::{AffordancePolicy, TrainedAffordance};
 use ssr_core::{select_device, Action, Detector, HeightmapGrid, Observation, Policy, Role};
 use ssr_fusion::Selection;
 use ssr_pipeline::{CascadePolicy, OracleDetector, SegmentingDetector};
 use ssr_reasoner::{TrainedReasoner, DEFAULT_WEIGHTS_DIR};
 use ssr_tabletop::{run_episodes, ColorSplit, Partition, SeedRange};
 
-/// The agents of the paper's table.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum Agent {
-    /// The affordance network without an attention map.
-    Cliport,
-    /// The affordance network given the ground-truth relevant objects'
-    /// attention map.
-    CliportOracle,
-    /// Ground-truth object masks -> reasoner -> fusion -> affordance.
-    SsrAllMask,
-    /// Segmenting detector -> reasoner -> fusion -> affordance (nothing
-    /// from ground truth).
-    SsrDetector,
-}
-
-impl Agent {
-    fn name(self) -> &'static str {
-        match self {
-            Self::Cliport => "cliport",
-            Self::CliportOracle => "cliport-oracle",
-            Self::SsrAllMask => "ssr-all-mask",
-            Self::SsrDetector => "ssr-detector",
-        }
-    }
-
-    /// The attention map the affordance weights must have been trained with.
-    fn attention(self) -> AttentionSource {
-        match self {
-            Self::Cliport => AttentionSource::None,
-            _ => AttentionSource::Oracle,
-        }
-    }
-
-    fn default_weights(self) -> &'static str {
-        match self {
-            Self::Cliport => DEFAULT_CLIPORT_DIR,
-            _ => DEFAULT_ORACLE_DIR,
-        }
-    }
-}
+use crate::agents::{load_affordance, load_reasoner, Agent};
 
 /// Arguments of `ssr eval`.
 #[derive(Debug, Args)]
@@ -105,32 +63,11 @@ impl<D: Detector> Policy for Counting<D> {
 /// Runs the command.
 pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     let device = select_device(args.cpu)?;
-    let weights = args
-        .weights
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(args.agent.default_weights()));
-    let model = TrainedAffordance::load(&weights, &device)
-        .with_context(|| format!("cannot load the {} weights", args.agent.name()))?;
+    let (model, weights) = load_affordance(args.agent, args.weights.as_deref(), &device)?;
     let attention = args.agent.attention();
-    if model.meta.attention() != attention {
-        anyhow::bail!(
-            "the weights in {} were trained with attention `{}`, but agent {} needs `{}`",
-            weights.display(),
-            model.meta.attention().name(),
-            args.agent.name(),
-            attention.name()
-        );
-    }
     let steps = model.meta.step;
     let seeds = SeedRange::new(Partition::Test, 0, args.episodes)?;
-    let load_reasoner = || {
-        TrainedReasoner::load(&args.reasoner_weights, None, &device).with_context(|| {
-            format!(
-                "cannot load the reasoner from {}",
-                args.reasoner_weights.display()
-            )
-        })
-    };
+    let load_reasoner = || load_reasoner(&args.reasoner_weights, &device);
     let (report, relevance) = match args.agent {
         Agent::Cliport | Agent::CliportOracle => {
             let mut policy = AffordancePolicy { model, attention };

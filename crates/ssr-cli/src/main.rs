@@ -1,10 +1,12 @@
 //! `ssr`: the command-line program of the ssr workspace.
 
+mod agents;
 mod clip_files;
 mod eval_agent;
 mod eval_reasoner;
 mod generate;
 mod heightmap;
+mod predict;
 mod show;
 mod train_affordance;
 mod train_reasoner;
@@ -39,6 +41,9 @@ enum Command {
     /// Success rates of an agent (cliport, cliport-oracle, ssr-all-mask,
     /// ssr-detector) on the fixed test episodes, executed in the simulator.
     Eval(eval_agent::EvalArgs),
+    /// One decision on a recorded episode: pick and place poses, detected
+    /// objects with scores, and the explanation panel (`--png`).
+    Predict(predict::PredictArgs),
 }
 
 #[derive(Debug, Subcommand)]
@@ -61,6 +66,7 @@ fn main() -> std::process::ExitCode {
         Command::Train(TrainCommand::Affordance(args)) => train_affordance::run(&args),
         Command::EvalReasoner(args) => eval_reasoner::run(&args),
         Command::Eval(args) => eval_agent::run(&args),
+        Command::Predict(args) => predict::run(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

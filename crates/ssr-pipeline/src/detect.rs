@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 use ssr_core::{
-    Detector, Error, Grid, Heightmap, Observation, Pixel, Result, SceneObject, PATCH_SIZE,
+    Detector, Error, Grid, Heightmap, Mask, Observation, Pixel, Result, SceneObject, PATCH_SIZE,
 };
 use ssr_geometry::crop_patch;
 
@@ -135,6 +135,7 @@ impl SegmentingDetector {
         for &i in cells {
             mask.as_mut_slice()[i] = true;
         }
+        fill_holes(&mut mask, cells);
         // The centroid: for a bowl seen from above (a ring, or a ring and
         // its bottom) it is the centre even though it may fall outside
         // the mask.
@@ -144,6 +145,59 @@ impl SegmentingDetector {
         );
         let patch = crop_patch(heightmap.color(), center, PATCH_SIZE)?;
         SceneObject::new(id, mask, center, patch)
+    }
+}
+
+/// Adds to `mask` the cells it encloses (a bowl's bottom inside its rim):
+/// within the bounding box of `cells` grown by one, the cells outside the
+/// mask that a flood fill from the box's border does not reach.
+fn fill_holes(mask: &mut Mask, cells: &[usize]) {
+    let (rows, cols) = mask.shape();
+    let (mut r0, mut r1, mut c0, mut c1) = (rows, 0, cols, 0);
+    for &i in cells {
+        let (r, c) = (i / cols, i % cols);
+        (r0, r1, c0, c1) = (r0.min(r), r1.max(r), c0.min(c), c1.max(c));
+    }
+    let (r0, c0) = (r0.saturating_sub(1), c0.saturating_sub(1));
+    let (r1, c1) = ((r1 + 1).min(rows - 1), (c1 + 1).min(cols - 1));
+    let (h, w) = (r1 - r0 + 1, c1 - c0 + 1);
+    let inside = |m: &Mask, r: usize, c: usize| m[(r0 + r, c0 + c)];
+    let mut outside = vec![false; h * w];
+    let mut stack: Vec<(usize, usize)> = Vec::new();
+    for r in 0..h {
+        for c in 0..w {
+            if (r == 0 || c == 0 || r + 1 == h || c + 1 == w) && !inside(mask, r, c) {
+                outside[r * w + c] = true;
+                stack.push((r, c));
+            }
+        }
+    }
+    while let Some((r, c)) = stack.pop() {
+        let mut go = |rr: usize, cc: usize| {
+            if !outside[rr * w + cc] && !inside(mask, rr, cc) {
+                outside[rr * w + cc] = true;
+                stack.push((rr, cc));
+            }
+        };
+        if r > 0 {
+            go(r - 1, c);
+        }
+        if r + 1 < h {
+            go(r + 1, c);
+        }
+        if c > 0 {
+            go(r, c - 1);
+        }
+        if c + 1 < w {
+            go(r, c + 1);
+        }
+    }
+    for r in 0..h {
+        for c in 0..w {
+            if !outside[r * w + c] {
+                mask[(r0 + r, c0 + c)] = true;
+            }
+        }
     }
 }
 
@@ -189,6 +243,35 @@ mod tests {
             }
         }
         (good, total, notes)
+    }
+
+    #[test]
+    fn bowl_masks_cover_their_bottoms() {
+        let grid = HeightmapGrid::ravens();
+        let scene = Scene::sample(ColorSplit::Seen, 5).unwrap();
+        let top = render_topdown(&scene.objects, &grid);
+        let truth = ssr_tabletop::ground_truth_objects(&scene, &top).unwrap();
+        let found = SegmentingDetector::default()
+            .segment(&top.heightmap)
+            .unwrap();
+        for t in &truth {
+            let f = found
+                .iter()
+                .min_by_key(|f| {
+                    let (dr, dc) = (
+                        f.center.row as i64 - t.center.row as i64,
+                        f.center.col as i64 - t.center.col as i64,
+                    );
+                    dr * dr + dc * dc
+                })
+                .unwrap();
+            let (a, b) = (f.area() as f64, t.area() as f64);
+            assert!(
+                (a - b).abs() / b < 0.15,
+                "object {}: {a} cells found, {b} true",
+                t.id
+            );
+        }
     }
 
     #[test]

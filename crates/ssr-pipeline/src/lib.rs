@@ -6,12 +6,16 @@
 //!   finds objects in the fused heightmap alone (the paper used ViLD);
 //! - [`CascadePolicy`]: detector, reasoner, fusion and affordance model as
 //!   one [`ssr_core::Policy`] (the `ssr-all-mask` and `ssr-detector`
-//!   agents).
+//!   agents);
+//! - [`explanation_panel`]: one PNG-ready image of a decision (the
+//!   paper's Fig. 2).
 
 #![warn(missing_docs)]
 
 pub mod cascade;
 pub mod detect;
+pub mod panel;
 
 pub use cascade::{CascadeDecision, CascadePolicy};
 pub use detect::{OracleDetector, SegmentConfig, SegmentingDetector};
+pub use panel::{explanation_panel, PanelInputs};

@@ -1,0 +1,79 @@
+//! The agents of the paper's table, and loading their weights.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use candle_core::Device;
+use clap::ValueEnum;
+use ssr_affordance::{AttentionSource, TrainedAffordance, DEFAULT_CLIPORT_DIR, DEFAULT_ORACLE_DIR};
+use ssr_reasoner::TrainedReasoner;
+
+/// The agents of the paper's table.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Agent {
+    /// The affordance network without an attention map.
+    Cliport,
+    /// The affordance network given the ground-truth relevant objects'
+    /// attention map.
+    CliportOracle,
+    /// Ground-truth object masks -> reasoner -> fusion -> affordance.
+    SsrAllMask,
+    /// Segmenting detector -> reasoner -> fusion -> affordance (nothing
+    /// from ground truth).
+    SsrDetector,
+}
+
+impl Agent {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Cliport => "cliport",
+            Self::CliportOracle => "cliport-oracle",
+            Self::SsrAllMask => "ssr-all-mask",
+            Self::SsrDetector => "ssr-detector",
+        }
+    }
+
+    /// The attention map the affordance weights must have been trained with.
+    pub fn attention(self) -> AttentionSource {
+        match self {
+            Self::Cliport => AttentionSource::None,
+            _ => AttentionSource::Oracle,
+        }
+    }
+
+    pub fn default_weights(self) -> &'static str {
+        match self {
+            Self::Cliport => DEFAULT_CLIPORT_DIR,
+            _ => DEFAULT_ORACLE_DIR,
+        }
+    }
+}
+
+/// Loads the agent's affordance weights (from `weights`, or the agent's
+/// default folder) and checks they were trained with the attention map
+/// the agent gives.
+pub fn load_affordance(
+    agent: Agent,
+    weights: Option<&Path>,
+    device: &Device,
+) -> anyhow::Result<(TrainedAffordance, PathBuf)> {
+    let weights = weights.map_or_else(|| PathBuf::from(agent.default_weights()), Path::to_path_buf);
+    let model = TrainedAffordance::load(&weights, device)
+        .with_context(|| format!("cannot load the {} weights", agent.name()))?;
+    if model.meta.attention() != agent.attention() {
+        anyhow::bail!(
+            "the weights in {} were trained with attention `{}`, but agent {} needs `{}`",
+            weights.display(),
+            model.meta.attention().name(),
+            agent.name(),
+            agent.attention().name()
+        );
+    }
+    Ok((model, weights))
+}
+
+/// Loads a reasoner checkpoint folder (light encoders).
+pub fn load_reasoner(dir: &Path, device: &Device) -> anyhow::Result<TrainedReasoner> {
+    TrainedReasoner::load(dir, None, device)
+        .with_context(|| format!("cannot load the reasoner from {}", dir.display()))
+}

@@ -1,0 +1,149 @@
+//! `ssr predict`: one decision on a recorded episode (any camera rig in the
+//! external episode format): the pick and place poses, the detected
+//! objects with their scores, and optionally the explanation panel.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use serde_json::json;
+use ssr_affordance::decide;
+use ssr_core::io::write_rgb_png;
+use ssr_core::{select_device, Observation, Pose};
+use ssr_fusion::Selection;
+use ssr_geometry::Episode;
+use ssr_pipeline::{explanation_panel, CascadePolicy, PanelInputs, SegmentingDetector};
+use ssr_reasoner::DEFAULT_WEIGHTS_DIR;
+
+use crate::agents::{load_affordance, load_reasoner, Agent};
+
+/// Arguments of `ssr predict`.
+#[derive(Debug, Args)]
+pub struct PredictArgs {
+    /// The episode folder (episode.json and one folder per camera).
+    #[arg(long)]
+    episode: PathBuf,
+    /// The agent: ssr-detector (default) or cliport; the oracle agents
+    /// need ground truth, which a recording does not have.
+    #[arg(long, value_enum, default_value = "ssr-detector")]
+    agent: Agent,
+    /// Affordance checkpoint folder (default: the agent's).
+    #[arg(long)]
+    weights: Option<PathBuf>,
+    /// Reasoner checkpoint folder.
+    #[arg(long, default_value = DEFAULT_WEIGHTS_DIR)]
+    reasoner_weights: PathBuf,
+    /// Print one JSON object.
+    #[arg(long)]
+    json: bool,
+    /// Write the explanation panel to this PNG.
+    #[arg(long)]
+    png: Option<PathBuf>,
+    /// Stay on the CPU even when a GPU is available.
+    #[arg(long)]
+    cpu: bool,
+}
+
+fn pose_json(p: &Pose) -> serde_json::Value {
+    json!({"position": [p.position.x, p.position.y, p.position.z], "yaw": p.yaw_rad})
+}
+
+/// Runs the command.
+pub fn run(args: &PredictArgs) -> anyhow::Result<()> {
+    if matches!(args.agent, Agent::CliportOracle | Agent::SsrAllMask) {
+        anyhow::bail!(
+            "agent {} reads ground-truth objects, which a recorded episode does not have: \
+             use --agent ssr-detector or --agent cliport",
+            args.agent.name()
+        );
+    }
+    let device = select_device(args.cpu)?;
+    let episode = Episode::read(&args.episode)?;
+    let observation = Observation {
+        instruction: episode.instruction().to_string(),
+        heightmap: episode.fuse()?.heightmap,
+        ground_truth: None,
+    };
+    let (model, _) = load_affordance(args.agent, args.weights.as_deref(), &device)?;
+    let hm = &observation.heightmap;
+    let (affordance, objects_json, panel) = if args.agent == Agent::SsrDetector {
+        let policy = CascadePolicy {
+            detector: SegmentingDetector::default(),
+            reasoner: load_reasoner(&args.reasoner_weights, &device)?,
+            affordance: model,
+            selection: Selection::AboveMean,
+        };
+        let d = policy.decide(&observation)?;
+        let objects: Vec<_> = d
+            .objects
+            .iter()
+            .zip(&d.relevance.scores)
+            .map(|(o, s)| {
+                let p = hm.pixel_to_world(o.center).unwrap_or_default();
+                json!({
+                    "pixel": [o.center.row, o.center.col],
+                    "position": [p.x, p.y, p.z],
+                    "score": s,
+                    "selected": d.attention.selected.contains(&o.id),
+                })
+            })
+            .collect();
+        let panel = args.png.as_ref().map(|_| {
+            explanation_panel(&PanelInputs::from_cascade(&observation.instruction, hm, &d))
+        });
+        (d.affordance, objects, panel)
+    } else {
+        let d = decide(&model, &observation, None)?;
+        let panel = args.png.as_ref().map(|_| {
+            explanation_panel(&PanelInputs {
+                instruction: &observation.instruction,
+                heightmap: hm,
+                objects: &[],
+                scores: None,
+                selected: &[],
+                attention: None,
+                pick: &d.pick,
+                place: &d.place,
+                pick_cell: d.pick_cell,
+                place_cell: d.place_cell.1,
+            })
+        });
+        (d, Vec::new(), panel)
+    };
+    if let (Some(path), Some(panel)) = (&args.png, &panel) {
+        write_rgb_png(path, panel)?;
+    }
+    let action = affordance.action;
+    if args.json {
+        let value = json!({
+            "agent": args.agent.name(),
+            "instruction": observation.instruction,
+            "pick": pose_json(&action.pick),
+            "place": pose_json(&action.place),
+            "objects": objects_json,
+        });
+        println!("{}", serde_json::to_string(&value)?);
+    } else {
+        println!("instruction: {}", observation.instruction);
+        println!(
+            "pick  at ({:.3}, {:.3}, {:.3}) m, yaw {:.2} rad",
+            action.pick.position.x,
+            action.pick.position.y,
+            action.pick.position.z,
+            action.pick.yaw_rad
+        );
+        println!(
+            "place at ({:.3}, {:.3}, {:.3}) m, yaw {:.2} rad",
+            action.place.position.x,
+            action.place.position.y,
+            action.place.position.z,
+            action.place.yaw_rad
+        );
+        for o in &objects_json {
+            println!("  object {o}");
+        }
+        if let Some(path) = &args.png {
+            println!("panel: {}", path.display());
+        }
+    }
+    Ok(())
+}
