@@ -181,3 +181,66 @@ fn trains_from_episodes_on_disk() {
     assert!(log.contains("on 2 demonstrations from"), "{log}");
     assert!(log.contains("done: 1 steps"), "{log}");
 }
+
+#[test]
+fn predict_on_a_recorded_episode() {
+    let tmp = tempfile::tempdir().unwrap();
+    let episodes = tmp.path().join("episodes");
+    let episodes_s = episodes.to_str().unwrap();
+    ok(&ssr(&[
+        "generate",
+        "--episodes",
+        "1",
+        "--partition",
+        "test",
+        "--out",
+        episodes_s,
+    ]));
+    let episode = std::fs::read_dir(&episodes)
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
+    let weights = tmp.path().join("oracle");
+    ok(&train(weights.to_str().unwrap(), "oracle", "1", false));
+    let png = tmp.path().join("panel.png");
+    let reasoner = concat!(env!("CARGO_MANIFEST_DIR"), "/../../weights/reasoner");
+    let json = ok(&ssr(&[
+        "predict",
+        "--episode",
+        episode.to_str().unwrap(),
+        "--weights",
+        weights.to_str().unwrap(),
+        "--reasoner-weights",
+        reasoner,
+        "--json",
+        "--png",
+        png.to_str().unwrap(),
+    ]));
+    let v: serde_json::Value = serde_json::from_str(json.trim()).unwrap();
+    for pose in ["pick", "place"] {
+        let p = v[pose]["position"].as_array().unwrap();
+        let (x, y) = (p[0].as_f64().unwrap(), p[1].as_f64().unwrap());
+        assert!(
+            (0.25..0.75).contains(&x) && (-0.5..0.5).contains(&y),
+            "{json}"
+        );
+        assert!(v[pose]["yaw"].is_number());
+    }
+    let objects = v["objects"].as_array().unwrap();
+    assert_eq!(objects.len(), 12, "{json}");
+    assert!(objects.iter().any(|o| o["selected"] == true));
+    assert!(objects[0]["pixel"].as_array().unwrap().len() == 2);
+    assert!(png.is_file());
+
+    let refused = ssr(&[
+        "predict",
+        "--episode",
+        episode.to_str().unwrap(),
+        "--agent",
+        "ssr-all-mask",
+    ]);
+    assert!(!refused.status.success());
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("ground-truth"));
+}
