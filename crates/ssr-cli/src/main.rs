@@ -2,6 +2,7 @@
 
 mod agents;
 mod clip_files;
+mod demo;
 mod eval_agent;
 mod eval_reasoner;
 mod generate;
@@ -23,6 +24,10 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// The whole system on one simulated scene with the shipped weights:
+    /// fused camera views, detector, reasoner, fusion, affordance,
+    /// execution, and the explanation panel.
+    Demo(demo::DemoArgs),
     /// Fuse a recorded episode's RGB-D views into the top-down heightmap
     /// (writes PREFIX.color.png and PREFIX.height.npy).
     Heightmap(heightmap::HeightmapArgs),
@@ -59,6 +64,7 @@ enum TrainCommand {
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Demo(args) => demo::run(&args),
         Command::Heightmap(args) => heightmap::run(&args),
         Command::Generate(args) => generate::run(&args),
         Command::Show(args) => show::run(&args),

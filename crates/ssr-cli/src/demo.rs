@@ -1,0 +1,124 @@
+//! `ssr demo`: the whole system on one simulated scene, offline, with the
+//! shipped weights: three RGB-D cameras fused into a heightmap, the
+//! segmenting detector, the reasoner, fusion, the affordance network, and
+//! the action executed in the simulator.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use ssr_core::io::write_rgb_png;
+use ssr_core::{select_device, HeightmapGrid, Observation};
+use ssr_fusion::Selection;
+use ssr_geometry::{fuse_heightmap, Camera};
+use ssr_pipeline::{explanation_panel, CascadePolicy, PanelInputs, SegmentingDetector};
+use ssr_reasoner::DEFAULT_WEIGHTS_DIR;
+use ssr_tabletop::{execute, render_cameras, ColorSplit, Partition, Scene, SeedRange};
+
+use crate::agents::{load_affordance, load_reasoner, Agent};
+
+/// Arguments of `ssr demo`.
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    /// Colour split of the scene.
+    #[arg(long, default_value = "seen")]
+    split: ColorSplit,
+    /// Index of the scene among the test seeds.
+    #[arg(long, default_value_t = 0)]
+    scene: u64,
+    /// Where to write the explanation panel.
+    #[arg(long, default_value = "target/demo/panel.png")]
+    png: PathBuf,
+    /// Affordance checkpoint folder.
+    #[arg(long)]
+    weights: Option<PathBuf>,
+    /// Reasoner checkpoint folder.
+    #[arg(long, default_value = DEFAULT_WEIGHTS_DIR)]
+    reasoner_weights: PathBuf,
+    /// Stay on the CPU even when a GPU is available.
+    #[arg(long)]
+    cpu: bool,
+}
+
+/// Runs the command.
+pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
+    let device = select_device(args.cpu)?;
+    let seed = SeedRange::new(Partition::Test, args.scene, 1)?
+        .seeds()
+        .start;
+    let scene = Scene::sample(args.split, seed)?;
+    let grid = HeightmapGrid::ravens();
+    let cameras = Camera::ravens_rig();
+    let frames: Vec<_> = render_cameras(&scene.objects, &cameras)
+        .into_iter()
+        .map(|v| v.frame)
+        .collect();
+    let observation = Observation {
+        instruction: scene.instruction(),
+        heightmap: fuse_heightmap(&grid, &cameras, &frames)?.heightmap,
+        ground_truth: None,
+    };
+    let (affordance, weights) =
+        load_affordance(Agent::SsrDetector, args.weights.as_deref(), &device)?;
+    let policy = CascadePolicy {
+        detector: SegmentingDetector::default(),
+        reasoner: load_reasoner(&args.reasoner_weights, &device)?,
+        affordance,
+        selection: Selection::AboveMean,
+    };
+    let clock = std::time::Instant::now();
+    let d = policy.decide(&observation)?;
+    let ms = clock.elapsed().as_secs_f64() * 1e3;
+    let (outcome, _) = execute(&scene, &d.affordance.action)?;
+    println!(
+        "scene: {} test seed {} (three RealSense views fused)",
+        args.split.name(),
+        args.scene
+    );
+    println!("instruction: {}", observation.instruction);
+    println!(
+        "detected {} objects; selected {} as the referenced block and bowl",
+        d.objects.len(),
+        d.attention.selected.len()
+    );
+    let a = d.affordance.action;
+    println!(
+        "pick  at ({:.3}, {:.3}) m; place at ({:.3}, {:.3}) m; decided in {ms:.0} ms (weights {})",
+        a.pick.position.x,
+        a.pick.position.y,
+        a.place.position.x,
+        a.place.position.y,
+        weights.display()
+    );
+    match (outcome.picked_target, outcome.distance_m) {
+        (true, Some(dist)) => println!(
+            "outcome: picked the right block, released {:.3} m from the target: {}",
+            dist,
+            if outcome.success_010 {
+                "success"
+            } else {
+                "failure (more than 0.10 m)"
+            }
+        ),
+        _ => println!(
+            "outcome: failure, the suction cup {}",
+            if outcome.picked.is_some() {
+                "picked another block"
+            } else {
+                "picked nothing"
+            }
+        ),
+    }
+    if let Some(dir) = args.png.parent() {
+        std::fs::create_dir_all(dir).map_err(|e| ssr_core::Error::io(dir, e))?;
+    }
+    write_rgb_png(
+        &args.png,
+        &explanation_panel(&PanelInputs::from_cascade(
+            &observation.instruction,
+            &observation.heightmap,
+            &d,
+        )),
+    )?;
+    println!("panel: {}", args.png.display());
+    Ok(())
+}
