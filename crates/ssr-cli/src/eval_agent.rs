@@ -9,7 +9,7 @@ use ssr_core::{select_device, Action, Detector, HeightmapGrid, Observation, Poli
 use ssr_fusion::Selection;
 use ssr_pipeline::{CascadePolicy, OracleDetector, SegmentingDetector};
 use ssr_reasoner::{TrainedReasoner, DEFAULT_WEIGHTS_DIR};
-use ssr_tabletop::{run_episodes, ColorSplit, Partition, SeedRange};
+use ssr_tabletop::{run_episodes, ColorSplit, EpisodeReport, Partition, SeedRange};
 
 use crate::agents::{load_affordance, load_reasoner, Agent};
 
@@ -60,51 +60,82 @@ impl<D: Detector> Policy for Counting<D> {
     }
 }
 
+/// Success rates of `agent` with the affordance model `model` (and the
+/// reasoner in `reasoner_dir` for the cascades) on test seeds `0..episodes`.
+pub fn evaluate_agent(
+    agent: Agent,
+    model: TrainedAffordance,
+    reasoner_dir: &std::path::Path,
+    split: ColorSplit,
+    episodes: u64,
+    device: &candle_core::Device,
+) -> anyhow::Result<(EpisodeReport, Option<f64>)> {
+    let seeds = SeedRange::new(Partition::Test, 0, episodes)?;
+    let cascade =
+        |policy: &mut dyn CountingPolicy| -> anyhow::Result<(EpisodeReport, Option<f64>)> {
+            let r = run_episodes(policy.as_policy(), split, seeds, &mut |_| {})?;
+            Ok((r, Some(policy.exact_rate())))
+        };
+    Ok(match agent {
+        Agent::Cliport | Agent::CliportOracle => {
+            let mut policy = AffordancePolicy {
+                model,
+                attention: agent.attention(),
+            };
+            (run_episodes(&mut policy, split, seeds, &mut |_| {})?, None)
+        }
+        Agent::SsrAllMask => cascade(&mut Counting {
+            policy: CascadePolicy {
+                detector: OracleDetector,
+                reasoner: load_reasoner(reasoner_dir, device)?,
+                affordance: model,
+                selection: Selection::AboveMean,
+            },
+            exact: 0,
+            episodes: 0,
+        })?,
+        Agent::SsrDetector => cascade(&mut Counting {
+            policy: CascadePolicy {
+                detector: SegmentingDetector::default(),
+                reasoner: load_reasoner(reasoner_dir, device)?,
+                affordance: model,
+                selection: Selection::AboveMean,
+            },
+            exact: 0,
+            episodes: 0,
+        })?,
+    })
+}
+
+/// A [`Counting`] cascade of any detector.
+trait CountingPolicy {
+    fn as_policy(&mut self) -> &mut dyn Policy;
+    fn exact_rate(&self) -> f64;
+}
+
+impl<D: Detector> CountingPolicy for Counting<D> {
+    fn as_policy(&mut self) -> &mut dyn Policy {
+        self
+    }
+
+    fn exact_rate(&self) -> f64 {
+        self.exact as f64 / self.episodes.max(1) as f64
+    }
+}
+
 /// Runs the command.
 pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     let device = select_device(args.cpu)?;
     let (model, weights) = load_affordance(args.agent, args.weights.as_deref(), &device)?;
-    let attention = args.agent.attention();
     let steps = model.meta.step;
-    let seeds = SeedRange::new(Partition::Test, 0, args.episodes)?;
-    let load_reasoner = || load_reasoner(&args.reasoner_weights, &device);
-    let (report, relevance) = match args.agent {
-        Agent::Cliport | Agent::CliportOracle => {
-            let mut policy = AffordancePolicy { model, attention };
-            (
-                run_episodes(&mut policy, args.split, seeds, &mut |_| {})?,
-                None,
-            )
-        }
-        Agent::SsrAllMask => {
-            let mut policy = Counting {
-                policy: CascadePolicy {
-                    detector: OracleDetector,
-                    reasoner: load_reasoner()?,
-                    affordance: model,
-                    selection: Selection::AboveMean,
-                },
-                exact: 0,
-                episodes: 0,
-            };
-            let r = run_episodes(&mut policy, args.split, seeds, &mut |_| {})?;
-            (r, Some(policy.exact as f64 / policy.episodes.max(1) as f64))
-        }
-        Agent::SsrDetector => {
-            let mut policy = Counting {
-                policy: CascadePolicy {
-                    detector: SegmentingDetector::default(),
-                    reasoner: load_reasoner()?,
-                    affordance: model,
-                    selection: Selection::AboveMean,
-                },
-                exact: 0,
-                episodes: 0,
-            };
-            let r = run_episodes(&mut policy, args.split, seeds, &mut |_| {})?;
-            (r, Some(policy.exact as f64 / policy.episodes.max(1) as f64))
-        }
-    };
+    let (report, relevance) = evaluate_agent(
+        args.agent,
+        model,
+        &args.reasoner_weights,
+        args.split,
+        args.episodes,
+        &device,
+    )?;
     if args.json {
         let mut value = serde_json::to_value(report)?;
         if let Some(map) = value.as_object_mut() {

@@ -9,6 +9,7 @@ mod generate;
 mod heightmap;
 mod predict;
 mod show;
+mod table;
 mod train_affordance;
 mod train_reasoner;
 
@@ -49,6 +50,9 @@ enum Command {
     /// One decision on a recorded episode: pick and place poses, detected
     /// objects with scores, and the explanation panel (`--png`).
     Predict(predict::PredictArgs),
+    /// The paper's Table 1 for the trained weights: every agent on both
+    /// splits, beside the paper's numbers (Markdown and JSON).
+    Table(table::TableArgs),
 }
 
 #[derive(Debug, Subcommand)]
@@ -73,6 +77,7 @@ fn main() -> std::process::ExitCode {
         Command::EvalReasoner(args) => eval_reasoner::run(&args),
         Command::Eval(args) => eval_agent::run(&args),
         Command::Predict(args) => predict::run(&args),
+        Command::Table(args) => table::run(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -244,3 +244,43 @@ fn predict_on_a_recorded_episode() {
     assert!(!refused.status.success());
     assert!(String::from_utf8_lossy(&refused.stderr).contains("ground-truth"));
 }
+
+#[test]
+fn the_table_lays_out_every_agent_beside_the_paper() {
+    let tmp = tempfile::tempdir().unwrap();
+    let oracle = tmp.path().join("oracle");
+    ok(&train(oracle.to_str().unwrap(), "oracle", "1", false));
+    let plain = tmp.path().join("plain");
+    ok(&train(plain.to_str().unwrap(), "none", "1", false));
+    let reasoner = concat!(env!("CARGO_MANIFEST_DIR"), "/../../weights/reasoner");
+    let prefix = tmp.path().join("table");
+    let out = ok(&ssr(&[
+        "table",
+        "--affordance",
+        plain.to_str().unwrap(),
+        "--affordance",
+        oracle.to_str().unwrap(),
+        "--reasoner",
+        reasoner,
+        "--episodes",
+        "1",
+        "--out",
+        prefix.to_str().unwrap(),
+    ]));
+    let md = std::fs::read_to_string(prefix.with_extension("md")).unwrap();
+    assert!(out.contains(&md), "{out}");
+    for row in [
+        "| cliport |",
+        "| cliport-oracle |",
+        "| ssr-all-mask |",
+        "| ssr-detector |",
+    ] {
+        assert!(md.contains(row), "{md}");
+    }
+    assert!(md.contains("(0.90 / 0.59)"), "{md}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(prefix.with_extension("json")).unwrap())
+            .unwrap();
+    // Two CLIPort cells at 4 demonstrations, two SSR cells at the reasoner's scenes.
+    assert_eq!(json["cells"].as_array().unwrap().len(), 4);
+}

@@ -1,0 +1,242 @@
+//! `ssr table`: the paper's Table 1 for the weights this machine has
+//! trained: agents x training-set sizes x splits, beside the paper's
+//! numbers, as Markdown and JSON.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+use serde::Serialize;
+use ssr_affordance::{AttentionSource, TrainedAffordance, DEFAULT_CLIPORT_DIR, DEFAULT_ORACLE_DIR};
+use ssr_core::io::write_atomic;
+use ssr_core::select_device;
+use ssr_reasoner::{CheckpointMeta, DEFAULT_WEIGHTS_DIR};
+use ssr_tabletop::{ColorSplit, EpisodeReport};
+
+use crate::agents::Agent;
+use crate::eval_agent::evaluate_agent;
+
+/// The paper's success rates (seen, unseen) by agent and training-set size.
+const PAPER: [(Agent, [(usize, Option<(f64, f64)>); 4]); 4] = [
+    (
+        Agent::Cliport,
+        [
+            (100, Some((0.0, 0.0))),
+            (1000, Some((0.0, 0.0))),
+            (10_000, None),
+            (100_000, None),
+        ],
+    ),
+    (
+        Agent::CliportOracle,
+        [
+            (100, Some((0.45, 0.20))),
+            (1000, Some((0.90, 0.59))),
+            (10_000, None),
+            (100_000, None),
+        ],
+    ),
+    (
+        Agent::SsrAllMask,
+        [
+            (100, Some((0.08, 0.02))),
+            (1000, Some((0.36, 0.14))),
+            (10_000, Some((0.68, 0.34))),
+            (100_000, Some((0.71, 0.35))),
+        ],
+    ),
+    (
+        Agent::SsrDetector,
+        [
+            (100, Some((0.02, 0.01))),
+            (1000, Some((0.30, 0.11))),
+            (10_000, Some((0.60, 0.25))),
+            (100_000, Some((0.65, 0.29))),
+        ],
+    ),
+];
+
+/// Arguments of `ssr table`.
+#[derive(Debug, Args)]
+pub struct TableArgs {
+    /// Affordance checkpoint folders (repeatable; default weights/cliport
+    /// and weights/cliport-oracle). Each is a row entry of CLIPort or
+    /// CLIPort oracle at its number of demonstrations.
+    #[arg(long = "affordance")]
+    affordance: Vec<PathBuf>,
+    /// Reasoner checkpoint folders (repeatable; default weights/reasoner).
+    /// Each is an entry of both SSR rows at its number of training scenes,
+    /// with the first oracle affordance folder as stage two.
+    #[arg(long = "reasoner")]
+    reasoner: Vec<PathBuf>,
+    /// Test episodes per split.
+    #[arg(long, default_value_t = 100)]
+    episodes: u64,
+    /// Output prefix: writes PREFIX.md and PREFIX.json.
+    #[arg(long, default_value = "results/table")]
+    out: PathBuf,
+    /// Stay on the CPU even when a GPU is available.
+    #[arg(long)]
+    cpu: bool,
+}
+
+/// One evaluated cell.
+#[derive(Debug, Serialize)]
+struct Cell {
+    agent: &'static str,
+    size: usize,
+    affordance: String,
+    reasoner: Option<String>,
+    seen: EpisodeReport,
+    unseen: EpisodeReport,
+    seen_relevance_exact: Option<f64>,
+    unseen_relevance_exact: Option<f64>,
+}
+
+fn defaults(given: &[PathBuf], fallback: &[&str]) -> Vec<PathBuf> {
+    if given.is_empty() {
+        fallback
+            .iter()
+            .map(PathBuf::from)
+            .filter(|p| p.is_dir())
+            .collect()
+    } else {
+        given.to_vec()
+    }
+}
+
+fn reasoner_scenes(dir: &Path) -> anyhow::Result<usize> {
+    Ok(CheckpointMeta::read(dir)?.training.map_or(0, |t| t.scenes))
+}
+
+/// Runs the command.
+pub fn run(args: &TableArgs) -> anyhow::Result<()> {
+    let device = select_device(args.cpu)?;
+    let affordance = defaults(&args.affordance, &[DEFAULT_CLIPORT_DIR, DEFAULT_ORACLE_DIR]);
+    let reasoners = defaults(&args.reasoner, &[DEFAULT_WEIGHTS_DIR]);
+    // (agent, size, affordance dir, reasoner dir)
+    let mut plan: Vec<(Agent, usize, PathBuf, Option<PathBuf>)> = Vec::new();
+    let mut oracle_dir = None;
+    for dir in &affordance {
+        let meta = ssr_affordance::AffordanceMeta::read(dir)?;
+        let demos = meta.training.as_ref().map_or(0, |t| t.demos);
+        let agent = match meta.attention() {
+            AttentionSource::None => Agent::Cliport,
+            AttentionSource::Oracle => {
+                oracle_dir.get_or_insert_with(|| dir.clone());
+                Agent::CliportOracle
+            }
+        };
+        plan.push((agent, demos, dir.clone(), None));
+    }
+    if let Some(oracle) = &oracle_dir {
+        for r in &reasoners {
+            let scenes = reasoner_scenes(r)?;
+            for agent in [Agent::SsrAllMask, Agent::SsrDetector] {
+                plan.push((agent, scenes, oracle.clone(), Some(r.clone())));
+            }
+        }
+    }
+    if plan.is_empty() {
+        anyhow::bail!(
+            "no weights to evaluate: train some (see the README) or pass --affordance / --reasoner"
+        );
+    }
+    let mut cells = Vec::new();
+    for (agent, size, dir, reasoner) in plan {
+        let run = |split| -> anyhow::Result<(EpisodeReport, Option<f64>)> {
+            let model = TrainedAffordance::load(&dir, &device)?;
+            let r = reasoner
+                .clone()
+                .unwrap_or_else(|| PathBuf::from(DEFAULT_WEIGHTS_DIR));
+            evaluate_agent(agent, model, &r, split, args.episodes, &device)
+        };
+        let (seen, seen_rel) = run(ColorSplit::Seen)?;
+        let (unseen, unseen_rel) = run(ColorSplit::Unseen)?;
+        eprintln!(
+            "{} at {size}: seen {:.2}, unseen {:.2}",
+            agent.name(),
+            seen.success_010,
+            unseen.success_010
+        );
+        cells.push(Cell {
+            agent: agent.name(),
+            size,
+            affordance: dir.display().to_string(),
+            reasoner: reasoner.map(|r| r.display().to_string()),
+            seen,
+            unseen,
+            seen_relevance_exact: seen_rel,
+            unseen_relevance_exact: unseen_rel,
+        });
+    }
+    let markdown = render(&cells, args.episodes);
+    print!("{markdown}");
+    let (md, json) = (
+        args.out.with_extension("md"),
+        args.out.with_extension("json"),
+    );
+    if let Some(parent) = md.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent).map_err(|e| ssr_core::Error::io(parent, e))?;
+    }
+    write_atomic(&md, markdown.as_bytes())?;
+    let paper: BTreeMap<&str, BTreeMap<usize, Option<(f64, f64)>>> = PAPER
+        .iter()
+        .map(|(a, row)| (a.name(), row.iter().copied().collect()))
+        .collect();
+    let value = serde_json::json!({
+        "episodes_per_split": args.episodes,
+        "metric": "success_at_0.10",
+        "cells": cells,
+        "paper": paper,
+    });
+    write_atomic(&json, serde_json::to_string_pretty(&value)?.as_bytes())?;
+    println!("\nwritten: {} and {}", md.display(), json.display());
+    Ok(())
+}
+
+fn render(cells: &[Cell], episodes: u64) -> String {
+    let mut sizes: Vec<usize> = vec![100, 1000, 10_000, 100_000];
+    sizes.extend(cells.iter().map(|c| c.size));
+    sizes.sort_unstable();
+    sizes.dedup();
+    let label = |n: usize| match n {
+        n if n >= 1000 && n % 1000 == 0 => format!("{}k", n / 1000),
+        n => n.to_string(),
+    };
+    let mut out = format!(
+        "Success at 0.10 m, seen / unseen, {episodes} test episodes per split: **this project** \
+         (the paper in parentheses). Sizes count demonstrations for the CLIPort rows and \
+         reasoner training scenes for the SSR rows (whose affordance network is the CLIPort \
+         oracle's).\n\n| agent |"
+    );
+    for &s in &sizes {
+        out += &format!(" {} |", label(s));
+    }
+    out += "\n|---|";
+    out += &"---|".repeat(sizes.len());
+    out += "\n";
+    for (agent, paper) in PAPER {
+        out += &format!("| {} |", agent.name());
+        for &s in &sizes {
+            let ours = cells
+                .iter()
+                .find(|c| c.agent == agent.name() && c.size == s);
+            let theirs = paper.iter().find(|(n, _)| *n == s).and_then(|(_, v)| *v);
+            let ours = ours.map_or_else(
+                || "-".to_string(),
+                |c| {
+                    format!(
+                        "**{:.2} / {:.2}**",
+                        c.seen.success_010, c.unseen.success_010
+                    )
+                },
+            );
+            let theirs =
+                theirs.map_or_else(|| "n/a".to_string(), |(a, b)| format!("{a:.2} / {b:.2}"));
+            out += &format!(" {ours} ({theirs}) |");
+        }
+        out += "\n";
+    }
+    out
+}
