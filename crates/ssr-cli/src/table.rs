@@ -16,8 +16,12 @@ use ssr_tabletop::{ColorSplit, EpisodeReport};
 use crate::agents::Agent;
 use crate::eval_agent::evaluate_agent;
 
-/// The paper's success rates (seen, unseen) by agent and training-set size.
-const PAPER: [(Agent, [(usize, Option<(f64, f64)>); 4]); 4] = [
+/// Seen and unseen success rates.
+type Rates = Option<(f64, f64)>;
+
+/// The paper's success rates by agent and training-set size (`None`:
+/// not reported).
+const PAPER: [(Agent, [(usize, Rates); 4]); 4] = [
     (
         Agent::Cliport,
         [
@@ -180,7 +184,7 @@ pub fn run(args: &TableArgs) -> anyhow::Result<()> {
         std::fs::create_dir_all(parent).map_err(|e| ssr_core::Error::io(parent, e))?;
     }
     write_atomic(&md, markdown.as_bytes())?;
-    let paper: BTreeMap<&str, BTreeMap<usize, Option<(f64, f64)>>> = PAPER
+    let paper: BTreeMap<&str, BTreeMap<usize, Rates>> = PAPER
         .iter()
         .map(|(a, row)| (a.name(), row.iter().copied().collect()))
         .collect();
