@@ -1,0 +1,115 @@
+//! One full decision of the cascade on the CPU, detection to poses: the
+//! `ssr-detector` agent (segmenting detector, the shipped reasoner with its
+//! light encoders, fusion, the compact affordance preset) on a heightmap
+//! fused from the three cameras; and the parts of the compact affordance
+//! network (pick forward, place forward, one training step at batch 8).
+
+#![allow(clippy::expect_used)] // a benchmark aborts loudly on a broken setup
+
+use std::hint::black_box;
+use std::path::Path;
+
+use candle_core::{DType, Device};
+use candle_nn::VarMap;
+use criterion::{criterion_group, criterion_main, Criterion};
+use ssr::affordance::{
+    AffordanceConfig, AffordanceMeta, AffordanceNet, AffordanceTrainer, DemoSource,
+    ProceduralDemos, TrainConfig, TrainedAffordance,
+};
+use ssr::core::{HeightmapGrid, Observation, Pixel};
+use ssr::fusion::Selection;
+use ssr::geometry::{fuse_heightmap, Camera};
+use ssr::pipeline::{CascadePolicy, SegmentingDetector};
+use ssr::reasoner::TrainedReasoner;
+use ssr::tabletop::{render_cameras, ColorSplit, Partition, ProceduralDataset, Scene, SeedRange};
+
+fn compact_affordance() -> TrainedAffordance {
+    let varmap = VarMap::new();
+    let vb = ssr::core::train::seeded_var_builder(&varmap, 1, DType::F32, &Device::Cpu);
+    let network = AffordanceConfig::cpu();
+    let net = AffordanceNet::new(network.clone(), vb).expect("network");
+    let meta = AffordanceMeta {
+        format: 1,
+        network,
+        training: None,
+        step: 0,
+        elapsed_s: 0.0,
+        history: vec![],
+    };
+    TrainedAffordance::from_network(net, meta)
+}
+
+fn bench_pipeline(c: &mut Criterion) {
+    let mut group = c.benchmark_group("pipeline");
+    group.sample_size(10);
+    let scene = Scene::sample(ColorSplit::Seen, 3).expect("scene");
+    let grid = HeightmapGrid::ravens();
+    let cameras = Camera::ravens_rig();
+    let frames: Vec<_> = render_cameras(&scene.objects, &cameras)
+        .into_iter()
+        .map(|v| v.frame)
+        .collect();
+    let observation = Observation {
+        instruction: scene.instruction(),
+        heightmap: fuse_heightmap(&grid, &cameras, &frames)
+            .expect("fusion")
+            .heightmap,
+        ground_truth: None,
+    };
+    let reasoner_dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("weights/reasoner");
+    let policy = CascadePolicy {
+        detector: SegmentingDetector::default(),
+        reasoner: TrainedReasoner::load(&reasoner_dir, None, &Device::Cpu).expect("reasoner"),
+        affordance: compact_affordance(),
+        selection: Selection::AboveMean,
+    };
+    group.bench_function("cpu_ssr_detector_decision_compact_320x160", |b| {
+        b.iter(|| black_box(policy.decide(&observation).expect("decision")))
+    });
+    group.bench_function("cpu_segmenting_detector_320x160", |b| {
+        b.iter(|| black_box(SegmentingDetector::default().segment(&observation.heightmap)))
+    });
+    group.finish();
+
+    let mut group = c.benchmark_group("affordance_compact");
+    group.sample_size(10);
+    let demos = ProceduralDemos {
+        dataset: ProceduralDataset::new(
+            ColorSplit::Seen,
+            SeedRange::new(Partition::Train, 0, 8).expect("seeds"),
+        ),
+        attention: ssr::affordance::AttentionSource::Oracle,
+    };
+    let batch: Vec<_> = (0..8).map(|i| demos.demo(i).expect("demo")).collect();
+    let net = compact_affordance();
+    let net = net.network();
+    let planes = net
+        .planes(&batch[0].heightmap, batch[0].attention.as_ref())
+        .expect("planes");
+    let pick = Pixel::new(batch[0].pick.row / 4, batch[0].pick.col / 4);
+    group.bench_function("cpu_pick_forward_b1", |b| {
+        b.iter(|| {
+            let s = net.sentences(&[&batch[0].instruction]).expect("sentence");
+            black_box(net.pick_logits(&[&planes], &s).expect("pick"))
+        })
+    });
+    group.bench_function("cpu_place_forward_b1", |b| {
+        b.iter(|| {
+            let s = net.sentences(&[&batch[0].instruction]).expect("sentence");
+            black_box(net.place_logits(&[&planes], &[pick], &s).expect("place"))
+        })
+    });
+    let config = TrainConfig {
+        augment: None,
+        ..TrainConfig::cpu()
+    };
+    let mut trainer =
+        AffordanceTrainer::new(AffordanceConfig::cpu(), config, &Device::Cpu).expect("trainer");
+    group.bench_function("cpu_train_step_b8", |b| {
+        b.iter(|| black_box(trainer.train_step(&batch).expect("step")))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench_pipeline);
+criterion_main!(benches);
