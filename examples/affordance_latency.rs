@@ -56,6 +56,11 @@ fn preset(name: &str, config: AffordanceConfig, runs: usize) -> Result<()> {
     let varmap = VarMap::new();
     let vb = VarBuilder::from_varmap(&varmap, DType::F32, &device);
     let net = AffordanceNet::new(config.clone(), vb)?;
+    // Forwards run as inference does: weights as plain tensors, no graph.
+    let frozen = AffordanceNet::new(
+        config.clone(),
+        ssr::core::train::inference_var_builder(&varmap, DType::F32, &device)?,
+    )?;
     let params: usize = varmap.all_vars().iter().map(|v| v.elem_count()).sum();
     let demos = ProceduralDemos {
         dataset: ProceduralDataset::new(ColorSplit::Seen, SeedRange::new(Partition::Train, 0, 8)?),
@@ -78,18 +83,19 @@ fn preset(name: &str, config: AffordanceConfig, runs: usize) -> Result<()> {
     println!("|---|---|---|---|");
     let text = demo.instruction.as_str();
     let pick_fwd = median_s(runs, || {
-        let s = net.sentences(&[text])?;
-        net.pick_logits(&[&planes], &s)?;
+        let s = frozen.sentences(&[text])?;
+        frozen.pick_logits(&[&planes], &s)?;
         Ok(())
     })?;
     row("pick forward, batch 1", pick_fwd, paper.then_some(3.67));
     let place_fwd = median_s(runs, || {
-        let s = net.sentences(&[text])?;
-        net.place_logits(&[&planes], &[pick], &s)?;
+        let s = frozen.sentences(&[text])?;
+        frozen.place_logits(&[&planes], &[pick], &s)?;
         Ok(())
     })?;
     row("place forward, batch 1", place_fwd, paper.then_some(10.85));
     let peak = peak_rss_gb();
+    drop(frozen);
     let target = |k: usize| Tensor::new(vec![k as u32], &device);
     let pick_step = median_s(runs, || {
         let s = net.sentences(&[text])?;

@@ -163,17 +163,27 @@ pub struct TrainedAffordance {
 }
 
 impl TrainedAffordance {
-    /// Loads the checkpoint folder `dir` onto `device`.
+    /// Loads the checkpoint folder `dir` onto `device`, with the weights
+    /// as plain tensors: inference records no autograd graph.
     pub fn load(dir: &Path, device: &Device) -> Result<Self> {
         let meta = AffordanceMeta::read(dir)?;
         let dir = resolve_replaced_dir(dir);
-        let varmap = VarMap::new();
-        let net = load_network(
-            &meta.network,
-            &varmap,
-            &dir.join(AFFORDANCE_WEIGHTS),
-            device,
-        )?;
+        let path = dir.join(AFFORDANCE_WEIGHTS);
+        if !path.is_file() {
+            return Err(Error::MissingFile {
+                what: "affordance weights".into(),
+                path,
+            });
+        }
+        let bad = |reason: String| Error::InvalidField {
+            file: path.clone(),
+            field: "tensors".into(),
+            reason,
+        };
+        let tensors =
+            candle_core::safetensors::load(&path, device).map_err(|e| bad(e.to_string()))?;
+        let vb = VarBuilder::from_tensors(tensors, DType::F32, device);
+        let net = AffordanceNet::new(meta.network.clone(), vb).map_err(|e| bad(e.to_string()))?;
         Ok(Self { meta, dir, net })
     }
 

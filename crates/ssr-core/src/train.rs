@@ -206,6 +206,27 @@ pub fn warmup_cosine(peak: f64, warmup: u64, steps: u64, final_fraction: f64, st
     floor + (peak - floor) * 0.5 * (1.0 + (std::f64::consts::PI * t).cos())
 }
 
+/// A `VarBuilder` over the current values of `varmap` as plain tensors
+/// (not variables): a network built from it runs without recording an
+/// autograd graph, so a forward pass frees its intermediates as it goes
+/// (inference memory and time, where a variable-backed network keeps every
+/// activation alive until its output is dropped).
+pub fn inference_var_builder(
+    varmap: &VarMap,
+    dtype: DType,
+    device: &Device,
+) -> Result<VarBuilder<'static>> {
+    let data = varmap
+        .data()
+        .lock()
+        .map_err(|_| Error::invalid_argument("VarMap", "its lock is poisoned"))?;
+    let tensors = data
+        .iter()
+        .map(|(name, var)| (name.clone(), var.as_tensor().detach()))
+        .collect();
+    Ok(VarBuilder::from_tensors(tensors, dtype, device))
+}
+
 /// A `VarBuilder` over `varmap` whose new parameters are drawn from `seed`:
 /// building the same model with the same seed gives the same weights on
 /// every run. Existing variables of the map are reused as they are.
