@@ -455,17 +455,4 @@ impl AffordanceTrainer {
             self.meta().write(tmp)
         })
     }
-
-    /// Writes only the weights and metadata (no optimiser state: a folder
-    /// to ship, not to resume).
-    pub fn save_weights(&self, dir: &Path) -> Result<()> {
-        let meta = AffordanceMeta {
-            training: Some(self.config.clone()),
-            ..self.meta()
-        };
-        replace_dir_atomic(dir, |tmp| {
-            save_varmap(&self.varmap, &tmp.join(AFFORDANCE_WEIGHTS))?;
-            meta.write(tmp)
-        })
-    }
 }

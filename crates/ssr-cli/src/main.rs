@@ -8,6 +8,7 @@ mod eval_reasoner;
 mod generate;
 mod heightmap;
 mod predict;
+mod progress;
 mod show;
 mod table;
 mod train_affordance;

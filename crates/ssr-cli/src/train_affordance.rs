@@ -3,9 +3,9 @@
 
 use std::path::PathBuf;
 
+use crate::progress::{print_line, smooth, step_bar};
 use anyhow::Context;
 use clap::{Args, ValueEnum};
-use indicatif::{ProgressBar, ProgressStyle};
 use ssr_affordance::{
     AffordanceConfig, AffordanceTrainer, AttentionSource, DemoSource, DiskDemos, ProceduralDemos,
     Se2Augment, TrainConfig, TrainEvent, DEFAULT_CLIPORT_DIR, DEFAULT_ORACLE_DIR,
@@ -185,14 +185,7 @@ pub fn run(args: &TrainAffordanceArgs) -> anyhow::Result<()> {
         trainer.step(),
         out.display()
     );
-    let bar = ProgressBar::new(config.steps);
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{bar:30} {pos}/{len} steps [{elapsed_precise} < {eta_precise}] {msg}",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    bar.set_position(trainer.step());
+    let bar = step_bar(config.steps, trainer.step());
     let mut smoothed: Option<(f64, f64)> = None;
     let mut last_validation = String::from("not yet validated");
     trainer.fit(
@@ -202,12 +195,7 @@ pub fn run(args: &TrainAffordanceArgs) -> anyhow::Result<()> {
         config.steps,
         &mut |event| match event {
             TrainEvent::Step(s) => {
-                let (p, q) = smoothed.map_or((s.pick_loss, s.place_loss), |(p, q)| {
-                    (
-                        0.95 * p + 0.05 * s.pick_loss,
-                        0.95 * q + 0.05 * s.place_loss,
-                    )
-                });
+                let (p, q) = smooth(smoothed, (s.pick_loss, s.place_loss));
                 smoothed = Some((p, q));
                 bar.set_position(s.step);
                 bar.set_message(format!(
@@ -221,12 +209,7 @@ pub fn run(args: &TrainAffordanceArgs) -> anyhow::Result<()> {
                     "step {:>6}: train loss {:.4}, validation {} ({:.0} s of training)",
                     r.step, r.train_loss, last_validation, r.elapsed_s
                 );
-                // A hidden bar (output not a terminal) drops its printlns.
-                if bar.is_hidden() {
-                    println!("{line}");
-                } else {
-                    bar.println(line);
-                }
+                print_line(&bar, &line);
             }
             TrainEvent::Saved(_) => {}
         },

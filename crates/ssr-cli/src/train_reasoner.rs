@@ -3,9 +3,9 @@
 
 use std::path::PathBuf;
 
+use crate::progress::{print_line, smooth, step_bar};
 use anyhow::Context;
 use clap::{Args, ValueEnum};
-use indicatif::{ProgressBar, ProgressStyle};
 use ssr_core::{select_device, Role};
 use ssr_reasoner::{
     EncoderSpec, LossKind, ProceduralExamples, ReasonerConfig, ReasonerTrainer, TrainConfig,
@@ -202,14 +202,7 @@ pub fn run(args: &TrainReasonerArgs) -> anyhow::Result<()> {
         trainer.step(),
         args.out.display()
     );
-    let bar = ProgressBar::new(config.steps);
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{bar:30} {pos}/{len} steps [{elapsed_precise} < {eta_precise}] {msg}",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    bar.set_position(trainer.step());
+    let bar = step_bar(config.steps, trainer.step());
     let mut smoothed: Option<(f64, f64)> = None;
     let mut last_validation = String::from("not yet validated");
     trainer.fit(
@@ -220,9 +213,7 @@ pub fn run(args: &TrainReasonerArgs) -> anyhow::Result<()> {
         &mut |event| match event {
             TrainEvent::Step(s) => {
                 let acc = s.exact.get(&Role::Place).copied().unwrap_or(0.0);
-                let (l, a) = smoothed.map_or((s.loss, acc), |(l, a)| {
-                    (0.95 * l + 0.05 * s.loss, 0.95 * a + 0.05 * acc)
-                });
+                let (l, a) = smooth(smoothed, (s.loss, acc));
                 smoothed = Some((l, a));
                 bar.set_position(s.step);
                 bar.set_message(format!(
@@ -236,12 +227,7 @@ pub fn run(args: &TrainReasonerArgs) -> anyhow::Result<()> {
                     "step {:>6}: train loss {:.4}, validation exact {} ({:.0} s of training)",
                     r.step, r.train_loss, last_validation, r.elapsed_s
                 );
-                // A hidden bar (output not a terminal) drops its printlns.
-                if bar.is_hidden() {
-                    println!("{line}");
-                } else {
-                    bar.println(line);
-                }
+                print_line(&bar, &line);
             }
             TrainEvent::Saved(_) => {}
         },
