@@ -58,6 +58,10 @@ pub struct TrainReasonerArgs {
     /// Loss (default: the preset's, the paper's softmax-L1).
     #[arg(long, value_enum)]
     loss: Option<LossChoice>,
+    /// Multiply the labels by this inside the softmax-L1 target (default:
+    /// the preset's; 1 is the paper's, larger sharpens the target).
+    #[arg(long)]
+    label_scale: Option<f32>,
     /// Training scenes (train seeds 0..N, seen colours).
     #[arg(long, default_value_t = 100_000)]
     scenes: usize,
@@ -121,6 +125,9 @@ impl TrainReasonerArgs {
             Some(LossChoice::Bce) => model.loss = LossKind::BinaryCrossEntropy,
             Some(LossChoice::SoftmaxCe) => model.loss = LossKind::SoftmaxCrossEntropy,
             None => {}
+        }
+        if let Some(scale) = self.label_scale {
+            model.label_scale = scale;
         }
         let encoder = match (self.encoder, preset) {
             (EncoderChoice::Light, Preset::Tiny) => EncoderSpec::Light {

@@ -66,6 +66,21 @@ pub struct ReasonerConfig {
     pub trained_roles: Vec<Role>,
     /// The loss.
     pub loss: LossKind,
+    /// What the binary labels are multiplied by before the target softmax
+    /// of [`LossKind::SoftmaxL1`] (the paper's: 1; other losses ignore it).
+    ///
+    /// With 12 objects and 1, the target gives each irrelevant object
+    /// 0.065 (two relevant) or 0.073 (one), just under the above-mean
+    /// selection threshold 1/12 = 0.083; a larger scale sharpens the
+    /// target and widens that margin (4: 0.008 and 0.015).
+    #[serde(default = "paper_label_scale")]
+    pub label_scale: f32,
+}
+
+/// The paper's label scale, and the default of checkpoints saved before
+/// the field existed.
+fn paper_label_scale() -> f32 {
+    1.0
 }
 
 impl ReasonerConfig {
@@ -94,6 +109,7 @@ impl ReasonerConfig {
             roles: vec![Role::Place, Role::Pick],
             trained_roles: vec![Role::Place],
             loss: LossKind::SoftmaxL1,
+            label_scale: 1.0,
         }
     }
 
@@ -129,6 +145,7 @@ impl ReasonerConfig {
             roles: vec![Role::Place, Role::Pick],
             trained_roles: vec![Role::Place, Role::Pick],
             loss: LossKind::SoftmaxL1,
+            label_scale: 1.0,
         }
     }
 
@@ -153,6 +170,7 @@ impl ReasonerConfig {
             roles: vec![Role::Place, Role::Pick],
             trained_roles: vec![Role::Place, Role::Pick],
             loss: LossKind::SoftmaxL1,
+            label_scale: 1.0,
         }
     }
 
@@ -180,6 +198,12 @@ impl ReasonerConfig {
                     "trained roles {:?} must be among the heads {:?}",
                     self.trained_roles, self.roles
                 ),
+            ));
+        }
+        if !(self.label_scale.is_finite() && self.label_scale > 0.0) {
+            return Err(Error::invalid_argument(
+                "reasoner config",
+                format!("label scale {} is not a positive number", self.label_scale),
             ));
         }
         if !(0.0..1.0).contains(&self.dropout) {

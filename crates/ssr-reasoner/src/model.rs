@@ -317,7 +317,7 @@ impl ReasonerModel {
     /// # Shapes
     /// scores, labels, mask: `(B, M)`; output: a scalar.
     pub fn loss(&self, scores: &Tensor, labels: &Tensor, mask: &Tensor) -> Result<Tensor> {
-        loss(self.cfg.loss, scores, labels, mask)
+        loss(self.cfg.loss, self.cfg.label_scale, scores, labels, mask)
     }
 }
 
@@ -338,12 +338,21 @@ pub fn masked_softmax(scores: &Tensor, mask: &Tensor) -> Result<Tensor> {
     Ok((ops::softmax(&(scores + bias)?, D::Minus1)? * mask)?)
 }
 
-/// The loss `kind` of `scores` against binary `labels` over the real objects.
-pub fn loss(kind: LossKind, scores: &Tensor, labels: &Tensor, mask: &Tensor) -> Result<Tensor> {
+/// The loss `kind` of `scores` against binary `labels` over the real objects;
+/// `label_scale` multiplies the labels inside the target softmax of
+/// [`LossKind::SoftmaxL1`] (1 is the paper's).
+pub fn loss(
+    kind: LossKind,
+    label_scale: f32,
+    scores: &Tensor,
+    labels: &Tensor,
+    mask: &Tensor,
+) -> Result<Tensor> {
     let n = mask.sum_all()?;
     Ok(match kind {
         LossKind::SoftmaxL1 => {
-            let diff = (masked_softmax(scores, mask)? - masked_softmax(labels, mask)?)?.abs()?;
+            let target = masked_softmax(&(labels * f64::from(label_scale))?, mask)?;
+            let diff = (masked_softmax(scores, mask)? - target)?.abs()?;
             (diff * mask)?.sum_all()?.broadcast_div(&n)?
         }
         LossKind::BinaryCrossEntropy => {

@@ -132,7 +132,7 @@ fn losses_have_their_reference_values() {
     let labels = Tensor::new(&[[1f32, 0., 0., 1.]], &dev).unwrap();
     let mask = Tensor::new(&[[1f32, 1., 1., 1.]], &dev).unwrap();
     // Scores equal to the labels: the two softmaxes coincide.
-    let l1: f32 = loss(LossKind::SoftmaxL1, &labels, &labels, &mask)
+    let l1: f32 = loss(LossKind::SoftmaxL1, 1.0, &labels, &labels, &mask)
         .unwrap()
         .to_scalar()
         .unwrap();
@@ -142,26 +142,35 @@ fn losses_have_their_reference_values() {
     let p = [e / (2. * e + 2.), 1. / (2. * e + 2.)];
     let want = ((p[0] - 0.25).abs() * 2. + (p[1] - 0.25).abs() * 2.) / 4.;
     let zeros = Tensor::zeros((1, 4), DType::F32, &dev).unwrap();
-    let got: f32 = loss(LossKind::SoftmaxL1, &zeros, &labels, &mask)
+    let got: f32 = loss(LossKind::SoftmaxL1, 1.0, &zeros, &labels, &mask)
         .unwrap()
         .to_scalar()
         .unwrap();
     assert!((got - want).abs() < 1e-6, "{got} vs {want}");
+    // A label scale of 3: the target is softmax([3,0,0,3]) = [e^3, 1, 1, e^3] / (2e^3 + 2).
+    let e3 = e.powi(3);
+    let p3 = [e3 / (2. * e3 + 2.), 1. / (2. * e3 + 2.)];
+    let want3 = ((p3[0] - 0.25).abs() * 2. + (p3[1] - 0.25).abs() * 2.) / 4.;
+    let got3: f32 = loss(LossKind::SoftmaxL1, 3.0, &zeros, &labels, &mask)
+        .unwrap()
+        .to_scalar()
+        .unwrap();
+    assert!((got3 - want3).abs() < 1e-6, "{got3} vs {want3}");
     // BCE at logit 0 is ln 2 per object.
-    let bce: f32 = loss(LossKind::BinaryCrossEntropy, &zeros, &labels, &mask)
+    let bce: f32 = loss(LossKind::BinaryCrossEntropy, 1.0, &zeros, &labels, &mask)
         .unwrap()
         .to_scalar()
         .unwrap();
     assert!((bce - std::f32::consts::LN_2).abs() < 1e-6);
     // Large logits stay finite.
     let big = Tensor::new(&[[80f32, -80., -80., 80.]], &dev).unwrap();
-    let bce: f32 = loss(LossKind::BinaryCrossEntropy, &big, &labels, &mask)
+    let bce: f32 = loss(LossKind::BinaryCrossEntropy, 1.0, &big, &labels, &mask)
         .unwrap()
         .to_scalar()
         .unwrap();
     assert!(bce.is_finite() && bce < 1e-6);
     // Softmax cross-entropy at uniform scores: -ln(1/4), whatever the targets.
-    let ce: f32 = loss(LossKind::SoftmaxCrossEntropy, &zeros, &labels, &mask)
+    let ce: f32 = loss(LossKind::SoftmaxCrossEntropy, 1.0, &zeros, &labels, &mask)
         .unwrap()
         .to_scalar()
         .unwrap();
@@ -169,7 +178,7 @@ fn losses_have_their_reference_values() {
     // A padded object is ignored: 3 real objects, one relevant.
     let mask3 = Tensor::new(&[[1f32, 1., 1., 0.]], &dev).unwrap();
     let s = Tensor::new(&[[2f32, 0., 0., 50.]], &dev).unwrap();
-    let ce: f32 = loss(LossKind::SoftmaxCrossEntropy, &s, &labels, &mask3)
+    let ce: f32 = loss(LossKind::SoftmaxCrossEntropy, 1.0, &s, &labels, &mask3)
         .unwrap()
         .to_scalar()
         .unwrap();
