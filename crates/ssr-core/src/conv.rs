@@ -9,7 +9,9 @@
 //! matmuls), both directions run at matrix-product speed. The gather runs
 //! over whole rows in a spatial-major `(H, W, N, C)` layout
 //! ([`GemmConv2d::forward_spatial_major`]); candle's `index_select` is
-//! slow when each index moves a single value. The result equals
+//! slow when each index moves a single value. On the CPU the gather and
+//! the product are one autograd node whose backward recomputes the columns
+//! instead of keeping them, and runs col2im directly. The result equals
 //! `Tensor::conv2d` (tested, values and gradients).
 
 use std::sync::Mutex;
@@ -93,23 +95,24 @@ impl GemmConv2d {
             out_side(h, kh, stride, padding)?,
             out_side(w, kw, stride, padding)?,
         );
-        let kernel = weight
-            .permute((0, 2, 3, 1))?
-            .reshape((co, kh * kw * ci))?
-            .t()?;
-        let cols = if x.device().is_cpu() && x.dtype() == DType::F32 {
-            // One pass each way (see `Im2Col`), where the gather costs a
-            // zero fill, a scatter and three copies in backward.
-            x.contiguous()?.apply_op1(Im2Col {
-                kh,
-                kw,
-                stride,
-                padding,
-            })?
+        // (C_out, kh kw C_in), contiguous: the products read it transposed.
+        let kernel = weight.permute((0, 2, 3, 1))?.reshape((co, kh * kw * ci))?;
+        let out = if x.device().is_cpu() && x.dtype() == DType::F32 {
+            // im2col and the product as one op (see `Im2ColMatmul`).
+            x.contiguous()?.apply_op2(
+                &kernel,
+                Im2ColMatmul(Im2Col {
+                    kh,
+                    kw,
+                    stride,
+                    padding,
+                }),
+            )?
         } else {
             self.gather_columns(x, (kh, kw, stride, padding))?
+                .matmul(&kernel.t()?)?
         };
-        let out = self.add_bias(cols.matmul(&kernel)?)?;
+        let out = self.add_bias(out)?;
         Ok(out.reshape((ho, wo, n, co))?)
     }
 
@@ -261,6 +264,75 @@ impl CustomOp1 for Im2Col {
             n,
             c,
         })?))
+    }
+}
+
+/// `im2col(x) @ kernel^T` for a spatial-major `x` `(H, W, N, C)` and a
+/// contiguous `kernel` `(C_out, kh kw C)`, as one autograd node. As separate nodes,
+/// candle's matmul backward would add the column gradient (9x the input
+/// for a 3 x 3 kernel) into a zero-filled tensor and keep the columns
+/// alive from forward to backward; here backward recomputes the columns
+/// for the kernel gradient, feeds the column gradient straight to col2im,
+/// and skips the gradients of inputs that need none (the data).
+#[derive(Debug, Clone, Copy)]
+struct Im2ColMatmul(Im2Col);
+
+impl candle_core::CustomOp2 for Im2ColMatmul {
+    fn name(&self) -> &'static str {
+        "im2col-matmul"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+    ) -> candle_core::Result<(CpuStorage, Shape)> {
+        let (cols, cols_shape) = self.0.cpu_fwd(s1, l1)?;
+        let (co, k) = l2.shape().dims2()?;
+        let kernel = Tensor::from_slice(contiguous_f32(s2, l2)?, (co, k), &Device::Cpu)?;
+        let CpuStorage::F32(cols) = cols else {
+            return Err(candle_core::Error::Msg(
+                "im2col: expected f32 columns".into(),
+            ));
+        };
+        let out = Tensor::from_vec(cols, cols_shape, &Device::Cpu)?.matmul(&kernel.t()?)?;
+        let rows = out.dim(0)?;
+        Ok((
+            CpuStorage::F32(out.flatten_all()?.to_vec1()?),
+            Shape::from((rows, co)),
+        ))
+    }
+
+    fn bwd(
+        &self,
+        x: &Tensor,
+        kernel: &Tensor,
+        _res: &Tensor,
+        grad: &Tensor,
+    ) -> candle_core::Result<(Option<Tensor>, Option<Tensor>)> {
+        let grad = grad.contiguous()?;
+        let grad_kernel = if kernel.track_op() {
+            let cols = x.apply_op1_no_bwd(&self.0)?;
+            Some(grad.t()?.matmul(&cols)?)
+        } else {
+            None
+        };
+        let grad_x = if x.track_op() {
+            let (h, w, n, c) = x.dims4()?;
+            let grad_cols = grad.matmul(kernel)?;
+            Some(grad_cols.apply_op1_no_bwd(&Col2Im {
+                op: self.0,
+                h,
+                w,
+                n,
+                c,
+            })?)
+        } else {
+            None
+        };
+        Ok((grad_x, grad_kernel))
     }
 }
 
@@ -432,6 +504,33 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn a_data_input_gets_no_gradient_and_the_kernel_the_right_one() {
+        let dev = Device::Cpu;
+        let x = Tensor::from_vec(ramp(&[1, 3, 7, 6], 2.0), (1, 3, 7, 6), &dev).unwrap();
+        let wt = Var::from_vec(ramp(&[4, 3, 3, 3], 1.0), (4, 3, 3, 3), &dev).unwrap();
+        let cfg = Conv2dConfig {
+            padding: 1,
+            ..Default::default()
+        };
+        let conv = Conv2d::new(wt.as_tensor().clone(), None, cfg);
+        let reference = conv.forward(&x).unwrap().sqr().unwrap().sum_all().unwrap();
+        let fast = GemmConv2d::new(conv)
+            .forward(&x)
+            .unwrap()
+            .sqr()
+            .unwrap()
+            .sum_all()
+            .unwrap();
+        let (gr, gf) = (reference.backward().unwrap(), fast.backward().unwrap());
+        assert!(gf.get(&x).is_none());
+        let (a, b) = (
+            gr.get(wt.as_tensor()).unwrap(),
+            gf.get(wt.as_tensor()).unwrap(),
+        );
+        assert!(max_diff(a, b) < 1e-3 * (1.0 + max_diff(a, &a.zeros_like().unwrap())));
     }
 
     #[test]
