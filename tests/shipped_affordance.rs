@@ -20,7 +20,14 @@ fn the_shipped_oracle_affordance_network_picks_and_places() {
         attention: AttentionSource::Oracle,
     };
     let seeds = SeedRange::new(Partition::Test, 0, 30).unwrap();
-    let report = run_episodes(&mut policy, ColorSplit::Seen, seeds, &mut |_| {}).unwrap();
+    let report = run_episodes(
+        &mut policy,
+        ColorSplit::Seen,
+        seeds,
+        View::TopDown,
+        &mut |_| {},
+    )
+    .unwrap();
     assert!(report.success_010 >= SHIPPED_FLOOR, "{report:?}");
 }
 

@@ -7,12 +7,11 @@ use std::path::PathBuf;
 
 use clap::Args;
 use ssr_core::io::write_rgb_png;
-use ssr_core::{select_device, HeightmapGrid, Observation};
+use ssr_core::{select_device, HeightmapGrid, Observation, View};
 use ssr_fusion::Selection;
-use ssr_geometry::{fuse_heightmap, Camera};
 use ssr_pipeline::{explanation_panel, CascadePolicy, PanelInputs, SegmentingDetector};
 use ssr_reasoner::DEFAULT_WEIGHTS_DIR;
-use ssr_tabletop::{execute, render_cameras, ColorSplit, Partition, Scene, SeedRange};
+use ssr_tabletop::{execute, render_view, ColorSplit, Partition, Scene, SeedRange};
 
 use crate::agents::{load_affordance, load_reasoner, Agent};
 
@@ -47,14 +46,9 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
         .start;
     let scene = Scene::sample(args.split, seed)?;
     let grid = HeightmapGrid::ravens();
-    let cameras = Camera::ravens_rig();
-    let frames: Vec<_> = render_cameras(&scene.objects, &cameras)
-        .into_iter()
-        .map(|v| v.frame)
-        .collect();
     let observation = Observation {
         instruction: scene.instruction(),
-        heightmap: fuse_heightmap(&grid, &cameras, &frames)?.heightmap,
+        heightmap: render_view(&scene.objects, &grid, View::Cameras)?.heightmap,
         ground_truth: None,
     };
     let (affordance, weights) =

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 use ssr_affordance::{AffordancePolicy, TrainedAffordance};
-use ssr_core::{select_device, Action, Detector, HeightmapGrid, Observation, Policy, Role};
+use ssr_core::{select_device, Action, Detector, HeightmapGrid, Observation, Policy, Role, View};
 use ssr_fusion::Selection;
 use ssr_pipeline::{CascadePolicy, OracleDetector, SegmentingDetector};
 use ssr_reasoner::{TrainedReasoner, DEFAULT_WEIGHTS_DIR};
@@ -25,6 +25,10 @@ pub struct EvalArgs {
     /// Test episodes (test seeds 0..N; the paper's test set is the first 100).
     #[arg(long, default_value_t = 100)]
     episodes: u64,
+    /// How the agent observes each scene: the direct top-down render, or
+    /// the Ravens rig's three cameras fused.
+    #[arg(long, default_value = "topdown")]
+    view: View,
     /// Checkpoint folder of the affordance network (default:
     /// weights/cliport for cliport, weights/cliport-oracle otherwise).
     #[arg(long)]
@@ -68,12 +72,13 @@ pub fn evaluate_agent(
     reasoner_dir: &std::path::Path,
     split: ColorSplit,
     episodes: u64,
+    view: View,
     device: &candle_core::Device,
 ) -> anyhow::Result<(EpisodeReport, Option<f64>)> {
     let seeds = SeedRange::new(Partition::Test, 0, episodes)?;
     let cascade =
         |policy: &mut dyn CountingPolicy| -> anyhow::Result<(EpisodeReport, Option<f64>)> {
-            let r = run_episodes(policy.as_policy(), split, seeds, &mut |_| {})?;
+            let r = run_episodes(policy.as_policy(), split, seeds, view, &mut |_| {})?;
             Ok((r, Some(policy.exact_rate())))
         };
     Ok(match agent {
@@ -82,7 +87,10 @@ pub fn evaluate_agent(
                 model,
                 attention: agent.attention(),
             };
-            (run_episodes(&mut policy, split, seeds, &mut |_| {})?, None)
+            (
+                run_episodes(&mut policy, split, seeds, view, &mut |_| {})?,
+                None,
+            )
         }
         Agent::SsrAllMask => cascade(&mut Counting {
             policy: CascadePolicy {
@@ -134,6 +142,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         &args.reasoner_weights,
         args.split,
         args.episodes,
+        args.view,
         &device,
     )?;
     if args.json {
@@ -141,6 +150,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         if let Some(map) = value.as_object_mut() {
             map.insert("agent".into(), args.agent.name().into());
             map.insert("split".into(), args.split.name().into());
+            map.insert("view".into(), args.view.name().into());
             map.insert("weights".into(), weights.display().to_string().into());
             map.insert("trained_steps".into(), steps.into());
             if let Some(r) = relevance {
@@ -150,10 +160,14 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string(&value)?);
     } else {
         println!(
-            "{} on {} {} test episodes (affordance weights {}, {} steps)",
+            "{} on {} {} test episodes seen {} (affordance weights {}, {} steps)",
             args.agent.name(),
             report.episodes,
             args.split.name(),
+            match args.view {
+                View::TopDown => "top-down",
+                View::Cameras => "by the fused cameras",
+            },
             weights.display(),
             steps
         );

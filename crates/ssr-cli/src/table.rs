@@ -9,7 +9,7 @@ use clap::Args;
 use serde::Serialize;
 use ssr_affordance::{AttentionSource, TrainedAffordance, DEFAULT_CLIPORT_DIR, DEFAULT_ORACLE_DIR};
 use ssr_core::io::write_atomic;
-use ssr_core::select_device;
+use ssr_core::{select_device, View};
 use ssr_reasoner::{CheckpointMeta, DEFAULT_WEIGHTS_DIR};
 use ssr_tabletop::{ColorSplit, EpisodeReport};
 
@@ -76,6 +76,10 @@ pub struct TableArgs {
     /// Test episodes per split.
     #[arg(long, default_value_t = 100)]
     episodes: u64,
+    /// How the agents observe each scene: the direct top-down render, or
+    /// the Ravens rig's three cameras fused.
+    #[arg(long, default_value = "topdown")]
+    view: View,
     /// Output prefix: writes PREFIX.md and PREFIX.json.
     #[arg(long, default_value = "results/table")]
     out: PathBuf,
@@ -153,7 +157,7 @@ pub fn run(args: &TableArgs) -> anyhow::Result<()> {
             let r = reasoner
                 .clone()
                 .unwrap_or_else(|| PathBuf::from(DEFAULT_WEIGHTS_DIR));
-            evaluate_agent(agent, model, &r, split, args.episodes, &device)
+            evaluate_agent(agent, model, &r, split, args.episodes, args.view, &device)
         };
         let (seen, seen_rel) = run(ColorSplit::Seen)?;
         let (unseen, unseen_rel) = run(ColorSplit::Unseen)?;
@@ -174,7 +178,7 @@ pub fn run(args: &TableArgs) -> anyhow::Result<()> {
             unseen_relevance_exact: unseen_rel,
         });
     }
-    let markdown = render(&cells, args.episodes);
+    let markdown = render(&cells, args.episodes, args.view);
     print!("{markdown}");
     let (md, json) = (
         args.out.with_extension("md"),
@@ -190,6 +194,7 @@ pub fn run(args: &TableArgs) -> anyhow::Result<()> {
         .collect();
     let value = serde_json::json!({
         "episodes_per_split": args.episodes,
+        "view": args.view.name(),
         "metric": "success_at_0.10",
         "cells": cells,
         "paper": paper,
@@ -199,7 +204,7 @@ pub fn run(args: &TableArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn render(cells: &[Cell], episodes: u64) -> String {
+fn render(cells: &[Cell], episodes: u64, view: View) -> String {
     let mut sizes: Vec<usize> = vec![100, 1000, 10_000, 100_000];
     sizes.extend(cells.iter().map(|c| c.size));
     sizes.sort_unstable();
@@ -209,10 +214,14 @@ fn render(cells: &[Cell], episodes: u64) -> String {
         n => n.to_string(),
     };
     let mut out = format!(
-        "Success at 0.10 m, seen / unseen, {episodes} test episodes per split: **this project** \
-         (the paper in parentheses). Sizes count demonstrations for the CLIPort rows and \
+        "Success at 0.10 m, seen / unseen, {episodes} test episodes per split, {}: **this \
+         project** (the paper in parentheses). Sizes count demonstrations for the CLIPort rows and \
          reasoner training scenes for the SSR rows (whose affordance network is the CLIPort \
-         oracle's).\n\n| agent |"
+         oracle's).\n\n| agent |",
+        match view {
+            View::TopDown => "observed by the direct top-down render",
+            View::Cameras => "observed by the three cameras fused",
+        }
     );
     for &s in &sizes {
         out += &format!(" {} |", label(s));

@@ -42,6 +42,7 @@ pub mod stage;
 pub mod tensor;
 #[cfg(feature = "candle")]
 pub mod train;
+pub mod view;
 
 pub use decision::{Action, AttentionMap, PickHeatmap, PlaceHeatmap, Pose, Relevance};
 pub use error::{Error, Result};
@@ -53,3 +54,4 @@ pub use stage::{AffordanceModel, Detector, Observation, Policy, Reasoner};
 pub use tensor::{
     heightmap_tensor, rgb_tensor, select_device, ImageEncoder, TextEncoder, TextFeatures,
 };
+pub use view::View;

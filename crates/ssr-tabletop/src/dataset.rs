@@ -14,8 +14,9 @@ use ssr_core::{Action, Error, HeightmapGrid, Result};
 
 use crate::execute::oracle_action;
 use crate::palette::ColorSplit;
-use crate::render::{render_topdown, TopDown};
+use crate::render::TopDown;
 use crate::scene::Scene;
+use crate::view::{render_view, View};
 
 /// First seed of the training partition.
 pub const TRAIN_FIRST_SEED: u64 = 0;
@@ -118,13 +119,14 @@ impl SeedRange {
     }
 }
 
-/// One procedural training sample: the scene, its top-down render and the
-/// oracle's action.
+/// One procedural training sample: the scene, how the dataset's view sees
+/// it, and the oracle's action.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Sample {
     /// The scene with its labels.
     pub scene: Scene,
-    /// Heightmap, colour map and object ids.
+    /// Heightmap, colour map and object ids: the top-down render, or the
+    /// fused camera views (see [`ProceduralDataset::view`]).
     pub topdown: TopDown,
     /// The oracle demonstration.
     pub action: Action,
@@ -139,6 +141,8 @@ pub struct ProceduralDataset {
     pub seeds: SeedRange,
     /// Heightmap grid of the renders.
     pub grid: HeightmapGrid,
+    /// How each scene is observed (the top-down render unless set).
+    pub view: View,
 }
 
 impl ProceduralDataset {
@@ -148,7 +152,13 @@ impl ProceduralDataset {
             split,
             seeds,
             grid: HeightmapGrid::ravens(),
+            view: View::TopDown,
         }
+    }
+
+    /// The same scenes observed through `view`.
+    pub fn with_view(self, view: View) -> Self {
+        Self { view, ..self }
     }
 
     /// Number of samples.
@@ -172,10 +182,11 @@ impl ProceduralDataset {
         Ok(self.seeds.seeds().start + index as u64)
     }
 
-    /// Sample `index`: scene, top-down render and oracle action.
+    /// Sample `index`: scene, its render through the dataset's view and
+    /// the oracle action.
     pub fn get(&self, index: usize) -> Result<Sample> {
         let scene = Scene::sample(self.split, self.seed(index)?)?;
-        let topdown = render_topdown(&scene.objects, &self.grid);
+        let topdown = render_view(&scene.objects, &self.grid, self.view)?;
         let action = oracle_action(&scene)?;
         Ok(Sample {
             scene,

@@ -10,8 +10,8 @@ use crate::dataset::SeedRange;
 use crate::execute::{execute, Outcome};
 use crate::labels::ground_truth_objects;
 use crate::palette::ColorSplit;
-use crate::render::render_topdown;
 use crate::scene::Scene;
+use crate::view::{render_view, View};
 
 /// Rates over a set of episodes, with the JSON keys of the paper's table.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -41,24 +41,26 @@ pub struct EpisodeOutcome {
     pub decision_ms: f64,
 }
 
-/// The observation of `scene` a policy sees: the instruction, the fused
-/// top-down heightmap, and the ground-truth objects (for oracle stages).
-pub fn observe(scene: &Scene, grid: &HeightmapGrid) -> Result<Observation> {
-    let topdown = render_topdown(&scene.objects, grid);
-    let objects = ground_truth_objects(scene, &topdown)?;
+/// The observation of `scene` a policy sees through `view`: the
+/// instruction, the heightmap, and the ground-truth objects (for oracle
+/// stages; their masks are what the view shows of each object).
+pub fn observe(scene: &Scene, grid: &HeightmapGrid, view: View) -> Result<Observation> {
+    let seen = render_view(&scene.objects, grid, view)?;
+    let objects = ground_truth_objects(scene, &seen)?;
     Ok(Observation {
         instruction: scene.instruction(),
-        heightmap: topdown.heightmap,
+        heightmap: seen.heightmap,
         ground_truth: Some(objects),
     })
 }
 
 /// Runs `policy` once on each scene of `seeds` (colours of `split`),
-/// calling `each` after every episode.
+/// observed through `view`, calling `each` after every episode.
 pub fn run_episodes(
     policy: &mut dyn Policy,
     split: ColorSplit,
     seeds: SeedRange,
+    view: View,
     each: &mut dyn FnMut(&EpisodeOutcome),
 ) -> Result<EpisodeReport> {
     let grid = HeightmapGrid::ravens();
@@ -66,7 +68,7 @@ pub fn run_episodes(
     let n = seeds.len as usize;
     for seed in seeds.seeds() {
         let scene = Scene::sample(split, seed)?;
-        let observation = observe(&scene, &grid)?;
+        let observation = observe(&scene, &grid, view)?;
         let clock = Instant::now();
         let action = policy.act(&observation)?;
         let decision_ms = clock.elapsed().as_secs_f64() * 1e3;
@@ -125,7 +127,14 @@ mod tests {
             next: 0,
         };
         let mut count = 0;
-        let r = run_episodes(&mut oracle, ColorSplit::Seen, seeds, &mut |_| count += 1).unwrap();
+        let r = run_episodes(
+            &mut oracle,
+            ColorSplit::Seen,
+            seeds,
+            View::Cameras,
+            &mut |_| count += 1,
+        )
+        .unwrap();
         assert_eq!((r.episodes, count), (10, 10));
         assert_eq!(
             (r.success_010, r.success_005, r.pick_accuracy),
@@ -142,7 +151,14 @@ mod tests {
                 Ok(Action { pick: p, place: p })
             }
         }
-        let r = run_episodes(&mut Corner, ColorSplit::Seen, seeds, &mut |_| {}).unwrap();
+        let r = run_episodes(
+            &mut Corner,
+            ColorSplit::Seen,
+            seeds,
+            View::TopDown,
+            &mut |_| {},
+        )
+        .unwrap();
         assert_eq!(r.pick_accuracy, 0.0);
         let json = serde_json::to_value(r).unwrap();
         assert!(json.get("success_at_0.10").is_some());

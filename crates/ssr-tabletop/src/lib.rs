@@ -36,6 +36,7 @@ pub mod palette;
 pub mod render;
 pub mod rng;
 pub mod scene;
+pub mod view;
 
 pub use dataset::{Partition, ProceduralDataset, Sample, SeedRange, TEST_EPISODES};
 pub use disk::{scene_episode, write_episodes, Shard, WriteSummary};
@@ -49,3 +50,4 @@ pub use render::{
 };
 pub use rng::SimRng;
 pub use scene::{Direction, InstructionSlots, Paraphrase, Scene, UNAMBIGUITY_MARGIN_M};
+pub use view::{render_view, View};
