@@ -9,12 +9,13 @@
 //! The folder is replaced atomically as a whole
 //! ([`ssr_core::io::replace_dir_atomic`]).
 
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use candle_core::{DType, Device};
+use candle_core::{DType, Device, Tensor};
 use candle_nn::{ops::softmax_last_dim, VarBuilder, VarMap};
 use serde::{Deserialize, Serialize};
-use ssr_core::io::{resolve_replaced_dir, write_atomic};
+use ssr_core::io::{replace_dir_atomic, resolve_replaced_dir, write_atomic};
 use ssr_core::{
     AffordanceModel, AttentionMap, Error, FloatImage, Grid, Heightmap, PickHeatmap, Pixel,
     PlaceHeatmap, Result,
@@ -142,13 +143,105 @@ pub(crate) fn load_network(
             path: path.to_path_buf(),
         });
     }
-    let mut varmap = varmap.clone();
-    varmap.load(path).map_err(|e| Error::InvalidField {
-        file: path.to_path_buf(),
-        field: "tensors".into(),
-        reason: e.to_string(),
-    })?;
+    set_from_file(varmap, path)?;
     Ok(net)
+}
+
+/// Sets every variable of `varmap` from the weights file at `path` (stored
+/// in any float type; converted to each variable's type and device).
+pub(crate) fn set_from_file(varmap: &VarMap, path: &Path) -> Result<()> {
+    let (path, tensors) = read_weights_file(path)?;
+    let bad = |field: &str, reason: String| Error::InvalidField {
+        file: path.clone(),
+        field: field.into(),
+        reason,
+    };
+    let vars = varmap
+        .data()
+        .lock()
+        .map_err(|_| Error::invalid_argument("varmap", "lock poisoned"))?;
+    for (name, var) in vars.iter() {
+        let t = tensors
+            .get(name)
+            .ok_or_else(|| bad(name, "missing from the file".into()))?;
+        if t.dims() != var.dims() {
+            return Err(bad(
+                name,
+                format!(
+                    "shape {:?} where the network has {:?}",
+                    t.dims(),
+                    var.dims()
+                ),
+            ));
+        }
+        let t = t
+            .to_dtype(var.dtype())
+            .and_then(|t| t.to_device(var.device()))
+            .map_err(|e| bad(name, e.to_string()))?;
+        var.set(&t).map_err(|e| bad(name, e.to_string()))?;
+    }
+    Ok(())
+}
+
+/// Reads the weights file of the checkpoint folder `dir`, onto the CPU.
+fn read_weights(dir: &Path) -> Result<(PathBuf, HashMap<String, Tensor>)> {
+    read_weights_file(&dir.join(AFFORDANCE_WEIGHTS))
+}
+
+/// Reads a weights file onto the CPU.
+fn read_weights_file(path: &Path) -> Result<(PathBuf, HashMap<String, Tensor>)> {
+    let path = path.to_path_buf();
+    if !path.is_file() {
+        return Err(Error::MissingFile {
+            what: "affordance weights".into(),
+            path,
+        });
+    }
+    let tensors =
+        candle_core::safetensors::load(&path, &Device::Cpu).map_err(|e| Error::InvalidField {
+            file: path.clone(),
+            field: "tensors".into(),
+            reason: e.to_string(),
+        })?;
+    Ok((path, tensors))
+}
+
+/// Writes the checkpoint folder `from` as a folder `to` for shipping: its
+/// `affordance.json` and its weights stored as `dtype`, without the
+/// optimiser state (so it cannot be resumed). `f16` halves the size;
+/// [`TrainedAffordance::load`] reads any float type back as f32. `to` is
+/// replaced atomically.
+///
+/// # Errors
+/// A missing or unreadable checkpoint, a non-float `dtype`, or a write
+/// failure.
+pub fn export_weights(from: &Path, to: &Path, dtype: DType) -> Result<()> {
+    if !dtype.is_float() {
+        return Err(Error::invalid_argument(
+            "export dtype",
+            format!("{dtype:?} is not a float type"),
+        ));
+    }
+    let meta = AffordanceMeta::read(from)?;
+    let (path, tensors) = read_weights(&resolve_replaced_dir(from))?;
+    let mut converted = HashMap::with_capacity(tensors.len());
+    for (name, t) in tensors {
+        let t = t.to_dtype(dtype).map_err(|e| Error::InvalidField {
+            file: path.clone(),
+            field: name.clone(),
+            reason: e.to_string(),
+        })?;
+        converted.insert(name, t);
+    }
+    replace_dir_atomic(to, |tmp| {
+        let out = tmp.join(AFFORDANCE_WEIGHTS);
+        candle_core::safetensors::save(&converted, &out).map_err(|e| Error::InvalidField {
+            file: out.clone(),
+            field: "tensors".into(),
+            reason: e.to_string(),
+        })?;
+        meta.write(tmp)
+    })
 }
 
 /// A trained affordance network: the cascade's stage two, loaded from a
@@ -168,20 +261,14 @@ impl TrainedAffordance {
     pub fn load(dir: &Path, device: &Device) -> Result<Self> {
         let meta = AffordanceMeta::read(dir)?;
         let dir = resolve_replaced_dir(dir);
-        let path = dir.join(AFFORDANCE_WEIGHTS);
-        if !path.is_file() {
-            return Err(Error::MissingFile {
-                what: "affordance weights".into(),
-                path,
-            });
-        }
+        let (path, tensors) = read_weights(&dir)?;
         let bad = |reason: String| Error::InvalidField {
             file: path.clone(),
             field: "tensors".into(),
             reason,
         };
-        let tensors =
-            candle_core::safetensors::load(&path, device).map_err(|e| bad(e.to_string()))?;
+        // Stored as f16 or f32 on the CPU; the network computes in f32 on
+        // `device`.
         let vb = VarBuilder::from_tensors(tensors, DType::F32, device);
         let net = AffordanceNet::new(meta.network.clone(), vb).map_err(|e| bad(e.to_string()))?;
         Ok(Self { meta, dir, net })

@@ -49,7 +49,8 @@ pub mod streams;
 pub mod train;
 
 pub use checkpoint::{
-    AffordanceMeta, TrainedAffordance, ValidationRecord, DEFAULT_CLIPORT_DIR, DEFAULT_ORACLE_DIR,
+    export_weights, AffordanceMeta, TrainedAffordance, ValidationRecord, DEFAULT_CLIPORT_DIR,
+    DEFAULT_ORACLE_DIR,
 };
 pub use config::{AffordanceConfig, EncoderStage, SemanticConfig, SpatialConfig};
 pub use correlate::{correlate, correlate_direct};

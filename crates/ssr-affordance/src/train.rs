@@ -16,11 +16,11 @@ use candle_nn::{ParamsAdamW, VarMap};
 use serde::{Deserialize, Serialize};
 use ssr_core::io::{replace_dir_atomic, resolve_replaced_dir};
 use ssr_core::train::{save_varmap, seeded_var_builder, warmup_cosine, AdamW, BatchOrder};
-use ssr_core::{Error, Result};
+use ssr_core::{Error, Result, View};
 
 use crate::checkpoint::{
-    load_network, AffordanceMeta, ValidationRecord, AFFORDANCE_JSON, AFFORDANCE_WEIGHTS,
-    CHECKPOINT_FORMAT, OPTIMIZER_STATE,
+    load_network, set_from_file, AffordanceMeta, ValidationRecord, AFFORDANCE_JSON,
+    AFFORDANCE_WEIGHTS, CHECKPOINT_FORMAT, OPTIMIZER_STATE,
 };
 use crate::config::AffordanceConfig;
 use crate::data::{AttentionSource, Demo, DemoSource, Se2Augment};
@@ -39,6 +39,16 @@ pub struct TrainConfig {
     pub demos_dir: Option<std::path::PathBuf>,
     /// The attention map the network reads.
     pub attention: AttentionSource,
+    /// Start from the weights of this checkpoint folder (same network
+    /// sizes and attention input) instead of a seeded initialisation:
+    /// fine-tuning. The optimiser and the schedule start fresh.
+    #[serde(default)]
+    pub init_from: Option<std::path::PathBuf>,
+    /// How the procedural training and validation scenes are observed
+    /// (episodes from `demos_dir` are always fused from their own cameras).
+    /// Checkpoints saved before the field existed were trained top-down.
+    #[serde(default)]
+    pub view: View,
     /// CLIPort's SE(2) augmentation, or none.
     pub augment: Option<Se2Augment>,
     /// Demonstrations per step.
@@ -71,6 +81,8 @@ impl TrainConfig {
             demos: 1000,
             demos_dir: None,
             attention: AttentionSource::Oracle,
+            init_from: None,
+            view: View::TopDown,
             augment: Some(Se2Augment::cliport()),
             batch_size: 8,
             steps: 3000,
@@ -187,6 +199,19 @@ impl AffordanceTrainer {
             network,
             seeded_var_builder(&varmap, config.seed, DType::F32, device),
         )?;
+        if let Some(dir) = &config.init_from {
+            let init = AffordanceMeta::read(dir)?;
+            if &init.network != net.config() {
+                return Err(Error::InvalidField {
+                    file: resolve_replaced_dir(dir).join(AFFORDANCE_JSON),
+                    field: "network".into(),
+                    reason: "its sizes or attention input differ from this run's network, so \
+                             its weights cannot start it"
+                        .into(),
+                });
+            }
+            set_from_file(&varmap, &resolve_replaced_dir(dir).join(AFFORDANCE_WEIGHTS))?;
+        }
         let optimizer = Self::optimizer(&varmap, &config)?;
         let order = BatchOrder::new(config.seed);
         Ok(Self {

@@ -7,8 +7,8 @@
 use candle_core::{DType, Device};
 use candle_nn::{VarBuilder, VarMap};
 use ssr_affordance::{
-    AffordanceConfig, AffordanceNet, AffordanceTrainer, AttentionSource, DemoSource,
-    ProceduralDemos, TrainConfig, TrainedAffordance,
+    export_weights, AffordanceConfig, AffordanceNet, AffordanceTrainer, AttentionSource,
+    DemoSource, ProceduralDemos, TrainConfig, TrainedAffordance,
 };
 use ssr_core::{AffordanceModel, Pixel};
 use ssr_tabletop::{ColorSplit, Partition, ProceduralDataset, SeedRange};
@@ -179,6 +179,115 @@ fn checkpoints_round_trip_and_resume_exactly() {
             .unwrap();
     let staged = pick.probs.as_slice().iter().copied().fold(0.0f32, f32::max) * 16.0;
     assert!((direct - staged).abs() < 1e-5, "{direct} vs {staged}");
+}
+
+#[test]
+fn exported_half_precision_weights_load_and_decide_alike() {
+    let device = Device::Cpu;
+    let dir = tempfile::tempdir().unwrap();
+    let (ckpt, half) = (dir.path().join("ckpt"), dir.path().join("half"));
+    let mut trainer =
+        AffordanceTrainer::new(AffordanceConfig::tiny(), tiny_run(3), &device).unwrap();
+    trainer
+        .fit(&demos(4), None, Some(&ckpt), 3, &mut |_| {})
+        .unwrap();
+    export_weights(&ckpt, &half, DType::F16).unwrap();
+    // Weights only: no optimiser state, half the bytes, the same metadata.
+    assert!(!half.join("optimizer.safetensors").exists());
+    let size = |d: &std::path::Path| {
+        std::fs::metadata(d.join("affordance.safetensors"))
+            .unwrap()
+            .len() as f64
+    };
+    // About half (the tiny network's names make the header a large share).
+    let ratio = size(&half) / size(&ckpt);
+    assert!((0.45..0.65).contains(&ratio), "size ratio {ratio}");
+    let stored =
+        candle_core::safetensors::load(half.join("affordance.safetensors"), &device).unwrap();
+    assert!(stored.values().all(|t| t.dtype() == DType::F16));
+    let (full, halved) = (
+        TrainedAffordance::load(&ckpt, &device).unwrap(),
+        TrainedAffordance::load(&half, &device).unwrap(),
+    );
+    assert_eq!(full.meta, halved.meta);
+    let demo = demos(4).demo(1).unwrap();
+    let attention = ssr_core::AttentionMap {
+        image: demo.attention.clone().unwrap(),
+        selected: vec![],
+    };
+    let heat = |m: &TrainedAffordance| {
+        m.pick(&demo.heightmap, &demo.instruction, Some(&attention))
+            .unwrap()
+            .probs
+    };
+    let (a, b) = (heat(&full), heat(&halved));
+    let worst = a
+        .as_slice()
+        .iter()
+        .zip(b.as_slice())
+        .map(|(x, y)| (x - y).abs() / x.abs().max(1e-6))
+        .fold(0.0f32, f32::max);
+    assert!(
+        worst < 0.05,
+        "largest relative change of a pick probability: {worst}"
+    );
+    // Bad requests are named.
+    let e = export_weights(&ckpt, &half, DType::U8).unwrap_err();
+    assert!(e.to_string().contains("not a float type"), "{e}");
+    let e = export_weights(&dir.path().join("none"), &half, DType::F16).unwrap_err();
+    assert!(e.to_string().contains("affordance checkpoint"), "{e}");
+}
+
+#[test]
+fn fine_tuning_starts_from_the_checkpoint_weights() {
+    let device = Device::Cpu;
+    let dir = tempfile::tempdir().unwrap();
+    let ckpt = dir.path().join("ckpt");
+    let mut first = AffordanceTrainer::new(AffordanceConfig::tiny(), tiny_run(2), &device).unwrap();
+    first
+        .fit(&demos(4), None, Some(&ckpt), 2, &mut |_| {})
+        .unwrap();
+    let tuned = AffordanceTrainer::new(
+        AffordanceConfig::tiny(),
+        TrainConfig {
+            init_from: Some(ckpt.clone()),
+            seed: 7,
+            ..tiny_run(2)
+        },
+        &device,
+    )
+    .unwrap();
+    assert_eq!(tuned.step(), 0);
+    let a = first.varmap().data().lock().unwrap();
+    let b = tuned.varmap().data().lock().unwrap();
+    for (name, var) in a.iter() {
+        let same = (var.as_tensor() - b[name].as_tensor())
+            .unwrap()
+            .abs()
+            .unwrap()
+            .sum_all()
+            .unwrap()
+            .to_scalar::<f32>()
+            .unwrap();
+        assert_eq!(same, 0.0, "{name} was not taken from the checkpoint");
+    }
+    drop((a, b));
+    // A network of another shape (no attention input) cannot start from it.
+    let e = AffordanceTrainer::new(
+        AffordanceConfig::tiny(),
+        TrainConfig {
+            init_from: Some(ckpt),
+            attention: AttentionSource::None,
+            ..tiny_run(2)
+        },
+        &device,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("network") && e.contains("affordance.json"),
+        "{e}"
+    );
 }
 
 #[test]

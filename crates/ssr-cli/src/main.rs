@@ -5,6 +5,7 @@ mod clip_files;
 mod demo;
 mod eval_agent;
 mod eval_reasoner;
+mod export;
 mod generate;
 mod heightmap;
 mod predict;
@@ -42,6 +43,10 @@ enum Command {
     /// Train a stage of the cascade.
     #[command(subcommand)]
     Train(TrainCommand),
+    /// Write a training checkpoint as a folder to ship (weights in f16 or
+    /// f32, no optimiser state).
+    #[command(subcommand)]
+    Export(ExportCommand),
     /// Exact-set accuracy, precision and recall of a trained reasoner on
     /// the fixed test scenes (ground-truth object masks).
     EvalReasoner(eval_reasoner::EvalReasonerArgs),
@@ -66,6 +71,12 @@ enum TrainCommand {
     Affordance(train_affordance::TrainAffordanceArgs),
 }
 
+#[derive(Debug, Subcommand)]
+enum ExportCommand {
+    /// An affordance checkpoint (`affordance.json` + weights).
+    Affordance(export::ExportAffordanceArgs),
+}
+
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -75,6 +86,7 @@ fn main() -> std::process::ExitCode {
         Command::Show(args) => show::run(&args),
         Command::Train(TrainCommand::Reasoner(args)) => train_reasoner::run(&args),
         Command::Train(TrainCommand::Affordance(args)) => train_affordance::run(&args),
+        Command::Export(ExportCommand::Affordance(args)) => export::run(&args),
         Command::EvalReasoner(args) => eval_reasoner::run(&args),
         Command::Eval(args) => eval_agent::run(&args),
         Command::Predict(args) => predict::run(&args),

@@ -10,7 +10,7 @@ use ssr_affordance::{
     AffordanceConfig, AffordanceTrainer, AttentionSource, DemoSource, DiskDemos, ProceduralDemos,
     Se2Augment, TrainConfig, TrainEvent, DEFAULT_CLIPORT_DIR, DEFAULT_ORACLE_DIR,
 };
-use ssr_core::select_device;
+use ssr_core::{select_device, View};
 use ssr_tabletop::{ColorSplit, Partition, ProceduralDataset, SeedRange};
 
 /// Which attention map the network reads.
@@ -67,6 +67,15 @@ pub struct TrainAffordanceArgs {
     /// Turn off CLIPort's SE(2) augmentation.
     #[arg(long)]
     no_augment: bool,
+    /// Fine-tune: start from the weights of this checkpoint folder (same
+    /// preset and attention) instead of a fresh initialisation.
+    #[arg(long)]
+    init_from: Option<PathBuf>,
+    /// How the procedural scenes are observed: the direct top-down render,
+    /// or the Ravens rig's three cameras fused (what `ssr demo` and
+    /// recorded episodes give).
+    #[arg(long, default_value = "topdown")]
+    view: View,
     /// Standard deviation of the augmentation's rotation, degrees.
     #[arg(long, default_value_t = 60.0)]
     rotation_sigma: f64,
@@ -117,7 +126,9 @@ impl TrainAffordanceArgs {
         let train = TrainConfig {
             demos: self.demos,
             demos_dir: self.demos_dir.clone(),
+            init_from: self.init_from.clone(),
             attention: self.attention(),
+            view: self.view,
             augment: (!self.no_augment).then_some(Se2Augment {
                 rotation_sigma_deg: self.rotation_sigma,
                 ..Se2Augment::cliport()
@@ -162,7 +173,8 @@ pub fn run(args: &TrainAffordanceArgs) -> anyhow::Result<()> {
             dataset: ProceduralDataset::new(
                 ColorSplit::Seen,
                 SeedRange::new(partition, 0, n as u64)?,
-            ),
+            )
+            .with_view(config.view),
             attention: config.attention,
         })
     };
@@ -172,13 +184,20 @@ pub fn run(args: &TrainAffordanceArgs) -> anyhow::Result<()> {
     };
     let validation = demos(Partition::Validation, config.validation_demos)?;
     println!(
-        "training the affordance network (attention {}) on {} demonstrations{}{}: {} steps of {} from step {}, checkpoints in {}",
+        "training the affordance network (attention {}) on {} demonstrations{}{}{}: {} steps of {} from step {}, checkpoints in {}",
         config.attention.name(),
         train.len(),
         config
             .demos_dir
             .as_ref()
             .map_or_else(String::new, |d| format!(" from {}", d.display())),
+        match (&config.demos_dir, config.view) {
+            (None, View::Cameras) => " seen by the fused cameras".to_string(),
+            _ => String::new(),
+        } + &config
+            .init_from
+            .as_ref()
+            .map_or_else(String::new, |d| format!(", starting from {}", d.display())),
         if config.augment.is_some() { " with SE(2) augmentation" } else { "" },
         config.steps,
         config.batch_size,

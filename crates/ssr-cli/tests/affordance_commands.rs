@@ -86,6 +86,40 @@ fn train_resume_and_evaluate_both_agents() {
     assert_eq!(v["agent"], "cliport-oracle");
     assert_eq!(v["episodes"], 2);
     assert_eq!(v["trained_steps"], 4);
+    assert_eq!(v["view"], "topdown");
+
+    // Exported in half precision, the weights serve the same agent, here
+    // seeing the scenes through the fused cameras.
+    let half = tmp.path().join("half");
+    let half_s = half.to_str().unwrap();
+    let said = ok(&ssr(&[
+        "export",
+        "affordance",
+        "--from",
+        oracle_s,
+        "--to",
+        half_s,
+        "--dtype",
+        "f16",
+    ]));
+    assert!(said.contains("as F16"), "{said}");
+    let json = ok(&ssr(&[
+        "eval",
+        "--agent",
+        "cliport-oracle",
+        "--episodes",
+        "2",
+        "--weights",
+        half_s,
+        "--view",
+        "cameras",
+        "--json",
+    ]));
+    let v: serde_json::Value = serde_json::from_str(json.trim()).unwrap();
+    assert_eq!(
+        (v["view"].as_str(), v["trained_steps"].as_u64()),
+        (Some("cameras"), Some(4))
+    );
 
     // The cascades read the shipped reasoner and report relevance_exact.
     let reasoner = concat!(env!("CARGO_MANIFEST_DIR"), "/../../weights/reasoner");
@@ -122,7 +156,31 @@ fn train_resume_and_evaluate_both_agents() {
 
     let plain = tmp.path().join("plain");
     let plain_s = plain.to_str().unwrap();
-    ok(&train(plain_s, "none", "2", false));
+    // The plain agent, trained on scenes seen through the fused cameras.
+    let trained = ok(&ssr(&[
+        "train",
+        "affordance",
+        "--preset",
+        "tiny",
+        "--attention",
+        "none",
+        "--view",
+        "cameras",
+        "--demos",
+        "2",
+        "--steps",
+        "1",
+        "--batch-size",
+        "2",
+        "--validation-demos",
+        "1",
+        "--out",
+        plain_s,
+    ]));
+    assert!(trained.contains("seen by the fused cameras"), "{trained}");
+    let meta: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(plain.join("affordance.json")).unwrap()).unwrap();
+    assert_eq!(meta["training"]["view"], "cameras");
     let table = ok(&ssr(&[
         "eval",
         "--agent",
