@@ -2,8 +2,11 @@
 //! CLIPort PyTorch figures of `reference/baselines.md`:
 //!
 //! ```text
-//! cargo run --release --example affordance_latency -- [paper|cpu|both] [runs]
+//! cargo run --release --example affordance_latency -- [paper|cpu|both] [runs] [only]
 //! ```
+//!
+//! With `only`, just the rows whose name contains it run (for example
+//! `place training`).
 //!
 //! Prints the median of `runs` timings (default 3) of the pick forward,
 //! the place forward, the pick and place training steps (forward,
@@ -51,7 +54,8 @@ fn row(what: &str, ours: f64, cliport: Option<f64>) {
     }
 }
 
-fn preset(name: &str, config: AffordanceConfig, runs: usize) -> Result<()> {
+fn preset(name: &str, config: AffordanceConfig, runs: usize, only: Option<&str>) -> Result<()> {
+    let want = |row: &str| only.is_none_or(|o| row.contains(o));
     let device = Device::Cpu;
     let varmap = VarMap::new();
     let vb = VarBuilder::from_varmap(&varmap, DType::F32, &device);
@@ -82,44 +86,44 @@ fn preset(name: &str, config: AffordanceConfig, runs: usize) -> Result<()> {
     println!("| work (median of {runs}) | ours | CLIPort PyTorch | speed-up |");
     println!("|---|---|---|---|");
     let text = demo.instruction.as_str();
-    let pick_fwd = median_s(runs, || {
-        let s = frozen.sentences(&[text])?;
-        frozen.pick_logits(&[&planes], &s)?;
-        Ok(())
-    })?;
-    row("pick forward, batch 1", pick_fwd, paper.then_some(3.67));
-    let place_fwd = median_s(runs, || {
-        let s = frozen.sentences(&[text])?;
-        frozen.place_logits(&[&planes], &[pick], &s)?;
-        Ok(())
-    })?;
-    row("place forward, batch 1", place_fwd, paper.then_some(10.85));
+    if want("pick forward, batch 1") {
+        let t = median_s(runs, || {
+            let s = frozen.sentences(&[text])?;
+            frozen.pick_logits(&[&planes], &s)?;
+            Ok(())
+        })?;
+        row("pick forward, batch 1", t, paper.then_some(3.67));
+    }
+    if want("place forward, batch 1") {
+        let t = median_s(runs, || {
+            let s = frozen.sentences(&[text])?;
+            frozen.place_logits(&[&planes], &[pick], &s)?;
+            Ok(())
+        })?;
+        row("place forward, batch 1", t, paper.then_some(10.85));
+    }
     let peak = peak_rss_gb();
     drop(frozen);
     let target = |k: usize| Tensor::new(vec![k as u32], &device);
-    let pick_step = median_s(runs, || {
-        let s = net.sentences(&[text])?;
-        let loss = candle_nn::loss::cross_entropy(&net.pick_logits(&[&planes], &s)?, &target(5)?)?;
-        opt.backward_step(&loss)?;
-        Ok(())
-    })?;
-    row(
-        "pick training step, batch 1",
-        pick_step,
-        paper.then_some(11.68),
-    );
-    let place_step = median_s(runs, || {
-        let s = net.sentences(&[text])?;
-        let logits = net.place_logits(&[&planes], &[pick], &s)?;
-        opt.backward_step(&candle_nn::loss::cross_entropy(&logits, &target(5)?)?)?;
-        Ok(())
-    })?;
-    row(
-        "place training step, batch 1",
-        place_step,
-        paper.then_some(299.9),
-    );
-    if !paper {
+    if want("pick training step, batch 1") {
+        let t = median_s(runs, || {
+            let s = net.sentences(&[text])?;
+            let logits = net.pick_logits(&[&planes], &s)?;
+            opt.backward_step(&candle_nn::loss::cross_entropy(&logits, &target(5)?)?)?;
+            Ok(())
+        })?;
+        row("pick training step, batch 1", t, paper.then_some(11.68));
+    }
+    if want("place training step, batch 1") {
+        let t = median_s(runs, || {
+            let s = net.sentences(&[text])?;
+            let logits = net.place_logits(&[&planes], &[pick], &s)?;
+            opt.backward_step(&candle_nn::loss::cross_entropy(&logits, &target(5)?)?)?;
+            Ok(())
+        })?;
+        row("place training step, batch 1", t, paper.then_some(299.9));
+    }
+    if !paper && want("pick + place training step, batch 8") {
         let batch: Vec<_> = (0..8)
             .map(|i| demos.demo(i))
             .collect::<ssr::core::Result<_>>()?;
@@ -143,6 +147,18 @@ fn preset(name: &str, config: AffordanceConfig, runs: usize) -> Result<()> {
             Ok(())
         })?;
         row("pick + place training step, batch 8", step, None);
+    }
+    let print_peak = || {
+        if let Some(gb) = peak {
+            println!(
+                "\nPeak resident memory after the two forwards: {gb:.2} GB{}",
+                if paper { " (CLIPort: 3.8 GB)" } else { "" }
+            );
+        }
+    };
+    if !want("correlation") {
+        print_peak();
+        return Ok(());
     }
     // The correlation alone, at this preset's size.
     let side = config.crop_side();
@@ -178,12 +194,7 @@ fn preset(name: &str, config: AffordanceConfig, runs: usize) -> Result<()> {
         "| correlation forward + backward: FFT vs direct conv2d | {fft_b:.3} s | {direct_b:.3} s (candle direct, 1 run) | {:.1}x |",
         direct_b / fft_b
     );
-    if let Some(gb) = peak {
-        println!(
-            "\nPeak resident memory after the two forwards: {gb:.2} GB{}",
-            if paper { " (CLIPort: 3.8 GB)" } else { "" }
-        );
-    }
+    print_peak();
     Ok(())
 }
 
@@ -194,11 +205,12 @@ fn main() -> Result<()> {
         .map(|s| s.parse())
         .transpose()?
         .unwrap_or(3);
+    let only = std::env::args().nth(3);
     if which == "cpu" || which == "both" {
-        preset("cpu", AffordanceConfig::cpu(), runs)?;
+        preset("cpu", AffordanceConfig::cpu(), runs, only.as_deref())?;
     }
     if which == "paper" || which == "both" {
-        preset("paper", AffordanceConfig::paper(), runs)?;
+        preset("paper", AffordanceConfig::paper(), runs, only.as_deref())?;
     }
     Ok(())
 }
