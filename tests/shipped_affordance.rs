@@ -8,7 +8,7 @@ use std::path::Path;
 
 use candle_core::Device;
 use ssr::affordance::{AffordancePolicy, AttentionSource, TrainedAffordance};
-use ssr::tabletop::{run_episodes, ColorSplit, Partition, SeedRange};
+use ssr::tabletop::{run_episodes, ColorSplit, Partition, SeedRange, View};
 
 #[test]
 fn the_shipped_oracle_affordance_network_picks_and_places() {

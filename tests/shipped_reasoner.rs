@@ -34,7 +34,7 @@ fn the_shipped_reasoner_selects_the_referenced_objects() {
         Selection::AboveMean,
     )
     .unwrap();
-    // 0.97 on the first 200 test episodes when it was trained.
+    // 0.98 on the first 200 test episodes when it was trained.
     assert!(metrics.exact(Role::Place) >= 0.94, "{metrics:?}");
     assert!(metrics.exact(Role::Pick) >= 0.94, "{metrics:?}");
 
