@@ -1,6 +1,6 @@
-//! The affordance weights shipped in `weights/cliport-oracle` (written by
-//! `ssr train affordance`, see the README) load as an `AffordanceModel`
-//! and still act well with the oracle attention map.
+//! The affordance weights shipped in `weights/` (written by `ssr train
+//! affordance` and `ssr export affordance`, see the README) load as
+//! `AffordanceModel`s and still act as they did when they were shipped.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly by design
 
@@ -8,29 +8,35 @@ use std::path::Path;
 
 use candle_core::Device;
 use ssr::affordance::{AffordancePolicy, AttentionSource, TrainedAffordance};
-use ssr::tabletop::{run_episodes, ColorSplit, Partition, SeedRange, View};
+use ssr::tabletop::{run_episodes, ColorSplit, EpisodeReport, Partition, SeedRange, View};
 
-#[test]
-fn the_shipped_oracle_affordance_network_picks_and_places() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("weights/cliport-oracle");
+/// The first 30 seen test episodes of the shipped folder `name`, seen
+/// through `view`.
+fn first_30(name: &str, attention: AttentionSource, view: View) -> EpisodeReport {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("weights").join(name);
     let model = TrainedAffordance::load(&dir, &Device::Cpu).unwrap();
-    assert_eq!(model.meta.attention(), AttentionSource::Oracle);
-    let mut policy = AffordancePolicy {
-        model,
-        attention: AttentionSource::Oracle,
-    };
+    assert_eq!(model.meta.attention(), attention);
+    let mut policy = AffordancePolicy { model, attention };
     let seeds = SeedRange::new(Partition::Test, 0, 30).unwrap();
-    let report = run_episodes(
-        &mut policy,
-        ColorSplit::Seen,
-        seeds,
-        View::TopDown,
-        &mut |_| {},
-    )
-    .unwrap();
-    assert!(report.success_010 >= SHIPPED_FLOOR, "{report:?}");
+    run_episodes(&mut policy, ColorSplit::Seen, seeds, view, &mut |_| {}).unwrap()
 }
 
-/// Under the 0.867 (26 of 30) these episodes gave when the weights were
-/// shipped (0.92 on the first 100).
-const SHIPPED_FLOOR: f64 = 0.80;
+#[test]
+fn the_shipped_oracle_network_picks_and_places_in_both_views() {
+    // When shipped: 28 of 30 through the cameras, 25 of 30 top-down (0.95
+    // and 0.92 on the first 100).
+    let cameras = first_30("cliport-oracle", AttentionSource::Oracle, View::Cameras);
+    assert!(cameras.success_010 >= 26.0 / 30.0, "{cameras:?}");
+    let topdown = first_30("cliport-oracle", AttentionSource::Oracle, View::TopDown);
+    assert!(topdown.success_010 >= 23.0 / 30.0, "{topdown:?}");
+}
+
+#[test]
+fn the_shipped_cliport_baseline_picks_but_rarely_places() {
+    // When shipped: 26 of 30 picks and 9 of 30 successes through the
+    // cameras (0.93 and 0.30 on the first 100): without the attention map
+    // it finds the block to pick but must read the directions itself.
+    let r = first_30("cliport", AttentionSource::None, View::Cameras);
+    assert!(r.pick_accuracy >= 24.0 / 30.0, "{r:?}");
+    assert!((4.0 / 30.0..=14.0 / 30.0).contains(&r.success_010), "{r:?}");
+}
