@@ -13,7 +13,9 @@ use ssr::tabletop::{run_episodes, ColorSplit, EpisodeReport, Partition, SeedRang
 /// The first 30 seen test episodes of the shipped folder `name`, seen
 /// through `view`.
 fn first_30(name: &str, attention: AttentionSource, view: View) -> EpisodeReport {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("weights").join(name);
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("weights")
+        .join(name);
     let model = TrainedAffordance::load(&dir, &Device::Cpu).unwrap();
     assert_eq!(model.meta.attention(), attention);
     let mut policy = AffordancePolicy { model, attention };

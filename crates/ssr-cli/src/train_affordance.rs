@@ -183,22 +183,23 @@ pub fn run(args: &TrainAffordanceArgs) -> anyhow::Result<()> {
         None => Box::new(demos(Partition::Train, config.demos)?),
     };
     let validation = demos(Partition::Validation, config.validation_demos)?;
+    // Where the demonstrations come from and how the run starts.
+    let mut source = String::new();
+    match (&config.demos_dir, config.view) {
+        (Some(dir), _) => source += &format!(" from {}", dir.display()),
+        (None, View::Cameras) => source += " seen by the fused cameras",
+        (None, View::TopDown) => {}
+    }
+    if let Some(dir) = &config.init_from {
+        source += &format!(", starting from {}", dir.display());
+    }
+    if config.augment.is_some() {
+        source += " with SE(2) augmentation";
+    }
     println!(
-        "training the affordance network (attention {}) on {} demonstrations{}{}{}: {} steps of {} from step {}, checkpoints in {}",
+        "training the affordance network (attention {}) on {} demonstrations{source}: {} steps of {} from step {}, checkpoints in {}",
         config.attention.name(),
         train.len(),
-        config
-            .demos_dir
-            .as_ref()
-            .map_or_else(String::new, |d| format!(" from {}", d.display())),
-        match (&config.demos_dir, config.view) {
-            (None, View::Cameras) => " seen by the fused cameras".to_string(),
-            _ => String::new(),
-        } + &config
-            .init_from
-            .as_ref()
-            .map_or_else(String::new, |d| format!(", starting from {}", d.display())),
-        if config.augment.is_some() { " with SE(2) augmentation" } else { "" },
         config.steps,
         config.batch_size,
         trainer.step(),

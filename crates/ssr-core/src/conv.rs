@@ -97,7 +97,19 @@ impl GemmConv2d {
         );
         // (C_out, kh kw C_in), contiguous: the products read it transposed.
         let kernel = weight.permute((0, 2, 3, 1))?.reshape((co, kh * kw * ci))?;
-        let out = if x.device().is_cpu() && x.dtype() == DType::F32 {
+        let cpu = x.device().is_cpu() && x.dtype() == DType::F32;
+        let out = if cpu && !x.track_op() && !kernel.track_op() {
+            // Inference: no graph, so no node to own a backward; the two
+            // steps without the fused op's copies of kernel and output.
+            x.contiguous()?
+                .apply_op1_no_bwd(&Im2Col {
+                    kh,
+                    kw,
+                    stride,
+                    padding,
+                })?
+                .matmul(&kernel.t()?)?
+        } else if cpu {
             // im2col and the product as one op (see `Im2ColMatmul`).
             x.contiguous()?.apply_op2(
                 &kernel,
