@@ -23,6 +23,26 @@ fn demos(n: u64) -> ProceduralDemos {
     }
 }
 
+/// Every variable of `a` equals the one of the same name in `b`, bit for bit.
+fn assert_same_weights(a: &VarMap, b: &VarMap, otherwise: &str) {
+    let a = a.data().lock().unwrap();
+    let b = b.data().lock().unwrap();
+    assert_eq!(a.len(), b.len());
+    for (name, var) in a.iter() {
+        let d = (var.as_tensor() - b[name].as_tensor())
+            .unwrap()
+            .abs()
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .max(0)
+            .unwrap()
+            .to_scalar::<f32>()
+            .unwrap();
+        assert_eq!(d, 0.0, "{name} {otherwise}");
+    }
+}
+
 fn tiny_run(steps: u64) -> TrainConfig {
     TrainConfig {
         demos: 4,
@@ -119,23 +139,7 @@ fn checkpoints_round_trip_and_resume_exactly() {
     assert_eq!(resumed.step(), 2);
     resumed.fit(&source, None, None, 4, &mut |_| {}).unwrap();
 
-    let a = straight.varmap().data().lock().unwrap();
-    let b = resumed.varmap().data().lock().unwrap();
-    assert_eq!(a.len(), b.len());
-    for (name, var) in a.iter() {
-        let d = (var.as_tensor() - b[name].as_tensor())
-            .unwrap()
-            .abs()
-            .unwrap()
-            .flatten_all()
-            .unwrap()
-            .max(0)
-            .unwrap()
-            .to_scalar::<f32>()
-            .unwrap();
-        assert_eq!(d, 0.0, "{name} differs after resume");
-    }
-    drop((a, b));
+    assert_same_weights(straight.varmap(), resumed.varmap(), "differs after resume");
 
     // The checkpoint loads as a stage with the trainer's scores, and its
     // heatmaps are distributions over the heightmap.
@@ -258,20 +262,11 @@ fn fine_tuning_starts_from_the_checkpoint_weights() {
     )
     .unwrap();
     assert_eq!(tuned.step(), 0);
-    let a = first.varmap().data().lock().unwrap();
-    let b = tuned.varmap().data().lock().unwrap();
-    for (name, var) in a.iter() {
-        let same = (var.as_tensor() - b[name].as_tensor())
-            .unwrap()
-            .abs()
-            .unwrap()
-            .sum_all()
-            .unwrap()
-            .to_scalar::<f32>()
-            .unwrap();
-        assert_eq!(same, 0.0, "{name} was not taken from the checkpoint");
-    }
-    drop((a, b));
+    assert_same_weights(
+        first.varmap(),
+        tuned.varmap(),
+        "was not taken from the checkpoint",
+    );
     // A network of another shape (no attention input) cannot start from it.
     let e = AffordanceTrainer::new(
         AffordanceConfig::tiny(),

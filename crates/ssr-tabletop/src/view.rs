@@ -17,10 +17,12 @@ pub fn render_view(objects: &[TableObject], grid: &HeightmapGrid, view: View) ->
         View::Cameras => {
             let cameras = Camera::ravens_rig();
             let views = render_cameras(objects, &cameras);
-            let frames: Vec<RgbdFrame> = views.iter().map(|v| v.frame.clone()).collect();
+            // Ids first, so the frames can then move out of the views.
+            let object_ids = fuse_object_ids(grid, &cameras, &views)?;
+            let frames: Vec<RgbdFrame> = views.into_iter().map(|v| v.frame).collect();
             Ok(TopDown {
                 heightmap: fuse_heightmap(grid, &cameras, &frames)?.heightmap,
-                object_ids: fuse_object_ids(grid, &cameras, &views)?,
+                object_ids,
             })
         }
     }
