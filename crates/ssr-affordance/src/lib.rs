@@ -60,5 +60,8 @@ pub use data::{DiskDemos, ProceduralDemos};
 pub use input::Planes;
 pub use metrics::{evaluate_demos, DemoMetrics};
 pub use model::{AffordanceNet, SentenceEncoder};
-pub use policy::{cell_pose, decide, AffordanceDecision, AffordancePolicy};
+pub use policy::{
+    cell_pose, decide, parse_instruction, require_objects, AffordanceDecision, AffordancePolicy,
+    SURFACE_MIN_HEIGHT_M,
+};
 pub use train::{AffordanceTrainer, StepStats, TrainConfig, TrainEvent};

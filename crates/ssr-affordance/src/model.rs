@@ -169,8 +169,18 @@ impl AffordanceNet {
     }
 
     /// Sentence features of a batch of instructions, `(N, sentence_dim)`.
+    ///
+    /// Each instruction is read in its canonical wording
+    /// ([`ssr_core::instruction::model_text`]), in training and at decision
+    /// time alike, so that articles, verbs, the references' order, case and
+    /// punctuation do not move the feature.
     pub fn sentences(&self, instructions: &[&str]) -> Result<Tensor> {
-        self.sentence.encode(instructions)
+        let texts: Vec<String> = instructions
+            .iter()
+            .map(|t| ssr_core::instruction::model_text(t))
+            .collect();
+        let texts: Vec<&str> = texts.iter().map(String::as_str).collect();
+        self.sentence.encode(&texts)
     }
 
     fn same_size(inputs: &[&Planes]) -> Result<(usize, usize)> {

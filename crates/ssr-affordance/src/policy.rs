@@ -2,8 +2,8 @@
 //! oracle attention map.
 
 use ssr_core::{
-    Action, AffordanceModel, AttentionMap, Error, Heightmap, Observation, PickHeatmap, Pixel,
-    PlaceHeatmap, Policy, Pose, Result,
+    Action, AffordanceModel, AttentionMap, Error, Heightmap, Observation, ParsedInstruction,
+    PickHeatmap, Pixel, PlaceHeatmap, Policy, Pose, Refusal, Result,
 };
 
 use crate::data::{oracle_attention, AttentionSource};
@@ -71,20 +71,74 @@ pub struct AffordanceDecision {
     pub place_cell: (usize, Pixel),
     /// The poses.
     pub action: Action,
+    /// The instruction as parsed (its canonical wording is what the model read).
+    pub instruction: ParsedInstruction,
+}
+
+impl AffordanceDecision {
+    /// The pick heatmap's peak probability (its value at the chosen cell).
+    pub fn pick_peak(&self) -> f32 {
+        self.pick.probs[(self.pick_cell.row, self.pick_cell.col)]
+    }
+
+    /// The place heatmap's peak probability (its value at the chosen
+    /// rotation and cell).
+    pub fn place_peak(&self) -> f32 {
+        let (r, cell) = self.place_cell;
+        self.place.probs[r][(cell.row, cell.col)]
+    }
+}
+
+/// Height above the table from which a heightmap cell counts as an object
+/// surface for [`require_objects`] (a quarter of the 0.04 m block).
+pub const SURFACE_MIN_HEIGHT_M: f32 = 0.01;
+
+/// Refuses a heightmap with nothing on the table ([`Refusal::NoObjects`]):
+/// no cell higher than [`SURFACE_MIN_HEIGHT_M`] (all depth invalid, a
+/// camera pointing elsewhere, an empty table).
+pub fn require_objects(heightmap: &Heightmap) -> Result<()> {
+    let heights = heightmap.height().as_slice();
+    let raised = heights
+        .iter()
+        .filter(|&&h| h > SURFACE_MIN_HEIGHT_M)
+        .count();
+    if raised == 0 {
+        return Err(Refusal::NoObjects {
+            observed_cells: heights.iter().filter(|&&h| h > 0.0).count(),
+            cells: heights.len(),
+        }
+        .into());
+    }
+    Ok(())
+}
+
+/// Parses an instruction the way every policy must before acting: it
+/// names something known ([`Refusal::UnknownWords`]) and has an object to
+/// pick and a reference ([`Refusal::Incomplete`]). Returns the parse and
+/// its canonical wording.
+pub fn parse_instruction(text: &str) -> Result<(ParsedInstruction, String)> {
+    let parsed = ParsedInstruction::parse(text)?;
+    let canonical = parsed.canonical()?;
+    Ok((parsed, canonical))
 }
 
 /// CLIPort's `act`: pick at the pick heatmap's argmax, place at the place
 /// heatmap's argmax given that pick.
+///
+/// Refuses, with [`Error::Refused`], an instruction that
+/// [`parse_instruction`] rejects and a heightmap that [`require_objects`]
+/// rejects. The model reads the instruction's canonical wording.
 pub fn decide<M: AffordanceModel + ?Sized>(
     model: &M,
     observation: &Observation,
     attention: Option<&AttentionMap>,
 ) -> Result<AffordanceDecision> {
     let hm = &observation.heightmap;
-    let text = &observation.instruction;
-    let pick = model.pick(hm, text, attention)?;
+    let (instruction, text) = parse_instruction(&observation.instruction)?;
+    require_objects(hm)?;
+    let pick = model.pick(hm, &text, attention)?;
     let pick_cell = pick.argmax();
-    let place = model.place(hm, text, attention, pick_cell)?;
+    let place = model.place(hm, &text, attention, pick_cell)?;
     let (r, cell) = place.argmax();
     // Crop r is the pick region turned by world yaw -r * bin, so the block
     // turns by -rotation_rad(r) (CLIPort's sign chain).
@@ -98,6 +152,7 @@ pub fn decide<M: AffordanceModel + ?Sized>(
         pick_cell,
         place_cell: (r, cell),
         action,
+        instruction,
     })
 }
 

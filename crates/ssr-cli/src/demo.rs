@@ -24,6 +24,10 @@ pub struct DemoArgs {
     /// Index of the scene among the test seeds.
     #[arg(long, default_value_t = 0)]
     scene: u64,
+    /// Say it your own way: replaces the scene's instruction (any wording
+    /// of the same request; the scene's labels judge the outcome).
+    #[arg(long)]
+    instruction: Option<String>,
     /// Where to write the explanation panel.
     #[arg(long, default_value = "target/demo/panel.png")]
     png: PathBuf,
@@ -47,7 +51,10 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
     let scene = Scene::sample(args.split, seed)?;
     let grid = HeightmapGrid::ravens();
     let observation = Observation {
-        instruction: scene.instruction(),
+        instruction: args
+            .instruction
+            .clone()
+            .unwrap_or_else(|| scene.instruction()),
         heightmap: render_view(&scene.objects, &grid, View::Cameras)?.heightmap,
         ground_truth: None,
     };
@@ -69,6 +76,7 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
         args.scene
     );
     println!("instruction: {}", observation.instruction);
+    println!("read as:     {}", d.affordance.instruction.canonical()?);
     println!(
         "detected {} objects; selected {} as the referenced block and bowl",
         d.objects.len(),

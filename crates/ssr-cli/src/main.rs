@@ -10,6 +10,7 @@ mod generate;
 mod heightmap;
 mod predict;
 mod progress;
+mod robustness;
 mod show;
 mod table;
 mod train_affordance;
@@ -59,6 +60,9 @@ enum Command {
     /// The paper's Table 1 for the trained weights: every agent on both
     /// splits, beside the paper's numbers (Markdown and JSON).
     Table(table::TableArgs),
+    /// Success of the ssr-detector cascade per wording family of the
+    /// instruction and per visual perturbation of the cameras.
+    Robustness(robustness::RobustnessArgs),
 }
 
 #[derive(Debug, Subcommand)]
@@ -91,6 +95,7 @@ fn main() -> std::process::ExitCode {
         Command::Eval(args) => eval_agent::run(&args),
         Command::Predict(args) => predict::run(&args),
         Command::Table(args) => table::run(&args),
+        Command::Robustness(args) => robustness::run(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -22,6 +22,9 @@ pub struct PredictArgs {
     /// The episode folder (episode.json and one folder per camera).
     #[arg(long)]
     episode: PathBuf,
+    /// Replaces the episode's instruction (any wording).
+    #[arg(long)]
+    instruction: Option<String>,
     /// The agent: ssr-detector (default) or cliport; the oracle agents
     /// need ground truth, which a recording does not have.
     #[arg(long, value_enum, default_value = "ssr-detector")]
@@ -59,13 +62,16 @@ pub fn run(args: &PredictArgs) -> anyhow::Result<()> {
     let device = select_device(args.cpu)?;
     let episode = Episode::read(&args.episode)?;
     let observation = Observation {
-        instruction: episode.instruction().to_string(),
+        instruction: args
+            .instruction
+            .clone()
+            .unwrap_or_else(|| episode.instruction().to_string()),
         heightmap: episode.fuse()?.heightmap,
         ground_truth: None,
     };
     let (model, _) = load_affordance(args.agent, args.weights.as_deref(), &device)?;
     let hm = &observation.heightmap;
-    let (affordance, objects_json, panel) = if args.agent == Agent::SsrDetector {
+    let (affordance, objects_json, margin, panel) = if args.agent == Agent::SsrDetector {
         let policy = CascadePolicy {
             detector: SegmentingDetector::default(),
             reasoner: load_reasoner(&args.reasoner_weights, &device)?,
@@ -90,7 +96,8 @@ pub fn run(args: &PredictArgs) -> anyhow::Result<()> {
         let panel = args.png.as_ref().map(|_| {
             explanation_panel(&PanelInputs::from_cascade(&observation.instruction, hm, &d))
         });
-        (d.affordance, objects, panel)
+        let margin = d.relevance_margin();
+        (d.affordance, objects, Some(margin), panel)
     } else {
         let d = decide(&model, &observation, None)?;
         let panel = args.png.as_ref().map(|_| {
@@ -107,23 +114,37 @@ pub fn run(args: &PredictArgs) -> anyhow::Result<()> {
                 place_cell: d.place_cell.1,
             })
         });
-        (d, Vec::new(), panel)
+        (d, Vec::new(), None, panel)
     };
     if let (Some(path), Some(panel)) = (&args.png, &panel) {
         write_rgb_png(path, panel)?;
     }
     let action = affordance.action;
+    let parsed = &affordance.instruction;
+    let canonical = parsed.canonical()?;
+    let confidence = json!({
+        "relevance_margin": margin,
+        "pick_peak": affordance.pick_peak(),
+        "place_peak": affordance.place_peak(),
+    });
     if args.json {
         let value = json!({
             "agent": args.agent.name(),
             "instruction": observation.instruction,
+            "canonical_instruction": canonical,
+            "unknown_words": parsed.unknown_words,
             "pick": pose_json(&action.pick),
             "place": pose_json(&action.place),
+            "confidence": confidence,
             "objects": objects_json,
         });
         println!("{}", serde_json::to_string(&value)?);
     } else {
         println!("instruction: {}", observation.instruction);
+        println!("read as:     {canonical}");
+        if !parsed.unknown_words.is_empty() {
+            println!("unknown words (ignored): {}", parsed.unknown_words.join(", "));
+        }
         println!(
             "pick  at ({:.3}, {:.3}, {:.3}) m, yaw {:.2} rad",
             action.pick.position.x,
@@ -138,6 +159,7 @@ pub fn run(args: &PredictArgs) -> anyhow::Result<()> {
             action.place.position.z,
             action.place.yaw_rad
         );
+        println!("confidence:  {confidence}");
         for o in &objects_json {
             println!("  object {o}");
         }

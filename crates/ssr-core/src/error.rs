@@ -85,10 +85,64 @@ pub enum Error {
         /// What is wrong with it.
         reason: String,
     },
+    /// The input was understood well enough to know that acting on it
+    /// would be blind: an instruction of unknown words, an empty table.
+    #[error("refused: {0}")]
+    Refused(Refusal),
     /// An error raised by candle (tensor shapes, devices, kernels).
     #[cfg(feature = "candle")]
     #[error(transparent)]
     Candle(#[from] candle_core::Error),
+}
+
+/// Why a policy refused to act instead of returning a pose.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum Refusal {
+    /// Nothing is left of the instruction after normalisation.
+    #[error("the instruction is empty")]
+    EmptyInstruction,
+    /// The instruction names no known colour and no object word.
+    #[error(
+        "the instruction `{text}` names no known colour or object word (unknown words: {})",
+        if unknown.is_empty() { "none".to_string() } else { unknown.join(", ") }
+    )]
+    UnknownWords {
+        /// The instruction as given.
+        text: String,
+        /// Its words outside the lexicon.
+        unknown: Vec<String>,
+    },
+    /// The instruction lacks a part the task needs.
+    #[error("the instruction `{text}` names no {missing}")]
+    Incomplete {
+        /// The instruction as given.
+        text: String,
+        /// The missing part (e.g. "object to pick").
+        missing: String,
+    },
+    /// The detector found no object on the table.
+    #[error("no object was detected on the table ({observed_cells} of {cells} heightmap cells hold a surface)")]
+    NoObjects {
+        /// Cells of the heightmap with a height above zero or a colour.
+        observed_cells: usize,
+        /// Cells of the heightmap.
+        cells: usize,
+    },
+    /// An object the instruction names is not among the detections.
+    #[error("the instruction names `{phrase}`, and no detected object matches it ({detail})")]
+    ReferentNotFound {
+        /// The noun phrase, canonical wording.
+        phrase: String,
+        /// What was looked for and found instead.
+        detail: String,
+    },
+}
+
+impl From<Refusal> for Error {
+    fn from(refusal: Refusal) -> Self {
+        Self::Refused(refusal)
+    }
 }
 
 impl Error {

@@ -35,6 +35,7 @@ pub mod decision;
 pub mod error;
 pub mod grid;
 pub mod heightmap;
+pub mod instruction;
 pub mod io;
 pub mod object;
 pub mod stage;
@@ -45,9 +46,10 @@ pub mod train;
 pub mod view;
 
 pub use decision::{Action, AttentionMap, PickHeatmap, PlaceHeatmap, Pose, Relevance};
-pub use error::{Error, Result};
+pub use error::{Error, Refusal, Result};
 pub use grid::{FloatImage, Grid, Mask, Pixel, Rgb, RgbImage};
 pub use heightmap::{Heightmap, HeightmapGrid, WorkspaceBounds};
+pub use instruction::{canonical_instruction, ParsedInstruction};
 pub use object::{ObjectKind, ObjectLabel, Role, SceneObject, PATCH_SIZE};
 pub use stage::{AffordanceModel, Detector, Observation, Policy, Reasoner};
 #[cfg(feature = "candle")]

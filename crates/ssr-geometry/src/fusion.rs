@@ -14,11 +14,23 @@
 //! the colour there is not pure black (its sum of RGB is positive); this
 //! crate records which cells received a point, so a truly black surface is
 //! averaged like any other. The two agree on every non-black scene.
+//!
+//! A second one: a point up to [`FLOOR_TOLERANCE_M`] below the bounds'
+//! `z_min` counts as the floor (height 0) instead of being dropped. A
+//! table top at exactly `z_min` back-projects to either side of it by
+//! rounding alone (float error, millimetre depth, sensor noise), and
+//! Ravens' strict bound drops about half of its points: a speckle of empty
+//! cells across the open table.
 
 use ssr_core::{Error, FloatImage, Grid, Heightmap, HeightmapGrid, Mask, Result, RgbImage};
 
 use crate::camera::Camera;
 use crate::point_cloud::{is_valid_depth, RgbdFrame};
+
+/// How far below the workspace's `z_min` a point still counts as the
+/// floor (height 0): a few millimetres, the depth noise of a RealSense at
+/// the rig's range.
+pub const FLOOR_TOLERANCE_M: f64 = 0.005;
 
 /// The heightmap of a single view (Ravens' `get_heightmap`).
 #[derive(Debug, Clone, PartialEq)]
@@ -117,7 +129,7 @@ fn bin_view(
                 && x < b.x[1]
                 && b.y[0] <= y
                 && y < b.y[1]
-                && b.z[0] <= z
+                && b.z[0] - FLOOR_TOLERANCE_M <= z
                 && z < b.z[1])
             {
                 continue;
@@ -126,7 +138,7 @@ fn bin_view(
             let col = ((x - b.x[0]) / ps).min(max_col) as usize;
             let row = ((y - b.y[0]) / ps).min(max_row) as usize;
             let i = row * grid_cols + col;
-            let h = (z - b.z[0]) as f32;
+            let h = (z - b.z[0]).max(0.0) as f32;
             if h > best[i] {
                 best[i] = h;
                 color[i] = c;

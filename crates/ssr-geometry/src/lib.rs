@@ -42,6 +42,7 @@ pub use camera::{
 };
 pub use episode::Episode;
 pub use fusion::{
+    FLOOR_TOLERANCE_M,
     fuse_camera_frames, fuse_heightmap, fuse_views, view_heightmap, FusedHeightmap, ViewHeightmap,
 };
 pub use image_ops::{

@@ -63,11 +63,13 @@ fn fused_heights_and_footprints_are_right_to_one_cell() {
     }
     // The red box top is 32 x 19 cells, the blue cube about 13 x 13.
     assert!(checked_top > 500, "{checked_top}");
-    // Three 480 x 640 views leave a moire of unobserved cells (about 9%):
-    // on parts of the table one camera pixel covers more than a 3.125 mm
-    // cell. Ravens' fusion has the same holes; nothing fills them.
+    // The table top sits at the bounds' z_min, so half of its points land
+    // just below it by rounding; Ravens' strict bound drops them (about 9%
+    // of the cells, a speckle across the table). Within FLOOR_TOLERANCE_M
+    // they count as the floor, and only cells hidden behind a box's side
+    // from all three cameras stay unobserved.
     let frac = fused.observed_cells() as f64 / (rows * cols) as f64;
-    assert!((0.85..0.97).contains(&frac), "observed fraction {frac}");
+    assert!(frac > 0.999, "observed fraction {frac}");
 }
 
 #[test]

@@ -1,10 +1,10 @@
 //! The cascade as a [`Policy`]: detector -> reasoner -> fusion ->
 //! affordance -> poses.
 
-use ssr_affordance::{decide, AffordanceDecision};
+use ssr_affordance::{decide, parse_instruction, require_objects, AffordanceDecision};
 use ssr_core::{
-    Action, AffordanceModel, AttentionMap, Detector, Observation, Policy, Reasoner, Relevance,
-    Result, Role, SceneObject,
+    Action, AffordanceModel, AttentionMap, Detector, Observation, Policy, Reasoner, Refusal,
+    Relevance, Result, Role, SceneObject,
 };
 use ssr_fusion::{fuse, Selection};
 
@@ -22,6 +22,26 @@ pub struct CascadeDecision {
 }
 
 impl CascadeDecision {
+    /// The relevance margin: the lowest score of a selected object minus
+    /// the highest score of an unselected one (negative when the selection
+    /// rule kept an object scored below one it dropped; the lowest selected
+    /// score when every object is selected).
+    pub fn relevance_margin(&self) -> f32 {
+        let (mut lowest_in, mut highest_out) = (f32::INFINITY, 0f32);
+        for (o, &s) in self.objects.iter().zip(&self.relevance.scores) {
+            if self.attention.selected.contains(&o.id) {
+                lowest_in = lowest_in.min(s);
+            } else {
+                highest_out = highest_out.max(s);
+            }
+        }
+        if lowest_in.is_finite() {
+            lowest_in - highest_out
+        } else {
+            0.0
+        }
+    }
+
     /// True when the selected objects are exactly the objects of `truth`
     /// holding `role`, matched by centre within `tolerance_m` (detected
     /// objects carry their own ids, so they are matched by place).
@@ -66,11 +86,24 @@ pub struct CascadePolicy<D, R, A> {
 
 impl<D: Detector, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
     /// One decision with everything it went through.
+    ///
+    /// Refuses ([`ssr_core::Error::Refused`]) instead of acting blindly: an
+    /// instruction that names nothing known or lacks a pick or a reference,
+    /// a table with nothing on it, no detected object. The reasoner and the
+    /// affordance model read the instruction's canonical wording.
     pub fn decide(&self, observation: &Observation) -> Result<CascadeDecision> {
+        let (_, canonical) = parse_instruction(&observation.instruction)?;
+        require_objects(&observation.heightmap)?;
         let objects = self.detector.detect(observation)?;
-        let relevance = self
-            .reasoner
-            .relevance(&observation.instruction, &objects, Role::Place)?;
+        if objects.is_empty() {
+            let heights = observation.heightmap.height().as_slice();
+            return Err(Refusal::NoObjects {
+                observed_cells: heights.iter().filter(|&&h| h > 0.0).count(),
+                cells: heights.len(),
+            }
+            .into());
+        }
+        let relevance = self.reasoner.relevance(&canonical, &objects, Role::Place)?;
         let attention = fuse(&observation.heightmap, &objects, &relevance, self.selection)?;
         let affordance = decide(&self.affordance, observation, Some(&attention))?;
         Ok(CascadeDecision {

@@ -29,6 +29,13 @@ pub struct SegmentConfig {
     /// A cell belongs to an object when it is at least this high above
     /// the table (metres).
     pub min_height_m: f32,
+    /// The table's level and noise are read off the heightmap itself: the
+    /// median height (most cells are table) plus this many median absolute
+    /// deviations is added to `min_height_m`. A noiseless table has
+    /// median and deviation 0, so the threshold stays `min_height_m`; a
+    /// real sensor's noise, which max-height fusion turns into a raised
+    /// floor, moves it up.
+    pub noise_deviations: f32,
     /// Neighbouring cells join when their chromaticities (r, g, b over
     /// their sum) differ by at most this (L1).
     pub max_chroma_step: f32,
@@ -44,6 +51,7 @@ impl Default for SegmentConfig {
     fn default() -> Self {
         Self {
             min_height_m: 0.004,
+            noise_deviations: 4.0,
             max_chroma_step: 0.08,
             max_brightness_step: 0.35,
             min_cells: 30,
@@ -71,7 +79,8 @@ impl SegmentingDetector {
         let (rows, cols) = heightmap.color().shape();
         let color = heightmap.color().as_slice();
         let height = heightmap.height().as_slice();
-        let occupied: Vec<bool> = height.iter().map(|&h| h >= cfg.min_height_m).collect();
+        let threshold = cfg.min_height_m + table_level(height, cfg.noise_deviations);
+        let occupied: Vec<bool> = height.iter().map(|&h| h >= threshold).collect();
         let chroma = |i: usize| {
             let [r, g, b] = color[i].map(f32::from);
             let s = (r + g + b).max(1.0);
@@ -146,6 +155,22 @@ impl SegmentingDetector {
         let patch = crop_patch(heightmap.color(), center, PATCH_SIZE)?;
         SceneObject::new(id, mask, center, patch)
     }
+}
+
+/// The table's height and noise in a heightmap: the median height plus
+/// `deviations` median absolute deviations (0 for a noiseless table).
+fn table_level(height: &[f32], deviations: f32) -> f32 {
+    let mut h: Vec<f32> = height.iter().copied().filter(|v| v.is_finite()).collect();
+    if h.is_empty() {
+        return 0.0;
+    }
+    let mid = h.len() / 2;
+    let median = *h.select_nth_unstable_by(mid, f32::total_cmp).1;
+    for v in &mut h {
+        *v = (*v - median).abs();
+    }
+    let mad = *h.select_nth_unstable_by(mid, f32::total_cmp).1;
+    median.max(0.0) + deviations * mad
 }
 
 /// Adds to `mask` the cells it encloses (a bowl's bottom inside its rim):

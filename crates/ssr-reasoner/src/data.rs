@@ -85,7 +85,12 @@ pub fn encode_batch(
             format!("example {i} (`{}`) has no object", examples[i].instruction),
         ));
     }
-    let instructions: Vec<&str> = examples.iter().map(|e| e.instruction.as_str()).collect();
+    // Training and decisions read the same wording-independent text.
+    let instructions: Vec<String> = examples
+        .iter()
+        .map(|e| ssr_core::instruction::model_text(&e.instruction))
+        .collect();
+    let instructions: Vec<&str> = instructions.iter().map(String::as_str).collect();
     let words = text.encode(&instructions)?;
     let b = examples.len();
     let w = words.tokens.dim(1)?;

@@ -33,6 +33,7 @@ pub mod execute;
 pub mod labels;
 pub mod objects;
 pub mod palette;
+pub mod randomize;
 pub mod render;
 pub mod rng;
 pub mod scene;
@@ -45,6 +46,7 @@ pub use execute::{execute, oracle_action, Outcome};
 pub use labels::ground_truth_objects;
 pub use objects::{surface_at, BowlShape, TableObject, BLOCK_SIZE_M, BOWL};
 pub use palette::{Color, ColorSplit};
+pub use randomize::{render_cameras_perturbed, render_perturbed, Perturbation};
 pub use render::{
     fuse_object_ids, render_camera, render_cameras, render_topdown, CameraView, TopDown,
 };

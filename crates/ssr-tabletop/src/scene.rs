@@ -82,22 +82,98 @@ pub struct InstructionSlots {
     pub bowl_direction: Direction,
 }
 
-/// Ways of saying the same instruction.
+/// Ways of saying the same instruction: a grammar of wording families for
+/// the middle task, from the paper's template to what a person types.
+///
+/// The learned stages read every family through its canonical wording
+/// ([`ssr_core::instruction::model_text`]); the families are what tests and
+/// `ssr robustness` check that against.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Paraphrase {
     /// The paper's template:
     /// `pick the {X} block in the middle of {a} {A} block and {b} {B} bowl`.
     Paper,
-    /// With articles:
+    /// With articles (Ravens' own wording):
     /// `pick the {X} block in the middle of the {a} {A} block and the {b} {B} bowl`.
     Articles,
     /// `put the {X} block between the {a} {A} block and the {b} {B} bowl`.
     Between,
+    /// `pick up the {X} block and put it in the middle of the {a} {A} block
+    /// and the {b} {B} bowl`.
+    PickUpPutIt,
+    /// `place the {X} block halfway between the {a} {A} block and the {b} {B} bowl`.
+    Halfway,
+    /// The references in the other order:
+    /// `pick the {X} block in the middle of the {b} {B} bowl and the {a} {A} block`.
+    Swapped,
+    /// `move the {X} block midway between the {b} {B} bowl and the {a} {A} block`.
+    MidwaySwapped,
+    /// Directions after the nouns:
+    /// `put the {X} block between the {A} block on the {a} and the {B} bowl on the {b}`
+    /// (`in front`, `at the back` for those two directions).
+    PostModifiers,
+    /// The references first:
+    /// `Between the {a} {A} block and the {b} {B} bowl, place the {X} block.`
+    Fronted,
+    /// Capitals, punctuation and stray spaces:
+    /// `  Pick the {X} Block,  in the middle of the {a} {A} block   and the {b} {B} bowl!! `.
+    Typed,
+    /// Other words for the same things (`grab`, `cube`, `set it down`,
+    /// `grey` for gray):
+    /// `grab the {X} cube and set it down between the {a} {A} cube and the {b} {B} bowl`.
+    Synonyms,
 }
 
 impl Paraphrase {
-    /// Every paraphrase.
-    pub const ALL: [Paraphrase; 3] = [Paraphrase::Paper, Paraphrase::Articles, Paraphrase::Between];
+    /// Every wording family.
+    pub const ALL: [Paraphrase; 11] = [
+        Paraphrase::Paper,
+        Paraphrase::Articles,
+        Paraphrase::Between,
+        Paraphrase::PickUpPutIt,
+        Paraphrase::Halfway,
+        Paraphrase::Swapped,
+        Paraphrase::MidwaySwapped,
+        Paraphrase::PostModifiers,
+        Paraphrase::Fronted,
+        Paraphrase::Typed,
+        Paraphrase::Synonyms,
+    ];
+
+    /// The family's name, as `ssr robustness` prints it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Paraphrase::Paper => "paper",
+            Paraphrase::Articles => "articles",
+            Paraphrase::Between => "between",
+            Paraphrase::PickUpPutIt => "pick-up-put-it",
+            Paraphrase::Halfway => "halfway",
+            Paraphrase::Swapped => "swapped",
+            Paraphrase::MidwaySwapped => "midway-swapped",
+            Paraphrase::PostModifiers => "post-modifiers",
+            Paraphrase::Fronted => "fronted",
+            Paraphrase::Typed => "typed",
+            Paraphrase::Synonyms => "synonyms",
+        }
+    }
+}
+
+/// `on the left`, `on the right`, `in front`, `at the back`.
+fn direction_after_noun(d: Direction) -> &'static str {
+    match d {
+        Direction::Left => "on the left",
+        Direction::Right => "on the right",
+        Direction::Front => "in front",
+        Direction::Back => "at the back",
+    }
+}
+
+/// `Gray`: the word with a capital first letter.
+fn capitalised(word: &str) -> String {
+    let mut c = word.chars();
+    c.next()
+        .map(|f| f.to_uppercase().chain(c).collect())
+        .unwrap_or_default()
 }
 
 impl InstructionSlots {
@@ -120,6 +196,41 @@ impl InstructionSlots {
             }
             Paraphrase::Between => {
                 format!("put the {x} block between the {da} {a} block and the {db} {b} bowl")
+            }
+            Paraphrase::PickUpPutIt => format!(
+                "pick up the {x} block and put it in the middle of the {da} {a} block and the \
+                 {db} {b} bowl"
+            ),
+            Paraphrase::Halfway => format!(
+                "place the {x} block halfway between the {da} {a} block and the {db} {b} bowl"
+            ),
+            Paraphrase::Swapped => format!(
+                "pick the {x} block in the middle of the {db} {b} bowl and the {da} {a} block"
+            ),
+            Paraphrase::MidwaySwapped => format!(
+                "move the {x} block midway between the {db} {b} bowl and the {da} {a} block"
+            ),
+            Paraphrase::PostModifiers => format!(
+                "put the {x} block between the {a} block {} and the {b} bowl {}",
+                direction_after_noun(self.block_direction),
+                direction_after_noun(self.bowl_direction)
+            ),
+            Paraphrase::Fronted => format!(
+                "Between the {da} {a} block and the {db} {b} bowl, place the {x} block."
+            ),
+            Paraphrase::Typed => format!(
+                "  Pick the {} Block,  in the middle of the {da} {} block   and the {db} {b} bowl!! ",
+                capitalised(x),
+                a.to_uppercase()
+            ),
+            Paraphrase::Synonyms => {
+                let grey = |c: &'static str| if c == "gray" { "grey" } else { c };
+                format!(
+                    "grab the {} cube and set it down between the {da} {} cube and the {db} {} bowl",
+                    grey(x),
+                    grey(a),
+                    grey(b)
+                )
             }
         }
     }

@@ -55,3 +55,44 @@ fn camera_fusion_agrees_with_the_top_down_render() {
         );
     }
 }
+
+/// The fused camera heightmap has no empty cells on the open table: the
+/// table top sits at the bounds' `z_min`, where half of its back-projected
+/// points fall just below by rounding and must still count as the floor.
+#[test]
+fn fused_cameras_leave_no_hole_in_the_open_table() {
+    let grid = HeightmapGrid::ravens();
+    let cameras = Camera::ravens_rig();
+    for seed in 0..4 {
+        let scene = Scene::sample(ColorSplit::Seen, seed).unwrap();
+        let top = render_topdown(&scene.objects, &grid);
+        let views = render_cameras(&scene.objects, &cameras);
+        let frames: Vec<_> = views.iter().map(|v| v.frame.clone()).collect();
+        let fused = fuse_heightmap(&grid, &cameras, &frames).unwrap();
+        // Open table: table cells (id 0) with no object within 8 cells
+        // (2.5 cm), whose view can only be blocked by the cameras' angle.
+        let (rows, cols) = grid.shape();
+        let ids = &top.object_ids;
+        let near_object = |r: usize, c: usize| {
+            let (r0, r1) = (r.saturating_sub(8), (r + 8).min(rows - 1));
+            let (c0, c1) = (c.saturating_sub(8), (c + 8).min(cols - 1));
+            (r0..=r1).any(|rr| (c0..=c1).any(|cc| ids[(rr, cc)] != 0))
+        };
+        let (mut open, mut empty) = (0usize, 0usize);
+        for r in 0..rows {
+            for c in 0..cols {
+                if !near_object(r, c) {
+                    open += 1;
+                    if fused.view_count[(r, c)] == 0 {
+                        empty += 1;
+                    }
+                }
+            }
+        }
+        assert!(open > rows * cols / 2, "seed {seed}: {open} open cells");
+        assert_eq!(
+            empty, 0,
+            "seed {seed}: {empty} of {open} open-table cells unobserved"
+        );
+    }
+}

@@ -124,7 +124,8 @@ fn check(scene: &Scene) {
     );
     for p in Paraphrase::ALL {
         let text = s.render(p);
-        assert!(text.contains(s.pick_color.name()) && text.contains(s.bowl_direction.name()));
+        let canonical = ssr_core::canonical_instruction(&text).unwrap();
+        assert_eq!(canonical, scene.instruction(), "{}: `{text}`", p.name());
     }
 }
 
@@ -190,4 +191,27 @@ fn direction_rewrites_recompute_references_and_keep_the_rules() {
     // Most pairs are unambiguous on most tables (16 pairs per scene at most).
     println!("{total} rewrites of 300 scenes");
     assert!(total > 300 * 4, "{total}");
+}
+
+/// Every wording family reads as the paper's template, with no unknown
+/// word, on both splits.
+#[test]
+fn every_wording_family_parses_to_the_template() {
+    for split in [ColorSplit::Seen, ColorSplit::Unseen] {
+        for seed in 0..500 {
+            let scene = Scene::sample(split, seed).unwrap();
+            let paper = scene.slots.render(Paraphrase::Paper);
+            for family in Paraphrase::ALL {
+                let text = scene.slots.render(family);
+                let parsed = ssr_core::ParsedInstruction::parse(&text).unwrap();
+                assert_eq!(
+                    parsed.canonical().unwrap(),
+                    paper,
+                    "{} ({split:?} seed {seed}): `{text}`",
+                    family.name()
+                );
+                assert!(parsed.unknown_words.is_empty(), "`{text}`: {parsed:?}");
+            }
+        }
+    }
 }

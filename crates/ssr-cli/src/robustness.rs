@@ -1,0 +1,171 @@
+//! `ssr robustness`: the `ssr-detector` cascade on the fixed test episodes,
+//! once per wording family of the instruction and once per visual
+//! perturbation of the camera path (each alone, then all together).
+
+use std::path::PathBuf;
+
+use clap::Args;
+use serde_json::json;
+use ssr_core::{select_device, HeightmapGrid, Observation};
+use ssr_fusion::Selection;
+use ssr_pipeline::{CascadePolicy, SegmentingDetector};
+use ssr_reasoner::DEFAULT_WEIGHTS_DIR;
+use ssr_tabletop::{
+    execute, render_perturbed, ColorSplit, Paraphrase, Partition, Perturbation, Scene,
+    SeedRange,
+};
+
+use crate::agents::{load_affordance, load_reasoner, Agent};
+
+/// Arguments of `ssr robustness`.
+#[derive(Debug, Args)]
+pub struct RobustnessArgs {
+    /// Colour split of the test episodes: seen or unseen.
+    #[arg(long, default_value = "seen")]
+    split: ColorSplit,
+    /// Test episodes (test seeds 0..N).
+    #[arg(long, default_value_t = 100)]
+    episodes: u64,
+    /// Affordance checkpoint folder (default: the shipped oracle network).
+    #[arg(long)]
+    weights: Option<PathBuf>,
+    /// Reasoner checkpoint folder.
+    #[arg(long, default_value = DEFAULT_WEIGHTS_DIR)]
+    reasoner_weights: PathBuf,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    json: bool,
+    /// Stay on the CPU even when a GPU is available.
+    #[arg(long)]
+    cpu: bool,
+}
+
+/// Successes, refusals and episodes of one row.
+#[derive(Debug, Default, Clone, Copy)]
+struct Tally {
+    success: usize,
+    refused: usize,
+    episodes: usize,
+}
+
+impl Tally {
+    fn rate(self) -> f64 {
+        self.success as f64 / self.episodes.max(1) as f64
+    }
+
+    fn json(self) -> serde_json::Value {
+        json!({"success_at_0.10": self.rate(), "refused": self.refused, "episodes": self.episodes})
+    }
+}
+
+/// Runs the command.
+pub fn run(args: &RobustnessArgs) -> anyhow::Result<()> {
+    let device = select_device(args.cpu)?;
+    let (affordance, _) = load_affordance(Agent::SsrDetector, args.weights.as_deref(), &device)?;
+    let policy = CascadePolicy {
+        detector: SegmentingDetector::default(),
+        reasoner: load_reasoner(&args.reasoner_weights, &device)?,
+        affordance,
+        selection: Selection::AboveMean,
+    };
+    let grid = HeightmapGrid::ravens();
+    let seeds = SeedRange::new(Partition::Test, 0, args.episodes)?;
+    let mut visual_rows: Vec<(String, Vec<Perturbation>)> = vec![("none".into(), vec![])];
+    visual_rows.extend(
+        Perturbation::ALL
+            .iter()
+            .map(|p| (p.name().to_string(), vec![*p])),
+    );
+    visual_rows.push(("all".into(), Perturbation::ALL.to_vec()));
+
+    let mut wording = vec![Tally::default(); Paraphrase::ALL.len()];
+    let mut visual = vec![Tally::default(); visual_rows.len()];
+    let decide = |scene: &Scene, observation: &Observation, tally: &mut Tally| {
+        tally.episodes += 1;
+        match policy.decide(observation) {
+            Ok(d) => {
+                let (outcome, _) = execute(scene, &d.affordance.action)?;
+                tally.success += usize::from(outcome.success_010);
+                Ok(())
+            }
+            Err(ssr_core::Error::Refused(_)) => {
+                tally.refused += 1;
+                Ok(())
+            }
+            Err(e) => Err(e),
+        }
+    };
+    for (k, seed) in seeds.seeds().enumerate() {
+        let scene = Scene::sample(args.split, seed)?;
+        // The perturbation seed is the scene's, so every row of one scene
+        // draws the same noise for the same perturbation.
+        for ((_, perturbations), tally) in visual_rows.iter().zip(&mut visual) {
+            let seen = render_perturbed(&scene.objects, &grid, perturbations, seed)?;
+            let observation = Observation {
+                instruction: scene.instruction(),
+                heightmap: seen.heightmap,
+                ground_truth: None,
+            };
+            decide(&scene, &observation, tally)?;
+            if perturbations.is_empty() {
+                for (family, tally) in Paraphrase::ALL.iter().zip(&mut wording) {
+                    let observation = Observation {
+                        instruction: scene.slots.render(*family),
+                        ..observation.clone()
+                    };
+                    decide(&scene, &observation, tally)?;
+                }
+            }
+        }
+        if !args.json {
+            eprint!("\r{} / {} episodes", k + 1, args.episodes);
+        }
+    }
+    if args.json {
+        let families: serde_json::Map<String, serde_json::Value> = Paraphrase::ALL
+            .iter()
+            .zip(&wording)
+            .map(|(f, t)| (f.name().to_string(), t.json()))
+            .collect();
+        let visual: serde_json::Map<String, serde_json::Value> = visual_rows
+            .iter()
+            .zip(&visual)
+            .map(|((name, _), t)| (name.clone(), t.json()))
+            .collect();
+        let value = json!({
+            "agent": Agent::SsrDetector.name(),
+            "split": args.split.name(),
+            "view": "cameras",
+            "episodes": args.episodes,
+            "wording": families,
+            "visual": visual,
+        });
+        println!("{}", serde_json::to_string(&value)?);
+    } else {
+        eprintln!();
+        println!(
+            "ssr-detector on {} {} test episodes through the fused cameras",
+            args.episodes,
+            args.split.name()
+        );
+        println!("| wording family | example | success at 0.10 m | refused |");
+        println!("|---|---|---|---|");
+        let example = Scene::sample(args.split, seeds.seeds().start)?;
+        for (f, t) in Paraphrase::ALL.iter().zip(&wording) {
+            println!(
+                "| {} | `{}` | {:.2} | {} |",
+                f.name(),
+                example.slots.render(*f).trim(),
+                t.rate(),
+                t.refused
+            );
+        }
+        println!();
+        println!("| visual perturbation (paper wording) | success at 0.10 m | refused |");
+        println!("|---|---|---|");
+        for ((name, _), t) in visual_rows.iter().zip(&visual) {
+            println!("| {name} | {:.2} | {} |", t.rate(), t.refused);
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,298 @@
+//! Visual perturbations of the camera path: what a real RGB-D rig does to
+//! a scene that our renderer does not. Each is seeded, so a perturbed
+//! render is a pure function of (scene, perturbations, seed), and the empty
+//! set renders exactly what [`render_view`](crate::render_view) renders
+//! through the cameras.
+//!
+//! | perturbation | what it does |
+//! |---|---|
+//! | `depth-noise` | Gaussian depth noise growing with range, RealSense-like (1 mm at 0.5 m, 4 mm at 1 m) |
+//! | `missing-depth` | 2% of readings dropped at random, and half of those at depth edges (jumps over 1 cm) |
+//! | `color-noise` | Gaussian sensor noise on each colour channel (sigma 4 of 255) |
+//! | `lighting` | one intensity gain (0.75 to 1.25) and a white-balance tint (+-6% per channel) per camera |
+//! | `object-colors` | each object's colour scaled per channel by up to +-10%, the same in every view |
+//! | `table-color` | the table recoloured (grey to beige) with a fine texture |
+//! | `camera-pose` | each camera moved by up to 3 mm and turned by up to 0.5 degree, fused with the nominal calibration |
+//!
+//! Not modelled: cast shadows, a robot arm in view, a floor beyond the
+//! table, shading inside the bowls.
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use ssr_core::{Error, HeightmapGrid, Result};
+use ssr_geometry::{fuse_heightmap, Camera, RgbdFrame};
+
+use crate::objects::TableObject;
+use crate::render::{fuse_object_ids, render_cameras, CameraView, TopDown};
+use crate::rng::SimRng;
+
+/// One way a real rig's images differ from the renderer's.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Perturbation {
+    /// Range-dependent Gaussian depth noise.
+    DepthNoise,
+    /// Dropped depth readings, at random and at depth edges.
+    MissingDepth,
+    /// Colour sensor noise.
+    ColorNoise,
+    /// Intensity and white balance per camera.
+    Lighting,
+    /// Per-object colour jitter.
+    ObjectColors,
+    /// Table colour and texture.
+    TableColor,
+    /// Small camera-pose error against the nominal calibration.
+    CameraPose,
+}
+
+impl Perturbation {
+    /// Every perturbation.
+    pub const ALL: [Perturbation; 7] = [
+        Perturbation::DepthNoise,
+        Perturbation::MissingDepth,
+        Perturbation::ColorNoise,
+        Perturbation::Lighting,
+        Perturbation::ObjectColors,
+        Perturbation::TableColor,
+        Perturbation::CameraPose,
+    ];
+
+    /// The perturbation's name (`depth-noise`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            Perturbation::DepthNoise => "depth-noise",
+            Perturbation::MissingDepth => "missing-depth",
+            Perturbation::ColorNoise => "color-noise",
+            Perturbation::Lighting => "lighting",
+            Perturbation::ObjectColors => "object-colors",
+            Perturbation::TableColor => "table-color",
+            Perturbation::CameraPose => "camera-pose",
+        }
+    }
+
+    /// A stream of random numbers of its own, so that adding one
+    /// perturbation does not change the draws of another.
+    fn rng(self, seed: u64, stream: u64) -> SimRng {
+        SimRng::new(
+            seed.wrapping_mul(0x9E37_79B9_7F4A_7C15)
+                ^ (self as u64 + 1).wrapping_mul(0xD1B5_4A32_D192_ED03)
+                ^ stream.wrapping_mul(0x8CB9_2BA7_2F3D_8DD7),
+        )
+    }
+}
+
+impl std::str::FromStr for Perturbation {
+    type Err = Error;
+
+    fn from_str(s: &str) -> Result<Self> {
+        Self::ALL
+            .into_iter()
+            .find(|p| p.name() == s)
+            .ok_or_else(|| {
+                let names: Vec<&str> = Self::ALL.iter().map(|p| p.name()).collect();
+                Error::invalid_argument(
+                    "perturbation",
+                    format!("unknown `{s}`; expected one of {}", names.join(", ")),
+                )
+            })
+    }
+}
+
+/// A standard normal draw (Box-Muller).
+fn normal(rng: &mut SimRng) -> f64 {
+    let u = rng.unit().max(f64::MIN_POSITIVE);
+    let v = rng.unit();
+    (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+}
+
+fn scale_u8(c: u8, f: f64) -> u8 {
+    (f64::from(c) * f).round().clamp(0.0, 255.0) as u8
+}
+
+/// The three cameras' views of `objects` under `perturbations` (seeded by
+/// `seed`), with the cameras to fuse them with: the nominal rig, also when
+/// the views were taken from jittered poses.
+pub fn render_cameras_perturbed(
+    objects: &[TableObject],
+    perturbations: &[Perturbation],
+    seed: u64,
+) -> Result<(Vec<CameraView>, [Camera; 3])> {
+    let nominal = Camera::ravens_rig();
+    let has = |p: Perturbation| perturbations.contains(&p);
+    let taken_from: Vec<Camera> = if has(Perturbation::CameraPose) {
+        nominal
+            .iter()
+            .enumerate()
+            .map(|(i, c)| jitter_pose(c, &mut Perturbation::CameraPose.rng(seed, i as u64)))
+            .collect::<Result<_>>()?
+    } else {
+        nominal.to_vec()
+    };
+    let mut views = render_cameras(objects, &taken_from);
+    // A fixed order, whatever order the caller listed them in.
+    let mut ordered: Vec<Perturbation> = perturbations.to_vec();
+    ordered.sort();
+    ordered.dedup();
+    for (i, view) in views.iter_mut().enumerate() {
+        for &p in &ordered {
+            let mut rng = p.rng(seed, i as u64);
+            match p {
+                Perturbation::ObjectColors => object_colors(view, seed),
+                Perturbation::TableColor => table_color(view, seed),
+                Perturbation::Lighting => lighting(view, &mut rng),
+                Perturbation::ColorNoise => color_noise(view, &mut rng),
+                Perturbation::DepthNoise => depth_noise(view, &mut rng),
+                Perturbation::MissingDepth => missing_depth(view, &mut rng),
+                Perturbation::CameraPose => {}
+            }
+        }
+    }
+    Ok((views, nominal))
+}
+
+/// The fused heightmap of `objects` through the perturbed cameras, with
+/// the object id of each cell: [`render_view`](crate::render_view)'s camera
+/// path with `perturbations` applied.
+pub fn render_perturbed(
+    objects: &[TableObject],
+    grid: &HeightmapGrid,
+    perturbations: &[Perturbation],
+    seed: u64,
+) -> Result<TopDown> {
+    let (views, cameras) = render_cameras_perturbed(objects, perturbations, seed)?;
+    let object_ids = fuse_object_ids(grid, &cameras, &views)?;
+    let frames: Vec<RgbdFrame> = views.into_iter().map(|v| v.frame).collect();
+    Ok(TopDown {
+        heightmap: fuse_heightmap(grid, &cameras, &frames)?.heightmap,
+        object_ids,
+    })
+}
+
+fn jitter_pose(camera: &Camera, rng: &mut SimRng) -> Result<Camera> {
+    let shift = Vector3::new(
+        rng.uniform(-1.0, 1.0),
+        rng.uniform(-1.0, 1.0),
+        rng.uniform(-1.0, 1.0),
+    ) * (0.003 / 3f64.sqrt());
+    let axis = Vector3::new(normal(rng), normal(rng), normal(rng));
+    let angle = rng.uniform(-0.5, 0.5).to_radians();
+    let turn = UnitQuaternion::from_scaled_axis(axis.normalize() * angle);
+    let pose = camera.world_from_camera();
+    let moved = Isometry3::from_parts(
+        Translation3::from(pose.translation.vector + shift),
+        turn * pose.rotation,
+    );
+    Camera::new(
+        camera.image_size(),
+        camera.intrinsics().clone(),
+        camera.z_range(),
+        moved,
+    )
+}
+
+fn object_colors(view: &mut CameraView, seed: u64) {
+    // One factor per object id and channel, the same in every camera.
+    let mut factors = [[1f64; 3]; 256];
+    for (id, f) in factors.iter_mut().enumerate().skip(1) {
+        let mut rng = Perturbation::ObjectColors.rng(seed, 1000 + id as u64);
+        *f = [0; 3].map(|_| rng.uniform(0.9, 1.1));
+    }
+    let seg = view.segmentation.as_slice();
+    for (px, &id) in view.frame.color.as_mut_slice().iter_mut().zip(seg) {
+        if id != 0 {
+            let f = factors[usize::from(id)];
+            *px = [0, 1, 2].map(|c| scale_u8(px[c], f[c]));
+        }
+    }
+}
+
+fn table_color(view: &mut CameraView, seed: u64) {
+    let mut rng = Perturbation::TableColor.rng(seed, 0);
+    // Between a cool grey and a beige, the same for every camera.
+    let t = rng.unit();
+    let base = [0.0, 1.0, 2.0].map(|c: f64| 0.85 + t * 0.15 * (1.0 - c) + rng.uniform(-0.03, 0.03));
+    let mut texture = Perturbation::TableColor.rng(seed, 1 + view.frame.color.cols() as u64);
+    let seg = view.segmentation.as_slice();
+    let depth = view.frame.depth.as_slice();
+    for ((px, &id), &d) in view.frame.color.as_mut_slice().iter_mut().zip(seg).zip(depth) {
+        if id == 0 && d > 0.0 {
+            let grain = 1.0 + 0.04 * normal(&mut texture);
+            *px = [0, 1, 2].map(|c| scale_u8(px[c], base[c] * grain));
+        }
+    }
+}
+
+fn lighting(view: &mut CameraView, rng: &mut SimRng) {
+    let gain = rng.uniform(0.75, 1.25);
+    let tint = [0; 3].map(|_| gain * rng.uniform(0.94, 1.06));
+    for px in view.frame.color.as_mut_slice() {
+        *px = [0, 1, 2].map(|c| scale_u8(px[c], tint[c]));
+    }
+}
+
+fn color_noise(view: &mut CameraView, rng: &mut SimRng) {
+    for px in view.frame.color.as_mut_slice() {
+        *px = px.map(|c| (f64::from(c) + 4.0 * normal(rng)).round().clamp(0.0, 255.0) as u8);
+    }
+}
+
+fn depth_noise(view: &mut CameraView, rng: &mut SimRng) {
+    for d in view.frame.depth.as_mut_slice() {
+        if *d > 0.0 {
+            let z = f64::from(*d);
+            // RealSense D4xx: error grows with the square of the range.
+            let sigma = 0.004 * z * z;
+            *d = (z + sigma * normal(rng)).max(1e-3) as f32;
+        }
+    }
+}
+
+fn missing_depth(view: &mut CameraView, rng: &mut SimRng) {
+    let (rows, cols) = (view.frame.depth.rows(), view.frame.depth.cols());
+    let original = view.frame.depth.clone();
+    let at = |r: usize, c: usize| original[(r, c)];
+    for r in 0..rows {
+        for c in 0..cols {
+            let d = at(r, c);
+            if d <= 0.0 {
+                continue;
+            }
+            let edge = [(r.wrapping_sub(1), c), (r + 1, c), (r, c.wrapping_sub(1)), (r, c + 1)]
+                .into_iter()
+                .any(|(rr, cc)| rr < rows && cc < cols && (at(rr, cc) - d).abs() > 0.01);
+            let p = if edge { 0.5 } else { 0.02 };
+            if rng.unit() < p {
+                view.frame.depth[(r, c)] = 0.0;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{render_view, ColorSplit, Scene, View};
+
+    #[test]
+    fn no_perturbation_renders_the_camera_view_and_each_is_seeded() {
+        let scene = Scene::sample(ColorSplit::Seen, 2).unwrap();
+        let grid = HeightmapGrid::ravens();
+        let plain = render_view(&scene.objects, &grid, View::Cameras).unwrap();
+        assert_eq!(render_perturbed(&scene.objects, &grid, &[], 7).unwrap(), plain);
+        for p in Perturbation::ALL {
+            let a = render_perturbed(&scene.objects, &grid, &[p], 7).unwrap();
+            let b = render_perturbed(&scene.objects, &grid, &[p], 7).unwrap();
+            let c = render_perturbed(&scene.objects, &grid, &[p], 8).unwrap();
+            assert_eq!(a, b, "{}: same seed, same render", p.name());
+            assert_ne!(a.heightmap, plain.heightmap, "{}: changes the render", p.name());
+            assert_ne!(a.heightmap, c.heightmap, "{}: another seed, another render", p.name());
+            assert_eq!(p.name().parse::<Perturbation>().unwrap(), p);
+        }
+        let all = render_perturbed(&scene.objects, &grid, &Perturbation::ALL, 7).unwrap();
+        let reordered: Vec<Perturbation> = Perturbation::ALL.iter().rev().copied().collect();
+        assert_eq!(
+            render_perturbed(&scene.objects, &grid, &reordered, 7).unwrap(),
+            all
+        );
+        assert!("fog".parse::<Perturbation>().is_err());
+    }
+}
