@@ -54,7 +54,13 @@ impl<M: AffordanceModel> AffordancePolicy<M> {
         observation: &Observation,
         attention: Option<&AttentionMap>,
     ) -> Result<Action> {
-        Ok(decide(&self.model, observation, attention)?.action)
+        // A noisy sensor's table re-levelled and its spikes filtered (a
+        // noiseless heightmap passes unchanged), as the cascade does.
+        let denoised = Observation {
+            heightmap: ssr_geometry::denoise_heights(&observation.heightmap),
+            ..observation.clone()
+        };
+        Ok(decide(&self.model, &denoised, attention)?.action)
     }
 }
 

@@ -143,7 +143,10 @@ pub fn run(args: &PredictArgs) -> anyhow::Result<()> {
         println!("instruction: {}", observation.instruction);
         println!("read as:     {canonical}");
         if !parsed.unknown_words.is_empty() {
-            println!("unknown words (ignored): {}", parsed.unknown_words.join(", "));
+            println!(
+                "unknown words (ignored): {}",
+                parsed.unknown_words.join(", ")
+            );
         }
         println!(
             "pick  at ({:.3}, {:.3}, {:.3}) m, yaw {:.2} rad",

@@ -11,8 +11,7 @@ use ssr_fusion::Selection;
 use ssr_pipeline::{CascadePolicy, SegmentingDetector};
 use ssr_reasoner::DEFAULT_WEIGHTS_DIR;
 use ssr_tabletop::{
-    execute, render_perturbed, ColorSplit, Paraphrase, Partition, Perturbation, Scene,
-    SeedRange,
+    execute, render_perturbed, ColorSplit, Paraphrase, Partition, Perturbation, Scene, SeedRange,
 };
 
 use crate::agents::{load_affordance, load_reasoner, Agent};

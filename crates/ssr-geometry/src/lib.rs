@@ -30,6 +30,7 @@
 #![warn(missing_docs)]
 
 pub mod camera;
+pub mod denoise;
 pub mod episode;
 pub mod fusion;
 pub mod image_ops;
@@ -40,10 +41,11 @@ pub use camera::{
     quaternion_from_pybullet_euler, unit_quaternion_from_xyzw, Camera, Intrinsics, PixelRays,
     Projection, RavensView,
 };
+pub use denoise::{denoise_heights, table_level};
 pub use episode::Episode;
 pub use fusion::{
-    FLOOR_TOLERANCE_M,
     fuse_camera_frames, fuse_heightmap, fuse_views, view_heightmap, FusedHeightmap, ViewHeightmap,
+    FLOOR_TOLERANCE_M,
 };
 pub use image_ops::{
     clamped_window_origin, crop_patch, rotate_about, warp_se2, ImageRotation, Interpolate,

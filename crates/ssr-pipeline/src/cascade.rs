@@ -7,6 +7,7 @@ use ssr_core::{
     Relevance, Result, Role, SceneObject,
 };
 use ssr_fusion::{fuse, Selection};
+use ssr_geometry::denoise_heights;
 
 /// Everything one decision of the cascade produced, for explanations.
 #[derive(Debug, Clone)]
@@ -94,6 +95,13 @@ impl<D: Detector, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
     pub fn decide(&self, observation: &Observation) -> Result<CascadeDecision> {
         let (_, canonical) = parse_instruction(&observation.instruction)?;
         require_objects(&observation.heightmap)?;
+        // A noisy sensor's table re-levelled and its spikes filtered (a
+        // noiseless heightmap passes unchanged).
+        let denoised = Observation {
+            heightmap: denoise_heights(&observation.heightmap),
+            ..observation.clone()
+        };
+        let observation = &denoised;
         let objects = self.detector.detect(observation)?;
         if objects.is_empty() {
             let heights = observation.heightmap.height().as_slice();

@@ -4,7 +4,7 @@ use serde::{Deserialize, Serialize};
 use ssr_core::{
     Detector, Error, Grid, Heightmap, Mask, Observation, Pixel, Result, SceneObject, PATCH_SIZE,
 };
-use ssr_geometry::crop_patch;
+use ssr_geometry::{crop_patch, table_level};
 
 /// The observation's ground-truth objects (masks from the simulator or a
 /// labelled recording): the paper's "all mask" setting.
@@ -79,7 +79,8 @@ impl SegmentingDetector {
         let (rows, cols) = heightmap.color().shape();
         let color = heightmap.color().as_slice();
         let height = heightmap.height().as_slice();
-        let threshold = cfg.min_height_m + table_level(height, cfg.noise_deviations);
+        let (median, mad) = table_level(height);
+        let threshold = cfg.min_height_m + median.max(0.0) + cfg.noise_deviations * mad;
         let occupied: Vec<bool> = height.iter().map(|&h| h >= threshold).collect();
         let chroma = |i: usize| {
             let [r, g, b] = color[i].map(f32::from);
@@ -155,22 +156,6 @@ impl SegmentingDetector {
         let patch = crop_patch(heightmap.color(), center, PATCH_SIZE)?;
         SceneObject::new(id, mask, center, patch)
     }
-}
-
-/// The table's height and noise in a heightmap: the median height plus
-/// `deviations` median absolute deviations (0 for a noiseless table).
-fn table_level(height: &[f32], deviations: f32) -> f32 {
-    let mut h: Vec<f32> = height.iter().copied().filter(|v| v.is_finite()).collect();
-    if h.is_empty() {
-        return 0.0;
-    }
-    let mid = h.len() / 2;
-    let median = *h.select_nth_unstable_by(mid, f32::total_cmp).1;
-    for v in &mut h {
-        *v = (*v - median).abs();
-    }
-    let mad = *h.select_nth_unstable_by(mid, f32::total_cmp).1;
-    median.max(0.0) + deviations * mad
 }
 
 /// Adds to `mask` the cells it encloses (a bowl's bottom inside its rim):

@@ -183,7 +183,7 @@ fn jitter_pose(camera: &Camera, rng: &mut SimRng) -> Result<Camera> {
     );
     Camera::new(
         camera.image_size(),
-        camera.intrinsics().clone(),
+        *camera.intrinsics(),
         camera.z_range(),
         moved,
     )
@@ -213,7 +213,14 @@ fn table_color(view: &mut CameraView, seed: u64) {
     let mut texture = Perturbation::TableColor.rng(seed, 1 + view.frame.color.cols() as u64);
     let seg = view.segmentation.as_slice();
     let depth = view.frame.depth.as_slice();
-    for ((px, &id), &d) in view.frame.color.as_mut_slice().iter_mut().zip(seg).zip(depth) {
+    for ((px, &id), &d) in view
+        .frame
+        .color
+        .as_mut_slice()
+        .iter_mut()
+        .zip(seg)
+        .zip(depth)
+    {
         if id == 0 && d > 0.0 {
             let grain = 1.0 + 0.04 * normal(&mut texture);
             *px = [0, 1, 2].map(|c| scale_u8(px[c], base[c] * grain));
@@ -256,9 +263,14 @@ fn missing_depth(view: &mut CameraView, rng: &mut SimRng) {
             if d <= 0.0 {
                 continue;
             }
-            let edge = [(r.wrapping_sub(1), c), (r + 1, c), (r, c.wrapping_sub(1)), (r, c + 1)]
-                .into_iter()
-                .any(|(rr, cc)| rr < rows && cc < cols && (at(rr, cc) - d).abs() > 0.01);
+            let edge = [
+                (r.wrapping_sub(1), c),
+                (r + 1, c),
+                (r, c.wrapping_sub(1)),
+                (r, c + 1),
+            ]
+            .into_iter()
+            .any(|(rr, cc)| rr < rows && cc < cols && (at(rr, cc) - d).abs() > 0.01);
             let p = if edge { 0.5 } else { 0.02 };
             if rng.unit() < p {
                 view.frame.depth[(r, c)] = 0.0;
@@ -277,14 +289,27 @@ mod tests {
         let scene = Scene::sample(ColorSplit::Seen, 2).unwrap();
         let grid = HeightmapGrid::ravens();
         let plain = render_view(&scene.objects, &grid, View::Cameras).unwrap();
-        assert_eq!(render_perturbed(&scene.objects, &grid, &[], 7).unwrap(), plain);
+        assert_eq!(
+            render_perturbed(&scene.objects, &grid, &[], 7).unwrap(),
+            plain
+        );
         for p in Perturbation::ALL {
             let a = render_perturbed(&scene.objects, &grid, &[p], 7).unwrap();
             let b = render_perturbed(&scene.objects, &grid, &[p], 7).unwrap();
             let c = render_perturbed(&scene.objects, &grid, &[p], 8).unwrap();
             assert_eq!(a, b, "{}: same seed, same render", p.name());
-            assert_ne!(a.heightmap, plain.heightmap, "{}: changes the render", p.name());
-            assert_ne!(a.heightmap, c.heightmap, "{}: another seed, another render", p.name());
+            assert_ne!(
+                a.heightmap,
+                plain.heightmap,
+                "{}: changes the render",
+                p.name()
+            );
+            assert_ne!(
+                a.heightmap,
+                c.heightmap,
+                "{}: another seed, another render",
+                p.name()
+            );
             assert_eq!(p.name().parse::<Perturbation>().unwrap(), p);
         }
         let all = render_perturbed(&scene.objects, &grid, &Perturbation::ALL, 7).unwrap();

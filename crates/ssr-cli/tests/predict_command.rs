@@ -1,0 +1,56 @@
+//! `ssr predict` refuses nonsense with a non-zero exit and no pose, and
+//! reports how it read a typed instruction and how confident it is.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly by design
+
+use std::process::Command;
+
+use ssr_core::HeightmapGrid;
+use ssr_geometry::Camera;
+use ssr_tabletop::{scene_episode, ColorSplit, Paraphrase, Scene};
+
+#[test]
+fn predict_exits_non_zero_on_a_refusal_and_reports_confidence_otherwise() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = Scene::sample(ColorSplit::Seen, 4).unwrap();
+    scene_episode(&scene, &Camera::ravens_rig(), HeightmapGrid::ravens())
+        .unwrap()
+        .write(tmp.path().join("episode"))
+        .unwrap();
+    let ssr = env!("CARGO_BIN_EXE_ssr");
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+    let run = |instruction: &str| {
+        Command::new(ssr)
+            .current_dir(root)
+            .args(["predict", "--cpu", "--json", "--episode"])
+            .arg(tmp.path().join("episode"))
+            .args(["--instruction", instruction])
+            .output()
+            .unwrap()
+    };
+    let refused = run("zorp blick quux");
+    assert!(!refused.status.success());
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        stderr.contains("refused") && stderr.contains("zorp"),
+        "{stderr}"
+    );
+    assert!(refused.stdout.is_empty(), "a refusal prints no pose");
+
+    let typed = scene.slots.render(Paraphrase::Fronted);
+    let ok = run(&format!("{typed} Please, kindly."));
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    let value: serde_json::Value = serde_json::from_slice(&ok.stdout).unwrap();
+    assert_eq!(value["canonical_instruction"], scene.instruction());
+    assert_eq!(value["unknown_words"], serde_json::json!(["kindly"]));
+    for key in ["relevance_margin", "pick_peak", "place_peak"] {
+        assert!(
+            value["confidence"][key].as_f64().unwrap() > 0.0,
+            "{key}: {value}"
+        );
+    }
+}
