@@ -58,6 +58,8 @@ pub fn load_affordance(
     device: &Device,
 ) -> anyhow::Result<(TrainedAffordance, PathBuf)> {
     let weights = weights.map_or_else(|| PathBuf::from(agent.default_weights()), Path::to_path_buf);
+    let weights = ssr_core::weights::locate(&weights)
+        .with_context(|| format!("cannot find the {} weights", agent.name()))?;
     let model = TrainedAffordance::load(&weights, device)
         .with_context(|| format!("cannot load the {} weights", agent.name()))?;
     if model.meta.attention() != agent.attention() {
@@ -74,6 +76,7 @@ pub fn load_affordance(
 
 /// Loads a reasoner checkpoint folder (light encoders).
 pub fn load_reasoner(dir: &Path, device: &Device) -> anyhow::Result<TrainedReasoner> {
+    let dir = &ssr_core::weights::locate(dir).context("cannot find the reasoner weights")?;
     TrainedReasoner::load(dir, None, device)
         .with_context(|| format!("cannot load the reasoner from {}", dir.display()))
 }

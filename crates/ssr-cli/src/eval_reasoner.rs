@@ -70,12 +70,13 @@ pub struct EvalReasonerArgs {
 /// Runs the command.
 pub fn run(args: &EvalReasonerArgs) -> anyhow::Result<()> {
     let device = select_device(args.cpu)?;
-    let meta = ssr_reasoner::CheckpointMeta::read(&args.weights)?;
+    let weights = ssr_core::weights::locate(&args.weights)?;
+    let meta = ssr_reasoner::CheckpointMeta::read(&weights)?;
     let clip_files = match meta.encoder {
         EncoderSpec::Clip { .. } => Some(args.clip.files()?),
         EncoderSpec::Light { .. } => None,
     };
-    let reasoner = TrainedReasoner::load(&args.weights, clip_files.as_ref(), &device)?;
+    let reasoner = TrainedReasoner::load(&weights, clip_files.as_ref(), &device)?;
     let source = ProceduralExamples::plain(ProceduralDataset::new(
         args.split,
         SeedRange::new(Partition::Test, 0, args.episodes)?,
@@ -97,7 +98,7 @@ pub fn run(args: &EvalReasonerArgs) -> anyhow::Result<()> {
         let out = serde_json::json!({
             "split": args.split.name(),
             "episodes": args.episodes,
-            "weights": args.weights.display().to_string(),
+            "weights": weights.display().to_string(),
             "encoder": reasoner.meta.encoder.name(),
             "trained_steps": reasoner.meta.step,
             "selection": format!("{:?}", args.select.0),
@@ -113,7 +114,7 @@ pub fn run(args: &EvalReasonerArgs) -> anyhow::Result<()> {
     } else {
         println!(
             "reasoner {} ({} encoders, {} steps) on {} {} test episodes, selection {:?}:",
-            args.weights.display(),
+            weights.display(),
             reasoner.meta.encoder.name(),
             reasoner.meta.step,
             args.episodes,

@@ -39,11 +39,12 @@ pub struct RobustnessArgs {
     cpu: bool,
 }
 
-/// Successes, refusals and episodes of one row.
+/// Successes, refusals, failed decisions and episodes of one row.
 #[derive(Debug, Default, Clone, Copy)]
 struct Tally {
     success: usize,
     refused: usize,
+    errors: usize,
     episodes: usize,
 }
 
@@ -53,7 +54,12 @@ impl Tally {
     }
 
     fn json(self) -> serde_json::Value {
-        json!({"success_at_0.10": self.rate(), "refused": self.refused, "episodes": self.episodes})
+        json!({
+            "success_at_0.10": self.rate(),
+            "refused": self.refused,
+            "errors": self.errors,
+            "episodes": self.episodes,
+        })
     }
 }
 
@@ -91,7 +97,13 @@ pub fn run(args: &RobustnessArgs) -> anyhow::Result<()> {
                 tally.refused += 1;
                 Ok(())
             }
-            Err(e) => Err(e),
+            // A decision that fails counts as a failed episode, and the
+            // report goes on; the reason goes to stderr.
+            Err(e) => {
+                tally.errors += 1;
+                eprintln!("\nepisode seed {}: {e}", scene.seed);
+                Ok::<(), ssr_core::Error>(())
+            }
         }
     };
     for (k, seed) in seeds.seeds().enumerate() {
@@ -147,23 +159,29 @@ pub fn run(args: &RobustnessArgs) -> anyhow::Result<()> {
             args.episodes,
             args.split.name()
         );
-        println!("| wording family | example | success at 0.10 m | refused |");
-        println!("|---|---|---|---|");
+        println!("| wording family | example | success at 0.10 m | refused | errors |");
+        println!("|---|---|---|---|---|");
         let example = Scene::sample(args.split, seeds.seeds().start)?;
         for (f, t) in Paraphrase::ALL.iter().zip(&wording) {
             println!(
-                "| {} | `{}` | {:.2} | {} |",
+                "| {} | `{}` | {:.2} | {} | {} |",
                 f.name(),
                 example.slots.render(*f).trim(),
                 t.rate(),
-                t.refused
+                t.refused,
+                t.errors
             );
         }
         println!();
-        println!("| visual perturbation (paper wording) | success at 0.10 m | refused |");
-        println!("|---|---|---|");
+        println!("| visual perturbation (paper wording) | success at 0.10 m | refused | errors |");
+        println!("|---|---|---|---|");
         for ((name, _), t) in visual_rows.iter().zip(&visual) {
-            println!("| {name} | {:.2} | {} |", t.rate(), t.refused);
+            println!(
+                "| {name} | {:.2} | {} | {} |",
+                t.rate(),
+                t.refused,
+                t.errors
+            );
         }
     }
     Ok(())

@@ -105,8 +105,7 @@ fn defaults(given: &[PathBuf], fallback: &[&str]) -> Vec<PathBuf> {
     if given.is_empty() {
         fallback
             .iter()
-            .map(PathBuf::from)
-            .filter(|p| p.is_dir())
+            .filter_map(|p| ssr_core::weights::locate(Path::new(p)).ok())
             .collect()
     } else {
         given.to_vec()
@@ -157,6 +156,7 @@ pub fn run(args: &TableArgs) -> anyhow::Result<()> {
             let r = reasoner
                 .clone()
                 .unwrap_or_else(|| PathBuf::from(DEFAULT_WEIGHTS_DIR));
+            let r = ssr_core::weights::locate(&r)?;
             evaluate_agent(agent, model, &r, split, args.episodes, args.view, &device)
         };
         let (seen, seen_rel) = run(ColorSplit::Seen)?;

@@ -44,6 +44,7 @@ pub mod tensor;
 #[cfg(feature = "candle")]
 pub mod train;
 pub mod view;
+pub mod weights;
 
 pub use decision::{Action, AttentionMap, PickHeatmap, PlaceHeatmap, Pose, Relevance};
 pub use error::{Error, Refusal, Result};
