@@ -49,6 +49,10 @@ pub struct TrainConfig {
     /// Checkpoints saved before the field existed were trained top-down.
     #[serde(default)]
     pub view: View,
+    /// Domain randomisation of the procedural camera views
+    /// ([`ssr_tabletop::random_perturbations`]); needs `view` cameras.
+    #[serde(default)]
+    pub randomize: bool,
     /// CLIPort's SE(2) augmentation, or none.
     pub augment: Option<Se2Augment>,
     /// Demonstrations per step.
@@ -83,6 +87,7 @@ impl TrainConfig {
             attention: AttentionSource::Oracle,
             init_from: None,
             view: View::TopDown,
+            randomize: false,
             augment: Some(Se2Augment::cliport()),
             batch_size: 8,
             steps: 3000,
@@ -105,6 +110,12 @@ impl TrainConfig {
         }
         if self.batch_size == 0 {
             return bad("batch_size", "must be at least 1".into());
+        }
+        if self.randomize && self.view != View::Cameras {
+            return bad(
+                "randomize",
+                "domain randomisation perturbs the camera path: train with view `cameras`".into(),
+            );
         }
         if !(self.learning_rate.is_finite() && self.learning_rate > 0.0) {
             return bad(

@@ -328,3 +328,21 @@ fn the_paper_preset_builds_and_runs_both_forward_passes() {
         .unwrap();
     assert!(finite.iter().all(|v| v.is_finite()));
 }
+
+#[test]
+fn domain_randomisation_needs_the_camera_view() {
+    let config = TrainConfig {
+        randomize: true,
+        ..tiny_run(1)
+    };
+    let err = config.validate().unwrap_err().to_string();
+    assert!(
+        err.contains("randomize") && err.contains("cameras"),
+        "{err}"
+    );
+    let cameras = TrainConfig {
+        view: ssr_core::View::Cameras,
+        ..config
+    };
+    cameras.validate().unwrap();
+}

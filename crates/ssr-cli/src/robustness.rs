@@ -6,12 +6,13 @@ use std::path::PathBuf;
 
 use clap::Args;
 use serde_json::json;
-use ssr_core::{select_device, HeightmapGrid, Observation};
+use ssr_core::{select_device, HeightmapGrid, Observation, Role};
 use ssr_fusion::Selection;
 use ssr_pipeline::{CascadePolicy, SegmentingDetector};
 use ssr_reasoner::DEFAULT_WEIGHTS_DIR;
 use ssr_tabletop::{
-    execute, render_perturbed, ColorSplit, Paraphrase, Partition, Perturbation, Scene, SeedRange,
+    execute, ground_truth_objects, render_perturbed, ColorSplit, Paraphrase, Partition,
+    Perturbation, Scene, SeedRange,
 };
 
 use crate::agents::{load_affordance, load_reasoner, Agent};
@@ -43,6 +44,8 @@ pub struct RobustnessArgs {
 #[derive(Debug, Default, Clone, Copy)]
 struct Tally {
     success: usize,
+    /// Decisions whose selected objects were exactly the referenced ones.
+    exact: usize,
     refused: usize,
     errors: usize,
     episodes: usize,
@@ -53,9 +56,14 @@ impl Tally {
         self.success as f64 / self.episodes.max(1) as f64
     }
 
+    fn exact_rate(self) -> f64 {
+        self.exact as f64 / self.episodes.max(1) as f64
+    }
+
     fn json(self) -> serde_json::Value {
         json!({
             "success_at_0.10": self.rate(),
+            "relevance_exact": self.exact_rate(),
             "refused": self.refused,
             "errors": self.errors,
             "episodes": self.episodes,
@@ -85,10 +93,14 @@ pub fn run(args: &RobustnessArgs) -> anyhow::Result<()> {
 
     let mut wording = vec![Tally::default(); Paraphrase::ALL.len()];
     let mut visual = vec![Tally::default(); visual_rows.len()];
-    let decide = |scene: &Scene, observation: &Observation, tally: &mut Tally| {
+    let decide = |scene: &Scene,
+                  observation: &Observation,
+                  truth: &[ssr_core::SceneObject],
+                  tally: &mut Tally| {
         tally.episodes += 1;
         match policy.decide(observation) {
             Ok(d) => {
+                tally.exact += usize::from(d.selects_exactly(truth, Role::Place, &grid, 0.01));
                 let (outcome, _) = execute(scene, &d.affordance.action)?;
                 tally.success += usize::from(outcome.success_010);
                 Ok(())
@@ -112,19 +124,20 @@ pub fn run(args: &RobustnessArgs) -> anyhow::Result<()> {
         // draws the same noise for the same perturbation.
         for ((_, perturbations), tally) in visual_rows.iter().zip(&mut visual) {
             let seen = render_perturbed(&scene.objects, &grid, perturbations, seed)?;
+            let truth = ground_truth_objects(&scene, &seen)?;
             let observation = Observation {
                 instruction: scene.instruction(),
                 heightmap: seen.heightmap,
                 ground_truth: None,
             };
-            decide(&scene, &observation, tally)?;
+            decide(&scene, &observation, &truth, tally)?;
             if perturbations.is_empty() {
                 for (family, tally) in Paraphrase::ALL.iter().zip(&mut wording) {
                     let observation = Observation {
                         instruction: scene.slots.render(*family),
                         ..observation.clone()
                     };
-                    decide(&scene, &observation, tally)?;
+                    decide(&scene, &observation, &truth, tally)?;
                 }
             }
         }
@@ -159,26 +172,32 @@ pub fn run(args: &RobustnessArgs) -> anyhow::Result<()> {
             args.episodes,
             args.split.name()
         );
-        println!("| wording family | example | success at 0.10 m | refused | errors |");
-        println!("|---|---|---|---|---|");
+        println!(
+            "| wording family | example | success at 0.10 m | relevance exact | refused | errors |"
+        );
+        println!("|---|---|---|---|---|---|");
         let example = Scene::sample(args.split, seeds.seeds().start)?;
         for (f, t) in Paraphrase::ALL.iter().zip(&wording) {
             println!(
-                "| {} | `{}` | {:.2} | {} | {} |",
+                "| {} | `{}` | {:.2} | {:.2} | {} | {} |",
                 f.name(),
                 example.slots.render(*f).trim(),
                 t.rate(),
+                t.exact_rate(),
                 t.refused,
                 t.errors
             );
         }
         println!();
-        println!("| visual perturbation (paper wording) | success at 0.10 m | refused | errors |");
-        println!("|---|---|---|---|");
+        println!(
+            "| visual perturbation (paper wording) | success at 0.10 m | relevance exact | refused | errors |"
+        );
+        println!("|---|---|---|---|---|");
         for ((name, _), t) in visual_rows.iter().zip(&visual) {
             println!(
-                "| {name} | {:.2} | {} | {} |",
+                "| {name} | {:.2} | {:.2} | {} | {} |",
                 t.rate(),
+                t.exact_rate(),
                 t.refused,
                 t.errors
             );

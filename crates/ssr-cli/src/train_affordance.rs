@@ -76,6 +76,11 @@ pub struct TrainAffordanceArgs {
     /// recorded episodes give).
     #[arg(long, default_value = "topdown")]
     view: View,
+    /// Domain randomisation of the camera views (depth and colour noise,
+    /// lighting, colours, camera pose; see `ssr_tabletop::Perturbation`).
+    /// Needs `--view cameras`.
+    #[arg(long)]
+    randomize: bool,
     /// Standard deviation of the augmentation's rotation, degrees.
     #[arg(long, default_value_t = 60.0)]
     rotation_sigma: f64,
@@ -129,6 +134,7 @@ impl TrainAffordanceArgs {
             init_from: self.init_from.clone(),
             attention: self.attention(),
             view: self.view,
+            randomize: self.randomize,
             augment: (!self.no_augment).then_some(Se2Augment {
                 rotation_sigma_deg: self.rotation_sigma,
                 ..Se2Augment::cliport()
@@ -174,7 +180,8 @@ pub fn run(args: &TrainAffordanceArgs) -> anyhow::Result<()> {
                 ColorSplit::Seen,
                 SeedRange::new(partition, 0, n as u64)?,
             )
-            .with_view(config.view),
+            .with_view(config.view)
+            .with_randomization(config.randomize),
             attention: config.attention,
         })
     };
@@ -187,6 +194,9 @@ pub fn run(args: &TrainAffordanceArgs) -> anyhow::Result<()> {
     let mut source = String::new();
     match (&config.demos_dir, config.view) {
         (Some(dir), _) => source += &format!(" from {}", dir.display()),
+        (None, View::Cameras) if config.randomize => {
+            source += " seen by the fused cameras, domain-randomised"
+        }
         (None, View::Cameras) => source += " seen by the fused cameras",
         (None, View::TopDown) => {}
     }

@@ -45,6 +45,9 @@ pub struct SegmentConfig {
     pub max_brightness_step: f32,
     /// Components smaller than this many cells are noise.
     pub min_cells: usize,
+    /// At most this many objects are kept, the largest (the reasoner reads
+    /// at most 16; misaligned views or clutter can add fringe components).
+    pub max_objects: usize,
 }
 
 impl Default for SegmentConfig {
@@ -55,6 +58,7 @@ impl Default for SegmentConfig {
             max_chroma_step: 0.08,
             max_brightness_step: 0.35,
             min_cells: 30,
+            max_objects: 16,
         }
     }
 }
@@ -94,7 +98,7 @@ impl SegmentingDetector {
             dc <= cfg.max_chroma_step && db <= cfg.max_brightness_step
         };
         let mut label = vec![0u32; rows * cols];
-        let mut objects = Vec::new();
+        let mut components: Vec<Vec<usize>> = Vec::new();
         let mut stack = Vec::new();
         let mut next = 1u32;
         for start in 0..rows * cols {
@@ -127,11 +131,24 @@ impl SegmentingDetector {
                 }
             }
             if cells.len() >= cfg.min_cells {
-                objects.push(self.object(objects.len() as u32 + 1, &cells, heightmap)?);
+                components.push(cells);
             }
             next += 1;
         }
-        Ok(objects)
+        if components.len() > cfg.max_objects {
+            // The largest, then back in row-major order of the first cell.
+            let mut order: Vec<usize> = (0..components.len()).collect();
+            order.sort_by_key(|&i| std::cmp::Reverse(components[i].len()));
+            order.truncate(cfg.max_objects);
+            order.sort_unstable();
+            let mut kept: Vec<Option<Vec<usize>>> = components.into_iter().map(Some).collect();
+            components = order.iter().filter_map(|&i| kept[i].take()).collect();
+        }
+        components
+            .iter()
+            .enumerate()
+            .map(|(k, cells)| self.object(k as u32 + 1, cells, heightmap))
+            .collect()
     }
 
     fn object(&self, id: u32, cells: &[usize], heightmap: &Heightmap) -> Result<SceneObject> {
@@ -253,6 +270,49 @@ mod tests {
             }
         }
         (good, total, notes)
+    }
+
+    #[test]
+    fn keeps_the_largest_objects_up_to_its_capacity_and_rises_above_a_noisy_table() {
+        // 20 squares of 6 + k cells a side on a table, well apart.
+        let mut hm = Heightmap::empty(HeightmapGrid::ravens());
+        for k in 0..20usize {
+            let (r0, c0) = (10 + (k / 4) * 60, 5 + (k % 4) * 38);
+            for r in r0..r0 + 6 + k {
+                for c in c0..c0 + 6 + k.min(24) {
+                    hm.maps_mut().1[(r, c)] = 0.04;
+                    hm.maps_mut().0[(r, c)] = [200, 40, 40];
+                }
+            }
+        }
+        let found = SegmentingDetector::default().segment(&hm).unwrap();
+        assert_eq!(found.len(), 16);
+        let smallest = found
+            .iter()
+            .map(|o| o.mask.as_slice().iter().filter(|&&m| m).count())
+            .min()
+            .unwrap();
+        assert_eq!(smallest, 10 * 10, "the four smallest squares are dropped");
+
+        // The same squares on a table raised 6 mm by noise: still 16, and
+        // no table cell joins an object.
+        let mut noisy = hm.clone();
+        let (rows, cols) = noisy.height().shape();
+        for r in 0..rows {
+            for c in 0..cols {
+                noisy.maps_mut().1[(r, c)] += 0.006 + ((r * 7 + c * 3) % 5) as f32 * 0.001;
+            }
+        }
+        let found = SegmentingDetector::default().segment(&noisy).unwrap();
+        assert_eq!(found.len(), 16);
+        assert_eq!(
+            found
+                .iter()
+                .map(|o| o.mask.as_slice().iter().filter(|&&m| m).count())
+                .min()
+                .unwrap(),
+            100
+        );
     }
 
     #[test]

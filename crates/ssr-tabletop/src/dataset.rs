@@ -14,6 +14,7 @@ use ssr_core::{Action, Error, HeightmapGrid, Result};
 
 use crate::execute::oracle_action;
 use crate::palette::ColorSplit;
+use crate::randomize::{random_perturbations, render_perturbed};
 use crate::render::TopDown;
 use crate::scene::Scene;
 use crate::view::{render_view, View};
@@ -143,6 +144,10 @@ pub struct ProceduralDataset {
     pub grid: HeightmapGrid,
     /// How each scene is observed (the top-down render unless set).
     pub view: View,
+    /// Domain randomisation of the camera view: each scene is rendered
+    /// under [`random_perturbations`] of its seed (off unless set; the
+    /// fixed test sets never use it).
+    pub randomize: bool,
 }
 
 impl ProceduralDataset {
@@ -153,12 +158,23 @@ impl ProceduralDataset {
             seeds,
             grid: HeightmapGrid::ravens(),
             view: View::TopDown,
+            randomize: false,
         }
     }
 
     /// The same scenes observed through `view`.
     pub fn with_view(self, view: View) -> Self {
         Self { view, ..self }
+    }
+
+    /// The same scenes rendered with domain randomisation (`on`), which
+    /// perturbs the camera path: [`ProceduralDataset::get`] refuses it with
+    /// the top-down view.
+    pub fn with_randomization(self, on: bool) -> Self {
+        Self {
+            randomize: on,
+            ..self
+        }
     }
 
     /// Number of samples.
@@ -185,8 +201,24 @@ impl ProceduralDataset {
     /// Sample `index`: scene, its render through the dataset's view and
     /// the oracle action.
     pub fn get(&self, index: usize) -> Result<Sample> {
-        let scene = Scene::sample(self.split, self.seed(index)?)?;
-        let topdown = render_view(&scene.objects, &self.grid, self.view)?;
+        let seed = self.seed(index)?;
+        let scene = Scene::sample(self.split, seed)?;
+        let topdown = match (self.randomize, self.view) {
+            (false, view) => render_view(&scene.objects, &self.grid, view)?,
+            (true, View::Cameras) => render_perturbed(
+                &scene.objects,
+                &self.grid,
+                &random_perturbations(seed),
+                seed,
+            )?,
+            (true, View::TopDown) => {
+                return Err(Error::invalid_argument(
+                    "dataset randomisation",
+                    "domain randomisation perturbs the camera path: observe through the \
+                     cameras (View::Cameras)",
+                ))
+            }
+        };
         let action = oracle_action(&scene)?;
         Ok(Sample {
             scene,

@@ -46,7 +46,9 @@ pub use execute::{execute, oracle_action, Outcome};
 pub use labels::ground_truth_objects;
 pub use objects::{surface_at, BowlShape, TableObject, BLOCK_SIZE_M, BOWL};
 pub use palette::{Color, ColorSplit};
-pub use randomize::{render_cameras_perturbed, render_perturbed, Perturbation};
+pub use randomize::{
+    random_perturbations, render_cameras_perturbed, render_perturbed, Perturbation,
+};
 pub use render::{
     fuse_object_ids, render_camera, render_cameras, render_topdown, CameraView, TopDown,
 };

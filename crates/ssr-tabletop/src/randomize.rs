@@ -97,6 +97,20 @@ impl std::str::FromStr for Perturbation {
     }
 }
 
+/// Probability with which [`random_perturbations`] applies each perturbation.
+pub const PERTURBATION_PROBABILITY: f64 = 0.35;
+
+/// Domain randomisation: a seeded subset of [`Perturbation::ALL`], each
+/// perturbation drawn with [`PERTURBATION_PROBABILITY`] (about 5% of the
+/// draws are clean).
+pub fn random_perturbations(seed: u64) -> Vec<Perturbation> {
+    let mut rng = SimRng::new(seed ^ 0xA076_1D64_78BD_642F);
+    Perturbation::ALL
+        .into_iter()
+        .filter(|_| rng.unit() < PERTURBATION_PROBABILITY)
+        .collect()
+}
+
 /// A standard normal draw (Box-Muller).
 fn normal(rng: &mut SimRng) -> f64 {
     let u = rng.unit().max(f64::MIN_POSITIVE);

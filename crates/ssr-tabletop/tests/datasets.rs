@@ -146,3 +146,32 @@ fn episodes_on_disk_are_byte_identical_across_runs() {
         assert!(a == b, "{file} differs between runs");
     }
 }
+
+/// Domain randomisation: seeded per scene, different from the plain camera
+/// view, and refused with the top-down view.
+#[test]
+fn randomised_camera_datasets_are_seeded_and_need_the_cameras() {
+    use ssr_tabletop::{random_perturbations, View};
+    let seeds = SeedRange::new(Partition::Train, 0, 3).unwrap();
+    let plain = ProceduralDataset::new(ColorSplit::Seen, seeds).with_view(View::Cameras);
+    let randomised = plain.with_randomization(true);
+    let mut differ = 0;
+    for i in 0..3 {
+        let a = randomised.get(i).unwrap();
+        assert_eq!(a, randomised.get(i).unwrap(), "sample {i} is seeded");
+        let clean = plain.get(i).unwrap();
+        assert_eq!(a.scene, clean.scene);
+        assert_eq!(a.action, clean.action);
+        if random_perturbations(seeds.seeds().start + i as u64).is_empty() {
+            assert_eq!(a.topdown, clean.topdown);
+        } else {
+            differ += usize::from(a.topdown != clean.topdown);
+        }
+    }
+    assert!(differ > 0);
+    let err = ProceduralDataset::new(ColorSplit::Seen, seeds)
+        .with_randomization(true)
+        .get(0)
+        .unwrap_err();
+    assert!(err.to_string().contains("cameras"), "{err}");
+}
