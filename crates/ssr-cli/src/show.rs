@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 use ssr_core::io::write_rgb_png;
 use ssr_core::{Grid, HeightmapGrid, Mask, Rgb, RgbImage, Role};
-use ssr_geometry::{fuse_camera_frames, Camera};
-use ssr_tabletop::{render_cameras, render_topdown, ColorSplit, Scene};
+use ssr_geometry::fuse_camera_frames;
+use ssr_tabletop::{render_cameras_perturbed, render_topdown, ColorSplit, Perturbation, Scene};
 
 /// Arguments of `ssr show`.
 #[derive(Debug, Args)]
@@ -20,6 +20,11 @@ pub struct ShowArgs {
     /// Output folder.
     #[arg(long)]
     out: PathBuf,
+    /// Render with these visual perturbations (comma-separated:
+    /// depth-noise, missing-depth, color-noise, lighting, object-colors,
+    /// table-color, camera-pose, shadows), seeded by the scene's seed.
+    #[arg(long, value_delimiter = ',')]
+    perturb: Vec<Perturbation>,
 }
 
 /// Outline colour of the `place` references.
@@ -35,8 +40,7 @@ const HEIGHT_SCALE_M: f32 = 0.05;
 pub fn run(args: &ShowArgs) -> anyhow::Result<()> {
     let scene = Scene::sample(args.split, args.seed)?;
     let grid = HeightmapGrid::ravens();
-    let cameras = Camera::ravens_rig();
-    let views = render_cameras(&scene.objects, &cameras);
+    let (views, cameras) = render_cameras_perturbed(&scene.objects, &args.perturb, args.seed)?;
     let mut written = Vec::new();
     for (i, (view, name)) in views.iter().zip(["front", "left", "right"]).enumerate() {
         let path = args.out.join(format!("cam{i}_{name}.png"));

@@ -13,16 +13,24 @@
 //! | `object-colors` | each object's colour scaled per channel by up to +-10%, the same in every view |
 //! | `table-color` | the table recoloured (grey to beige) with a fine texture |
 //! | `camera-pose` | each camera moved by up to 3 mm and turned by up to 0.5 degree, fused with the nominal calibration |
+//! | `shadows` | cast shadows of the renderer's light on the table and inside the bowls (bowl walls on their bottoms) |
 //!
-//! Not modelled: cast shadows, a robot arm in view, a floor beyond the
-//! table, shading inside the bowls.
+//! Domain randomisation for training ([`random_perturbations`]) draws from
+//! [`Perturbation::RANDOMIZED`], every perturbation but `shadows`, which
+//! stays out of training to measure a perturbation never trained on.
+//!
+//! Not modelled: a robot arm in view, a floor beyond the table, another
+//! light direction.
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use ssr_core::{Error, HeightmapGrid, Result};
 use ssr_geometry::{fuse_heightmap, Camera, RgbdFrame};
 
 use crate::objects::TableObject;
-use crate::render::{fuse_object_ids, render_cameras, CameraView, TopDown};
+use crate::render::{
+    fuse_object_ids, in_shadow, light_direction, render_cameras, CameraView, TopDown, AMBIENT,
+    DIFFUSE,
+};
 use crate::rng::SimRng;
 
 /// One way a real rig's images differ from the renderer's.
@@ -42,11 +50,26 @@ pub enum Perturbation {
     TableColor,
     /// Small camera-pose error against the nominal calibration.
     CameraPose,
+    /// Cast shadows on the table and inside the bowls.
+    Shadows,
 }
 
 impl Perturbation {
     /// Every perturbation.
-    pub const ALL: [Perturbation; 7] = [
+    pub const ALL: [Perturbation; 8] = [
+        Perturbation::DepthNoise,
+        Perturbation::MissingDepth,
+        Perturbation::ColorNoise,
+        Perturbation::Lighting,
+        Perturbation::ObjectColors,
+        Perturbation::TableColor,
+        Perturbation::CameraPose,
+        Perturbation::Shadows,
+    ];
+
+    /// The perturbations that domain randomisation trains with (all but
+    /// [`Perturbation::Shadows`]).
+    pub const RANDOMIZED: [Perturbation; 7] = [
         Perturbation::DepthNoise,
         Perturbation::MissingDepth,
         Perturbation::ColorNoise,
@@ -55,6 +78,11 @@ impl Perturbation {
         Perturbation::TableColor,
         Perturbation::CameraPose,
     ];
+
+    /// Whether domain randomisation trains with it.
+    pub fn is_randomized(self) -> bool {
+        Self::RANDOMIZED.contains(&self)
+    }
 
     /// The perturbation's name (`depth-noise`, ...).
     pub fn name(self) -> &'static str {
@@ -66,6 +94,7 @@ impl Perturbation {
             Perturbation::ObjectColors => "object-colors",
             Perturbation::TableColor => "table-color",
             Perturbation::CameraPose => "camera-pose",
+            Perturbation::Shadows => "shadows",
         }
     }
 
@@ -100,12 +129,12 @@ impl std::str::FromStr for Perturbation {
 /// Probability with which [`random_perturbations`] applies each perturbation.
 pub const PERTURBATION_PROBABILITY: f64 = 0.35;
 
-/// Domain randomisation: a seeded subset of [`Perturbation::ALL`], each
+/// Domain randomisation: a seeded subset of [`Perturbation::RANDOMIZED`], each
 /// perturbation drawn with [`PERTURBATION_PROBABILITY`] (about 5% of the
 /// draws are clean).
 pub fn random_perturbations(seed: u64) -> Vec<Perturbation> {
     let mut rng = SimRng::new(seed ^ 0xA076_1D64_78BD_642F);
-    Perturbation::ALL
+    Perturbation::RANDOMIZED
         .into_iter()
         .filter(|_| rng.unit() < PERTURBATION_PROBABILITY)
         .collect()
@@ -147,6 +176,10 @@ pub fn render_cameras_perturbed(
     ordered.sort();
     ordered.dedup();
     for (i, view) in views.iter_mut().enumerate() {
+        // Shadows first: they darken the surface, before the sensor sees it.
+        if has(Perturbation::Shadows) {
+            shadows(view, &taken_from[i], objects);
+        }
         for &p in &ordered {
             let mut rng = p.rng(seed, i as u64);
             match p {
@@ -156,7 +189,7 @@ pub fn render_cameras_perturbed(
                 Perturbation::ColorNoise => color_noise(view, &mut rng),
                 Perturbation::DepthNoise => depth_noise(view, &mut rng),
                 Perturbation::MissingDepth => missing_depth(view, &mut rng),
-                Perturbation::CameraPose => {}
+                Perturbation::CameraPose | Perturbation::Shadows => {}
             }
         }
     }
@@ -201,6 +234,26 @@ fn jitter_pose(camera: &Camera, rng: &mut SimRng) -> Result<Camera> {
         camera.z_range(),
         moved,
     )
+}
+
+/// Darkens the surface points near the table (the table, bowl bottoms)
+/// that an object hides from the light to the ambient share of their
+/// shading.
+fn shadows(view: &mut CameraView, camera: &Camera, objects: &[TableObject]) {
+    let lit = AMBIENT + DIFFUSE * light_direction().z;
+    let factor = AMBIENT / lit;
+    let cols = view.frame.depth.cols();
+    let depth = view.frame.depth.as_slice();
+    for (i, px) in view.frame.color.as_mut_slice().iter_mut().enumerate() {
+        let d = depth[i];
+        if d <= 0.0 {
+            continue;
+        }
+        let p = camera.pixel_to_world((i % cols) as f64, (i / cols) as f64, f64::from(d));
+        if p.z < 0.01 && in_shadow(objects, &p) {
+            *px = px.map(|c| scale_u8(c, factor));
+        }
+    }
 }
 
 fn object_colors(view: &mut CameraView, seed: u64) {
@@ -303,35 +356,30 @@ mod tests {
         let scene = Scene::sample(ColorSplit::Seen, 2).unwrap();
         let grid = HeightmapGrid::ravens();
         let plain = render_view(&scene.objects, &grid, View::Cameras).unwrap();
-        assert_eq!(
-            render_perturbed(&scene.objects, &grid, &[], 7).unwrap(),
-            plain
-        );
+        assert!(render_perturbed(&scene.objects, &grid, &[], 7).unwrap() == plain);
         for p in Perturbation::ALL {
             let a = render_perturbed(&scene.objects, &grid, &[p], 7).unwrap();
             let b = render_perturbed(&scene.objects, &grid, &[p], 7).unwrap();
             let c = render_perturbed(&scene.objects, &grid, &[p], 8).unwrap();
-            assert_eq!(a, b, "{}: same seed, same render", p.name());
-            assert_ne!(
-                a.heightmap,
-                plain.heightmap,
+            // (assert! rather than assert_eq!: a heightmap is too long to print.)
+            assert!(a == b, "{}: same seed, same render", p.name());
+            assert!(
+                a.heightmap != plain.heightmap,
                 "{}: changes the render",
                 p.name()
             );
-            assert_ne!(
-                a.heightmap,
-                c.heightmap,
-                "{}: another seed, another render",
+            // Shadows follow from the scene alone; the rest draw noise.
+            let seeded = p != Perturbation::Shadows;
+            assert!(
+                (a.heightmap != c.heightmap) == seeded,
+                "{}: another seed changes the render exactly when it draws noise",
                 p.name()
             );
             assert_eq!(p.name().parse::<Perturbation>().unwrap(), p);
         }
         let all = render_perturbed(&scene.objects, &grid, &Perturbation::ALL, 7).unwrap();
         let reordered: Vec<Perturbation> = Perturbation::ALL.iter().rev().copied().collect();
-        assert_eq!(
-            render_perturbed(&scene.objects, &grid, &reordered, 7).unwrap(),
-            all
-        );
+        assert!(render_perturbed(&scene.objects, &grid, &reordered, 7).unwrap() == all);
         assert!("fog".parse::<Perturbation>().is_err());
     }
 }

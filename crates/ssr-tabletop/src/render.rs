@@ -416,6 +416,27 @@ fn intersect_bowl(
     best
 }
 
+/// Whether an object blocks the light from the surface point `p`: a cast
+/// shadow (on the table, or from a bowl's wall onto its bottom).
+pub(crate) fn in_shadow(objects: &[TableObject], p: &Point3<f64>) -> bool {
+    let l = light_direction();
+    let origin = p + l * 1e-4;
+    // How far sideways the light ray travels while rising past the
+    // tallest object (the 0.04 m block): farther objects cannot block it.
+    let reach = BLOCK_SIZE_M * (l.x.hypot(l.y) / l.z) + 1e-3;
+    objects.iter().any(|o| {
+        let (dx, dy) = (o.position.x - p.x, o.position.y - p.y);
+        if dx.hypot(dy) > o.footprint_radius() + reach {
+            return false;
+        }
+        let hit = match o.kind {
+            ObjectKind::Block => block_box(o).intersect(&origin, &l),
+            ObjectKind::Bowl => intersect_bowl(o, &origin, &l),
+        };
+        hit.is_some()
+    })
+}
+
 /// Real roots of `a t^2 + b t + c = 0` (the linear case included).
 fn quadratic_roots(a: f64, b: f64, c: f64) -> Vec<f64> {
     if a.abs() < 1e-14 {
