@@ -294,10 +294,12 @@ pub fn read_npy_f32(path: &Path) -> Result<FloatImage> {
         return Err(bad(format!("expected a 2-D array, found shape ({shape})")));
     };
     let payload = &bytes[start + header_len..];
-    if payload.len() != rows * cols * 4 {
+    // Checked: a corrupt header may claim any shape.
+    let needed = rows.checked_mul(cols).and_then(|n| n.checked_mul(4));
+    if needed != Some(payload.len()) {
         return Err(bad(format!(
             "shape ({rows}, {cols}) needs {} data bytes, found {}",
-            rows * cols * 4,
+            needed.map_or_else(|| "more than usize::MAX".to_string(), |n| n.to_string()),
             payload.len()
         )));
     }
