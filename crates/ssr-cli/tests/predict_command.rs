@@ -7,6 +7,7 @@ use std::process::Command;
 
 use ssr_core::HeightmapGrid;
 use ssr_geometry::Camera;
+
 use ssr_tabletop::{scene_episode, ColorSplit, Paraphrase, Scene};
 
 #[test]
@@ -53,4 +54,38 @@ fn predict_exits_non_zero_on_a_refusal_and_reports_confidence_otherwise() {
             "{key}: {value}"
         );
     }
+}
+
+/// The same episode and weights give the same decision, to the bit, run
+/// after run and with one or two threads.
+#[test]
+fn decisions_are_bit_identical_across_runs_and_thread_counts() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = Scene::sample(ColorSplit::Seen, 6).unwrap();
+    scene_episode(
+        &scene,
+        &ssr_geometry::Camera::ravens_rig(),
+        HeightmapGrid::ravens(),
+    )
+    .unwrap()
+    .write(tmp.path().join("episode"))
+    .unwrap();
+    let run = |threads: &str| {
+        let out = Command::new(env!("CARGO_BIN_EXE_ssr"))
+            .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
+            .env("RAYON_NUM_THREADS", threads)
+            .args(["predict", "--cpu", "--json", "--episode"])
+            .arg(tmp.path().join("episode"))
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8(out.stdout).unwrap()
+    };
+    let first = run("2");
+    assert_eq!(run("2"), first, "two runs, two threads");
+    assert_eq!(run("1"), first, "one thread against two");
 }

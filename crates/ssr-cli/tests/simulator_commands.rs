@@ -76,3 +76,100 @@ fn show_writes_the_pictures() {
     let img = ssr_core::io::read_rgb_png(&out.join(&labelled[0])).unwrap();
     assert_eq!(img.shape(), (640, 320));
 }
+
+/// Files under `dir` (relative path, bytes), sorted, temporaries left out.
+fn tree(dir: &std::path::Path) -> Vec<(std::path::PathBuf, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for entry in std::fs::read_dir(&d).unwrap() {
+            let p = entry.unwrap().path();
+            if p.to_string_lossy().contains(".tmp-") {
+                continue;
+            }
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.push((
+                    p.strip_prefix(dir).unwrap().to_path_buf(),
+                    std::fs::read(&p).unwrap(),
+                ));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+/// `ssr generate` killed with SIGKILL at several points, then rerun,
+/// writes the same bytes as an uninterrupted run, and every episode
+/// visible after a kill reads back whole. One thread or two write the
+/// same dataset.
+#[test]
+fn generate_survives_kills_and_is_identical_across_thread_counts() {
+    let tmp = tempfile::tempdir().unwrap();
+    let args = [
+        "generate",
+        "--split",
+        "seen",
+        "--episodes",
+        "12",
+        "--seed",
+        "40",
+    ];
+    let whole = tmp.path().join("whole");
+    assert!(ssr(&args, &whole).status.success());
+    let reference = tree(&whole);
+    assert!(reference.len() >= 12 * 7, "{} files", reference.len());
+
+    let killed = tmp.path().join("killed");
+    let mut cut_short = 0;
+    // Kill sooner or later until two kills have landed mid-run (the delays
+    // grow, so a slow machine still gets there).
+    for attempt in 0..60u64 {
+        if cut_short >= 2 {
+            break;
+        }
+        let delay_ms = 20 + 15 * attempt;
+        let mut child = Command::new(env!("CARGO_BIN_EXE_ssr"))
+            .args(args)
+            .arg("--out")
+            .arg(&killed)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(delay_ms));
+        child.kill().unwrap(); // SIGKILL
+        child.wait().unwrap();
+        if killed.is_dir() {
+            let mut visible = 0;
+            for entry in std::fs::read_dir(&killed).unwrap() {
+                let p = entry.unwrap().path();
+                if !p.to_string_lossy().contains(".tmp-") {
+                    ssr_geometry::Episode::read(&p)
+                        .unwrap_or_else(|e| panic!("after a kill at {delay_ms} ms: {e}"));
+                    visible += 1;
+                }
+            }
+            cut_short += usize::from((1..12).contains(&visible));
+        }
+    }
+    assert!(cut_short > 0, "no kill landed in the middle of the run");
+    assert!(ssr(&args, &killed).status.success());
+    assert!(tree(&killed) == reference, "the resumed dataset differs");
+
+    let one_thread = tmp.path().join("one-thread");
+    let out = Command::new(env!("CARGO_BIN_EXE_ssr"))
+        .env("RAYON_NUM_THREADS", "1")
+        .args(args)
+        .arg("--out")
+        .arg(&one_thread)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    assert!(
+        tree(&one_thread) == reference,
+        "one thread wrote another dataset"
+    );
+}
