@@ -12,6 +12,7 @@ mod predict;
 mod progress;
 mod robustness;
 mod show;
+mod soak;
 mod table;
 mod train_affordance;
 mod train_reasoner;
@@ -63,6 +64,9 @@ enum Command {
     /// Success of the ssr-detector cascade per wording family of the
     /// instruction and per visual perturbation of the cameras.
     Robustness(robustness::RobustnessArgs),
+    /// Many decisions of the ssr-detector cascade in one process: latency
+    /// median, p99 and max, and resident memory from start to end.
+    Soak(soak::SoakArgs),
 }
 
 #[derive(Debug, Subcommand)]
@@ -96,6 +100,7 @@ fn main() -> std::process::ExitCode {
         Command::Predict(args) => predict::run(&args),
         Command::Table(args) => table::run(&args),
         Command::Robustness(args) => robustness::run(&args),
+        Command::Soak(args) => soak::run(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -89,3 +89,42 @@ fn decisions_are_bit_identical_across_runs_and_thread_counts() {
     assert_eq!(run("2"), first, "two runs, two threads");
     assert_eq!(run("1"), first, "one thread against two");
 }
+
+/// A short soak: latencies are reported in order and resident memory stays
+/// flat after warm-up.
+#[test]
+fn a_short_soak_keeps_memory_flat() {
+    let out = Command::new(env!("CARGO_BIN_EXE_ssr"))
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
+        .args([
+            "soak",
+            "--cpu",
+            "--json",
+            "--decisions",
+            "60",
+            "--scenes",
+            "6",
+            "--warmup",
+            "12",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let l = &v["latency_ms"];
+    let (median, p99, max) = (
+        l["median"].as_f64().unwrap(),
+        l["p99"].as_f64().unwrap(),
+        l["max"].as_f64().unwrap(),
+    );
+    assert!(0.0 < median && median <= p99 && p99 <= max, "{v}");
+    let growth = v["growth_after_warmup"].as_f64().unwrap();
+    assert!(
+        growth < 0.10,
+        "resident memory grew by {growth} after warm-up: {v}"
+    );
+}
