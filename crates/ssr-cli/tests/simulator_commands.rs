@@ -173,3 +173,60 @@ fn generate_survives_kills_and_is_identical_across_thread_counts() {
         "one thread wrote another dataset"
     );
 }
+
+/// A full disk stops `ssr generate` with an error naming the file, leaves
+/// only whole episodes visible and no temporary behind; an output path
+/// under a regular file is refused the same way. The full disk is a
+/// 600 kB tmpfs where this process may mount one (root on Linux);
+/// elsewhere only the second case runs, and the test says so.
+#[test]
+fn write_failures_name_the_path_and_leave_nothing_half_written() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = tmp.path().join("a-file");
+    std::fs::write(&file, b"not a folder").unwrap();
+    let blocked = ssr(&["generate", "--episodes", "1"], &file.join("ds"));
+    assert!(!blocked.status.success());
+    let stderr = String::from_utf8_lossy(&blocked.stderr);
+    assert!(stderr.contains("a-file"), "{stderr}");
+
+    let mount_point = tmp.path().join("small");
+    std::fs::create_dir(&mount_point).unwrap();
+    let mounted = Command::new("mount")
+        .args(["-t", "tmpfs", "-o", "size=600k", "tmpfs"])
+        .arg(&mount_point)
+        .status()
+        .is_ok_and(|s| s.success());
+    if !mounted {
+        eprintln!("no tmpfs could be mounted here: the full-disk case did not run");
+        return;
+    }
+    /// Unmounts on drop, so that a failing assertion leaves no mount.
+    struct Unmount(std::path::PathBuf);
+    impl Drop for Unmount {
+        fn drop(&mut self) {
+            let _ = Command::new("umount").arg(&self.0).status();
+        }
+    }
+    let _unmount = Unmount(mount_point.clone());
+    let out = mount_point.join("ds");
+    let full = ssr(&["generate", "--episodes", "12"], &out);
+    let listing: Vec<std::path::PathBuf> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert!(!full.status.success(), "12 episodes cannot fit in 600 kB");
+    let stderr = String::from_utf8_lossy(&full.stderr);
+    assert!(
+        stderr.contains("No space left") && stderr.contains(&*out.to_string_lossy()),
+        "{stderr}"
+    );
+    assert!(!listing.is_empty(), "the episodes that fitted are kept");
+    for p in &listing {
+        assert!(
+            !p.to_string_lossy().contains(".tmp-"),
+            "a temporary was left: {}",
+            p.display()
+        );
+        ssr_geometry::Episode::read(p).unwrap();
+    }
+}
