@@ -20,13 +20,33 @@
 //! - [`tabletop`]: the task simulator (scenes, renders, oracle, suction
 //!   execution, datasets, the evaluation harness).
 //!
-//! ```no_run
-//! use ssr::geometry::episode::Episode;
+//! The whole cascade with the shipped weights, on a recorded episode
+//! written by the simulator (any rig in the external episode format reads
+//! the same way):
+//!
+//! ```
+//! use ssr::core::Observation;
+//! use ssr::geometry::{Camera, Episode};
+//! use ssr::pipeline::TrainedCascade;
+//! use ssr::tabletop::{execute, scene_episode, ColorSplit, Scene};
 //!
 //! # fn main() -> ssr::core::Result<()> {
-//! let episode = Episode::read("path/to/episode_dir")?;
-//! let fused = episode.fuse()?;
-//! println!("{}: {} cells seen", episode.instruction(), fused.observed_cells());
+//! let dir = std::env::temp_dir().join(format!("ssr-doc-{}", std::process::id()));
+//! let scene = Scene::sample(ColorSplit::Seen, 2_000_000_001)?;
+//! scene_episode(&scene, &Camera::ravens_rig(), ssr::core::HeightmapGrid::ravens())?
+//!     .write(&dir)?;
+//!
+//! let episode = Episode::read(&dir)?;
+//! let observation = Observation {
+//!     instruction: episode.instruction().to_string(),
+//!     heightmap: episode.fuse()?.heightmap,
+//!     ground_truth: None,
+//! };
+//! let policy = TrainedCascade::shipped(&candle_core::Device::Cpu)?;
+//! let decision = policy.decide(&observation)?;
+//! let (outcome, _) = execute(&scene, &decision.affordance.action)?;
+//! println!("{}: picked {:?}", episode.instruction(), outcome.picked);
+//! # std::fs::remove_dir_all(&dir).ok();
 //! # Ok(()) }
 //! ```
 

@@ -6,6 +6,7 @@ use anyhow::Context;
 use candle_core::Device;
 use clap::ValueEnum;
 use ssr_affordance::{AttentionSource, TrainedAffordance, DEFAULT_CLIPORT_DIR, DEFAULT_ORACLE_DIR};
+use ssr_pipeline::TrainedCascade;
 use ssr_reasoner::TrainedReasoner;
 
 /// The agents of the paper's table.
@@ -79,4 +80,20 @@ pub fn load_reasoner(dir: &Path, device: &Device) -> anyhow::Result<TrainedReaso
     let dir = &ssr_core::weights::locate(dir).context("cannot find the reasoner weights")?;
     TrainedReasoner::load(dir, None, device)
         .with_context(|| format!("cannot load the reasoner from {}", dir.display()))
+}
+
+/// The ssr-detector cascade from an affordance folder (default: the
+/// shipped oracle network) and a reasoner folder, with the affordance
+/// folder it was found in.
+pub fn ssr_detector(
+    weights: Option<&Path>,
+    reasoner: &Path,
+    device: &Device,
+) -> anyhow::Result<(TrainedCascade, PathBuf)> {
+    let affordance = weights.unwrap_or(Path::new(DEFAULT_ORACLE_DIR));
+    let found = ssr_core::weights::locate(affordance)
+        .context("cannot find the ssr-detector affordance weights")?;
+    let policy = TrainedCascade::from_dirs(reasoner, &found, device)
+        .context("cannot load the ssr-detector cascade")?;
+    Ok((policy, found))
 }

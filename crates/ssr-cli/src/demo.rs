@@ -8,12 +8,11 @@ use std::path::PathBuf;
 use clap::Args;
 use ssr_core::io::write_rgb_png;
 use ssr_core::{select_device, HeightmapGrid, Observation, View};
-use ssr_fusion::Selection;
-use ssr_pipeline::{explanation_panel, CascadePolicy, PanelInputs, SegmentingDetector};
+use ssr_pipeline::{explanation_panel, PanelInputs};
 use ssr_reasoner::DEFAULT_WEIGHTS_DIR;
 use ssr_tabletop::{execute, render_view, ColorSplit, Partition, Scene, SeedRange};
 
-use crate::agents::{load_affordance, load_reasoner, Agent};
+use crate::agents::ssr_detector;
 
 /// Arguments of `ssr demo`.
 #[derive(Debug, Args)]
@@ -58,14 +57,7 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
         heightmap: render_view(&scene.objects, &grid, View::Cameras)?.heightmap,
         ground_truth: None,
     };
-    let (affordance, weights) =
-        load_affordance(Agent::SsrDetector, args.weights.as_deref(), &device)?;
-    let policy = CascadePolicy {
-        detector: SegmentingDetector::default(),
-        reasoner: load_reasoner(&args.reasoner_weights, &device)?,
-        affordance,
-        selection: Selection::AboveMean,
-    };
+    let (policy, weights) = ssr_detector(args.weights.as_deref(), &args.reasoner_weights, &device)?;
     let clock = std::time::Instant::now();
     let d = policy.decide(&observation)?;
     let ms = clock.elapsed().as_secs_f64() * 1e3;

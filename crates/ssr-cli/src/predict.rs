@@ -9,12 +9,11 @@ use serde_json::json;
 use ssr_affordance::decide;
 use ssr_core::io::write_rgb_png;
 use ssr_core::{select_device, Observation, Pose};
-use ssr_fusion::Selection;
 use ssr_geometry::Episode;
-use ssr_pipeline::{explanation_panel, CascadePolicy, PanelInputs, SegmentingDetector};
+use ssr_pipeline::{explanation_panel, PanelInputs};
 use ssr_reasoner::DEFAULT_WEIGHTS_DIR;
 
-use crate::agents::{load_affordance, load_reasoner, Agent};
+use crate::agents::{load_affordance, ssr_detector, Agent};
 
 /// Arguments of `ssr predict`.
 #[derive(Debug, Args)]
@@ -69,15 +68,9 @@ pub fn run(args: &PredictArgs) -> anyhow::Result<()> {
         heightmap: episode.fuse()?.heightmap,
         ground_truth: None,
     };
-    let (model, _) = load_affordance(args.agent, args.weights.as_deref(), &device)?;
     let hm = &observation.heightmap;
     let (affordance, objects_json, margin, panel) = if args.agent == Agent::SsrDetector {
-        let policy = CascadePolicy {
-            detector: SegmentingDetector::default(),
-            reasoner: load_reasoner(&args.reasoner_weights, &device)?,
-            affordance: model,
-            selection: Selection::AboveMean,
-        };
+        let (policy, _) = ssr_detector(args.weights.as_deref(), &args.reasoner_weights, &device)?;
         let d = policy.decide(&observation)?;
         let objects: Vec<_> = d
             .objects
@@ -99,6 +92,7 @@ pub fn run(args: &PredictArgs) -> anyhow::Result<()> {
         let margin = d.relevance_margin();
         (d.affordance, objects, Some(margin), panel)
     } else {
+        let (model, _) = load_affordance(args.agent, args.weights.as_deref(), &device)?;
         let d = decide(&model, &observation, None)?;
         let panel = args.png.as_ref().map(|_| {
             explanation_panel(&PanelInputs {

@@ -7,15 +7,13 @@ use std::path::PathBuf;
 use clap::Args;
 use serde_json::json;
 use ssr_core::{select_device, HeightmapGrid, Observation, Role};
-use ssr_fusion::Selection;
-use ssr_pipeline::{CascadePolicy, SegmentingDetector};
 use ssr_reasoner::DEFAULT_WEIGHTS_DIR;
 use ssr_tabletop::{
     execute, ground_truth_objects, render_perturbed, ColorSplit, Paraphrase, Partition,
     Perturbation, Scene, SeedRange,
 };
 
-use crate::agents::{load_affordance, load_reasoner, Agent};
+use crate::agents::{ssr_detector, Agent};
 
 /// Arguments of `ssr robustness`.
 #[derive(Debug, Args)]
@@ -74,13 +72,7 @@ impl Tally {
 /// Runs the command.
 pub fn run(args: &RobustnessArgs) -> anyhow::Result<()> {
     let device = select_device(args.cpu)?;
-    let (affordance, _) = load_affordance(Agent::SsrDetector, args.weights.as_deref(), &device)?;
-    let policy = CascadePolicy {
-        detector: SegmentingDetector::default(),
-        reasoner: load_reasoner(&args.reasoner_weights, &device)?,
-        affordance,
-        selection: Selection::AboveMean,
-    };
+    let (policy, _) = ssr_detector(args.weights.as_deref(), &args.reasoner_weights, &device)?;
     let grid = HeightmapGrid::ravens();
     let seeds = SeedRange::new(Partition::Test, 0, args.episodes)?;
     let mut visual_rows: Vec<(String, Vec<Perturbation>)> = vec![("none".into(), vec![])];

@@ -7,12 +7,10 @@ use std::time::Instant;
 use clap::Args;
 use serde_json::json;
 use ssr_core::{select_device, HeightmapGrid, Observation, View};
-use ssr_fusion::Selection;
-use ssr_pipeline::{CascadePolicy, SegmentingDetector};
 use ssr_reasoner::DEFAULT_WEIGHTS_DIR;
 use ssr_tabletop::{render_view, ColorSplit, Partition, Scene, SeedRange};
 
-use crate::agents::{load_affordance, load_reasoner, Agent};
+use crate::agents::ssr_detector;
 
 /// Arguments of `ssr soak`.
 #[derive(Debug, Args)]
@@ -66,13 +64,7 @@ pub fn run(args: &SoakArgs) -> anyhow::Result<()> {
         anyhow::bail!("--decisions and --scenes must be at least 1");
     }
     let device = select_device(args.cpu)?;
-    let (affordance, _) = load_affordance(Agent::SsrDetector, args.weights.as_deref(), &device)?;
-    let policy = CascadePolicy {
-        detector: SegmentingDetector::default(),
-        reasoner: load_reasoner(&args.reasoner_weights, &device)?,
-        affordance,
-        selection: Selection::AboveMean,
-    };
+    let (policy, _) = ssr_detector(args.weights.as_deref(), &args.reasoner_weights, &device)?;
     let grid = HeightmapGrid::ravens();
     let seeds = SeedRange::new(Partition::Validation, 0, args.scenes)?;
     let observations: Vec<Observation> = seeds

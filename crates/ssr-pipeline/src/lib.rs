@@ -7,15 +7,49 @@
 //! - [`CascadePolicy`]: detector, reasoner, fusion and affordance model as
 //!   one [`ssr_core::Policy`] (the `ssr-all-mask` and `ssr-detector`
 //!   agents);
+//! - [`TrainedCascade`]: that cascade with trained stages in one call
+//!   ([`TrainedCascade::shipped`], [`TrainedCascade::from_dirs`]);
 //! - [`explanation_panel`]: one PNG-ready image of a decision (the
 //!   paper's Fig. 2).
+//!
+//! A custom detector plugs into the same cascade:
+//!
+//! ```
+//! use ssr_core::{Detector, Observation, Result, SceneObject};
+//! use ssr_pipeline::{CascadePolicy, SegmentingDetector, TrainedCascade};
+//!
+//! /// A detector that ignores objects in the front tenth of the table.
+//! struct BackOnly(SegmentingDetector);
+//!
+//! impl Detector for BackOnly {
+//!     fn detect(&self, observation: &Observation) -> Result<Vec<SceneObject>> {
+//!         // Columns run along world x, away from the robot.
+//!         let cols = observation.heightmap.grid().cols();
+//!         let mut found = self.0.segment(&observation.heightmap)?;
+//!         found.retain(|o| o.center.col > cols / 10);
+//!         Ok(found)
+//!     }
+//! }
+//!
+//! let shipped = TrainedCascade::shipped(&candle_core::Device::Cpu)?;
+//! let policy = CascadePolicy {
+//!     detector: BackOnly(SegmentingDetector::default()),
+//!     reasoner: shipped.reasoner,
+//!     affordance: shipped.affordance,
+//!     selection: shipped.selection,
+//! };
+//! # let _ = policy;
+//! # Ok::<(), ssr_core::Error>(())
+//! ```
 
 #![warn(missing_docs)]
 
 pub mod cascade;
 pub mod detect;
 pub mod panel;
+pub mod shipped;
 
 pub use cascade::{CascadeDecision, CascadePolicy};
 pub use detect::{OracleDetector, SegmentConfig, SegmentingDetector};
 pub use panel::{explanation_panel, PanelInputs};
+pub use shipped::TrainedCascade;

@@ -1,0 +1,80 @@
+//! The `ssr-detector` agent in one call: the segmenting detector, a
+//! trained reasoner and a trained affordance network from their folders.
+
+use std::path::Path;
+
+use candle_core::Device;
+use ssr_affordance::{AttentionSource, TrainedAffordance, DEFAULT_ORACLE_DIR};
+use ssr_core::weights::locate;
+use ssr_core::{Error, Result};
+use ssr_fusion::Selection;
+use ssr_reasoner::{TrainedReasoner, DEFAULT_WEIGHTS_DIR};
+
+use crate::cascade::CascadePolicy;
+use crate::detect::SegmentingDetector;
+
+/// The paper's `ssr-detector` agent with trained stages.
+pub type TrainedCascade = CascadePolicy<SegmentingDetector, TrainedReasoner, TrainedAffordance>;
+
+impl TrainedCascade {
+    /// The cascade from a reasoner checkpoint folder and an affordance
+    /// checkpoint folder (trained with the oracle attention map), each
+    /// found by [`ssr_core::weights::locate`], the paper's above-the-mean
+    /// selection and the default segmenting detector.
+    pub fn from_dirs(reasoner: &Path, affordance: &Path, device: &Device) -> Result<Self> {
+        let reasoner = TrainedReasoner::load(&locate(reasoner)?, None, device)?;
+        let affordance_dir = locate(affordance)?;
+        let affordance = TrainedAffordance::load(&affordance_dir, device)?;
+        if affordance.meta.attention() != AttentionSource::Oracle {
+            return Err(Error::InvalidField {
+                file: affordance_dir.join("affordance.json"),
+                field: "network.attention".into(),
+                reason: format!(
+                    "the cascade gives the network an attention map, and these weights were \
+                     trained with attention `{}`",
+                    affordance.meta.attention().name()
+                ),
+            });
+        }
+        Ok(Self {
+            detector: SegmentingDetector::default(),
+            reasoner,
+            affordance,
+            selection: Selection::AboveMean,
+        })
+    }
+
+    /// The cascade with the project's shipped weights (`weights/reasoner`
+    /// and `weights/cliport-oracle`, found from any directory).
+    ///
+    /// ```
+    /// use candle_core::Device;
+    /// use ssr_core::Observation;
+    /// use ssr_pipeline::TrainedCascade;
+    /// use ssr_tabletop::{execute, render_view, ColorSplit, Scene, View};
+    ///
+    /// let policy = TrainedCascade::shipped(&Device::Cpu)?;
+    /// // Test scene 0 of the seen split, seen by the three cameras.
+    /// let scene = Scene::sample(ColorSplit::Seen, 2_000_000_000)?;
+    /// let grid = ssr_core::HeightmapGrid::ravens();
+    /// let observation = Observation {
+    ///     instruction: "Put the gray block halfway between the cyan bowl on the right \
+    ///                   and the yellow block in front."
+    ///         .into(),
+    ///     heightmap: render_view(&scene.objects, &grid, View::Cameras)?.heightmap,
+    ///     ground_truth: None,
+    /// };
+    /// let decision = policy.decide(&observation)?;
+    /// assert_eq!(decision.attention.selected.len(), 2);
+    /// let (outcome, _) = execute(&scene, &decision.affordance.action)?;
+    /// assert!(outcome.success_010);
+    /// # Ok::<(), ssr_core::Error>(())
+    /// ```
+    pub fn shipped(device: &Device) -> Result<Self> {
+        Self::from_dirs(
+            Path::new(DEFAULT_WEIGHTS_DIR),
+            Path::new(DEFAULT_ORACLE_DIR),
+            device,
+        )
+    }
+}
