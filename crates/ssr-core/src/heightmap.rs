@@ -60,13 +60,20 @@ impl WorkspaceBounds {
         [self.x, self.y, self.z]
     }
 
-    /// Checks that every axis is finite with `min < max`.
+    /// Checks that every axis is finite with `min < max`, and that its
+    /// extent fits an `f32` (heights above `z_min` are stored as `f32`).
     pub fn validate(&self) -> Result<()> {
         for (name, [lo, hi]) in [("x", self.x), ("y", self.y), ("z", self.z)] {
             if !(lo.is_finite() && hi.is_finite() && lo < hi) {
                 return Err(Error::invalid_argument(
                     format!("workspace bounds ({name} axis)"),
                     format!("need finite min < max, found [{lo}, {hi}]"),
+                ));
+            }
+            if !((hi - lo) as f32).is_finite() {
+                return Err(Error::invalid_argument(
+                    format!("workspace bounds ({name} axis)"),
+                    format!("the extent of [{lo}, {hi}] does not fit a 32-bit float"),
                 ));
             }
         }
