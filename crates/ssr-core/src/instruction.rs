@@ -79,7 +79,16 @@ const VARIANTS: [(&str, &str); 14] = [
 ];
 
 /// Words that put the pick between the references (the middle task).
-const RELATION_WORDS: [&str; 5] = ["middle", "between", "halfway", "midway", "center"];
+const RELATION_WORDS: [&str; 8] = [
+    "middle",
+    "between",
+    "halfway",
+    "midway",
+    "center",
+    "equidistant",
+    "midst",
+    "centered",
+];
 
 /// Verbs: known, and each one closes the references' scope.
 const VERBS: [&str; 20] = [
@@ -517,6 +526,7 @@ mod tests {
             "grab the blue cube and set it down halfway between the front red cube and the rightmost grey bowl",
             "  PICK   the Blue block ,in the middle of  front RED block and right Gray bowl ",
             "move the blue block so that it sits midway between the right gray bowl and the red block at the front",
+            "set the blue block equidistant from the front red block and the right gray bowl",
         ] {
             let p = ParsedInstruction::parse(text).unwrap();
             assert_eq!(p.canonical().unwrap(), CANON, "{text} -> {p:?}");
