@@ -42,3 +42,47 @@ fn the_shipped_cliport_baseline_picks_but_rarely_places() {
     assert!(r.pick_accuracy >= 24.0 / 30.0, "{r:?}");
     assert!((4.0 / 30.0..=14.0 / 30.0).contains(&r.success_010), "{r:?}");
 }
+
+/// The domain-randomised oracle network, on clean camera views and under
+/// the lighting perturbation that it was trained with, on the first 30
+/// seen test episodes.
+#[test]
+fn the_randomized_oracle_network_acts_on_clean_and_relit_views() {
+    let clean = first_30(
+        "cliport-oracle-randomized",
+        AttentionSource::Oracle,
+        View::Cameras,
+    );
+    assert!(clean.success_010 >= 26.0 / 30.0, "{clean:?}");
+
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("weights/cliport-oracle-randomized");
+    let mut policy = AffordancePolicy {
+        model: TrainedAffordance::load(&dir, &Device::Cpu).unwrap(),
+        attention: AttentionSource::Oracle,
+    };
+    let grid = ssr::core::HeightmapGrid::ravens();
+    let mut successes = 0;
+    for seed in SeedRange::new(Partition::Test, 0, 30).unwrap().seeds() {
+        let scene = ssr::tabletop::Scene::sample(ColorSplit::Seen, seed).unwrap();
+        let seen = ssr::tabletop::render_perturbed(
+            &scene.objects,
+            &grid,
+            &[ssr::tabletop::Perturbation::Lighting],
+            seed,
+        )
+        .unwrap();
+        let observation = ssr::core::Observation {
+            instruction: scene.instruction(),
+            ground_truth: Some(ssr::tabletop::ground_truth_objects(&scene, &seen).unwrap()),
+            heightmap: seen.heightmap,
+        };
+        let action = ssr::core::Policy::act(&mut policy, &observation).unwrap();
+        let (outcome, _) = ssr::tabletop::execute(&scene, &action).unwrap();
+        successes += usize::from(outcome.success_010);
+    }
+    println!("relit: {successes} of 30");
+    assert!(
+        successes >= 18,
+        "{successes} of 30 under the lighting perturbation"
+    );
+}
