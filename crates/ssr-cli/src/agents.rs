@@ -7,7 +7,7 @@ use candle_core::Device;
 use clap::ValueEnum;
 use ssr_affordance::{AttentionSource, TrainedAffordance, DEFAULT_CLIPORT_DIR, DEFAULT_ORACLE_DIR};
 use ssr_pipeline::TrainedCascade;
-use ssr_reasoner::TrainedReasoner;
+use ssr_reasoner::{TrainedReasoner, DEFAULT_WEIGHTS_DIR};
 
 /// The agents of the paper's table.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -59,8 +59,13 @@ pub fn load_affordance(
     device: &Device,
 ) -> anyhow::Result<(TrainedAffordance, PathBuf)> {
     let weights = weights.map_or_else(|| PathBuf::from(agent.default_weights()), Path::to_path_buf);
-    let weights = ssr_core::weights::locate(&weights)
-        .with_context(|| format!("cannot find the {} weights", agent.name()))?;
+    let weights = ssr_core::weights::locate(&weights).with_context(|| {
+        format!(
+            "cannot find the {} weights (train them with `ssr train affordance --out DIR`, \
+             then pass --weights DIR)",
+            agent.name()
+        )
+    })?;
     let model = TrainedAffordance::load(&weights, device)
         .with_context(|| format!("cannot load the {} weights", agent.name()))?;
     if model.meta.attention() != agent.attention() {
@@ -77,22 +82,41 @@ pub fn load_affordance(
 
 /// Loads a reasoner checkpoint folder (light encoders).
 pub fn load_reasoner(dir: &Path, device: &Device) -> anyhow::Result<TrainedReasoner> {
-    let dir = &ssr_core::weights::locate(dir).context("cannot find the reasoner weights")?;
+    let dir = &ssr_core::weights::locate(dir).context(
+        "cannot find the reasoner weights (train them with `ssr train reasoner --out DIR`, \
+         then pass the folder)",
+    )?;
     TrainedReasoner::load(dir, None, device)
         .with_context(|| format!("cannot load the reasoner from {}", dir.display()))
+}
+
+/// The checkpoint folders of the ssr-detector cascade.
+#[derive(Debug, clap::Args)]
+pub struct CascadeWeights {
+    /// Affordance checkpoint folder (default: the shipped oracle network).
+    #[arg(long)]
+    pub weights: Option<PathBuf>,
+    /// Reasoner checkpoint folder.
+    #[arg(long, default_value = DEFAULT_WEIGHTS_DIR)]
+    pub reasoner_weights: PathBuf,
 }
 
 /// The ssr-detector cascade from an affordance folder (default: the
 /// shipped oracle network) and a reasoner folder, with the affordance
 /// folder it was found in.
 pub fn ssr_detector(
-    weights: Option<&Path>,
-    reasoner: &Path,
+    folders: &CascadeWeights,
     device: &Device,
 ) -> anyhow::Result<(TrainedCascade, PathBuf)> {
-    let affordance = weights.unwrap_or(Path::new(DEFAULT_ORACLE_DIR));
-    let found = ssr_core::weights::locate(affordance)
-        .context("cannot find the ssr-detector affordance weights")?;
+    let reasoner = &folders.reasoner_weights;
+    let affordance = folders
+        .weights
+        .as_deref()
+        .unwrap_or(Path::new(DEFAULT_ORACLE_DIR));
+    let found = ssr_core::weights::locate(affordance).context(
+        "cannot find the ssr-detector affordance weights (train them with \
+         `ssr train affordance --out DIR`, then pass --weights DIR)",
+    )?;
     let policy = TrainedCascade::from_dirs(reasoner, &found, device)
         .context("cannot load the ssr-detector cascade")?;
     Ok((policy, found))

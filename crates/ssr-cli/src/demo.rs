@@ -9,10 +9,9 @@ use clap::Args;
 use ssr_core::io::write_rgb_png;
 use ssr_core::{select_device, HeightmapGrid, Observation, View};
 use ssr_pipeline::{explanation_panel, PanelInputs};
-use ssr_reasoner::DEFAULT_WEIGHTS_DIR;
 use ssr_tabletop::{execute, render_view, ColorSplit, Partition, Scene, SeedRange};
 
-use crate::agents::ssr_detector;
+use crate::agents::{ssr_detector, CascadeWeights};
 
 /// Arguments of `ssr demo`.
 #[derive(Debug, Args)]
@@ -30,12 +29,8 @@ pub struct DemoArgs {
     /// Where to write the explanation panel.
     #[arg(long, default_value = "target/demo/panel.png")]
     png: PathBuf,
-    /// Affordance checkpoint folder.
-    #[arg(long)]
-    weights: Option<PathBuf>,
-    /// Reasoner checkpoint folder.
-    #[arg(long, default_value = DEFAULT_WEIGHTS_DIR)]
-    reasoner_weights: PathBuf,
+    #[command(flatten)]
+    cascade: CascadeWeights,
     /// Stay on the CPU even when a GPU is available.
     #[arg(long)]
     cpu: bool,
@@ -57,7 +52,7 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
         heightmap: render_view(&scene.objects, &grid, View::Cameras)?.heightmap,
         ground_truth: None,
     };
-    let (policy, weights) = ssr_detector(args.weights.as_deref(), &args.reasoner_weights, &device)?;
+    let (policy, weights) = ssr_detector(&args.cascade, &device)?;
     let clock = std::time::Instant::now();
     let d = policy.decide(&observation)?;
     let ms = clock.elapsed().as_secs_f64() * 1e3;

@@ -13,7 +13,7 @@ use ssr_geometry::Episode;
 use ssr_pipeline::{explanation_panel, PanelInputs};
 use ssr_reasoner::DEFAULT_WEIGHTS_DIR;
 
-use crate::agents::{load_affordance, ssr_detector, Agent};
+use crate::agents::{load_affordance, ssr_detector, Agent, CascadeWeights};
 
 /// Arguments of `ssr predict`.
 #[derive(Debug, Args)]
@@ -70,7 +70,13 @@ pub fn run(args: &PredictArgs) -> anyhow::Result<()> {
     };
     let hm = &observation.heightmap;
     let (affordance, objects_json, margin, panel) = if args.agent == Agent::SsrDetector {
-        let (policy, _) = ssr_detector(args.weights.as_deref(), &args.reasoner_weights, &device)?;
+        let (policy, _) = ssr_detector(
+            &CascadeWeights {
+                weights: args.weights.clone(),
+                reasoner_weights: args.reasoner_weights.clone(),
+            },
+            &device,
+        )?;
         let d = policy.decide(&observation)?;
         let objects: Vec<_> = d
             .objects

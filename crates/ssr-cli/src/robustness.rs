@@ -2,18 +2,15 @@
 //! once per wording family of the instruction and once per visual
 //! perturbation of the camera path (each alone, then all together).
 
-use std::path::PathBuf;
-
 use clap::Args;
 use serde_json::json;
 use ssr_core::{select_device, HeightmapGrid, Observation, Role};
-use ssr_reasoner::DEFAULT_WEIGHTS_DIR;
 use ssr_tabletop::{
     execute, ground_truth_objects, render_perturbed, ColorSplit, Paraphrase, Partition,
     Perturbation, Scene, SeedRange,
 };
 
-use crate::agents::{ssr_detector, Agent};
+use crate::agents::{ssr_detector, Agent, CascadeWeights};
 
 /// Arguments of `ssr robustness`.
 #[derive(Debug, Args)]
@@ -24,12 +21,8 @@ pub struct RobustnessArgs {
     /// Test episodes (test seeds 0..N).
     #[arg(long, default_value_t = 100)]
     episodes: u64,
-    /// Affordance checkpoint folder (default: the shipped oracle network).
-    #[arg(long)]
-    weights: Option<PathBuf>,
-    /// Reasoner checkpoint folder.
-    #[arg(long, default_value = DEFAULT_WEIGHTS_DIR)]
-    reasoner_weights: PathBuf,
+    #[command(flatten)]
+    cascade: CascadeWeights,
     /// Print one JSON object instead of a table.
     #[arg(long)]
     json: bool,
@@ -72,7 +65,7 @@ impl Tally {
 /// Runs the command.
 pub fn run(args: &RobustnessArgs) -> anyhow::Result<()> {
     let device = select_device(args.cpu)?;
-    let (policy, _) = ssr_detector(args.weights.as_deref(), &args.reasoner_weights, &device)?;
+    let (policy, _) = ssr_detector(&args.cascade, &device)?;
     let grid = HeightmapGrid::ravens();
     let seeds = SeedRange::new(Partition::Test, 0, args.episodes)?;
     let mut visual_rows: Vec<(String, Vec<Perturbation>)> = vec![("none".into(), vec![])];

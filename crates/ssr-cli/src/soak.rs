@@ -1,16 +1,14 @@
 //! `ssr soak`: many decisions of the `ssr-detector` cascade in one
 //! process, on varied scenes, reporting latency and resident memory.
 
-use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::Args;
 use serde_json::json;
 use ssr_core::{select_device, HeightmapGrid, Observation, View};
-use ssr_reasoner::DEFAULT_WEIGHTS_DIR;
 use ssr_tabletop::{render_view, ColorSplit, Partition, Scene, SeedRange};
 
-use crate::agents::ssr_detector;
+use crate::agents::{ssr_detector, CascadeWeights};
 
 /// Arguments of `ssr soak`.
 #[derive(Debug, Args)]
@@ -26,12 +24,8 @@ pub struct SoakArgs {
     /// caches warm up).
     #[arg(long, default_value_t = 100)]
     warmup: usize,
-    /// Affordance checkpoint folder (default: the shipped oracle network).
-    #[arg(long)]
-    weights: Option<PathBuf>,
-    /// Reasoner checkpoint folder.
-    #[arg(long, default_value = DEFAULT_WEIGHTS_DIR)]
-    reasoner_weights: PathBuf,
+    #[command(flatten)]
+    cascade: CascadeWeights,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
@@ -64,7 +58,7 @@ pub fn run(args: &SoakArgs) -> anyhow::Result<()> {
         anyhow::bail!("--decisions and --scenes must be at least 1");
     }
     let device = select_device(args.cpu)?;
-    let (policy, _) = ssr_detector(args.weights.as_deref(), &args.reasoner_weights, &device)?;
+    let (policy, _) = ssr_detector(&args.cascade, &device)?;
     let grid = HeightmapGrid::ravens();
     let seeds = SeedRange::new(Partition::Validation, 0, args.scenes)?;
     let observations: Vec<Observation> = seeds

@@ -51,14 +51,18 @@ pub fn locate(path: &Path) -> Result<PathBuf> {
     if let Some(found) = tried.iter().find(|p| p.is_dir()) {
         return Ok(found.clone());
     }
-    let list: Vec<String> = tried.iter().map(|p| p.display().to_string()).collect();
+    let also: Vec<String> = tried[1..].iter().map(|p| p.display().to_string()).collect();
+    let looked = if also.is_empty() {
+        String::new()
+    } else {
+        format!("also looked in: {}; ", also.join(", "))
+    };
     Err(Error::MissingAsset {
         what: format!("weights folder `{}`", path.display()),
         path: path.to_path_buf(),
         hint: format!(
-            "also looked in: {}; set {WEIGHTS_ENV} to the folder that holds the shipped \
-             `weights/` contents, or pass the checkpoint folder explicitly",
-            list[1..].join(", ")
+            "{looked}set {WEIGHTS_ENV} to the folder that holds the shipped `weights/` \
+             contents, or pass the checkpoint folder explicitly"
         ),
     })
 }
