@@ -5,6 +5,7 @@
 use std::path::PathBuf;
 use std::str::FromStr;
 
+use anyhow::Context;
 use clap::Args;
 use ssr_core::{select_device, Role};
 use ssr_fusion::Selection;
@@ -70,7 +71,10 @@ pub struct EvalReasonerArgs {
 /// Runs the command.
 pub fn run(args: &EvalReasonerArgs) -> anyhow::Result<()> {
     let device = select_device(args.cpu)?;
-    let weights = ssr_core::weights::locate(&args.weights)?;
+    let weights = ssr_core::weights::locate(&args.weights).with_context(|| {
+        "cannot find the reasoner checkpoint (reasoner.json and its weights); train one with \
+         `ssr train reasoner --out DIR`, then pass --weights DIR"
+    })?;
     let meta = ssr_reasoner::CheckpointMeta::read(&weights)?;
     let clip_files = match meta.encoder {
         EncoderSpec::Clip { .. } => Some(args.clip.files()?),
