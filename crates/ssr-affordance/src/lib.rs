@@ -61,7 +61,7 @@ pub use input::Planes;
 pub use metrics::{evaluate_demos, DemoMetrics};
 pub use model::{AffordanceNet, SentenceEncoder};
 pub use policy::{
-    cell_pose, decide, parse_instruction, require_objects, AffordanceDecision, AffordancePolicy,
-    SURFACE_MIN_HEIGHT_M,
+    act_on, cell_pose, decide, denoised, parse_instruction, require_detections, require_objects,
+    AffordanceDecision, AffordancePolicy, SURFACE_MIN_HEIGHT_M,
 };
 pub use train::{AffordanceTrainer, StepStats, TrainConfig, TrainEvent};

@@ -1,6 +1,8 @@
 //! An affordance model as a [`Policy`]: CLIPort, and CLIPort with the
 //! oracle attention map.
 
+use std::borrow::Cow;
+
 use ssr_core::{
     Action, AffordanceModel, AttentionMap, Error, Heightmap, Observation, ParsedInstruction,
     PickHeatmap, Pixel, PlaceHeatmap, Policy, Pose, Refusal, Result,
@@ -54,13 +56,7 @@ impl<M: AffordanceModel> AffordancePolicy<M> {
         observation: &Observation,
         attention: Option<&AttentionMap>,
     ) -> Result<Action> {
-        // A noisy sensor's table re-levelled and its spikes filtered (a
-        // noiseless heightmap passes unchanged), as the cascade does.
-        let denoised = Observation {
-            heightmap: ssr_geometry::denoise_heights(&observation.heightmap),
-            ..observation.clone()
-        };
-        Ok(decide(&self.model, &denoised, attention)?.action)
+        Ok(decide(&self.model, &denoised(observation), attention)?.action)
     }
 }
 
@@ -95,6 +91,39 @@ impl AffordanceDecision {
     }
 }
 
+/// The observation with a noisy sensor's table re-levelled and its spikes
+/// filtered ([`ssr_geometry::denoise_heights`]); a noiseless one is
+/// borrowed as it is. Every policy reads its heightmap through this.
+pub fn denoised(observation: &Observation) -> Cow<'_, Observation> {
+    match ssr_geometry::denoise_heights(&observation.heightmap) {
+        Cow::Borrowed(_) => Cow::Borrowed(observation),
+        Cow::Owned(heightmap) => Cow::Owned(Observation {
+            heightmap,
+            instruction: observation.instruction.clone(),
+            ground_truth: observation.ground_truth.clone(),
+        }),
+    }
+}
+
+/// The refusal of a heightmap on which no object was found.
+fn no_objects(heightmap: &Heightmap) -> Error {
+    let heights = heightmap.height().as_slice();
+    Refusal::NoObjects {
+        observed_cells: heights.iter().filter(|&&h| h > 0.0).count(),
+        cells: heights.len(),
+    }
+    .into()
+}
+
+/// The refusal of a heightmap on which a detector found no object
+/// ([`Refusal::NoObjects`]).
+pub fn require_detections<T>(heightmap: &Heightmap, detections: &[T]) -> Result<()> {
+    if detections.is_empty() {
+        return Err(no_objects(heightmap));
+    }
+    Ok(())
+}
+
 /// Height above the table from which a heightmap cell counts as an object
 /// surface for [`require_objects`] (a quarter of the 0.04 m block).
 pub const SURFACE_MIN_HEIGHT_M: f32 = 0.01;
@@ -103,17 +132,13 @@ pub const SURFACE_MIN_HEIGHT_M: f32 = 0.01;
 /// no cell higher than [`SURFACE_MIN_HEIGHT_M`] (all depth invalid, a
 /// camera pointing elsewhere, an empty table).
 pub fn require_objects(heightmap: &Heightmap) -> Result<()> {
-    let heights = heightmap.height().as_slice();
-    let raised = heights
+    if !heightmap
+        .height()
+        .as_slice()
         .iter()
-        .filter(|&&h| h > SURFACE_MIN_HEIGHT_M)
-        .count();
-    if raised == 0 {
-        return Err(Refusal::NoObjects {
-            observed_cells: heights.iter().filter(|&&h| h > 0.0).count(),
-            cells: heights.len(),
-        }
-        .into());
+        .any(|&h| h > SURFACE_MIN_HEIGHT_M)
+    {
+        return Err(no_objects(heightmap));
     }
     Ok(())
 }
@@ -139,9 +164,20 @@ pub fn decide<M: AffordanceModel + ?Sized>(
     observation: &Observation,
     attention: Option<&AttentionMap>,
 ) -> Result<AffordanceDecision> {
-    let hm = &observation.heightmap;
-    let (instruction, text) = parse_instruction(&observation.instruction)?;
-    require_objects(hm)?;
+    let instruction = parse_instruction(&observation.instruction)?;
+    require_objects(&observation.heightmap)?;
+    act_on(model, &observation.heightmap, instruction, attention)
+}
+
+/// [`decide`]'s work once its checks have passed: `instruction` is what
+/// [`parse_instruction`] returned, and the model reads its canonical
+/// wording. For a caller that has parsed and checked already (the cascade).
+pub fn act_on<M: AffordanceModel + ?Sized>(
+    model: &M,
+    hm: &Heightmap,
+    (instruction, text): (ParsedInstruction, String),
+    attention: Option<&AttentionMap>,
+) -> Result<AffordanceDecision> {
     let pick = model.pick(hm, &text, attention)?;
     let pick_cell = pick.argmax();
     let place = model.place(hm, &text, attention, pick_cell)?;

@@ -6,6 +6,8 @@
 //! tabletop pipeline re-levels the table and filters the spikes; this
 //! module does both, and leaves a noiseless heightmap exactly as it is.
 
+use std::borrow::Cow;
+
 use ssr_core::Heightmap;
 
 /// The table's level and spread: the median height (most cells are
@@ -32,12 +34,12 @@ pub const NOISELESS_DEVIATION_M: f32 = 2e-4;
 /// height is replaced by the median of its 3 x 3 neighbourhood. Colours are
 /// kept. A table whose heights deviate by less than
 /// [`NOISELESS_DEVIATION_M`] (a simulator's, a clean rig's) comes back
-/// unchanged.
-pub fn denoise_heights(heightmap: &Heightmap) -> Heightmap {
+/// unchanged, borrowed rather than copied.
+pub fn denoise_heights(heightmap: &Heightmap) -> Cow<'_, Heightmap> {
     let heights = heightmap.height();
     let (median, mad) = table_level(heights.as_slice());
     if mad < NOISELESS_DEVIATION_M && median.abs() < NOISELESS_DEVIATION_M {
-        return heightmap.clone();
+        return Cow::Borrowed(heightmap);
     }
     let (rows, cols) = heights.shape();
     let level = median.max(0.0);
@@ -59,7 +61,7 @@ pub fn denoise_heights(heightmap: &Heightmap) -> Heightmap {
             h[(r, c)] = w[n / 2];
         }
     }
-    out
+    Cow::Owned(out)
 }
 
 #[cfg(test)]
@@ -75,7 +77,7 @@ mod tests {
                 hm.maps_mut().1[(r, c)] = 0.04;
             }
         }
-        assert_eq!(denoise_heights(&hm), hm);
+        assert!(matches!(denoise_heights(&hm), Cow::Borrowed(h) if *h == hm));
 
         // A raised, noisy table with one spike.
         let mut noisy = hm.clone();

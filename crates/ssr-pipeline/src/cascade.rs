@@ -1,13 +1,14 @@
 //! The cascade as a [`Policy`]: detector -> reasoner -> fusion ->
 //! affordance -> poses.
 
-use ssr_affordance::{decide, parse_instruction, require_objects, AffordanceDecision};
+use ssr_affordance::{
+    act_on, denoised, parse_instruction, require_detections, require_objects, AffordanceDecision,
+};
 use ssr_core::{
-    Action, AffordanceModel, AttentionMap, Detector, Observation, Policy, Reasoner, Refusal,
-    Relevance, Result, Role, SceneObject,
+    Action, AffordanceModel, AttentionMap, Detector, Observation, Policy, Reasoner, Relevance,
+    Result, Role, SceneObject,
 };
 use ssr_fusion::{fuse, Selection};
-use ssr_geometry::denoise_heights;
 
 /// Everything one decision of the cascade produced, for explanations.
 #[derive(Debug, Clone)]
@@ -93,27 +94,17 @@ impl<D: Detector, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
     /// a table with nothing on it, no detected object. The reasoner and the
     /// affordance model read the instruction's canonical wording.
     pub fn decide(&self, observation: &Observation) -> Result<CascadeDecision> {
-        let (_, canonical) = parse_instruction(&observation.instruction)?;
+        let instruction = parse_instruction(&observation.instruction)?;
         require_objects(&observation.heightmap)?;
-        // A noisy sensor's table re-levelled and its spikes filtered (a
-        // noiseless heightmap passes unchanged).
-        let denoised = Observation {
-            heightmap: denoise_heights(&observation.heightmap),
-            ..observation.clone()
-        };
-        let observation = &denoised;
-        let objects = self.detector.detect(observation)?;
-        if objects.is_empty() {
-            let heights = observation.heightmap.height().as_slice();
-            return Err(Refusal::NoObjects {
-                observed_cells: heights.iter().filter(|&&h| h > 0.0).count(),
-                cells: heights.len(),
-            }
-            .into());
-        }
-        let relevance = self.reasoner.relevance(&canonical, &objects, Role::Place)?;
-        let attention = fuse(&observation.heightmap, &objects, &relevance, self.selection)?;
-        let affordance = decide(&self.affordance, observation, Some(&attention))?;
+        let observation = denoised(observation);
+        let hm = &observation.heightmap;
+        let objects = self.detector.detect(&observation)?;
+        require_detections(hm, &objects)?;
+        let relevance = self
+            .reasoner
+            .relevance(&instruction.1, &objects, Role::Place)?;
+        let attention = fuse(hm, &objects, &relevance, self.selection)?;
+        let affordance = act_on(&self.affordance, hm, instruction, Some(&attention))?;
         Ok(CascadeDecision {
             objects,
             relevance,
