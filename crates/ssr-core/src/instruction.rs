@@ -25,7 +25,9 @@
 //!    template comes back unchanged, so models trained on it read exactly
 //!    what they were trained on.
 //!
-//! Words outside the lexicon are reported, and an instruction that names no
+//! A colour word is any name of the [colour lexicon](crate::color_lexicon)
+//! (the task palette's eleven and the other CSS names: `teal`, `magenta`,
+//! ...). Words outside the lexicon are reported, and an instruction that names no
 //! known colour or object word is refused with [`Refusal::UnknownWords`].
 //!
 //! ```
@@ -212,7 +214,7 @@ enum WordClass {
 }
 
 fn classify(word: &str) -> WordClass {
-    if COLOR_WORDS.contains(&word) {
+    if COLOR_WORDS.contains(&word) || crate::color_lexicon::is_color(word) {
         WordClass::Color
     } else if DIRECTION_WORDS.contains(&word) {
         WordClass::Direction
@@ -541,6 +543,19 @@ mod tests {
         .unwrap();
         assert_eq!(p.unknown_words, vec!["kindly".to_string()]);
         assert_eq!(p.canonical().unwrap(), CANON);
+    }
+
+    #[test]
+    fn every_lexicon_colour_is_a_colour_word() {
+        let p = ParsedInstruction::parse(
+            "Put the teal block halfway between the gold bowl on the left and the front navy block",
+        )
+        .unwrap();
+        assert!(p.unknown_words.is_empty(), "{:?}", p.unknown_words);
+        assert_eq!(
+            p.canonical().unwrap(),
+            "pick the teal block in the middle of front navy block and left gold bowl"
+        );
     }
 
     #[test]

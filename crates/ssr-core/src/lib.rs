@@ -29,6 +29,7 @@
 
 #![warn(missing_docs)]
 
+pub mod color_lexicon;
 #[cfg(feature = "candle")]
 pub mod conv;
 pub mod decision;

@@ -1,0 +1,123 @@
+//! Colour words as prior knowledge: every named colour of CSS Color
+//! Module Level 4 (the SVG 1.1 keywords, 148 names) with its nominal sRGB
+//! value, and its CIELAB coordinates.
+//!
+//! The table is the one the `palette` crate ships (its `named` module),
+//! which follows the W3C specification; nothing in it comes from the task
+//! simulator's palette. A text encoder that embeds a colour word as a
+//! function of these coordinates gives a colour it never saw in training a
+//! feature where that colour lies among the ones it did see.
+//!
+//! The nominal values are a convention, not a measurement of how a colour
+//! renders: CSS `green` is `#008000` and CSS `purple` `#800080`, darker than
+//! most renderings called green or purple. What transfers is the geometry
+//! (orange between red and yellow, pink a light red, white lighter than gray).
+//!
+//! ```
+//! use ssr_core::color_lexicon;
+//!
+//! assert_eq!(color_lexicon::srgb("orange"), Some([255, 165, 0]));
+//! let lab = color_lexicon::lab("white").unwrap();
+//! assert!((lab[0] - 100.0).abs() < 0.01 && lab[1].abs() < 0.01 && lab[2].abs() < 0.01);
+//! assert!(color_lexicon::is_color("teal"));
+//! assert!(!color_lexicon::is_color("block"));
+//! ```
+
+use palette::{FromColor, Lab, Srgb};
+
+/// How many names the lexicon holds.
+pub const LEN: usize = 148;
+
+/// Where the table comes from, for reports and model configs.
+pub const SOURCE: &str = "CSS Color Module Level 4 named colours (W3C), via the palette crate";
+
+/// The nominal sRGB value (0-255) of the colour called `word` (lower case,
+/// one word: `orange`, `lightblue`, `gray` and `grey`).
+pub fn srgb(word: &str) -> Option<[u8; 3]> {
+    palette::named::from_str(word).map(|c| [c.red, c.green, c.blue])
+}
+
+/// Whether `word` is a colour name of the lexicon.
+pub fn is_color(word: &str) -> bool {
+    srgb(word).is_some()
+}
+
+/// CIELAB coordinates (D65 white, `L` in 0-100, `a` and `b` roughly -128 to
+/// 127) of the colour called `word`.
+pub fn lab(word: &str) -> Option<[f32; 3]> {
+    srgb(word).map(srgb_to_lab)
+}
+
+/// CIELAB coordinates (D65) of an sRGB colour.
+pub fn srgb_to_lab(rgb: [u8; 3]) -> [f32; 3] {
+    let c: Srgb<f32> = Srgb::new(rgb[0], rgb[1], rgb[2]).into_format();
+    let lab = Lab::from_color(c.into_linear());
+    [lab.l, lab.a, lab.b]
+}
+
+/// Every name with its sRGB value, sorted by name.
+pub fn entries() -> Vec<(&'static str, [u8; 3])> {
+    let mut all: Vec<_> = palette::named::entries()
+        .map(|(name, c)| (name, [c.red, c.green, c.blue]))
+        .collect();
+    all.sort_unstable_by_key(|(name, _)| *name);
+    all
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// FNV-1a over `name:r,g,b;` for every entry in name order: pins the
+    /// table, so that a dependency update that changes a nominal colour
+    /// (and so what a trained model reads) cannot pass unnoticed.
+    #[test]
+    fn the_table_is_pinned() {
+        let all = entries();
+        assert_eq!(all.len(), LEN);
+        let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
+        for (name, [r, g, b]) in &all {
+            for byte in format!("{name}:{r},{g},{b};").bytes() {
+                hash ^= u64::from(byte);
+                hash = hash.wrapping_mul(0x0100_0000_01b3);
+            }
+        }
+        assert_eq!(hash, 13_030_981_494_046_390_417, "lexicon checksum");
+    }
+
+    #[test]
+    fn the_task_colours_are_all_named() {
+        for w in crate::instruction::COLOR_WORDS {
+            assert!(is_color(w), "{w}");
+        }
+        assert_eq!(srgb("gray"), srgb("grey"));
+        assert_eq!(srgb("Orange"), None, "names are lower case");
+        // The CSS values of the unseen split's colours.
+        assert_eq!(srgb("purple"), Some([128, 0, 128]));
+        assert_eq!(srgb("pink"), Some([255, 192, 203]));
+        assert_eq!(srgb("white"), Some([255, 255, 255]));
+    }
+
+    /// Reference values of the sRGB -> CIELAB (D65) formulas (Bruce
+    /// Lindbloom's calculator, to two decimals).
+    #[test]
+    fn lab_matches_the_reference_formulas() {
+        let golden = [
+            ([255, 255, 255], [100.0, 0.0, 0.0]),
+            ([0, 0, 0], [0.0, 0.0, 0.0]),
+            ([255, 0, 0], [53.24, 80.09, 67.20]),
+            ([0, 255, 0], [87.73, -86.18, 83.18]),
+            ([0, 0, 255], [32.30, 79.19, -107.86]),
+            ([128, 128, 128], [53.59, 0.0, 0.0]),
+        ];
+        for (rgb, want) in golden {
+            let got = srgb_to_lab(rgb);
+            for k in 0..3 {
+                assert!(
+                    (got[k] - want[k]).abs() < 0.05,
+                    "{rgb:?}: {got:?} vs {want:?}"
+                );
+            }
+        }
+    }
+}
