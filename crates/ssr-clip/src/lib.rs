@@ -6,7 +6,11 @@
 //!   files ([`ClipFiles::from_dir`]) or, with feature `hub`, from the
 //!   Hugging Face hub;
 //! - [`LightEncoders`]: a word-level text encoder and a small patch CNN
-//!   that train from scratch, for machines without the pretrained weights;
+//!   that train from scratch, for machines without the pretrained weights.
+//!   With [`LightConfig::color_lexicon`] (the default) a colour word is
+//!   embedded as a learned linear function of its CIELAB colour in
+//!   [`ssr_core::color_lexicon`], so colours never seen in training still
+//!   get a meaningful feature;
 //! - [`FeatureCache`]: frozen features computed once per distinct patch.
 //!
 //! ```no_run
@@ -32,6 +36,8 @@ pub mod tokenizer;
 
 pub use cache::FeatureCache;
 pub use config::{ClipSpec, TextSpec, VisionSpec};
-pub use light::{LightConfig, LightEncoders, LightTextEncoder, PatchCnn, WordTokenizer};
+pub use light::{
+    LightConfig, LightEncoders, LightTextEncoder, LightToken, PatchCnn, WordTokenizer,
+};
 pub use model::{l2_normalize, Clip, ClipFiles, CLIP_REPO, CLIP_REVISION};
 pub use tokenizer::{ClipTokenizer, TokenBatch, CONTEXT_LENGTH};

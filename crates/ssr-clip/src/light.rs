@@ -8,6 +8,7 @@ use std::path::Path;
 use candle_core::{DType, Device, Module, Tensor, D};
 use candle_nn::{Conv2dConfig, Embedding, Linear, VarBuilder, VarMap};
 use serde::{Deserialize, Serialize};
+use ssr_core::color_lexicon;
 use ssr_core::conv::GemmConv2d;
 use ssr_core::io::write_atomic;
 use ssr_core::{Error, ImageEncoder, Result, RgbImage, TextEncoder, TextFeatures};
@@ -34,6 +35,15 @@ pub struct LightConfig {
     /// Side the patches are resized to before the CNN (the task preset: 25,
     /// half the paper's 50 x 50 patch).
     pub patch_size: usize,
+    /// Embed colour words as a learned linear function of their CIELAB
+    /// coordinates in the [colour lexicon](ssr_core::color_lexicon), with
+    /// no parameter of their own: a colour word never seen in training
+    /// lands where its colour lies among those that were. Every lexicon
+    /// name is then a colour token, and colour words in `vocabulary` are
+    /// ignored. Off for configs saved before the lexicon existed (their
+    /// weights hold a row per colour word).
+    #[serde(default)]
+    pub color_lexicon: bool,
 }
 
 impl LightConfig {
@@ -54,6 +64,27 @@ impl LightConfig {
             // the CNN (trained with the reasoner on every step) costs a
             // quarter (a training step at batch 32: 0.40 s instead of 0.71 s).
             patch_size: ssr_core::PATCH_SIZE / 2,
+            color_lexicon: true,
+        }
+    }
+
+    /// The words that get a learned row of their own: `vocabulary`, less
+    /// the lexicon's colour names when [`LightConfig::color_lexicon`] is on.
+    pub fn word_vocabulary(&self) -> Vec<String> {
+        self.vocabulary
+            .iter()
+            .filter(|w| !(self.color_lexicon && color_lexicon::is_color(&w.to_lowercase())))
+            .cloned()
+            .collect()
+    }
+
+    /// `"lexicon"` when colour words come from the colour lexicon,
+    /// `"light"` when each has a learned row: how reports name the two.
+    pub fn family(&self) -> &'static str {
+        if self.color_lexicon {
+            "lexicon"
+        } else {
+            "light"
         }
     }
 
@@ -107,44 +138,104 @@ impl WordTokenizer {
 
     /// The ids of `text`'s words.
     pub fn encode(&self, text: &str) -> Result<Vec<u32>> {
-        Ok(self
-            .tokenizer
-            .encode(text, false)
-            .map_err(|e| Error::invalid_argument("text", format!("cannot tokenize `{text}`: {e}")))?
+        Ok(self.encoding(text)?.get_ids().to_vec())
+    }
+
+    /// The id of each of `text`'s words, with the word itself (lower case).
+    pub fn encode_words(&self, text: &str) -> Result<Vec<(u32, String)>> {
+        let enc = self.encoding(text)?;
+        Ok(enc
             .get_ids()
-            .to_vec())
+            .iter()
+            .zip(enc.get_offsets())
+            .map(|(&id, &(start, end))| {
+                let word = text.get(start..end).unwrap_or_default().to_lowercase();
+                (id, word)
+            })
+            .collect())
+    }
+
+    /// The id of `word` (lower case) if it is in the vocabulary.
+    pub fn id(&self, word: &str) -> Option<u32> {
+        self.tokenizer.token_to_id(word)
+    }
+
+    fn encoding(&self, text: &str) -> Result<tokenizers::Encoding> {
+        self.tokenizer
+            .encode(text, false)
+            .map_err(|e| Error::invalid_argument("text", format!("cannot tokenize `{text}`: {e}")))
+    }
+}
+
+/// One token of the light text encoder's input.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LightToken {
+    /// A word with a learned row (or [`UNK_ID`]).
+    Word(u32),
+    /// A colour word of the lexicon: its CIELAB coordinates scaled to about
+    /// [-1, 1] (`L / 100`, `a / 128`, `b / 128`).
+    Color([f32; 3]),
+}
+
+impl LightToken {
+    /// The token of a lexicon colour name, if `word` is one.
+    pub fn color(word: &str) -> Option<Self> {
+        color_lexicon::lab(word).map(|[l, a, b]| Self::Color([l / 100.0, a / 128.0, b / 128.0]))
     }
 }
 
 /// Learned word and position embeddings; the pooled feature is the mean
-/// over the text's tokens.
+/// over the text's tokens. With [`LightConfig::color_lexicon`], a colour
+/// word's embedding is a linear function of its lexicon colour instead of a
+/// row of its own.
 #[derive(Debug, Clone)]
 pub struct LightTextEncoder {
     tokenizer: WordTokenizer,
     words: Embedding,
+    /// CIELAB (scaled) -> embedding, shared by every colour word.
+    colors: Option<Linear>,
     positions: Embedding,
     max_tokens: usize,
     dim: usize,
 }
 
 impl LightTextEncoder {
-    /// Builds the encoder under `vb` (`words`, `positions`).
+    /// Builds the encoder under `vb` (`words`, `positions`, and `colors`
+    /// with the colour lexicon).
     pub fn new(cfg: &LightConfig, vb: VarBuilder) -> Result<Self> {
-        let tokenizer = WordTokenizer::new(&cfg.vocabulary)?;
+        let tokenizer = WordTokenizer::new(&cfg.word_vocabulary())?;
         let words = candle_nn::embedding(tokenizer.vocab_size(), cfg.dim, vb.pp("words"))?;
+        let colors = cfg
+            .color_lexicon
+            .then(|| candle_nn::linear(3, cfg.dim, vb.pp("colors")))
+            .transpose()?;
         let positions = candle_nn::embedding(cfg.max_tokens, cfg.dim, vb.pp("positions"))?;
         Ok(Self {
             tokenizer,
             words,
+            colors,
             positions,
             max_tokens: cfg.max_tokens,
             dim: cfg.dim,
         })
     }
 
-    /// The tokenizer.
+    /// The tokenizer of the words with learned rows.
     pub fn tokenizer(&self) -> &WordTokenizer {
         &self.tokenizer
+    }
+
+    /// `text` as the encoder reads it (at most `max_tokens` tokens).
+    pub fn tokens(&self, text: &str) -> Result<Vec<LightToken>> {
+        let words = self.tokenizer.encode_words(text)?;
+        Ok(words
+            .into_iter()
+            .take(self.max_tokens)
+            .map(|(id, word)| match self.colors {
+                Some(_) => LightToken::color(&word).unwrap_or(LightToken::Word(id)),
+                None => LightToken::Word(id),
+            })
+            .collect())
     }
 }
 
@@ -160,34 +251,51 @@ impl TextEncoder for LightTextEncoder {
             return Err(Error::invalid_argument("texts", "need at least one text"));
         }
         let device = self.words.embeddings().device();
-        let rows: Vec<Vec<u32>> = texts
+        let rows: Vec<Vec<LightToken>> = texts
             .iter()
-            .map(|t| {
-                Ok(self
-                    .tokenizer
-                    .encode(t)?
-                    .into_iter()
-                    .take(self.max_tokens)
-                    .collect())
-            })
+            .map(|t| self.tokens(t))
             .collect::<Result<_>>()?;
         let len = rows.iter().map(Vec::len).max().unwrap_or(0).max(1);
-        let mut ids = Vec::with_capacity(texts.len() * len);
-        let mut mask = Vec::with_capacity(texts.len() * len);
+        let n = texts.len() * len;
+        let mut ids = Vec::with_capacity(n);
+        let mut mask = Vec::with_capacity(n);
+        let mut labs = Vec::with_capacity(3 * n);
+        let mut is_color = Vec::with_capacity(n);
         for r in &rows {
-            ids.extend(
-                r.iter()
-                    .copied()
-                    .chain(std::iter::repeat_n(PAD_ID, len - r.len())),
-            );
-            mask.extend((0..len).map(|i| f32::from(u8::from(i < r.len()))));
+            for i in 0..len {
+                let token = r.get(i).copied();
+                mask.push(f32::from(u8::from(token.is_some())));
+                match token {
+                    Some(LightToken::Word(id)) => {
+                        ids.push(id);
+                        labs.extend([0.0; 3]);
+                        is_color.push(0f32);
+                    }
+                    Some(LightToken::Color(lab)) => {
+                        ids.push(PAD_ID);
+                        labs.extend(lab);
+                        is_color.push(1.0);
+                    }
+                    None => {
+                        ids.push(PAD_ID);
+                        labs.extend([0.0; 3]);
+                        is_color.push(0.0);
+                    }
+                }
+            }
         }
         let ids = Tensor::from_vec(ids, (texts.len(), len), device)?;
+        let mut words = self.words.forward(&ids)?;
+        if let Some(colors) = &self.colors {
+            // A colour position reads the colour map, every other its row.
+            let is_color = Tensor::from_vec(is_color, (texts.len(), len, 1), device)?;
+            let labs = Tensor::from_vec(labs, (texts.len(), len, 3), device)?;
+            let colored = colors.forward(&labs)?;
+            words =
+                (words.broadcast_mul(&(1.0 - &is_color)?)? + colored.broadcast_mul(&is_color)?)?;
+        }
         let positions = Tensor::arange(0u32, len as u32, device)?;
-        let tokens = self
-            .words
-            .forward(&ids)?
-            .broadcast_add(&self.positions.forward(&positions)?)?;
+        let tokens = words.broadcast_add(&self.positions.forward(&positions)?)?;
         let maskf = Tensor::from_vec(mask, (texts.len(), len), device)?;
         let counts = maskf.sum_keepdim(D::Minus1)?.clamp(1.0, f64::MAX)?;
         let pooled = tokens

@@ -30,7 +30,8 @@ pub enum EncoderSpec {
 }
 
 impl EncoderSpec {
-    /// The light encoders for the task's vocabulary (width 64).
+    /// The light encoders for the task's vocabulary (width 64), colour
+    /// words embedded from the colour lexicon.
     pub fn light() -> Self {
         Self::Light {
             config: LightConfig::task(),
@@ -57,6 +58,16 @@ impl EncoderSpec {
     pub fn name(&self) -> &'static str {
         match self {
             Self::Light { .. } => "light",
+            Self::Clip { .. } => "clip",
+        }
+    }
+
+    /// What reports call these encoders: `"light"` (a learned row per
+    /// word), `"lexicon"` (light, colour words from the colour lexicon) or
+    /// `"clip"`.
+    pub fn family(&self) -> &'static str {
+        match self {
+            Self::Light { config } => config.family(),
             Self::Clip { .. } => "clip",
         }
     }
