@@ -183,6 +183,94 @@ pub(crate) fn set_from_file(varmap: &VarMap, path: &Path) -> Result<()> {
     Ok(())
 }
 
+/// Where the sentence encoder's word rows live in an affordance network.
+const WORD_ROWS: &str = "sentence.words.words.weight";
+
+/// Starts `varmap` (a network with text config `text`) from the weights at
+/// `path`, trained with text config `init_text`: every tensor whose name
+/// and shape match is copied, and the word table row by row for the words
+/// both vocabularies hold. Returns the names of the tensors left at their
+/// fresh initialisation (a colour map the older network did not have, for
+/// one).
+pub(crate) fn warm_start_from_file(
+    varmap: &VarMap,
+    path: &Path,
+    init_text: &ssr_clip::LightConfig,
+    text: &ssr_clip::LightConfig,
+) -> Result<Vec<String>> {
+    let (path, tensors) = read_weights_file(path)?;
+    let bad = |field: &str, reason: String| Error::InvalidField {
+        file: path.clone(),
+        field: field.into(),
+        reason,
+    };
+    let old_words = ssr_clip::WordTokenizer::new(&init_text.word_vocabulary())?;
+    let new_words = ssr_clip::WordTokenizer::new(&text.word_vocabulary())?;
+    let vars = varmap
+        .data()
+        .lock()
+        .map_err(|_| Error::invalid_argument("varmap", "lock poisoned"))?;
+    let mut fresh = Vec::new();
+    for (name, var) in vars.iter() {
+        let Some(t) = tensors.get(name) else {
+            fresh.push(name.clone());
+            continue;
+        };
+        let t = t
+            .to_dtype(var.dtype())
+            .map_err(|e| bad(name, e.to_string()))?;
+        if name == WORD_ROWS && t.dims() != var.dims() {
+            // Row i of the new table is the old row of the same word; words
+            // the older vocabulary lacks keep their fresh rows.
+            let mut rows = var
+                .as_tensor()
+                .to_device(&Device::Cpu)
+                .and_then(|v| v.to_vec2::<f32>())
+                .map_err(|e| bad(name, e.to_string()))?;
+            let old = t
+                .to_dtype(DType::F32)
+                .and_then(|t| t.to_vec2::<f32>())
+                .map_err(|e| bad(name, e.to_string()))?;
+            let ids = [
+                ("[PAD]", ssr_clip::light::PAD_ID),
+                ("[UNK]", ssr_clip::light::UNK_ID),
+            ];
+            for (word, id) in ids.into_iter().map(|(w, i)| (w.to_string(), i)).chain(
+                text.word_vocabulary()
+                    .into_iter()
+                    .filter_map(|w| new_words.id(&w.to_lowercase()).map(|i| (w, i))),
+            ) {
+                let old_id = match word.as_str() {
+                    "[PAD]" | "[UNK]" => Some(id),
+                    w => old_words.id(&w.to_lowercase()),
+                };
+                if let (Some(src), Some(dst)) = (
+                    old_id.and_then(|i| old.get(i as usize)),
+                    rows.get_mut(id as usize),
+                ) {
+                    dst.clone_from(src);
+                }
+            }
+            let (n, d) = (rows.len(), rows.first().map_or(0, Vec::len));
+            let merged = Tensor::from_vec(rows.concat(), (n, d), var.device())
+                .and_then(|m| m.to_dtype(var.dtype()))
+                .map_err(|e| bad(name, e.to_string()))?;
+            var.set(&merged).map_err(|e| bad(name, e.to_string()))?;
+            continue;
+        }
+        if t.dims() != var.dims() {
+            fresh.push(name.clone());
+            continue;
+        }
+        let t = t
+            .to_device(var.device())
+            .map_err(|e| bad(name, e.to_string()))?;
+        var.set(&t).map_err(|e| bad(name, e.to_string()))?;
+    }
+    fresh.sort();
+    Ok(fresh)
+}
+
 /// Reads the weights file of the checkpoint folder `dir`, onto the CPU.
 fn read_weights(dir: &Path) -> Result<(PathBuf, HashMap<String, Tensor>)> {
     read_weights_file(&dir.join(AFFORDANCE_WEIGHTS))

@@ -19,8 +19,8 @@ use ssr_core::train::{save_varmap, seeded_var_builder, warmup_cosine, AdamW, Bat
 use ssr_core::{Error, Result, View};
 
 use crate::checkpoint::{
-    load_network, set_from_file, AffordanceMeta, ValidationRecord, AFFORDANCE_JSON,
-    AFFORDANCE_WEIGHTS, CHECKPOINT_FORMAT, OPTIMIZER_STATE,
+    load_network, set_from_file, warm_start_from_file, AffordanceMeta, ValidationRecord,
+    AFFORDANCE_JSON, AFFORDANCE_WEIGHTS, CHECKPOINT_FORMAT, OPTIMIZER_STATE,
 };
 use crate::config::AffordanceConfig;
 use crate::data::{AttentionSource, Demo, DemoSource, Se2Augment};
@@ -41,7 +41,10 @@ pub struct TrainConfig {
     pub attention: AttentionSource,
     /// Start from the weights of this checkpoint folder (same network
     /// sizes and attention input) instead of a seeded initialisation:
-    /// fine-tuning. The optimiser and the schedule start fresh.
+    /// fine-tuning. The optimiser and the schedule start fresh. The text
+    /// encoder may differ (the colour lexicon turned on, a larger
+    /// vocabulary): what still fits is copied, words row by row, and the
+    /// rest starts seeded ([`AffordanceTrainer::fresh_tensors`]).
     #[serde(default)]
     pub init_from: Option<std::path::PathBuf>,
     /// How the procedural training and validation scenes are observed
@@ -185,6 +188,8 @@ pub struct AffordanceTrainer {
     elapsed_s: f64,
     loss_since_record: (f64, u64),
     order: BatchOrder,
+    /// Tensors `init_from` could not provide (left at their seeded values).
+    fresh_tensors: Vec<String>,
 }
 
 impl std::fmt::Debug for AffordanceTrainer {
@@ -210,18 +215,34 @@ impl AffordanceTrainer {
             network,
             seeded_var_builder(&varmap, config.seed, DType::F32, device),
         )?;
+        let mut fresh_tensors = Vec::new();
         if let Some(dir) = &config.init_from {
             let init = AffordanceMeta::read(dir)?;
-            if &init.network != net.config() {
+            let weights = resolve_replaced_dir(dir).join(AFFORDANCE_WEIGHTS);
+            let same_but_text = AffordanceConfig {
+                text: net.config().text.clone(),
+                ..init.network.clone()
+            };
+            if &init.network == net.config() {
+                set_from_file(&varmap, &weights)?;
+            } else if &same_but_text == net.config() {
+                // Only the text encoder differs (say, the colour lexicon
+                // turned on): keep everything that still fits.
+                fresh_tensors = warm_start_from_file(
+                    &varmap,
+                    &weights,
+                    &init.network.text,
+                    &net.config().text,
+                )?;
+            } else {
                 return Err(Error::InvalidField {
                     file: resolve_replaced_dir(dir).join(AFFORDANCE_JSON),
                     field: "network".into(),
                     reason: "its sizes or attention input differ from this run's network, so \
-                             its weights cannot start it"
+                             its weights cannot start it (only the text encoder may differ)"
                         .into(),
                 });
             }
-            set_from_file(&varmap, &resolve_replaced_dir(dir).join(AFFORDANCE_WEIGHTS))?;
         }
         let optimizer = Self::optimizer(&varmap, &config)?;
         let order = BatchOrder::new(config.seed);
@@ -235,6 +256,7 @@ impl AffordanceTrainer {
             elapsed_s: 0.0,
             loss_since_record: (0.0, 0),
             order,
+            fresh_tensors,
         })
     }
 
@@ -290,7 +312,15 @@ impl AffordanceTrainer {
             elapsed_s: meta.elapsed_s,
             loss_since_record: (0.0, 0),
             order,
+            fresh_tensors: Vec::new(),
         })
+    }
+
+    /// The tensors that `init_from` could not provide and that start from
+    /// the seeded initialisation (empty when it provided every one, or
+    /// when the run did not start from a checkpoint).
+    pub fn fresh_tensors(&self) -> &[String] {
+        &self.fresh_tensors
     }
 
     /// Raises the run's total steps to `steps` (never lowers it); the

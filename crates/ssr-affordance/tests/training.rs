@@ -286,6 +286,82 @@ fn fine_tuning_starts_from_the_checkpoint_weights() {
 }
 
 #[test]
+fn a_network_without_the_colour_lexicon_warm_starts_one_with_it() {
+    let device = Device::Cpu;
+    let dir = tempfile::tempdir().unwrap();
+    let ckpt = dir.path().join("plain");
+    let plain = AffordanceConfig {
+        text: ssr_clip::LightConfig {
+            color_lexicon: false,
+            ..AffordanceConfig::tiny().text
+        },
+        ..AffordanceConfig::tiny()
+    };
+    let mut first = AffordanceTrainer::new(plain, tiny_run(2), &device).unwrap();
+    first
+        .fit(&demos(4), None, Some(&ckpt), 2, &mut |_| {})
+        .unwrap();
+    let tuned = AffordanceTrainer::new(
+        AffordanceConfig::tiny(),
+        TrainConfig {
+            init_from: Some(ckpt),
+            seed: 7,
+            ..tiny_run(2)
+        },
+        &device,
+    )
+    .unwrap();
+    assert!(tuned.config().init_from.is_some());
+    assert_eq!(
+        tuned.fresh_tensors(),
+        ["sentence.words.colors.bias", "sentence.words.colors.weight"]
+    );
+    let old = first.varmap().data().lock().unwrap();
+    let new = tuned.varmap().data().lock().unwrap();
+    for (name, var) in new.iter() {
+        if name.starts_with("sentence.words.colors") || name == "sentence.words.words.weight" {
+            continue;
+        }
+        let d: f32 = (var.as_tensor() - old[name].as_tensor())
+            .unwrap()
+            .abs()
+            .unwrap()
+            .max_all()
+            .unwrap()
+            .to_scalar()
+            .unwrap();
+        assert_eq!(d, 0.0, "{name} was not copied");
+    }
+    // Word rows follow their words: `pick` is id 2 in both, `block` moves
+    // up past the colour words the new table no longer holds.
+    let row = |vars: &std::collections::HashMap<String, candle_core::Var>,
+               cfg: &ssr_clip::LightConfig,
+               word: &str| {
+        let id = ssr_clip::WordTokenizer::new(&cfg.word_vocabulary())
+            .unwrap()
+            .id(word)
+            .unwrap();
+        vars["sentence.words.words.weight"]
+            .as_tensor()
+            .get(id as usize)
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap()
+    };
+    let plain_text = ssr_clip::LightConfig {
+        color_lexicon: false,
+        ..AffordanceConfig::tiny().text
+    };
+    for word in ["pick", "block", "left", "bowl"] {
+        assert_eq!(
+            row(&new, &AffordanceConfig::tiny().text, word),
+            row(&old, &plain_text, word),
+            "{word}"
+        );
+    }
+}
+
+#[test]
 fn broken_checkpoints_are_named() {
     let device = Device::Cpu;
     let dir = tempfile::tempdir().unwrap();
