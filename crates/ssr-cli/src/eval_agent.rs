@@ -12,6 +12,7 @@ use ssr_reasoner::{TrainedReasoner, DEFAULT_WEIGHTS_DIR};
 use ssr_tabletop::{run_episodes, ColorSplit, EpisodeReport, Partition, SeedRange};
 
 use crate::agents::{load_affordance, load_reasoner, Agent};
+use crate::by_color::ByColor;
 
 /// Arguments of `ssr eval`.
 #[derive(Debug, Args)]
@@ -66,6 +67,16 @@ impl<D: Detector> Policy for Counting<D> {
 
 /// Success rates of `agent` with the affordance model `model` (and the
 /// reasoner in `reasoner_dir` for the cascades) on test seeds `0..episodes`.
+/// What an evaluation measured.
+pub struct AgentResult {
+    /// Success rates and decision time.
+    pub report: EpisodeReport,
+    /// The cascade's exact place selection rate (SSR agents only).
+    pub relevance_exact: Option<f64>,
+    /// Success per colour and role.
+    pub by_color: ByColor,
+}
+
 pub fn evaluate_agent(
     agent: Agent,
     model: TrainedAffordance,
@@ -74,44 +85,66 @@ pub fn evaluate_agent(
     episodes: u64,
     view: View,
     device: &candle_core::Device,
-) -> anyhow::Result<(EpisodeReport, Option<f64>)> {
+) -> anyhow::Result<AgentResult> {
     let seeds = SeedRange::new(Partition::Test, 0, episodes)?;
-    let cascade =
-        |policy: &mut dyn CountingPolicy| -> anyhow::Result<(EpisodeReport, Option<f64>)> {
-            let r = run_episodes(policy.as_policy(), split, seeds, view, &mut |_| {})?;
-            Ok((r, Some(policy.exact_rate())))
-        };
-    Ok(match agent {
+    let mut by_color = ByColor::new(split);
+    let mut tally_error = None;
+    let mut run = |policy: &mut dyn Policy| -> anyhow::Result<EpisodeReport> {
+        let report = run_episodes(policy, split, seeds, view, &mut |e| {
+            if let Err(err) = by_color.add(e) {
+                tally_error.get_or_insert(err);
+            }
+        })?;
+        Ok(report)
+    };
+    let cascade = |policy: &mut dyn CountingPolicy,
+                   run: &mut dyn FnMut(&mut dyn Policy) -> anyhow::Result<EpisodeReport>|
+     -> anyhow::Result<(EpisodeReport, Option<f64>)> {
+        let r = run(policy.as_policy())?;
+        Ok((r, Some(policy.exact_rate())))
+    };
+    let (report, relevance_exact) = match agent {
         Agent::Cliport | Agent::CliportOracle => {
             let mut policy = AffordancePolicy {
                 model,
                 attention: agent.attention(),
             };
-            (
-                run_episodes(&mut policy, split, seeds, view, &mut |_| {})?,
-                None,
-            )
+            (run(&mut policy)?, None)
         }
-        Agent::SsrAllMask => cascade(&mut Counting {
-            policy: CascadePolicy {
-                detector: OracleDetector,
-                reasoner: load_reasoner(reasoner_dir, device)?,
-                affordance: model,
-                selection: Selection::AboveMean,
+        Agent::SsrAllMask => cascade(
+            &mut Counting {
+                policy: CascadePolicy {
+                    detector: OracleDetector,
+                    reasoner: load_reasoner(reasoner_dir, device)?,
+                    affordance: model,
+                    selection: Selection::AboveMean,
+                },
+                exact: 0,
+                episodes: 0,
             },
-            exact: 0,
-            episodes: 0,
-        })?,
-        Agent::SsrDetector => cascade(&mut Counting {
-            policy: CascadePolicy {
-                detector: SegmentingDetector::default(),
-                reasoner: load_reasoner(reasoner_dir, device)?,
-                affordance: model,
-                selection: Selection::AboveMean,
+            &mut run,
+        )?,
+        Agent::SsrDetector => cascade(
+            &mut Counting {
+                policy: CascadePolicy {
+                    detector: SegmentingDetector::default(),
+                    reasoner: load_reasoner(reasoner_dir, device)?,
+                    affordance: model,
+                    selection: Selection::AboveMean,
+                },
+                exact: 0,
+                episodes: 0,
             },
-            exact: 0,
-            episodes: 0,
-        })?,
+            &mut run,
+        )?,
+    };
+    if let Some(err) = tally_error {
+        return Err(err.into());
+    }
+    Ok(AgentResult {
+        report,
+        relevance_exact,
+        by_color,
     })
 }
 
@@ -136,7 +169,11 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     let device = select_device(args.cpu)?;
     let (model, weights) = load_affordance(args.agent, args.weights.as_deref(), &device)?;
     let steps = model.meta.step;
-    let (report, relevance) = evaluate_agent(
+    let AgentResult {
+        report,
+        relevance_exact: relevance,
+        by_color,
+    } = evaluate_agent(
         args.agent,
         model,
         &args.reasoner_weights,
@@ -156,6 +193,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
             if let Some(r) = relevance {
                 map.insert("relevance_exact".into(), r.into());
             }
+            map.insert("by_color".into(), serde_json::to_value(&by_color.colors)?);
         }
         println!("{}", serde_json::to_string(&value)?);
     } else {
@@ -178,6 +216,8 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
             println!("  relevance exact    {r:.3}");
         }
         println!("  ms per decision    {:.1}", report.ms_per_decision);
+        println!("\nsuccess at 0.10 m by colour (episodes in parentheses):\n");
+        print!("{}", by_color.markdown());
     }
     Ok(())
 }

@@ -14,6 +14,7 @@ use ssr_reasoner::{
 };
 use ssr_tabletop::{ColorSplit, Partition, ProceduralDataset, SeedRange};
 
+use crate::by_color::ByColor;
 use crate::clip_files::ClipArgs;
 
 /// A selection rule on the command line: `above-mean`, `top-k:K` or `threshold:T`.
@@ -61,6 +62,10 @@ pub struct EvalReasonerArgs {
     /// Print one JSON object instead of a table.
     #[arg(long)]
     json: bool,
+    /// Also report exact-set rates per colour and role (one scene per
+    /// forward pass).
+    #[arg(long)]
+    by_color: bool,
     /// Stay on the CPU even when a GPU is available.
     #[arg(long)]
     cpu: bool,
@@ -97,13 +102,35 @@ pub fn run(args: &EvalReasonerArgs) -> anyhow::Result<()> {
     )?;
     let ms_per_episode = started.elapsed().as_secs_f64() * 1000.0 / args.episodes.max(1) as f64;
     let role = |r: Role| metrics.roles.get(&r).copied().unwrap_or_default();
+    // Exact sets per colour: each scene on its own.
+    let mut by_color = (ByColor::new(args.split), ByColor::new(args.split));
+    if args.by_color {
+        for i in 0..args.episodes {
+            let seeds = SeedRange::new(Partition::Test, i, 1)?;
+            let one = ProceduralExamples::plain(ProceduralDataset::new(args.split, seeds));
+            let m = evaluate(
+                &reasoner.model,
+                reasoner.encoders.text(),
+                reasoner.encoders.image(),
+                &one,
+                1,
+                1,
+                args.select.0,
+            )?;
+            let exact = |r: Role| m.roles.get(&r).is_some_and(|c| c.exact_rate() == 1.0);
+            for seed in seeds.seeds() {
+                by_color.0.record(seed, exact(Role::Place))?;
+                by_color.1.record(seed, exact(Role::Pick))?;
+            }
+        }
+    }
     let (place, pick) = (role(Role::Place), role(Role::Pick));
     if args.json {
-        let out = serde_json::json!({
+        let mut out = serde_json::json!({
             "split": args.split.name(),
             "episodes": args.episodes,
             "weights": weights.display().to_string(),
-            "encoder": reasoner.meta.encoder.name(),
+            "encoder": reasoner.meta.encoder.family(),
             "trained_steps": reasoner.meta.step,
             "selection": format!("{:?}", args.select.0),
             "place_exact": place.exact_rate(),
@@ -114,12 +141,16 @@ pub fn run(args: &EvalReasonerArgs) -> anyhow::Result<()> {
             "pick_recall": pick.recall(),
             "ms_per_episode": ms_per_episode,
         });
+        if args.by_color {
+            out["place_exact_by_color"] = serde_json::to_value(&by_color.0.colors)?;
+            out["pick_exact_by_color"] = serde_json::to_value(&by_color.1.colors)?;
+        }
         println!("{out}");
     } else {
         println!(
             "reasoner {} ({} encoders, {} steps) on {} {} test episodes, selection {:?}:",
             weights.display(),
-            reasoner.meta.encoder.name(),
+            reasoner.meta.encoder.family(),
             reasoner.meta.step,
             args.episodes,
             args.split.name(),
@@ -136,6 +167,12 @@ pub fn run(args: &EvalReasonerArgs) -> anyhow::Result<()> {
             );
         }
         println!("{ms_per_episode:.1} ms per episode (scene generation included)");
+        if args.by_color {
+            println!("\nplace exact set by colour (scenes in parentheses):\n");
+            print!("{}", by_color.0.markdown());
+            println!("\npick exact set by colour:\n");
+            print!("{}", by_color.1.markdown());
+        }
     }
     Ok(())
 }

@@ -1,6 +1,7 @@
 //! `ssr`: the command-line program of the ssr workspace.
 
 mod agents;
+mod by_color;
 mod clip_files;
 mod demo;
 mod eval_agent;

@@ -14,7 +14,8 @@ use ssr_reasoner::{CheckpointMeta, DEFAULT_WEIGHTS_DIR};
 use ssr_tabletop::{ColorSplit, EpisodeReport};
 
 use crate::agents::Agent;
-use crate::eval_agent::evaluate_agent;
+use crate::by_color::ByColor;
+use crate::eval_agent::{evaluate_agent, AgentResult};
 
 /// Seen and unseen success rates.
 type Rates = Option<(f64, f64)>;
@@ -80,6 +81,12 @@ pub struct TableArgs {
     /// the Ravens rig's three cameras fused.
     #[arg(long, default_value = "topdown")]
     view: View,
+    /// Encoder families to report (comma-separated: light, lexicon, clip;
+    /// default: every family whose weights are given or found). Each
+    /// family gets its own rows; an SSR row uses the oracle network of its
+    /// reasoner's family when there is one.
+    #[arg(long, value_delimiter = ',', value_parser = ["light", "lexicon", "clip"])]
+    encoders: Vec<String>,
     /// Output prefix: writes PREFIX.md and PREFIX.json.
     #[arg(long, default_value = "results/table")]
     out: PathBuf,
@@ -92,6 +99,8 @@ pub struct TableArgs {
 #[derive(Debug, Serialize)]
 struct Cell {
     agent: &'static str,
+    /// The encoder family of the weights (`light`, `lexicon`, `clip`).
+    encoder: &'static str,
     size: usize,
     affordance: String,
     reasoner: Option<String>,
@@ -99,6 +108,8 @@ struct Cell {
     unseen: EpisodeReport,
     seen_relevance_exact: Option<f64>,
     unseen_relevance_exact: Option<f64>,
+    /// Unseen-split success per colour and role.
+    unseen_by_color: ByColor,
 }
 
 fn defaults(given: &[PathBuf], fallback: &[&str]) -> Vec<PathBuf> {
@@ -112,46 +123,60 @@ fn defaults(given: &[PathBuf], fallback: &[&str]) -> Vec<PathBuf> {
     }
 }
 
-fn reasoner_scenes(dir: &Path) -> anyhow::Result<usize> {
-    Ok(CheckpointMeta::read(dir)?.training.map_or(0, |t| t.scenes))
-}
-
 /// Runs the command.
 pub fn run(args: &TableArgs) -> anyhow::Result<()> {
     let device = select_device(args.cpu)?;
     let affordance = defaults(&args.affordance, &[DEFAULT_CLIPORT_DIR, DEFAULT_ORACLE_DIR]);
     let reasoners = defaults(&args.reasoner, &[DEFAULT_WEIGHTS_DIR]);
-    // (agent, size, affordance dir, reasoner dir)
-    let mut plan: Vec<(Agent, usize, PathBuf, Option<PathBuf>)> = Vec::new();
-    let mut oracle_dir = None;
+    let wanted =
+        |family: &str| args.encoders.is_empty() || args.encoders.iter().any(|e| e == family);
+    // (agent, encoder family, size, affordance dir, reasoner dir)
+    let mut plan: Vec<(Agent, &'static str, usize, PathBuf, Option<PathBuf>)> = Vec::new();
+    let mut oracles: Vec<(&'static str, PathBuf)> = Vec::new();
     for dir in &affordance {
         let meta = ssr_affordance::AffordanceMeta::read(dir)?;
+        let family = meta.network.text.family();
         let demos = meta.training.as_ref().map_or(0, |t| t.demos);
         let agent = match meta.attention() {
             AttentionSource::None => Agent::Cliport,
             AttentionSource::Oracle => {
-                oracle_dir.get_or_insert_with(|| dir.clone());
+                oracles.push((family, dir.clone()));
                 Agent::CliportOracle
             }
         };
-        plan.push((agent, demos, dir.clone(), None));
+        if wanted(family) {
+            plan.push((agent, family, demos, dir.clone(), None));
+        }
     }
-    if let Some(oracle) = &oracle_dir {
-        for r in &reasoners {
-            let scenes = reasoner_scenes(r)?;
+    for r in &reasoners {
+        let meta = CheckpointMeta::read(r)?;
+        let family = meta.encoder.family();
+        let scenes = meta.training.map_or(0, |t| t.scenes);
+        // Stage two: the oracle network of the same family, else the first.
+        let oracle = oracles
+            .iter()
+            .find(|(f, _)| *f == family)
+            .or(oracles.first())
+            .map(|(_, d)| d.clone());
+        if let (Some(oracle), true) = (oracle, wanted(family)) {
             for agent in [Agent::SsrAllMask, Agent::SsrDetector] {
-                plan.push((agent, scenes, oracle.clone(), Some(r.clone())));
+                plan.push((agent, family, scenes, oracle.clone(), Some(r.clone())));
             }
         }
     }
     if plan.is_empty() {
         anyhow::bail!(
-            "no weights to evaluate: train some (see the README) or pass --affordance / --reasoner"
+            "no weights to evaluate{}: train some (see the README) or pass --affordance / --reasoner",
+            if args.encoders.is_empty() {
+                String::new()
+            } else {
+                format!(" for the encoders {}", args.encoders.join(", "))
+            }
         );
     }
     let mut cells = Vec::new();
-    for (agent, size, dir, reasoner) in plan {
-        let run = |split| -> anyhow::Result<(EpisodeReport, Option<f64>)> {
+    for (agent, encoder, size, dir, reasoner) in plan {
+        let run = |split| -> anyhow::Result<AgentResult> {
             let model = TrainedAffordance::load(&dir, &device)?;
             let r = reasoner
                 .clone()
@@ -159,23 +184,25 @@ pub fn run(args: &TableArgs) -> anyhow::Result<()> {
             let r = ssr_core::weights::locate(&r)?;
             evaluate_agent(agent, model, &r, split, args.episodes, args.view, &device)
         };
-        let (seen, seen_rel) = run(ColorSplit::Seen)?;
-        let (unseen, unseen_rel) = run(ColorSplit::Unseen)?;
+        let seen = run(ColorSplit::Seen)?;
+        let unseen = run(ColorSplit::Unseen)?;
         eprintln!(
-            "{} at {size}: seen {:.2}, unseen {:.2}",
+            "{} ({encoder}) at {size}: seen {:.2}, unseen {:.2}",
             agent.name(),
-            seen.success_010,
-            unseen.success_010
+            seen.report.success_010,
+            unseen.report.success_010
         );
         cells.push(Cell {
             agent: agent.name(),
+            encoder,
             size,
             affordance: dir.display().to_string(),
             reasoner: reasoner.map(|r| r.display().to_string()),
-            seen,
-            unseen,
-            seen_relevance_exact: seen_rel,
-            unseen_relevance_exact: unseen_rel,
+            seen: seen.report,
+            unseen: unseen.report,
+            seen_relevance_exact: seen.relevance_exact,
+            unseen_relevance_exact: unseen.relevance_exact,
+            unseen_by_color: unseen.by_color,
         });
     }
     let markdown = render(&cells, args.episodes, args.view);
@@ -229,12 +256,36 @@ fn render(cells: &[Cell], episodes: u64, view: View) -> String {
     out += "\n|---|";
     out += &"---|".repeat(sizes.len());
     out += "\n";
-    for (agent, paper) in PAPER {
-        out += &format!("| {} |", agent.name());
+    let mut families: Vec<&str> = cells.iter().map(|c| c.encoder).collect();
+    families.sort_unstable();
+    families.dedup();
+    let rows = PAPER.iter().flat_map(|(agent, paper)| {
+        let present: Vec<&str> = families
+            .iter()
+            .copied()
+            .filter(|f| {
+                cells
+                    .iter()
+                    .any(|c| c.agent == agent.name() && c.encoder == *f)
+            })
+            .collect();
+        let present = if present.is_empty() {
+            vec![""]
+        } else {
+            present
+        };
+        present.into_iter().map(move |f| (*agent, f, paper))
+    });
+    for (agent, family, paper) in rows {
+        if families.len() > 1 && !family.is_empty() {
+            out += &format!("| {} ({family}) |", agent.name());
+        } else {
+            out += &format!("| {} |", agent.name());
+        }
         for &s in &sizes {
             let ours = cells
                 .iter()
-                .find(|c| c.agent == agent.name() && c.size == s);
+                .find(|c| c.agent == agent.name() && c.size == s && c.encoder == family);
             let theirs = paper.iter().find(|(n, _)| *n == s).and_then(|(_, v)| *v);
             let ours = ours.map_or_else(
                 || "-".to_string(),
@@ -250,6 +301,19 @@ fn render(cells: &[Cell], episodes: u64, view: View) -> String {
             out += &format!(" {ours} ({theirs}) |");
         }
         out += "\n";
+    }
+    out += "\nEncoders: `light` learns a row per word; `lexicon` embeds colour words as a learned \
+            function of their nominal CSS colour (the colour lexicon), so the unseen colours' \
+            words get features from the seen ones; `clip` reads frozen CLIP features.\n";
+    for c in cells {
+        out += &format!(
+            "\nUnseen split by colour, {} ({}, {} at {}): success at 0.10 m (episodes)\n\n{}",
+            c.agent,
+            c.encoder,
+            c.affordance,
+            c.size,
+            c.unseen_by_color.markdown()
+        );
     }
     out
 }

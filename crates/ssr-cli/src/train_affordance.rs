@@ -33,6 +33,15 @@ pub enum Preset {
     Tiny,
 }
 
+/// The word encoder of the sentence feature.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum TextChoice {
+    /// Learned word rows, colour words embedded from the colour lexicon.
+    Lexicon,
+    /// A learned row per word, colour words included (no lexicon).
+    Light,
+}
+
 /// Arguments of `ssr train affordance`.
 #[derive(Debug, Args)]
 pub struct TrainAffordanceArgs {
@@ -42,6 +51,9 @@ pub struct TrainAffordanceArgs {
     /// Network sizes.
     #[arg(long, value_enum, default_value = "cpu")]
     preset: Preset,
+    /// The sentence feature's word encoder.
+    #[arg(long, value_enum, default_value = "lexicon")]
+    encoder: TextChoice,
     /// Training demonstrations (train seeds 0..N, seen colours).
     #[arg(long, default_value_t = 1000)]
     demos: usize,
@@ -68,7 +80,9 @@ pub struct TrainAffordanceArgs {
     #[arg(long)]
     no_augment: bool,
     /// Fine-tune: start from the weights of this checkpoint folder (same
-    /// preset and attention) instead of a fresh initialisation.
+    /// preset and attention) instead of a fresh initialisation. Its word
+    /// encoder may differ (a light network starts a lexicon one: every
+    /// tensor that fits is copied, words row by row).
     #[arg(long)]
     init_from: Option<PathBuf>,
     /// How the procedural scenes are observed: the direct top-down render,
@@ -123,11 +137,12 @@ impl TrainAffordanceArgs {
     }
 
     fn configs(&self) -> (AffordanceConfig, TrainConfig) {
-        let network = match self.preset {
+        let mut network = match self.preset {
             Preset::Cpu => AffordanceConfig::cpu(),
             Preset::Paper => AffordanceConfig::paper(),
             Preset::Tiny => AffordanceConfig::tiny(),
         };
+        network.text.color_lexicon = self.encoder == TextChoice::Lexicon;
         let train = TrainConfig {
             demos: self.demos,
             demos_dir: self.demos_dir.clone(),
@@ -202,6 +217,12 @@ pub fn run(args: &TrainAffordanceArgs) -> anyhow::Result<()> {
     }
     if let Some(dir) = &config.init_from {
         source += &format!(", starting from {}", dir.display());
+        if !trainer.fresh_tensors().is_empty() {
+            source += &format!(
+                " (its text encoder differs: {} start fresh)",
+                trainer.fresh_tensors().join(", ")
+            );
+        }
     }
     if config.augment.is_some() {
         source += " with SE(2) augmentation";

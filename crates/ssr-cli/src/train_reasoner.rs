@@ -18,10 +18,26 @@ use crate::clip_files::ClipArgs;
 /// Which encoders feed the reasoner.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum EncoderChoice {
-    /// Word embeddings and a patch CNN, trained with the reasoner (offline).
+    /// Word embeddings and a patch CNN, trained with the reasoner
+    /// (offline), colour words embedded from the colour lexicon.
+    Lexicon,
+    /// The same with a learned row per colour word (no lexicon).
     Light,
     /// Frozen CLIP ViT-B/32 (needs its weights).
     Clip,
+}
+
+impl EncoderChoice {
+    fn light_config(self, preset: Preset) -> ssr_clip::LightConfig {
+        let config = match preset {
+            Preset::Tiny => ssr_clip::LightConfig::tiny(),
+            Preset::Cpu | Preset::Paper => ssr_clip::LightConfig::task(),
+        };
+        ssr_clip::LightConfig {
+            color_lexicon: self == Self::Lexicon,
+            ..config
+        }
+    }
 }
 
 /// Model sizes.
@@ -50,7 +66,7 @@ pub enum LossChoice {
 #[derive(Debug, Args)]
 pub struct TrainReasonerArgs {
     /// Encoders.
-    #[arg(long, value_enum, default_value = "light")]
+    #[arg(long, value_enum, default_value = "lexicon")]
     encoder: EncoderChoice,
     /// Model sizes (default: cpu with light encoders, paper with CLIP).
     #[arg(long, value_enum)]
@@ -112,7 +128,7 @@ pub struct TrainReasonerArgs {
 impl TrainReasonerArgs {
     fn configs(&self) -> (ReasonerConfig, EncoderSpec, TrainConfig) {
         let preset = self.preset.unwrap_or(match self.encoder {
-            EncoderChoice::Light => Preset::Cpu,
+            EncoderChoice::Light | EncoderChoice::Lexicon => Preset::Cpu,
             EncoderChoice::Clip => Preset::Paper,
         });
         let mut model = match preset {
@@ -129,12 +145,11 @@ impl TrainReasonerArgs {
         if let Some(scale) = self.label_scale {
             model.label_scale = scale;
         }
-        let encoder = match (self.encoder, preset) {
-            (EncoderChoice::Light, Preset::Tiny) => EncoderSpec::Light {
-                config: ssr_clip::LightConfig::tiny(),
+        let encoder = match self.encoder {
+            EncoderChoice::Light | EncoderChoice::Lexicon => EncoderSpec::Light {
+                config: self.encoder.light_config(preset),
             },
-            (EncoderChoice::Light, _) => EncoderSpec::light(),
-            (EncoderChoice::Clip, _) => EncoderSpec::clip(),
+            EncoderChoice::Clip => EncoderSpec::clip(),
         };
         // The model reads whatever width the encoders produce.
         let (text_dim, image_dim) = encoder.dims();
@@ -182,7 +197,7 @@ pub fn run(args: &TrainReasonerArgs) -> anyhow::Result<()> {
     let device = select_device(args.cpu)?;
     let clip_files = match args.encoder {
         EncoderChoice::Clip => Some(args.clip.files()?),
-        EncoderChoice::Light => None,
+        EncoderChoice::Light | EncoderChoice::Lexicon => None,
     };
     let mut trainer = if args.resume {
         let mut t = ReasonerTrainer::resume(&args.out, clip_files.as_ref(), &device)
@@ -201,7 +216,7 @@ pub fn run(args: &TrainReasonerArgs) -> anyhow::Result<()> {
     ));
     println!(
         "training the reasoner ({} encoders) on {} scenes{}: {} steps of {} from step {}, checkpoints in {}",
-        trainer.encoders().spec().name(),
+        trainer.encoders().spec().family(),
         config.scenes,
         if config.augment { " with augmentation" } else { "" },
         config.steps,

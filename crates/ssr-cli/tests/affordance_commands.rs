@@ -304,41 +304,98 @@ fn predict_on_a_recorded_episode() {
 }
 
 #[test]
-fn the_table_lays_out_every_agent_beside_the_paper() {
+fn the_table_lays_out_every_agent_beside_the_paper_per_encoder() {
     let tmp = tempfile::tempdir().unwrap();
     let oracle = tmp.path().join("oracle");
     ok(&train(oracle.to_str().unwrap(), "oracle", "1", false));
     let plain = tmp.path().join("plain");
     ok(&train(plain.to_str().unwrap(), "none", "1", false));
+    // A second oracle network without the colour lexicon: its own rows.
+    let light = tmp.path().join("light");
+    ok(&ssr(&[
+        "train",
+        "affordance",
+        "--preset",
+        "tiny",
+        "--encoder",
+        "light",
+        "--demos",
+        "4",
+        "--steps",
+        "1",
+        "--batch-size",
+        "2",
+        "--validation-demos",
+        "2",
+        "--out",
+        light.to_str().unwrap(),
+    ]));
     let reasoner = concat!(env!("CARGO_MANIFEST_DIR"), "/../../weights/reasoner");
     let prefix = tmp.path().join("table");
-    let out = ok(&ssr(&[
-        "table",
-        "--affordance",
-        plain.to_str().unwrap(),
-        "--affordance",
-        oracle.to_str().unwrap(),
-        "--reasoner",
-        reasoner,
-        "--episodes",
-        "1",
-        "--out",
-        prefix.to_str().unwrap(),
-    ]));
-    let md = std::fs::read_to_string(prefix.with_extension("md")).unwrap();
-    assert!(out.contains(&md), "{out}");
+    let table = |encoders: &[&str]| {
+        let mut args = vec![
+            "table",
+            "--affordance",
+            plain.to_str().unwrap(),
+            "--affordance",
+            oracle.to_str().unwrap(),
+            "--affordance",
+            light.to_str().unwrap(),
+            "--reasoner",
+            reasoner,
+            "--episodes",
+            "1",
+            "--out",
+            prefix.to_str().unwrap(),
+        ];
+        args.extend(encoders);
+        let out = ok(&ssr(&args));
+        let md = std::fs::read_to_string(prefix.with_extension("md")).unwrap();
+        assert!(out.contains(&md), "{out}");
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(prefix.with_extension("json")).unwrap())
+                .unwrap();
+        (md, json)
+    };
+    let (md, json) = table(&[]);
+    let cells = json["cells"].as_array().unwrap();
+    let families: std::collections::BTreeSet<&str> = cells
+        .iter()
+        .map(|c| c["encoder"].as_str().unwrap())
+        .collect();
+    assert!(
+        families.contains("light") && families.contains("lexicon"),
+        "{families:?}"
+    );
+    // CLIPort and its oracle for each network, both SSR agents for the reasoner.
+    assert_eq!(cells.len(), 5, "{md}");
     for row in [
-        "| cliport |",
-        "| cliport-oracle |",
-        "| ssr-all-mask |",
-        "| ssr-detector |",
+        "| cliport (lexicon) |",
+        "| cliport-oracle (lexicon) |",
+        "| cliport-oracle (light) |",
     ] {
         assert!(md.contains(row), "{md}");
     }
+    assert!(
+        md.contains("ssr-all-mask (") && md.contains("ssr-detector ("),
+        "{md}"
+    );
     assert!(md.contains("(0.90 / 0.59)"), "{md}");
-    let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(prefix.with_extension("json")).unwrap())
-            .unwrap();
-    // Two CLIPort cells at 4 demonstrations, two SSR cells at the reasoner's scenes.
-    assert_eq!(json["cells"].as_array().unwrap().len(), 4);
+    assert!(
+        md.contains("Unseen split by colour") && md.contains("| colour |"),
+        "{md}"
+    );
+    assert!(cells[0]["unseen_by_color"]["colors"].is_object(), "{json}");
+
+    // One family only: its rows, unlabelled.
+    let (md, json) = table(&["--encoders", "lexicon"]);
+    let cells = json["cells"].as_array().unwrap();
+    assert!(cells.iter().all(|c| c["encoder"] == "lexicon"), "{json}");
+    assert!(
+        md.contains("| cliport-oracle |") && !md.contains("(light)"),
+        "{md}"
+    );
+    let bad = ssr(&["table", "--encoders", "words"]);
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("lexicon"));
 }

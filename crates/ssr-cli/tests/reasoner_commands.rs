@@ -92,6 +92,43 @@ fn train_resume_and_evaluate() {
         "top-k:2",
     ]));
     assert!(table.contains("| place |"), "{table}");
+
+    // Per colour: every scene counted once per role, and the JSON agrees
+    // with the overall rate (one scene per pass in both).
+    let eval = ok(&ssr(&[
+        "eval-reasoner",
+        "--weights",
+        out_s,
+        "--episodes",
+        "4",
+        "--split",
+        "unseen",
+        "--batch-size",
+        "1",
+        "--by-color",
+        "--json",
+    ]));
+    let v: serde_json::Value = serde_json::from_str(eval.trim()).unwrap();
+    let colors = v["place_exact_by_color"].as_object().unwrap();
+    let (mut scenes, mut exact) = (0, 0);
+    for t in colors.values() {
+        scenes += t["pick"]["episodes"].as_u64().unwrap();
+        exact += t["pick"]["successes"].as_u64().unwrap();
+    }
+    assert_eq!(scenes, 4, "{eval}");
+    assert!(
+        (exact as f64 / 4.0 - v["place_exact"].as_f64().unwrap()).abs() < 1e-9,
+        "{eval}"
+    );
+    let table = ok(&ssr(&[
+        "eval-reasoner",
+        "--weights",
+        out_s,
+        "--episodes",
+        "2",
+        "--by-color",
+    ]));
+    assert!(table.contains("pick exact set by colour"), "{table}");
 }
 
 #[test]
