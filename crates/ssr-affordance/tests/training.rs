@@ -69,7 +69,15 @@ fn every_parameter_receives_gradient() {
     let grads = (pick + place).unwrap().backward().unwrap();
     let data = trainer.varmap().data().lock().unwrap();
     let mut missing = Vec::new();
+    // The pick logits are a softmax over every cell, which a constant does
+    // not change: the output bias of the pick's semantic stream (the
+    // spatial stream's output has none) has a gradient of exactly zero in
+    // exact arithmetic (what reaches it is rounding).
+    let shift_invariant = ["pick.semantic.out.bias"];
     for (name, var) in data.iter() {
+        if shift_invariant.contains(&name.as_str()) {
+            continue;
+        }
         match grads.get(var.as_tensor()) {
             Some(g) => {
                 let norm = g
@@ -87,6 +95,9 @@ fn every_parameter_receives_gradient() {
         }
     }
     assert!(missing.is_empty(), "no gradient for {missing:?}");
+    for name in shift_invariant {
+        assert!(data.contains_key(name), "{name} is not a parameter");
+    }
     // The first layers in particular.
     for first in [
         "sentence.words.words.weight",

@@ -61,17 +61,25 @@ const PAPER: [(Agent, [(usize, Rates); 4]); 4] = [
     ),
 ];
 
+/// The shipped oracle network without the colour lexicon (a row per colour
+/// word), kept for the `light` rows.
+const LIGHT_ORACLE_DIR: &str = "weights/cliport-oracle-light";
+/// The shipped reasoner without the colour lexicon, for the `light` rows.
+const LIGHT_REASONER_DIR: &str = "weights/reasoner-light";
+
 /// Arguments of `ssr table`.
 #[derive(Debug, Args)]
 pub struct TableArgs {
-    /// Affordance checkpoint folders (repeatable; default weights/cliport
-    /// and weights/cliport-oracle). Each is a row entry of CLIPort or
-    /// CLIPort oracle at its number of demonstrations.
+    /// Affordance checkpoint folders (repeatable; default weights/cliport,
+    /// weights/cliport-oracle and weights/cliport-oracle-light). Each is a
+    /// row entry of CLIPort or CLIPort oracle at its number of
+    /// demonstrations, in the rows of its encoder family.
     #[arg(long = "affordance")]
     affordance: Vec<PathBuf>,
-    /// Reasoner checkpoint folders (repeatable; default weights/reasoner).
-    /// Each is an entry of both SSR rows at its number of training scenes,
-    /// with the first oracle affordance folder as stage two.
+    /// Reasoner checkpoint folders (repeatable; default weights/reasoner
+    /// and weights/reasoner-light). Each is an entry of both SSR rows at
+    /// its number of training scenes, with the first oracle affordance
+    /// folder of its encoder family as stage two (else the first oracle).
     #[arg(long = "reasoner")]
     reasoner: Vec<PathBuf>,
     /// Test episodes per split.
@@ -126,8 +134,11 @@ fn defaults(given: &[PathBuf], fallback: &[&str]) -> Vec<PathBuf> {
 /// Runs the command.
 pub fn run(args: &TableArgs) -> anyhow::Result<()> {
     let device = select_device(args.cpu)?;
-    let affordance = defaults(&args.affordance, &[DEFAULT_CLIPORT_DIR, DEFAULT_ORACLE_DIR]);
-    let reasoners = defaults(&args.reasoner, &[DEFAULT_WEIGHTS_DIR]);
+    let affordance = defaults(
+        &args.affordance,
+        &[DEFAULT_CLIPORT_DIR, DEFAULT_ORACLE_DIR, LIGHT_ORACLE_DIR],
+    );
+    let reasoners = defaults(&args.reasoner, &[DEFAULT_WEIGHTS_DIR, LIGHT_REASONER_DIR]);
     let wanted =
         |family: &str| args.encoders.is_empty() || args.encoders.iter().any(|e| e == family);
     // (agent, encoder family, size, affordance dir, reasoner dir)
