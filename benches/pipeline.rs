@@ -103,8 +103,8 @@ fn bench_pipeline(c: &mut Criterion) {
         augment: None,
         ..TrainConfig::cpu()
     };
-    let mut trainer =
-        AffordanceTrainer::new(AffordanceConfig::cpu(), config, &Device::Cpu).expect("trainer");
+    let mut trainer = AffordanceTrainer::new(AffordanceConfig::cpu(), config, None, &Device::Cpu)
+        .expect("trainer");
     group.bench_function("cpu_train_step_b8", |b| {
         b.iter(|| black_box(trainer.train_step(&batch).expect("step")))
     });

@@ -2,8 +2,13 @@
 //! CLIPort PyTorch figures of `reference/baselines.md`:
 //!
 //! ```text
-//! cargo run --release --example affordance_latency -- [paper|cpu|both] [runs] [only]
+//! cargo run --release --example affordance_latency -- [paper|cpu|cpu-clip|both] [runs] [only]
 //! ```
+//!
+//! `cpu-clip` is the compact preset on frozen CLIP ViT-B/32
+//! (`ssr train affordance --encoder clip`) with random CLIP weights, which
+//! have the real model's compute; its image-grid cache is off, as in
+//! training with augmentation, where every image is new.
 //!
 //! With `only`, just the rows whose name contains it run (for example
 //! `place training`).
@@ -16,14 +21,18 @@
 //! seconds to minutes each, which is why this is a command and not a
 //! criterion benchmark (criterion needs at least ten samples).
 
+use std::sync::Arc;
 use std::time::Instant;
 
 use anyhow::Result;
 use candle_core::{DType, Device, Tensor, Var};
 use candle_nn::{ParamsAdamW, VarBuilder, VarMap};
 use ssr::affordance::{
-    correlate, correlate_direct, AffordanceConfig, AffordanceNet, DemoSource, ProceduralDemos,
+    correlate, correlate_direct, AffordanceConfig, AffordanceNet, ClipBackbone, DemoSource,
+    ProceduralDemos,
 };
+use ssr::clip::tokenizer::fixture_tokenizer_json;
+use ssr::clip::{Clip, ClipSpec, ClipTokenizer};
 use ssr::core::train::AdamW;
 use ssr::core::Pixel;
 use ssr::tabletop::{ColorSplit, Partition, ProceduralDataset, SeedRange};
@@ -54,16 +63,40 @@ fn row(what: &str, ours: f64, cliport: Option<f64>) {
     }
 }
 
-fn preset(name: &str, config: AffordanceConfig, runs: usize, only: Option<&str>) -> Result<()> {
+/// Frozen CLIP ViT-B/32 with random weights and the grid cache off.
+fn random_vit_b32(device: &Device) -> Result<Arc<ClipBackbone>> {
+    let tokenizer: tokenizers::Tokenizer = fixture_tokenizer_json(&[])
+        .parse()
+        .map_err(|e| anyhow::anyhow!("fixture tokenizer: {e}"))?;
+    let tokenizer = ClipTokenizer::new(tokenizer, std::path::Path::new("<fixture>"))?;
+    let clip = Clip::random(
+        ClipSpec::vit_base_patch32(),
+        &VarMap::new(),
+        tokenizer,
+        device,
+    )?;
+    Ok(Arc::new(
+        ClipBackbone::new(clip, device).with_grid_capacity(0),
+    ))
+}
+
+fn preset(
+    name: &str,
+    config: AffordanceConfig,
+    clip: Option<Arc<ClipBackbone>>,
+    runs: usize,
+    only: Option<&str>,
+) -> Result<()> {
     let want = |row: &str| only.is_none_or(|o| row.contains(o));
     let device = Device::Cpu;
     let varmap = VarMap::new();
     let vb = VarBuilder::from_varmap(&varmap, DType::F32, &device);
-    let net = AffordanceNet::new(config.clone(), vb)?;
+    let net = AffordanceNet::with_clip(config.clone(), vb, clip.clone())?;
     // Forwards run as inference does: weights as plain tensors, no graph.
-    let frozen = AffordanceNet::new(
+    let frozen = AffordanceNet::with_clip(
         config.clone(),
         ssr::core::train::inference_var_builder(&varmap, DType::F32, &device)?,
+        clip,
     )?;
     let params: usize = varmap.all_vars().iter().map(|v| v.elem_count()).sum();
     let demos = ProceduralDemos {
@@ -207,10 +240,24 @@ fn main() -> Result<()> {
         .unwrap_or(3);
     let only = std::env::args().nth(3);
     if which == "cpu" || which == "both" {
-        preset("cpu", AffordanceConfig::cpu(), runs, only.as_deref())?;
+        preset("cpu", AffordanceConfig::cpu(), None, runs, only.as_deref())?;
+    }
+    if which == "cpu-clip" {
+        let config = AffordanceConfig {
+            clip: Some(ClipSpec::vit_base_patch32()),
+            ..AffordanceConfig::cpu()
+        };
+        let clip = random_vit_b32(&Device::Cpu)?;
+        preset("cpu-clip", config, Some(clip), runs, only.as_deref())?;
     }
     if which == "paper" || which == "both" {
-        preset("paper", AffordanceConfig::paper(), runs, only.as_deref())?;
+        preset(
+            "paper",
+            AffordanceConfig::paper(),
+            None,
+            runs,
+            only.as_deref(),
+        )?;
     }
     Ok(())
 }

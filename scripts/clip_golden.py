@@ -16,6 +16,9 @@ What it writes:
   `<|startoftext|>` = 49406 and `<|endoftext|>` = 49407, from which
   transformers' `CLIPTokenizer` builds CLIP's tokenizer pipeline;
 * `tokenizer.json`: that tokenizer as transformers saves it;
+* `config.json`: the model's sizes as transformers saves them (the
+  committed file keeps the keys that size the model, which is all
+  `ClipSpec::from_hf_config` reads);
 * `model.safetensors`: `CLIPModel` with the sizes of `ClipSpec::tiny()`,
   seed 0, weights rounded to float16 (to keep the fixture small; outputs
   are computed from the rounded weights in float32);
@@ -132,6 +135,7 @@ def main(out_dir):
         state = {k: v.detach().half().contiguous() for k, v in model.state_dict().items() if "position_ids" not in k}
         model.load_state_dict({k: v.float() for k, v in state.items()}, strict=False)
     save_file(state, os.path.join(out_dir, "model.safetensors"))
+    config.to_json_file(os.path.join(out_dir, "config.json"))
 
     golden = {"texts": TEXTS, "input_ids": ids, "text": [], "images": []}
     with torch.no_grad():

@@ -339,7 +339,7 @@ proptest! {
                 "affordance.safetensors",
                 |b| apply(&c, b),
             );
-            let _ = TrainedAffordance::load(&dir, &Device::Cpu);
+            let _ = TrainedAffordance::load(&dir, None, &Device::Cpu);
         } else {
             corrupted_copy(
                 &root().join("weights/reasoner"),

@@ -18,7 +18,8 @@ fn shipped() -> CascadePolicy<SegmentingDetector, TrainedReasoner, TrainedAfford
     CascadePolicy {
         detector: SegmentingDetector::default(),
         reasoner: TrainedReasoner::load(&root.join("reasoner"), None, &Device::Cpu).unwrap(),
-        affordance: TrainedAffordance::load(&root.join("cliport-oracle"), &Device::Cpu).unwrap(),
+        affordance: TrainedAffordance::load(&root.join("cliport-oracle"), None, &Device::Cpu)
+            .unwrap(),
         selection: Selection::AboveMean,
     }
 }

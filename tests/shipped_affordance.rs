@@ -16,7 +16,7 @@ fn first_30(name: &str, attention: AttentionSource, view: View) -> EpisodeReport
     let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("weights")
         .join(name);
-    let model = TrainedAffordance::load(&dir, &Device::Cpu).unwrap();
+    let model = TrainedAffordance::load(&dir, None, &Device::Cpu).unwrap();
     assert_eq!(model.meta.attention(), attention);
     let mut policy = AffordancePolicy { model, attention };
     let seeds = SeedRange::new(Partition::Test, 0, 30).unwrap();
@@ -57,7 +57,7 @@ fn the_randomized_oracle_network_acts_on_clean_and_relit_views() {
 
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("weights/cliport-oracle-randomized");
     let mut policy = AffordancePolicy {
-        model: TrainedAffordance::load(&dir, &Device::Cpu).unwrap(),
+        model: TrainedAffordance::load(&dir, None, &Device::Cpu).unwrap(),
         attention: AttentionSource::Oracle,
     };
     let grid = ssr::core::HeightmapGrid::ravens();

@@ -15,12 +15,14 @@ use std::path::{Path, PathBuf};
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{ops::softmax_last_dim, VarBuilder, VarMap};
 use serde::{Deserialize, Serialize};
+use ssr_clip::ClipFiles;
 use ssr_core::io::{replace_dir_atomic, resolve_replaced_dir, write_atomic};
 use ssr_core::{
     AffordanceModel, AttentionMap, Error, FloatImage, Grid, Heightmap, PickHeatmap, Pixel,
     PlaceHeatmap, Result,
 };
 
+use crate::clip_backbone::backbone_for;
 use crate::config::AffordanceConfig;
 use crate::data::AttentionSource;
 use crate::metrics::{network_cell, DemoMetrics};
@@ -126,16 +128,19 @@ impl AffordanceMeta {
     }
 }
 
-/// Builds the network of `config` and loads the weights at `path` into it.
+/// Builds the network of `config` (reading CLIP from `clip_files` when
+/// it does) and loads the weights at `path` into it.
 pub(crate) fn load_network(
     config: &AffordanceConfig,
     varmap: &VarMap,
     path: &Path,
+    clip_files: Option<&ClipFiles>,
     device: &Device,
 ) -> Result<AffordanceNet> {
-    let net = AffordanceNet::new(
+    let net = AffordanceNet::with_clip(
         config.clone(),
         VarBuilder::from_varmap(varmap, DType::F32, device),
+        backbone_for(config.clip.as_ref(), clip_files, device)?,
     )?;
     if !path.is_file() {
         return Err(Error::MissingFile {
@@ -345,9 +350,12 @@ pub struct TrainedAffordance {
 
 impl TrainedAffordance {
     /// Loads the checkpoint folder `dir` onto `device`, with the weights
-    /// as plain tensors: inference records no autograd graph.
-    pub fn load(dir: &Path, device: &Device) -> Result<Self> {
+    /// as plain tensors: inference records no autograd graph. A network
+    /// that reads CLIP ([`AffordanceConfig::clip`]) loads it from
+    /// `clip_files`; the others need none.
+    pub fn load(dir: &Path, clip_files: Option<&ClipFiles>, device: &Device) -> Result<Self> {
         let meta = AffordanceMeta::read(dir)?;
+        let clip = backbone_for(meta.network.clip.as_ref(), clip_files, device)?;
         let dir = resolve_replaced_dir(dir);
         let (path, tensors) = read_weights(&dir)?;
         let bad = |reason: String| Error::InvalidField {
@@ -358,7 +366,8 @@ impl TrainedAffordance {
         // Stored as f16 or f32 on the CPU; the network computes in f32 on
         // `device`.
         let vb = VarBuilder::from_tensors(tensors, DType::F32, device);
-        let net = AffordanceNet::new(meta.network.clone(), vb).map_err(|e| bad(e.to_string()))?;
+        let net = AffordanceNet::with_clip(meta.network.clone(), vb, clip)
+            .map_err(|e| bad(e.to_string()))?;
         Ok(Self { meta, dir, net })
     }
 

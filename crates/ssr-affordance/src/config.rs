@@ -1,7 +1,7 @@
 //! Sizes of the affordance network, with CLIPort's and a compact CPU preset.
 
 use serde::{Deserialize, Serialize};
-use ssr_clip::LightConfig;
+use ssr_clip::{ClipSpec, LightConfig};
 use ssr_core::{Error, Result};
 
 /// The spatial stream: a transporter-style residual encoder-decoder over
@@ -133,10 +133,19 @@ pub struct AffordanceConfig {
     /// Stack the attention map of the selected objects (3 channels) onto
     /// the spatial streams' input (the paper's change to CLIPort).
     pub attention_input: bool,
-    /// The word encoder of the sentence feature.
+    /// The word encoder of the sentence feature (unused when `clip` is
+    /// set).
     pub text: LightConfig,
     /// Width of the sentence feature.
     pub sentence_dim: usize,
+    /// Read frozen CLIP of these sizes instead of learning from scratch:
+    /// the semantic streams take CLIP's image patch grid in place of
+    /// their convolutional encoder (one learned 1 x 1 projection per
+    /// encoder stage, the grid resized to that stage's resolution), and
+    /// the sentence feature is CLIP's pooled text feature, projected.
+    /// CLIP's weights come from its own files, not the checkpoint.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clip: Option<ClipSpec>,
 }
 
 impl AffordanceConfig {
@@ -188,6 +197,7 @@ impl AffordanceConfig {
             attention_input: true,
             text: LightConfig::task(),
             sentence_dim: 1024,
+            clip: None,
         }
     }
 
@@ -229,6 +239,7 @@ impl AffordanceConfig {
                 ..LightConfig::task()
             },
             sentence_dim: 64,
+            clip: None,
         }
     }
 
@@ -264,6 +275,7 @@ impl AffordanceConfig {
                 ..LightConfig::tiny()
             },
             sentence_dim: 8,
+            clip: None,
         }
     }
 
@@ -274,6 +286,17 @@ impl AffordanceConfig {
             9
         } else {
             6
+        }
+    }
+
+    /// The text encoder family, as the tables name it: `"clip"` when the
+    /// network reads CLIP, else the light encoder's (`"lexicon"` or
+    /// `"light"`).
+    pub fn family(&self) -> &'static str {
+        if self.clip.is_some() {
+            "clip"
+        } else {
+            self.text.family()
         }
     }
 

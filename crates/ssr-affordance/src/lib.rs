@@ -11,7 +11,11 @@
 //!   augmentation, and the simulator's demonstrations;
 //! - [`AffordanceTrainer`]: batches above 1, AdamW, validation, atomic
 //!   checkpoints and exact resume;
-//! - [`TrainedAffordance`]: the stage behind [`ssr_core::AffordanceModel`].
+//! - [`TrainedAffordance`]: the stage behind [`ssr_core::AffordanceModel`];
+//! - [`ClipBackbone`]: frozen CLIP for networks built with
+//!   [`AffordanceConfig::clip`] (the semantic streams read its patch grid,
+//!   the sentence feature is its pooled text feature), loaded from CLIP's
+//!   files and never saved in a checkpoint.
 //!
 //! ```
 //! use candle_core::{DType, Device};
@@ -38,6 +42,7 @@
 
 pub mod blocks;
 pub mod checkpoint;
+pub mod clip_backbone;
 pub mod config;
 pub mod correlate;
 pub mod data;
@@ -52,6 +57,7 @@ pub use checkpoint::{
     export_weights, AffordanceMeta, TrainedAffordance, ValidationRecord, DEFAULT_CLIPORT_DIR,
     DEFAULT_ORACLE_DIR,
 };
+pub use clip_backbone::{backbone_for, ClipBackbone};
 pub use config::{AffordanceConfig, EncoderStage, SemanticConfig, SpatialConfig};
 pub use correlate::{correlate, correlate_direct};
 pub use data::{oracle_attention, AttentionSource, Demo, DemoSource, Se2Augment};

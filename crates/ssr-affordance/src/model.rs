@@ -1,6 +1,8 @@
 //! The affordance network: pick attention and place transport, each a
 //! spatial and a semantic stream, and the sentence encoder they share.
 
+use std::sync::Arc;
+
 use candle_core::{Device, Tensor};
 use candle_nn::{Linear, Module, VarBuilder};
 use ssr_clip::LightTextEncoder;
@@ -8,54 +10,82 @@ use ssr_core::tensor::TextEncoder;
 use ssr_core::{Error, Heightmap, Pixel, Result, RgbImage};
 
 use crate::blocks::{cat_channels, Conv};
+use crate::clip_backbone::ClipBackbone;
 use crate::config::AffordanceConfig;
 use crate::correlate::correlate;
 use crate::input::{round_up, stack, Planes, StreamInput};
 use crate::streams::{to_nchw, SemanticStream, SpatialStream};
 
-/// The sentence feature: the light word encoder's token features (word +
-/// position embeddings) of the whole padded instruction, flattened and
-/// projected. Flattening keeps which colour word sits where (a mean over
-/// tokens would not tell the block to pick from the referenced ones).
+/// The sentence feature. With the light word encoder: its token features
+/// (word + position embeddings) of the whole padded instruction, flattened
+/// and projected; flattening keeps which colour word sits where (a mean
+/// over tokens would not tell the block to pick from the referenced ones).
+/// With CLIP: CLIP's pooled text feature, projected.
 #[derive(Debug, Clone)]
 pub struct SentenceEncoder {
-    words: LightTextEncoder,
+    text: SentenceText,
     project: Linear,
-    max_tokens: usize,
-    dim: usize,
+}
+
+#[derive(Debug, Clone)]
+enum SentenceText {
+    Light {
+        words: Box<LightTextEncoder>,
+        max_tokens: usize,
+    },
+    Clip(Arc<ClipBackbone>),
 }
 
 impl SentenceEncoder {
-    /// Under `vb` (`words.*`, `project.*`).
-    pub fn new(config: &AffordanceConfig, vb: VarBuilder) -> Result<Self> {
+    /// Under `vb` (`words.*` and `project.*`; with `clip`, `clip.*` only).
+    pub fn new(
+        config: &AffordanceConfig,
+        clip: Option<&Arc<ClipBackbone>>,
+        vb: VarBuilder,
+    ) -> Result<Self> {
+        if let Some(backbone) = clip {
+            return Ok(Self {
+                text: SentenceText::Clip(Arc::clone(backbone)),
+                project: candle_nn::linear(
+                    backbone.sentence_dim(),
+                    config.sentence_dim,
+                    vb.pp("clip"),
+                )?,
+            });
+        }
         let t = &config.text;
         Ok(Self {
-            words: LightTextEncoder::new(t, vb.pp("words"))?,
+            text: SentenceText::Light {
+                words: Box::new(LightTextEncoder::new(t, vb.pp("words"))?),
+                max_tokens: t.max_tokens,
+            },
             project: candle_nn::linear(
                 t.max_tokens * t.dim,
                 config.sentence_dim,
                 vb.pp("project"),
             )?,
-            max_tokens: t.max_tokens,
-            dim: t.dim,
         })
     }
 
     /// # Shapes
     /// output: `(texts.len(), sentence_dim)`.
     pub fn encode(&self, texts: &[&str]) -> Result<Tensor> {
-        let f = self.words.encode(texts)?;
-        let (b, l, d) = f.tokens.dims3()?;
-        // Padding positions carry the position embedding: zero them.
-        let mask = f.mask.to_dtype(f.tokens.dtype())?.unsqueeze(2)?;
-        let tokens = f.tokens.broadcast_mul(&mask)?;
-        let tokens = if l < self.max_tokens {
-            tokens.pad_with_zeros(1, 0, self.max_tokens - l)?
-        } else {
-            tokens
+        let flat = match &self.text {
+            SentenceText::Clip(backbone) => backbone.sentences(texts)?,
+            SentenceText::Light { words, max_tokens } => {
+                let f = words.encode(texts)?;
+                let (b, l, d) = f.tokens.dims3()?;
+                // Padding positions carry the position embedding: zero them.
+                let mask = f.mask.to_dtype(f.tokens.dtype())?.unsqueeze(2)?;
+                let tokens = f.tokens.broadcast_mul(&mask)?;
+                let tokens = if l < *max_tokens {
+                    tokens.pad_with_zeros(1, 0, max_tokens - l)?
+                } else {
+                    tokens
+                };
+                tokens.reshape((b, max_tokens * d))?
+            }
         };
-        let flat = tokens.reshape((b, self.max_tokens * d))?;
-        debug_assert_eq!(d, self.dim);
         Ok(self.project.forward(&flat)?)
     }
 }
@@ -75,6 +105,7 @@ impl TwoStreams {
         config: &AffordanceConfig,
         out: usize,
         conv_fusion: bool,
+        clip: Option<&Arc<ClipBackbone>>,
         vb: VarBuilder,
     ) -> Result<Self> {
         let spatial = SpatialStream::new(
@@ -88,6 +119,7 @@ impl TwoStreams {
             &config.spatial.lateral_channels(),
             config.sentence_dim,
             out,
+            clip,
             vb.pp("semantic"),
         )?;
         let fuse = if conv_fusion {
@@ -128,15 +160,55 @@ pub struct AffordanceNet {
 
 impl AffordanceNet {
     /// Builds the network under `vb` (`sentence.*`, `pick.*`, `key.*`,
-    /// `query.*`).
+    /// `query.*`). A network that reads CLIP ([`AffordanceConfig::clip`])
+    /// needs [`AffordanceNet::with_clip`].
     pub fn new(config: AffordanceConfig, vb: VarBuilder) -> Result<Self> {
+        Self::with_clip(config, vb, None)
+    }
+
+    /// Builds the network under `vb`, reading the frozen `clip` when the
+    /// config says so ([`AffordanceConfig::clip`]; load it with
+    /// [`crate::clip_backbone::backbone_for`]).
+    ///
+    /// # Errors
+    /// CLIP given to a network without it, or missing for one with it, or
+    /// of other sizes than the config's.
+    pub fn with_clip(
+        config: AffordanceConfig,
+        vb: VarBuilder,
+        clip: Option<Arc<ClipBackbone>>,
+    ) -> Result<Self> {
         config.validate()?;
+        match (&config.clip, &clip) {
+            (Some(_), None) => {
+                return Err(Error::invalid_argument(
+                    "CLIP weights",
+                    "this affordance network reads frozen CLIP features (its config has \
+                     `clip`): build it with AffordanceNet::with_clip, or give `--clip-dir DIR`",
+                ))
+            }
+            (None, Some(_)) => {
+                return Err(Error::invalid_argument(
+                    "CLIP weights",
+                    "this affordance network has no `clip` in its config and reads no CLIP",
+                ))
+            }
+            (Some(spec), Some(backbone)) if spec != backbone.spec() => {
+                return Err(Error::shape_mismatch(
+                    "CLIP sizes of the affordance network",
+                    format!("{spec:?}"),
+                    format!("{:?}", backbone.spec()),
+                ))
+            }
+            _ => {}
+        }
         let c = config.transport_channels;
+        let clip = clip.as_ref();
         Ok(Self {
-            sentence: SentenceEncoder::new(&config, vb.pp("sentence"))?,
-            pick: TwoStreams::new(&config, 1, false, vb.pp("pick"))?,
-            key: TwoStreams::new(&config, c, true, vb.pp("key"))?,
-            query: TwoStreams::new(&config, c, true, vb.pp("query"))?,
+            sentence: SentenceEncoder::new(&config, clip, vb.pp("sentence"))?,
+            pick: TwoStreams::new(&config, 1, false, clip, vb.pp("pick"))?,
+            key: TwoStreams::new(&config, c, true, clip, vb.pp("key"))?,
+            query: TwoStreams::new(&config, c, true, clip, vb.pp("query"))?,
             device: vb.device().clone(),
             config,
         })

@@ -1,11 +1,14 @@
 //! The two streams: the spatial (transporter ResNet) and the semantic
 //! (image encoder + LingUNet decoder with lateral connections).
 
+use std::sync::Arc;
+
 use candle_core::Tensor;
 use candle_nn::{Linear, Module, VarBuilder};
 use ssr_core::{Error, Result};
 
 use crate::blocks::{avg_pool2, cat_channels, upsample2, Conv, FuseConv, ResBlock, Stage};
+use crate::clip_backbone::{resize_spatial_major, ClipBackbone};
 use crate::config::{SemanticConfig, SpatialConfig};
 
 /// CLIPort's ResNet45_10s shape (see [`SpatialConfig`]): returns its
@@ -113,11 +116,63 @@ struct TailStage {
     lateral: FuseConv,
 }
 
+/// Where the semantic stream's image features come from.
+#[derive(Debug, Clone)]
+enum ImageFeatures {
+    /// A stem and bottleneck stages, learned (gradients stop at their
+    /// outputs when the config freezes them).
+    Conv {
+        stem: Conv,
+        stages: Vec<Vec<ResBlock>>,
+    },
+    /// Frozen CLIP's patch grid, projected per stage by a learned 1 x 1
+    /// convolution (a linear map of the channels) and resized to the
+    /// stage's resolution.
+    Clip {
+        backbone: Arc<ClipBackbone>,
+        project: Vec<Linear>,
+    },
+}
+
+impl ImageFeatures {
+    /// The feature of each encoder stage, finest first.
+    fn forward(&self, rgb: &Tensor, frozen: bool) -> Result<Vec<Tensor>> {
+        match self {
+            Self::Conv { stem, stages } => {
+                let mut x = avg_pool2(&stem.forward(rgb)?.relu()?)?;
+                let mut features = Vec::with_capacity(stages.len());
+                for blocks in stages {
+                    for b in blocks {
+                        x = b.forward(&x)?;
+                    }
+                    features.push(if frozen { x.detach() } else { x.clone() });
+                }
+                Ok(features)
+            }
+            Self::Clip { backbone, project } => {
+                let (h, w, _, _) = rgb.dims4()?;
+                let grid = backbone.grid(rgb)?; // (G, G, N, D), no gradient
+                let (g1, g2, n, d) = grid.dims4()?;
+                let flat = grid.reshape((g1 * g2 * n, d))?;
+                project
+                    .iter()
+                    .enumerate()
+                    .map(|(i, p)| {
+                        let shift = i + 2; // stage i sits at 1 / 2^(i + 2)
+                        let c = p.weight().dim(0)?;
+                        let x = p.forward(&flat)?.reshape((g1, g2, n, c))?;
+                        Ok(resize_spatial_major(&x, h >> shift, w >> shift)?.relu()?)
+                    })
+                    .collect()
+            }
+        }
+    }
+}
+
 /// The semantic stream (see [`SemanticConfig`]).
 #[derive(Debug, Clone)]
 pub struct SemanticStream {
-    stem: Conv,
-    encoder: Vec<Vec<ResBlock>>,
+    image: ImageFeatures,
     frozen: bool,
     bottleneck: Conv,
     up: Vec<UpStage>,
@@ -128,12 +183,15 @@ pub struct SemanticStream {
 
 impl SemanticStream {
     /// RGB in, `out_channels` out; `lateral_channels` are the spatial
-    /// stream's, coarsest first; `sentence_dim` the sentence feature's width.
+    /// stream's, coarsest first; `sentence_dim` the sentence feature's
+    /// width; with `clip`, the image features are its patch grid's
+    /// (`clip.{i}` projections) instead of a convolutional encoder's.
     pub fn new(
         cfg: &SemanticConfig,
         lateral_channels: &[usize],
         sentence_dim: usize,
         out_channels: usize,
+        clip: Option<&Arc<ClipBackbone>>,
         vb: VarBuilder,
     ) -> Result<Self> {
         if lateral_channels.len() != cfg.up.len() + cfg.tail.len() {
@@ -143,36 +201,53 @@ impl SemanticStream {
                 lateral_channels.len(),
             ));
         }
-        let stem = Conv::new(3, cfg.stem, 3, 2, false, vb.pp("stem"))?;
-        let mut prev = cfg.stem;
-        let mut encoder = Vec::new();
-        let mut skips = Vec::new();
-        for (i, st) in cfg.encoder.iter().enumerate() {
-            let vbs = vb.pp(format!("encoder.{i}"));
-            let stride = if i == 0 { 1 } else { 2 };
-            let narrow = (st.channels / 4).max(1);
-            let mut blocks = vec![ResBlock::new(
-                prev,
-                [narrow, narrow, st.channels],
-                stride,
-                true,
-                vbs.pp("0"),
-            )?];
-            for b in 1..st.blocks.max(1) {
-                blocks.push(ResBlock::new(
-                    st.channels,
-                    [narrow, narrow, st.channels],
-                    1,
-                    true,
-                    vbs.pp(b.to_string()),
-                )?);
+        let skips: Vec<usize> = cfg.encoder.iter().map(|st| st.channels).collect();
+        let image = match clip {
+            Some(backbone) => ImageFeatures::Clip {
+                project: skips
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &c)| {
+                        candle_nn::linear(backbone.grid_dim(), c, vb.pp(format!("clip.{i}")))
+                    })
+                    .collect::<candle_core::Result<_>>()?,
+                backbone: Arc::clone(backbone),
+            },
+            None => {
+                let stem = Conv::new(3, cfg.stem, 3, 2, false, vb.pp("stem"))?;
+                let mut prev = cfg.stem;
+                let mut stages = Vec::new();
+                for (i, st) in cfg.encoder.iter().enumerate() {
+                    let vbs = vb.pp(format!("encoder.{i}"));
+                    let stride = if i == 0 { 1 } else { 2 };
+                    let narrow = (st.channels / 4).max(1);
+                    let mut blocks = vec![ResBlock::new(
+                        prev,
+                        [narrow, narrow, st.channels],
+                        stride,
+                        true,
+                        vbs.pp("0"),
+                    )?];
+                    for b in 1..st.blocks.max(1) {
+                        blocks.push(ResBlock::new(
+                            st.channels,
+                            [narrow, narrow, st.channels],
+                            1,
+                            true,
+                            vbs.pp(b.to_string()),
+                        )?);
+                    }
+                    stages.push(blocks);
+                    prev = st.channels;
+                }
+                ImageFeatures::Conv { stem, stages }
             }
-            encoder.push(blocks);
-            skips.push(st.channels);
-            prev = st.channels;
-        }
+        };
+        let prev = *skips
+            .last()
+            .ok_or_else(|| Error::invalid_argument("semantic encoder", "has no stage"))?;
         let bottleneck = Conv::new(prev, cfg.bottleneck, 3, 1, false, vb.pp("bottleneck"))?;
-        prev = cfg.bottleneck;
+        let mut prev = cfg.bottleneck;
         let mut up = Vec::new();
         let mut lat = lateral_channels.iter();
         let missing = || Error::invalid_argument("lateral features", "too few for the decoder");
@@ -205,8 +280,7 @@ impl SemanticStream {
         let out = Conv::new(prev, out_channels, 1, 1, true, vb.pp("out"))?;
         let output_level = cfg.lateral_levels().last().copied().unwrap_or(0);
         Ok(Self {
-            stem,
-            encoder,
+            image,
             frozen: cfg.frozen_encoder,
             bottleneck,
             up,
@@ -221,14 +295,7 @@ impl SemanticStream {
     /// laterals as [`SpatialStream::forward`] returns them; sentence
     /// `(N, sentence_dim)`; output `(H, W, N, out)`.
     pub fn forward(&self, rgb: &Tensor, laterals: &[Tensor], sentence: &Tensor) -> Result<Tensor> {
-        let mut x = avg_pool2(&self.stem.forward(rgb)?.relu()?)?;
-        let mut features = Vec::with_capacity(self.encoder.len());
-        for blocks in &self.encoder {
-            for b in blocks {
-                x = b.forward(&x)?;
-            }
-            features.push(if self.frozen { x.detach() } else { x.clone() });
-        }
+        let features = self.image.forward(rgb, self.frozen)?;
         let mut x = self
             .bottleneck
             .forward(

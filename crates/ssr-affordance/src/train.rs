@@ -14,6 +14,7 @@ use std::time::Instant;
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{ParamsAdamW, VarMap};
 use serde::{Deserialize, Serialize};
+use ssr_clip::ClipFiles;
 use ssr_core::io::{replace_dir_atomic, resolve_replaced_dir};
 use ssr_core::train::{save_varmap, seeded_var_builder, warmup_cosine, AdamW, BatchOrder};
 use ssr_core::{Error, Result, View};
@@ -22,6 +23,7 @@ use crate::checkpoint::{
     load_network, set_from_file, warm_start_from_file, AffordanceMeta, ValidationRecord,
     AFFORDANCE_JSON, AFFORDANCE_WEIGHTS, CHECKPOINT_FORMAT, OPTIMIZER_STATE,
 };
+use crate::clip_backbone::backbone_for;
 use crate::config::AffordanceConfig;
 use crate::data::{AttentionSource, Demo, DemoSource, Se2Augment};
 use crate::metrics::{evaluate_demos, network_cell, DemoMetrics};
@@ -203,17 +205,25 @@ impl std::fmt::Debug for AffordanceTrainer {
 
 impl AffordanceTrainer {
     /// A fresh run, initialised from `config.seed`. The network reads an
-    /// attention map exactly when `config.attention` gives one.
-    pub fn new(network: AffordanceConfig, config: TrainConfig, device: &Device) -> Result<Self> {
+    /// attention map exactly when `config.attention` gives one, and frozen
+    /// CLIP from `clip_files` when `network.clip` says so.
+    pub fn new(
+        network: AffordanceConfig,
+        config: TrainConfig,
+        clip_files: Option<&ClipFiles>,
+        device: &Device,
+    ) -> Result<Self> {
         config.validate()?;
         let network = AffordanceConfig {
             attention_input: config.attention != AttentionSource::None,
             ..network
         };
         let varmap = VarMap::new();
-        let net = AffordanceNet::new(
+        let clip = backbone_for(network.clip.as_ref(), clip_files, device)?;
+        let net = AffordanceNet::with_clip(
             network,
             seeded_var_builder(&varmap, config.seed, DType::F32, device),
+            clip,
         )?;
         let mut fresh_tensors = Vec::new();
         if let Some(dir) = &config.init_from {
@@ -271,8 +281,9 @@ impl AffordanceTrainer {
         )
     }
 
-    /// Continues the run saved in `dir` by [`AffordanceTrainer::save`].
-    pub fn resume(dir: &Path, device: &Device) -> Result<Self> {
+    /// Continues the run saved in `dir` by [`AffordanceTrainer::save`]
+    /// (reading CLIP from `clip_files` when its network does).
+    pub fn resume(dir: &Path, clip_files: Option<&ClipFiles>, device: &Device) -> Result<Self> {
         let meta = AffordanceMeta::read(dir)?;
         let dir = resolve_replaced_dir(dir);
         let config = meta.training.clone().ok_or_else(|| Error::InvalidField {
@@ -286,6 +297,7 @@ impl AffordanceTrainer {
             &meta.network,
             &varmap,
             &dir.join(AFFORDANCE_WEIGHTS),
+            clip_files,
             device,
         )?;
         let mut optimizer = Self::optimizer(&varmap, &config)?;

@@ -62,7 +62,8 @@ fn tiny_run(steps: u64) -> TrainConfig {
 #[test]
 fn every_parameter_receives_gradient() {
     let device = Device::Cpu;
-    let trainer = AffordanceTrainer::new(AffordanceConfig::tiny(), tiny_run(1), &device).unwrap();
+    let trainer =
+        AffordanceTrainer::new(AffordanceConfig::tiny(), tiny_run(1), None, &device).unwrap();
     let source = demos(2);
     let batch: Vec<_> = (0..2).map(|i| source.demo(i).unwrap()).collect();
     let (pick, place) = trainer.losses(&batch).unwrap();
@@ -112,7 +113,7 @@ fn every_parameter_receives_gradient() {
 fn a_tiny_network_overfits_a_few_demonstrations() {
     let device = Device::Cpu;
     let mut trainer =
-        AffordanceTrainer::new(AffordanceConfig::tiny(), tiny_run(150), &device).unwrap();
+        AffordanceTrainer::new(AffordanceConfig::tiny(), tiny_run(150), None, &device).unwrap();
     let source = demos(4);
     let first = trainer.losses(&(0..4).map(|i| source.demo(i).unwrap()).collect::<Vec<_>>());
     let (p0, q0) = first.unwrap();
@@ -139,14 +140,15 @@ fn checkpoints_round_trip_and_resume_exactly() {
         ..tiny_run(4)
     };
     let mut straight =
-        AffordanceTrainer::new(AffordanceConfig::tiny(), config.clone(), &device).unwrap();
+        AffordanceTrainer::new(AffordanceConfig::tiny(), config.clone(), None, &device).unwrap();
     straight.fit(&source, None, None, 4, &mut |_| {}).unwrap();
 
-    let mut first = AffordanceTrainer::new(AffordanceConfig::tiny(), config, &device).unwrap();
+    let mut first =
+        AffordanceTrainer::new(AffordanceConfig::tiny(), config, None, &device).unwrap();
     first
         .fit(&source, None, Some(&ckpt), 2, &mut |_| {})
         .unwrap();
-    let mut resumed = AffordanceTrainer::resume(&ckpt, &device).unwrap();
+    let mut resumed = AffordanceTrainer::resume(&ckpt, None, &device).unwrap();
     assert_eq!(resumed.step(), 2);
     resumed.fit(&source, None, None, 4, &mut |_| {}).unwrap();
 
@@ -155,7 +157,7 @@ fn checkpoints_round_trip_and_resume_exactly() {
     // The checkpoint loads as a stage with the trainer's scores, and its
     // heatmaps are distributions over the heightmap.
     first.save(&ckpt).unwrap();
-    let stage = TrainedAffordance::load(&ckpt, &device).unwrap();
+    let stage = TrainedAffordance::load(&ckpt, None, &device).unwrap();
     let demo = source.demo(0).unwrap();
     let attention = ssr_core::AttentionMap {
         image: demo.attention.clone().unwrap(),
@@ -202,7 +204,7 @@ fn exported_half_precision_weights_load_and_decide_alike() {
     let dir = tempfile::tempdir().unwrap();
     let (ckpt, half) = (dir.path().join("ckpt"), dir.path().join("half"));
     let mut trainer =
-        AffordanceTrainer::new(AffordanceConfig::tiny(), tiny_run(3), &device).unwrap();
+        AffordanceTrainer::new(AffordanceConfig::tiny(), tiny_run(3), None, &device).unwrap();
     trainer
         .fit(&demos(4), None, Some(&ckpt), 3, &mut |_| {})
         .unwrap();
@@ -221,8 +223,8 @@ fn exported_half_precision_weights_load_and_decide_alike() {
         candle_core::safetensors::load(half.join("affordance.safetensors"), &device).unwrap();
     assert!(stored.values().all(|t| t.dtype() == DType::F16));
     let (full, halved) = (
-        TrainedAffordance::load(&ckpt, &device).unwrap(),
-        TrainedAffordance::load(&half, &device).unwrap(),
+        TrainedAffordance::load(&ckpt, None, &device).unwrap(),
+        TrainedAffordance::load(&half, None, &device).unwrap(),
     );
     assert_eq!(full.meta, halved.meta);
     let demo = demos(4).demo(1).unwrap();
@@ -258,7 +260,8 @@ fn fine_tuning_starts_from_the_checkpoint_weights() {
     let device = Device::Cpu;
     let dir = tempfile::tempdir().unwrap();
     let ckpt = dir.path().join("ckpt");
-    let mut first = AffordanceTrainer::new(AffordanceConfig::tiny(), tiny_run(2), &device).unwrap();
+    let mut first =
+        AffordanceTrainer::new(AffordanceConfig::tiny(), tiny_run(2), None, &device).unwrap();
     first
         .fit(&demos(4), None, Some(&ckpt), 2, &mut |_| {})
         .unwrap();
@@ -269,6 +272,7 @@ fn fine_tuning_starts_from_the_checkpoint_weights() {
             seed: 7,
             ..tiny_run(2)
         },
+        None,
         &device,
     )
     .unwrap();
@@ -286,6 +290,7 @@ fn fine_tuning_starts_from_the_checkpoint_weights() {
             attention: AttentionSource::None,
             ..tiny_run(2)
         },
+        None,
         &device,
     )
     .unwrap_err()
@@ -308,7 +313,7 @@ fn a_network_without_the_colour_lexicon_warm_starts_one_with_it() {
         },
         ..AffordanceConfig::tiny()
     };
-    let mut first = AffordanceTrainer::new(plain, tiny_run(2), &device).unwrap();
+    let mut first = AffordanceTrainer::new(plain, tiny_run(2), None, &device).unwrap();
     first
         .fit(&demos(4), None, Some(&ckpt), 2, &mut |_| {})
         .unwrap();
@@ -319,6 +324,7 @@ fn a_network_without_the_colour_lexicon_warm_starts_one_with_it() {
             seed: 7,
             ..tiny_run(2)
         },
+        None,
         &device,
     )
     .unwrap();
@@ -376,16 +382,17 @@ fn a_network_without_the_colour_lexicon_warm_starts_one_with_it() {
 fn broken_checkpoints_are_named() {
     let device = Device::Cpu;
     let dir = tempfile::tempdir().unwrap();
-    let e = TrainedAffordance::load(&dir.path().join("nothing"), &device).unwrap_err();
+    let e = TrainedAffordance::load(&dir.path().join("nothing"), None, &device).unwrap_err();
     assert!(e.to_string().contains("affordance checkpoint"), "{e}");
     let ckpt = dir.path().join("ckpt");
-    let trainer = AffordanceTrainer::new(AffordanceConfig::tiny(), tiny_run(1), &device).unwrap();
+    let trainer =
+        AffordanceTrainer::new(AffordanceConfig::tiny(), tiny_run(1), None, &device).unwrap();
     trainer.save(&ckpt).unwrap();
     std::fs::write(ckpt.join("affordance.safetensors"), b"truncated").unwrap();
-    let e = TrainedAffordance::load(&ckpt, &device).unwrap_err();
+    let e = TrainedAffordance::load(&ckpt, None, &device).unwrap_err();
     assert!(e.to_string().contains("affordance.safetensors"), "{e}");
     std::fs::write(ckpt.join("affordance.json"), b"{").unwrap();
-    let e = TrainedAffordance::load(&ckpt, &device).unwrap_err();
+    let e = TrainedAffordance::load(&ckpt, None, &device).unwrap_err();
     assert!(e.to_string().contains("affordance.json"), "{e}");
 }
 

@@ -6,6 +6,7 @@ use anyhow::Context;
 use candle_core::Device;
 use clap::ValueEnum;
 use ssr_affordance::{AttentionSource, TrainedAffordance, DEFAULT_CLIPORT_DIR, DEFAULT_ORACLE_DIR};
+use ssr_clip::ClipFiles;
 use ssr_pipeline::TrainedCascade;
 use ssr_reasoner::{TrainedReasoner, DEFAULT_WEIGHTS_DIR};
 
@@ -52,10 +53,11 @@ impl Agent {
 
 /// Loads the agent's affordance weights (from `weights`, or the agent's
 /// default folder) and checks they were trained with the attention map
-/// the agent gives.
+/// the agent gives; a network that reads CLIP loads it from `clip`.
 pub fn load_affordance(
     agent: Agent,
     weights: Option<&Path>,
+    clip: Option<&ClipFiles>,
     device: &Device,
 ) -> anyhow::Result<(TrainedAffordance, PathBuf)> {
     let weights = weights.map_or_else(|| PathBuf::from(agent.default_weights()), Path::to_path_buf);
@@ -66,7 +68,7 @@ pub fn load_affordance(
             agent.name()
         )
     })?;
-    let model = TrainedAffordance::load(&weights, device)
+    let model = TrainedAffordance::load(&weights, clip, device)
         .with_context(|| format!("cannot load the {} weights", agent.name()))?;
     if model.meta.attention() != agent.attention() {
         anyhow::bail!(
@@ -80,13 +82,17 @@ pub fn load_affordance(
     Ok((model, weights))
 }
 
-/// Loads a reasoner checkpoint folder (light encoders).
-pub fn load_reasoner(dir: &Path, device: &Device) -> anyhow::Result<TrainedReasoner> {
+/// Loads a reasoner checkpoint folder (CLIP ones from `clip`).
+pub fn load_reasoner(
+    dir: &Path,
+    clip: Option<&ClipFiles>,
+    device: &Device,
+) -> anyhow::Result<TrainedReasoner> {
     let dir = &ssr_core::weights::locate(dir).context(
         "cannot find the reasoner weights (train them with `ssr train reasoner --out DIR`, \
          then pass the folder)",
     )?;
-    TrainedReasoner::load(dir, None, device)
+    TrainedReasoner::load(dir, clip, device)
         .with_context(|| format!("cannot load the reasoner from {}", dir.display()))
 }
 
@@ -99,6 +105,9 @@ pub struct CascadeWeights {
     /// Reasoner checkpoint folder.
     #[arg(long, default_value = DEFAULT_WEIGHTS_DIR)]
     pub reasoner_weights: PathBuf,
+    /// CLIP's files, for weights that read CLIP.
+    #[command(flatten)]
+    pub clip: crate::clip_files::ClipArgs,
 }
 
 /// The ssr-detector cascade from an affordance folder (default: the
@@ -117,7 +126,8 @@ pub fn ssr_detector(
         "cannot find the ssr-detector affordance weights (train them with \
          `ssr train affordance --out DIR`, then pass --weights DIR)",
     )?;
-    let policy = TrainedCascade::from_dirs(reasoner, &found, device)
+    let clip = folders.clip.optional()?;
+    let policy = TrainedCascade::from_dirs_with_clip(reasoner, &found, clip.as_ref(), device)
         .context("cannot load the ssr-detector cascade")?;
     Ok((policy, found))
 }

@@ -7,10 +7,11 @@ use clap::Args;
 use ssr_clip::ClipFiles;
 
 /// CLIP weight options shared by the commands that can read CLIP.
-#[derive(Debug, Args)]
+#[derive(Debug, Clone, Default, Args)]
 pub struct ClipArgs {
-    /// Folder with CLIP ViT-B/32's `model.safetensors` and `tokenizer.json`
-    /// (from `openai/clip-vit-base-patch32`).
+    /// Folder with CLIP's `model.safetensors` and `tokenizer.json` (and
+    /// `config.json`; without it the sizes are ViT-B/32's), as in
+    /// `openai/clip-vit-base-patch32`.
     #[arg(long)]
     clip_dir: Option<PathBuf>,
     /// Fetch CLIP from the Hugging Face hub (or its local cache) instead
@@ -20,6 +21,16 @@ pub struct ClipArgs {
 }
 
 impl ClipArgs {
+    /// The CLIP files these options point to, or `None` when neither
+    /// option was given (for commands whose weights may or may not read
+    /// CLIP: the loaders then say when they need it).
+    pub fn optional(&self) -> anyhow::Result<Option<ClipFiles>> {
+        if self.clip_dir.is_none() && !self.clip_hub {
+            return Ok(None);
+        }
+        self.files().map(Some)
+    }
+
     /// The CLIP files these options point to.
     pub fn files(&self) -> anyhow::Result<ClipFiles> {
         if let Some(dir) = &self.clip_dir {
@@ -31,7 +42,7 @@ impl ClipArgs {
         anyhow::bail!(
             "the CLIP encoders need their weights: pass `--clip-dir DIR` (a folder with \
              model.safetensors and tokenizer.json of openai/clip-vit-base-patch32) or \
-             `--clip-hub` (build with `--features hub`); `--encoder light` needs no download"
+             `--clip-hub` (build with `--features hub`); `--encoder lexicon` or `light` needs no download"
         )
     }
 }

@@ -43,6 +43,9 @@ pub struct EvalArgs {
     /// Stay on the CPU even when a GPU is available.
     #[arg(long)]
     cpu: bool,
+    /// CLIP's files, for weights that read CLIP.
+    #[command(flatten)]
+    clip: crate::clip_files::ClipArgs,
 }
 
 /// A cascade that also counts how often its selection was exactly the
@@ -65,8 +68,6 @@ impl<D: Detector> Policy for Counting<D> {
     }
 }
 
-/// Success rates of `agent` with the affordance model `model` (and the
-/// reasoner in `reasoner_dir` for the cascades) on test seeds `0..episodes`.
 /// What an evaluation measured.
 pub struct AgentResult {
     /// Success rates and decision time.
@@ -77,10 +78,15 @@ pub struct AgentResult {
     pub by_color: ByColor,
 }
 
+/// Success rates of `agent` with the affordance model `model` (and the
+/// reasoner in `reasoner_dir` for the cascades, reading CLIP from `clip`
+/// when it does) on test seeds `0..episodes`.
+#[allow(clippy::too_many_arguments)] // one per axis of the evaluation
 pub fn evaluate_agent(
     agent: Agent,
     model: TrainedAffordance,
     reasoner_dir: &std::path::Path,
+    clip: Option<&ssr_clip::ClipFiles>,
     split: ColorSplit,
     episodes: u64,
     view: View,
@@ -115,7 +121,7 @@ pub fn evaluate_agent(
             &mut Counting {
                 policy: CascadePolicy {
                     detector: OracleDetector,
-                    reasoner: load_reasoner(reasoner_dir, device)?,
+                    reasoner: load_reasoner(reasoner_dir, clip, device)?,
                     affordance: model,
                     selection: Selection::AboveMean,
                 },
@@ -128,7 +134,7 @@ pub fn evaluate_agent(
             &mut Counting {
                 policy: CascadePolicy {
                     detector: SegmentingDetector::default(),
-                    reasoner: load_reasoner(reasoner_dir, device)?,
+                    reasoner: load_reasoner(reasoner_dir, clip, device)?,
                     affordance: model,
                     selection: Selection::AboveMean,
                 },
@@ -167,7 +173,9 @@ impl<D: Detector> CountingPolicy for Counting<D> {
 /// Runs the command.
 pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     let device = select_device(args.cpu)?;
-    let (model, weights) = load_affordance(args.agent, args.weights.as_deref(), &device)?;
+    let clip = args.clip.optional()?;
+    let (model, weights) =
+        load_affordance(args.agent, args.weights.as_deref(), clip.as_ref(), &device)?;
     let steps = model.meta.step;
     let AgentResult {
         report,
@@ -177,6 +185,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         args.agent,
         model,
         &args.reasoner_weights,
+        clip.as_ref(),
         args.split,
         args.episodes,
         args.view,

@@ -38,7 +38,7 @@ pub fn run(args: &ExportAffordanceArgs) -> anyhow::Result<()> {
     };
     export_weights(&args.from, &args.to, dtype)?;
     // Read it back the way every agent will, so a bad export fails here.
-    let model = TrainedAffordance::load(&args.to, &candle_core::Device::Cpu)?;
+    let model = TrainedAffordance::load(&args.to, None, &candle_core::Device::Cpu)?;
     let bytes = std::fs::metadata(args.to.join(ssr_affordance::checkpoint::AFFORDANCE_WEIGHTS))
         .map(|m| m.len())
         .unwrap_or(0);

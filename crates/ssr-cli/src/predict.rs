@@ -43,6 +43,9 @@ pub struct PredictArgs {
     /// Stay on the CPU even when a GPU is available.
     #[arg(long)]
     cpu: bool,
+    /// CLIP's files, for weights that read CLIP.
+    #[command(flatten)]
+    clip: crate::clip_files::ClipArgs,
 }
 
 fn pose_json(p: &Pose) -> serde_json::Value {
@@ -74,6 +77,7 @@ pub fn run(args: &PredictArgs) -> anyhow::Result<()> {
             &CascadeWeights {
                 weights: args.weights.clone(),
                 reasoner_weights: args.reasoner_weights.clone(),
+                clip: args.clip.clone(),
             },
             &device,
         )?;
@@ -98,7 +102,9 @@ pub fn run(args: &PredictArgs) -> anyhow::Result<()> {
         let margin = d.relevance_margin();
         (d.affordance, objects, Some(margin), panel)
     } else {
-        let (model, _) = load_affordance(args.agent, args.weights.as_deref(), &device)?;
+        let clip = args.clip.optional()?;
+        let (model, _) =
+            load_affordance(args.agent, args.weights.as_deref(), clip.as_ref(), &device)?;
         let d = decide(&model, &observation, None)?;
         let panel = args.png.as_ref().map(|_| {
             explanation_panel(&PanelInputs {

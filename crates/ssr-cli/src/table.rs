@@ -101,6 +101,9 @@ pub struct TableArgs {
     /// Stay on the CPU even when a GPU is available.
     #[arg(long)]
     cpu: bool,
+    /// CLIP's files, for weights that read CLIP.
+    #[command(flatten)]
+    clip: crate::clip_files::ClipArgs,
 }
 
 /// One evaluated cell.
@@ -134,6 +137,7 @@ fn defaults(given: &[PathBuf], fallback: &[&str]) -> Vec<PathBuf> {
 /// Runs the command.
 pub fn run(args: &TableArgs) -> anyhow::Result<()> {
     let device = select_device(args.cpu)?;
+    let clip = args.clip.optional()?;
     let affordance = defaults(
         &args.affordance,
         &[DEFAULT_CLIPORT_DIR, DEFAULT_ORACLE_DIR, LIGHT_ORACLE_DIR],
@@ -146,7 +150,7 @@ pub fn run(args: &TableArgs) -> anyhow::Result<()> {
     let mut oracles: Vec<(&'static str, PathBuf)> = Vec::new();
     for dir in &affordance {
         let meta = ssr_affordance::AffordanceMeta::read(dir)?;
-        let family = meta.network.text.family();
+        let family = meta.network.family();
         let demos = meta.training.as_ref().map_or(0, |t| t.demos);
         let agent = match meta.attention() {
             AttentionSource::None => Agent::Cliport,
@@ -188,12 +192,21 @@ pub fn run(args: &TableArgs) -> anyhow::Result<()> {
     let mut cells = Vec::new();
     for (agent, encoder, size, dir, reasoner) in plan {
         let run = |split| -> anyhow::Result<AgentResult> {
-            let model = TrainedAffordance::load(&dir, &device)?;
+            let model = TrainedAffordance::load(&dir, clip.as_ref(), &device)?;
             let r = reasoner
                 .clone()
                 .unwrap_or_else(|| PathBuf::from(DEFAULT_WEIGHTS_DIR));
             let r = ssr_core::weights::locate(&r)?;
-            evaluate_agent(agent, model, &r, split, args.episodes, args.view, &device)
+            evaluate_agent(
+                agent,
+                model,
+                &r,
+                clip.as_ref(),
+                split,
+                args.episodes,
+                args.view,
+                &device,
+            )
         };
         let seen = run(ColorSplit::Seen)?;
         let unseen = run(ColorSplit::Unseen)?;

@@ -7,8 +7,8 @@ use crate::progress::{print_line, smooth, step_bar};
 use anyhow::Context;
 use clap::{Args, ValueEnum};
 use ssr_affordance::{
-    AffordanceConfig, AffordanceTrainer, AttentionSource, DemoSource, DiskDemos, ProceduralDemos,
-    Se2Augment, TrainConfig, TrainEvent, DEFAULT_CLIPORT_DIR, DEFAULT_ORACLE_DIR,
+    AffordanceConfig, AffordanceMeta, AffordanceTrainer, AttentionSource, DemoSource, DiskDemos,
+    ProceduralDemos, Se2Augment, TrainConfig, TrainEvent, DEFAULT_CLIPORT_DIR, DEFAULT_ORACLE_DIR,
 };
 use ssr_core::{select_device, View};
 use ssr_tabletop::{ColorSplit, Partition, ProceduralDataset, SeedRange};
@@ -33,13 +33,18 @@ pub enum Preset {
     Tiny,
 }
 
-/// The word encoder of the sentence feature.
+/// The encoders of the sentence feature and the semantic streams.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum TextChoice {
-    /// Learned word rows, colour words embedded from the colour lexicon.
+    /// Learned word rows, colour words embedded from the colour lexicon;
+    /// learned image encoders.
     Lexicon,
-    /// A learned row per word, colour words included (no lexicon).
+    /// A learned row per word, colour words included (no lexicon);
+    /// learned image encoders.
     Light,
+    /// Frozen CLIP: its pooled sentence feature and its image patch grid
+    /// (needs its weights: `--clip-dir` or `--clip-hub`).
+    Clip,
 }
 
 /// Arguments of `ssr train affordance`.
@@ -51,9 +56,12 @@ pub struct TrainAffordanceArgs {
     /// Network sizes.
     #[arg(long, value_enum, default_value = "cpu")]
     preset: Preset,
-    /// The sentence feature's word encoder.
+    /// The encoders of the sentence feature and the semantic streams.
     #[arg(long, value_enum, default_value = "lexicon")]
     encoder: TextChoice,
+    /// CLIP's files (`--encoder clip`, or resuming a CLIP run).
+    #[command(flatten)]
+    clip: crate::clip_files::ClipArgs,
     /// Training demonstrations (train seeds 0..N, seen colours).
     #[arg(long, default_value_t = 1000)]
     demos: usize,
@@ -136,13 +144,14 @@ impl TrainAffordanceArgs {
         })
     }
 
-    fn configs(&self) -> (AffordanceConfig, TrainConfig) {
+    fn configs(&self, clip: Option<ssr_clip::ClipSpec>) -> (AffordanceConfig, TrainConfig) {
         let mut network = match self.preset {
             Preset::Cpu => AffordanceConfig::cpu(),
             Preset::Paper => AffordanceConfig::paper(),
             Preset::Tiny => AffordanceConfig::tiny(),
         };
         network.text.color_lexicon = self.encoder == TextChoice::Lexicon;
+        network.clip = clip;
         let train = TrainConfig {
             demos: self.demos,
             demos_dir: self.demos_dir.clone(),
@@ -180,13 +189,26 @@ pub fn run(args: &TrainAffordanceArgs) -> anyhow::Result<()> {
     let device = select_device(args.cpu)?;
     let out = args.out();
     let mut trainer = if args.resume {
-        let mut t = AffordanceTrainer::resume(&out, &device)
+        let reads_clip = AffordanceMeta::read(&out)
+            .map(|m| m.network.clip.is_some())
+            .unwrap_or(false);
+        let clip = if reads_clip {
+            Some(args.clip.files()?)
+        } else {
+            None
+        };
+        let mut t = AffordanceTrainer::resume(&out, clip.as_ref(), &device)
             .with_context(|| format!("cannot resume from {}", out.display()))?;
         t.extend_steps(args.steps);
         t
     } else {
-        let (network, train) = args.configs();
-        AffordanceTrainer::new(network, train, &device)?
+        let clip = match args.encoder {
+            TextChoice::Clip => Some(args.clip.files()?),
+            TextChoice::Lexicon | TextChoice::Light => None,
+        };
+        let spec = clip.as_ref().map(ssr_clip::ClipFiles::spec).transpose()?;
+        let (network, train) = args.configs(spec);
+        AffordanceTrainer::new(network, train, clip.as_ref(), &device)?
     };
     let config = trainer.config().clone();
     let demos = |partition, n: usize| -> anyhow::Result<ProceduralDemos> {

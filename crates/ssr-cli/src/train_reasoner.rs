@@ -126,7 +126,10 @@ pub struct TrainReasonerArgs {
 }
 
 impl TrainReasonerArgs {
-    fn configs(&self) -> (ReasonerConfig, EncoderSpec, TrainConfig) {
+    fn configs(
+        &self,
+        clip: Option<ssr_clip::ClipSpec>,
+    ) -> (ReasonerConfig, EncoderSpec, TrainConfig) {
         let preset = self.preset.unwrap_or(match self.encoder {
             EncoderChoice::Light | EncoderChoice::Lexicon => Preset::Cpu,
             EncoderChoice::Clip => Preset::Paper,
@@ -149,7 +152,13 @@ impl TrainReasonerArgs {
             EncoderChoice::Light | EncoderChoice::Lexicon => EncoderSpec::Light {
                 config: self.encoder.light_config(preset),
             },
-            EncoderChoice::Clip => EncoderSpec::clip(),
+            EncoderChoice::Clip => match clip {
+                Some(spec) => EncoderSpec::Clip {
+                    spec,
+                    per_word: true,
+                },
+                None => EncoderSpec::clip(),
+            },
         };
         // The model reads whatever width the encoders produce.
         let (text_dim, image_dim) = encoder.dims();
@@ -205,7 +214,11 @@ pub fn run(args: &TrainReasonerArgs) -> anyhow::Result<()> {
         t.extend_steps(args.steps);
         t
     } else {
-        let (model, encoder, train) = args.configs();
+        let spec = clip_files
+            .as_ref()
+            .map(ssr_clip::ClipFiles::spec)
+            .transpose()?;
+        let (model, encoder, train) = args.configs(spec);
         ReasonerTrainer::new(model, &encoder, train, clip_files.as_ref(), &device)?
     };
     let config = trainer.config().clone();

@@ -19,6 +19,9 @@ pub struct ClipFiles {
     pub weights: PathBuf,
     /// `tokenizer.json`.
     pub tokenizer: PathBuf,
+    /// The model's `config.json`, when there is one: it gives the sizes
+    /// ([`ClipFiles::spec`]).
+    pub config: Option<PathBuf>,
 }
 
 /// The Hugging Face repository of the default model.
@@ -28,15 +31,28 @@ pub const CLIP_REPO: &str = "openai/clip-vit-base-patch32";
 pub const CLIP_REVISION: &str = "refs/pr/15";
 
 impl ClipFiles {
-    /// `model.safetensors` and `tokenizer.json` in `dir`; fails, naming the
-    /// missing file and how to provide it, unless both exist.
+    /// `model.safetensors` and `tokenizer.json` in `dir` (and its
+    /// `config.json` when present); fails, naming the missing file and how
+    /// to provide it, unless both exist.
     pub fn from_dir(dir: &Path) -> Result<Self> {
+        let config = dir.join("config.json");
         let files = Self {
             weights: dir.join("model.safetensors"),
             tokenizer: dir.join("tokenizer.json"),
+            config: config.is_file().then_some(config),
         };
         files.check()?;
         Ok(files)
+    }
+
+    /// The model's sizes: from `config.json` when the files have one,
+    /// otherwise ViT-B/32's ([`ClipSpec::vit_base_patch32`], the model of
+    /// [`CLIP_REPO`]).
+    pub fn spec(&self) -> Result<ClipSpec> {
+        match &self.config {
+            Some(path) => ClipSpec::from_hf_config(path),
+            None => Ok(ClipSpec::vit_base_patch32()),
+        }
     }
 
     /// Checks that both files exist.
@@ -93,6 +109,9 @@ impl ClipFiles {
         Ok(Self {
             weights: fetch("model.safetensors")?,
             tokenizer: fetch("tokenizer.json")?,
+            // The sizes are ViT-B/32's without it (`spec`): a missing
+            // config alone does not stop the model.
+            config: fetch("config.json").ok(),
         })
     }
 }

@@ -5,6 +5,7 @@ use std::path::Path;
 
 use candle_core::Device;
 use ssr_affordance::{AttentionSource, TrainedAffordance, DEFAULT_ORACLE_DIR};
+use ssr_clip::ClipFiles;
 use ssr_core::weights::locate;
 use ssr_core::{Error, Result};
 use ssr_fusion::Selection;
@@ -20,11 +21,23 @@ impl TrainedCascade {
     /// The cascade from a reasoner checkpoint folder and an affordance
     /// checkpoint folder (trained with the oracle attention map), each
     /// found by [`ssr_core::weights::locate`], the paper's above-the-mean
-    /// selection and the default segmenting detector.
+    /// selection and the default segmenting detector. Stages that read
+    /// CLIP need [`TrainedCascade::from_dirs_with_clip`].
     pub fn from_dirs(reasoner: &Path, affordance: &Path, device: &Device) -> Result<Self> {
-        let reasoner = TrainedReasoner::load(&locate(reasoner)?, None, device)?;
+        Self::from_dirs_with_clip(reasoner, affordance, None, device)
+    }
+
+    /// [`TrainedCascade::from_dirs`], loading frozen CLIP from `clip` for
+    /// the stages whose checkpoints read it.
+    pub fn from_dirs_with_clip(
+        reasoner: &Path,
+        affordance: &Path,
+        clip: Option<&ClipFiles>,
+        device: &Device,
+    ) -> Result<Self> {
+        let reasoner = TrainedReasoner::load(&locate(reasoner)?, clip, device)?;
         let affordance_dir = locate(affordance)?;
-        let affordance = TrainedAffordance::load(&affordance_dir, device)?;
+        let affordance = TrainedAffordance::load(&affordance_dir, clip, device)?;
         if affordance.meta.attention() != AttentionSource::Oracle {
             return Err(Error::InvalidField {
                 file: affordance_dir.join("affordance.json"),
