@@ -40,17 +40,17 @@
 
 #![warn(missing_docs)]
 
-pub mod blocks;
+pub(crate) mod blocks;
 pub mod checkpoint;
 pub mod clip_backbone;
 pub mod config;
 pub mod correlate;
 pub mod data;
-pub mod input;
+pub(crate) mod input;
 pub mod metrics;
 pub mod model;
 pub mod policy;
-pub mod streams;
+pub(crate) mod streams;
 pub mod train;
 
 pub use checkpoint::{

@@ -339,8 +339,3 @@ fn language_product(x: &Tensor, language: &Linear, sentence: &Tensor) -> Result<
 pub fn to_nchw(x: &Tensor) -> Result<Tensor> {
     Ok(x.permute((2, 3, 0, 1))?.contiguous()?)
 }
-
-/// Keeps rows `0..h` and columns `0..w` of a spatial-major map.
-pub fn crop_top_left(x: &Tensor, h: usize, w: usize) -> Result<Tensor> {
-    Ok(x.narrow(0, 0, h)?.narrow(1, 0, w)?)
-}
