@@ -10,7 +10,7 @@
 //! cargo run --release --example custom_detector
 //! ```
 
-use ssr::core::{Detector, HeightmapGrid, Observation, Result, SceneObject};
+use ssr::core::{Detector, Heightmap, HeightmapGrid, Observation, Result, SceneObject};
 use ssr::pipeline::{CascadePolicy, SegmentingDetector, TrainedCascade};
 use ssr::tabletop::{execute, render_view, ColorSplit, Partition, Scene, SeedRange, View};
 
@@ -22,8 +22,7 @@ struct TallObjects {
 }
 
 impl Detector for TallObjects {
-    fn detect(&self, observation: &Observation) -> Result<Vec<SceneObject>> {
-        let hm = &observation.heightmap;
+    fn detect(&self, hm: &Heightmap) -> Result<Vec<SceneObject>> {
         let mut objects = self.inner.segment(hm)?;
         objects.retain(|o| {
             let top = o

@@ -5,9 +5,9 @@ use std::path::PathBuf;
 
 use clap::Args;
 use ssr_affordance::{AffordancePolicy, TrainedAffordance};
-use ssr_core::{select_device, Action, Detector, HeightmapGrid, Observation, Policy, Role, View};
+use ssr_core::{select_device, Action, HeightmapGrid, Observation, Policy, Role, View};
 use ssr_fusion::Selection;
-use ssr_pipeline::{CascadePolicy, OracleDetector, SegmentingDetector};
+use ssr_pipeline::{CascadePolicy, ObjectSource, OracleDetector, SegmentingDetector};
 use ssr_reasoner::{TrainedReasoner, DEFAULT_WEIGHTS_DIR};
 use ssr_tabletop::{run_episodes, ColorSplit, EpisodeReport, Partition, SeedRange};
 
@@ -56,7 +56,7 @@ struct Counting<D> {
     episodes: usize,
 }
 
-impl<D: Detector> Policy for Counting<D> {
+impl<D: ObjectSource> Policy for Counting<D> {
     fn act(&mut self, observation: &Observation) -> ssr_core::Result<Action> {
         let d = self.policy.decide(observation)?;
         if let Some(truth) = &observation.ground_truth {
@@ -160,7 +160,7 @@ trait CountingPolicy {
     fn exact_rate(&self) -> f64;
 }
 
-impl<D: Detector> CountingPolicy for Counting<D> {
+impl<D: ObjectSource> CountingPolicy for Counting<D> {
     fn as_policy(&mut self) -> &mut dyn Policy {
         self
     }

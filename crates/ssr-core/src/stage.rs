@@ -21,10 +21,12 @@ pub struct Observation {
     pub ground_truth: Option<Vec<SceneObject>>,
 }
 
-/// Finds the objects on the table.
+/// Finds the objects on the table from what a sensor gives: the fused
+/// heightmap, never the ground truth (that is only the oracle's, which is
+/// not a `Detector`; see `ssr_pipeline::ObjectSource`).
 pub trait Detector {
     /// Objects with mask, centre pixel and patch, in any order.
-    fn detect(&self, observation: &Observation) -> Result<Vec<SceneObject>>;
+    fn detect(&self, heightmap: &Heightmap) -> Result<Vec<SceneObject>>;
 }
 
 /// Decides which objects an instruction is about.

@@ -27,8 +27,8 @@ use ssr_core::io::{encode_rgb_png, encode_u16_png, read_rgb_png, read_u16_png, t
 use ssr_core::{Error, Grid, HeightmapGrid, Result, WorkspaceBounds};
 
 use crate::camera::{unit_quaternion_from_xyzw, Camera, Intrinsics};
-use crate::fusion::{fuse_camera_frames, FusedHeightmap};
 use crate::point_cloud::{is_valid_depth, RgbdFrame};
+use crate::views_to_heightmap::{fuse_camera_frames, FusedHeightmap};
 
 /// Name of the metadata file inside an episode folder.
 pub const EPISODE_JSON: &str = "episode.json";

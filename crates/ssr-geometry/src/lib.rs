@@ -32,10 +32,10 @@
 pub mod camera;
 pub mod denoise;
 pub mod episode;
-pub mod fusion;
 pub mod image_ops;
 pub mod point_cloud;
 pub mod synthetic;
+pub mod views_to_heightmap;
 
 pub use camera::{
     quaternion_from_pybullet_euler, unit_quaternion_from_xyzw, Camera, Intrinsics, PixelRays,
@@ -43,12 +43,12 @@ pub use camera::{
 };
 pub use denoise::{denoise_heights, table_level};
 pub use episode::Episode;
-pub use fusion::{
-    fuse_camera_frames, fuse_heightmap, fuse_views, view_heightmap, FusedHeightmap, ViewHeightmap,
-    FLOOR_TOLERANCE_M,
-};
 pub use image_ops::{
     clamped_window_origin, crop_patch, rotate_about, warp_se2, ImageRotation, Interpolate,
     Interpolation,
 };
 pub use point_cloud::{camera_points, world_points, PointCloud, RgbdFrame};
+pub use views_to_heightmap::{
+    fuse_camera_frames, fuse_heightmap, fuse_views, view_heightmap, FusedHeightmap, ViewHeightmap,
+    FLOOR_TOLERANCE_M,
+};

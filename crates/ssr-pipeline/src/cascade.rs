@@ -5,10 +5,12 @@ use ssr_affordance::{
     act_on, denoised, parse_instruction, require_detections, require_objects, AffordanceDecision,
 };
 use ssr_core::{
-    Action, AffordanceModel, AttentionMap, Detector, Observation, Policy, Reasoner, Relevance,
-    Result, Role, SceneObject,
+    Action, AffordanceModel, AttentionMap, Observation, Policy, Reasoner, Relevance, Result, Role,
+    SceneObject,
 };
 use ssr_fusion::{fuse, Selection};
+
+use crate::detect::ObjectSource;
 
 /// Everything one decision of the cascade produced, for explanations.
 #[derive(Debug, Clone)]
@@ -76,7 +78,8 @@ impl CascadeDecision {
 /// the affordance model's argmax pick and place.
 #[derive(Debug, Clone)]
 pub struct CascadePolicy<D, R, A> {
-    /// Finds the objects.
+    /// Finds the objects: any [`ssr_core::Detector`] (it sees the
+    /// heightmap only), or [`crate::OracleDetector`] (the ground truth).
     pub detector: D,
     /// Scores them.
     pub reasoner: R,
@@ -86,7 +89,7 @@ pub struct CascadePolicy<D, R, A> {
     pub selection: Selection,
 }
 
-impl<D: Detector, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
+impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
     /// One decision with everything it went through.
     ///
     /// Refuses ([`ssr_core::Error::Refused`]) instead of acting blindly: an
@@ -98,7 +101,7 @@ impl<D: Detector, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
         require_objects(&observation.heightmap)?;
         let observation = denoised(observation);
         let hm = &observation.heightmap;
-        let objects = self.detector.detect(&observation)?;
+        let objects = self.detector.objects(&observation)?;
         require_detections(hm, &objects)?;
         let relevance = self
             .reasoner
@@ -114,7 +117,7 @@ impl<D: Detector, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
     }
 }
 
-impl<D: Detector, R: Reasoner, A: AffordanceModel> Policy for CascadePolicy<D, R, A> {
+impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> Policy for CascadePolicy<D, R, A> {
     fn act(&mut self, observation: &Observation) -> Result<Action> {
         Ok(self.decide(observation)?.affordance.action)
     }

@@ -1,4 +1,6 @@
-//! Object detectors behind [`Detector`].
+//! Where the cascade's objects come from: detectors behind [`Detector`],
+//! which see the heightmap alone, and the ground truth of the
+//! observation for the oracle agent ([`ObjectSource`]).
 
 use serde::{Deserialize, Serialize};
 use ssr_core::{
@@ -6,13 +8,27 @@ use ssr_core::{
 };
 use ssr_geometry::{crop_patch, table_level};
 
+/// The objects a cascade works on, from an observation: any [`Detector`]
+/// (the heightmap only), or [`OracleDetector`] (the ground truth).
+pub trait ObjectSource {
+    /// The objects of `observation`.
+    fn objects(&self, observation: &Observation) -> Result<Vec<SceneObject>>;
+}
+
+impl<D: Detector> ObjectSource for D {
+    fn objects(&self, observation: &Observation) -> Result<Vec<SceneObject>> {
+        self.detect(&observation.heightmap)
+    }
+}
+
 /// The observation's ground-truth objects (masks from the simulator or a
-/// labelled recording): the paper's "all mask" setting.
+/// labelled recording): the paper's "all mask" setting. Not a
+/// [`Detector`]: it reads what no detector may.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct OracleDetector;
 
-impl Detector for OracleDetector {
-    fn detect(&self, observation: &Observation) -> Result<Vec<SceneObject>> {
+impl ObjectSource for OracleDetector {
+    fn objects(&self, observation: &Observation) -> Result<Vec<SceneObject>> {
         observation.ground_truth.clone().ok_or_else(|| {
             Error::invalid_argument(
                 "observation",
@@ -229,8 +245,8 @@ fn fill_holes(mask: &mut Mask, cells: &[usize]) {
 }
 
 impl Detector for SegmentingDetector {
-    fn detect(&self, observation: &Observation) -> Result<Vec<SceneObject>> {
-        self.segment(&observation.heightmap)
+    fn detect(&self, heightmap: &Heightmap) -> Result<Vec<SceneObject>> {
+        self.segment(heightmap)
     }
 }
 

@@ -1,9 +1,10 @@
 //! The cascade: detection -> encoders -> reasoner -> fusion -> affordance
 //! -> poses.
 //!
-//! - [`detect`]: [`OracleDetector`] (the observation's ground-truth
-//!   objects, the paper's "all mask") and [`SegmentingDetector`], which
-//!   finds objects in the fused heightmap alone (the paper used ViLD);
+//! - [`detect`]: [`SegmentingDetector`], which finds objects in the fused
+//!   heightmap alone (the paper used ViLD), behind [`ssr_core::Detector`],
+//!   and [`OracleDetector`] (the observation's ground-truth objects, the
+//!   paper's "all mask"), both behind [`ObjectSource`];
 //! - [`CascadePolicy`]: detector, reasoner, fusion and affordance model as
 //!   one [`ssr_core::Policy`] (the `ssr-all-mask` and `ssr-detector`
 //!   agents);
@@ -15,17 +16,17 @@
 //! A custom detector plugs into the same cascade:
 //!
 //! ```
-//! use ssr_core::{Detector, Observation, Result, SceneObject};
+//! use ssr_core::{Detector, Heightmap, Result, SceneObject};
 //! use ssr_pipeline::{CascadePolicy, SegmentingDetector, TrainedCascade};
 //!
 //! /// A detector that ignores objects in the front tenth of the table.
 //! struct BackOnly(SegmentingDetector);
 //!
 //! impl Detector for BackOnly {
-//!     fn detect(&self, observation: &Observation) -> Result<Vec<SceneObject>> {
+//!     fn detect(&self, heightmap: &Heightmap) -> Result<Vec<SceneObject>> {
 //!         // Columns run along world x, away from the robot.
-//!         let cols = observation.heightmap.grid().cols();
-//!         let mut found = self.0.segment(&observation.heightmap)?;
+//!         let cols = heightmap.grid().cols();
+//!         let mut found = self.0.segment(heightmap)?;
 //!         found.retain(|o| o.center.col > cols / 10);
 //!         Ok(found)
 //!     }
@@ -50,6 +51,6 @@ pub mod panel;
 pub mod shipped;
 
 pub use cascade::{CascadeDecision, CascadePolicy};
-pub use detect::{OracleDetector, SegmentConfig, SegmentingDetector};
+pub use detect::{ObjectSource, OracleDetector, SegmentConfig, SegmentingDetector};
 pub use panel::{explanation_panel, PanelInputs};
 pub use shipped::TrainedCascade;

@@ -12,7 +12,7 @@ use std::ops::Range;
 use serde::{Deserialize, Serialize};
 use ssr_core::{Action, Error, HeightmapGrid, Result};
 
-use crate::execute::oracle_action;
+use crate::executor::oracle_action;
 use crate::palette::ColorSplit;
 use crate::randomize::{random_perturbations, render_perturbed};
 use crate::render::TopDown;

@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use ssr_core::{HeightmapGrid, Observation, Policy, Result};
 
 use crate::dataset::SeedRange;
-use crate::execute::{execute, Outcome};
+use crate::executor::{execute, Outcome};
 use crate::labels::ground_truth_objects;
 use crate::palette::ColorSplit;
 use crate::scene::Scene;
@@ -97,7 +97,7 @@ pub fn run_episodes(
 mod tests {
     use super::*;
     use crate::dataset::Partition;
-    use crate::execute::oracle_action;
+    use crate::executor::oracle_action;
     use ssr_core::{Action, Error};
 
     /// Acts as the oracle, reading the scene back from its seed.

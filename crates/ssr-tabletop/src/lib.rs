@@ -6,7 +6,7 @@
 //!   unambiguity margin) and carries its labels;
 //! - [`render_topdown`] (the fast path) and [`render_camera`] (the three
 //!   RealSense cameras, fused by `ssr-geometry`), which agree;
-//! - [`oracle_action`] and the kinematic suction executor [`execute()`];
+//! - [`oracle_action`] and the kinematic suction executor [`execute`];
 //! - [`ProceduralDataset`] over split-safe [`SeedRange`]s, and
 //!   [`write_episodes`] for datasets on disk in the external episode format.
 //!
@@ -29,7 +29,7 @@
 pub mod dataset;
 pub mod disk;
 pub mod evaluate;
-pub mod execute;
+pub mod executor;
 pub mod labels;
 pub mod objects;
 pub mod palette;
@@ -42,7 +42,7 @@ pub mod view;
 pub use dataset::{Partition, ProceduralDataset, Sample, SeedRange, TEST_EPISODES};
 pub use disk::{scene_episode, write_episodes, Shard, WriteSummary};
 pub use evaluate::{observe, run_episodes, EpisodeOutcome, EpisodeReport};
-pub use execute::{execute, oracle_action, Outcome};
+pub use executor::{execute, oracle_action, Outcome, SUCCESS_RADII_M};
 pub use labels::ground_truth_objects;
 pub use objects::{surface_at, BowlShape, TableObject, BLOCK_SIZE_M, BOWL};
 pub use palette::{Color, ColorSplit};
