@@ -10,9 +10,10 @@
 //! cargo run --release --example custom_detector
 //! ```
 
+use ssr::core::View;
 use ssr::core::{Detector, Heightmap, HeightmapGrid, Observation, Result, SceneObject};
 use ssr::pipeline::{CascadePolicy, SegmentingDetector, TrainedCascade};
-use ssr::tabletop::{execute, render_view, ColorSplit, Partition, Scene, SeedRange, View};
+use ssr::tabletop::{execute, render_view, ColorSplit, Partition, Scene, SeedRange};
 
 /// The segmenting detector's objects whose highest cell is at least
 /// `min_top_m` above the table.

@@ -7,11 +7,12 @@ use std::path::Path;
 
 use candle_core::Device;
 use ssr::affordance::TrainedAffordance;
+use ssr::core::View;
 use ssr::core::{Error, HeightmapGrid, Observation, Refusal};
 use ssr::fusion::Selection;
 use ssr::pipeline::{CascadePolicy, SegmentingDetector};
 use ssr::reasoner::TrainedReasoner;
-use ssr::tabletop::{render_view, ColorSplit, Paraphrase, Scene, View};
+use ssr::tabletop::{render_view, ColorSplit, Paraphrase, Scene};
 
 fn shipped() -> CascadePolicy<SegmentingDetector, TrainedReasoner, TrainedAffordance> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("weights");

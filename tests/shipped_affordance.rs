@@ -8,7 +8,8 @@ use std::path::Path;
 
 use candle_core::Device;
 use ssr::affordance::{AffordancePolicy, AttentionSource, TrainedAffordance};
-use ssr::tabletop::{run_episodes, ColorSplit, EpisodeReport, Partition, SeedRange, View};
+use ssr::core::View;
+use ssr::tabletop::{run_episodes, ColorSplit, EpisodeReport, Partition, SeedRange};
 
 /// The first 30 seen test episodes of the shipped folder `name`, seen
 /// through `view`.

@@ -3,9 +3,9 @@
 //! test scene seen by the three cameras, and the simulator executes it.
 //! `scripts/check_downstream.sh` builds and runs it; `.ci/run` calls that.
 
-use ssr::core::{HeightmapGrid, Observation};
+use ssr::core::{HeightmapGrid, Observation, View};
 use ssr::pipeline::TrainedCascade;
-use ssr::tabletop::{execute, render_view, ColorSplit, Scene, View};
+use ssr::tabletop::{execute, render_view, ColorSplit, Scene};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let device = ssr::core::select_device(true)?;

@@ -46,6 +46,18 @@ fn killed_runs_match(args: &[&str], weights: &[&str]) {
             .stderr(Stdio::piped())
             .spawn()
             .unwrap();
+        if !resuming {
+            // Until the first checkpoint exists there is nothing to resume:
+            // on a loaded machine, start-up and the first step can outlast
+            // every kill delay below, so the first run gets to write one.
+            let start = std::time::Instant::now();
+            while !meta_present()
+                && child.try_wait().unwrap().is_none()
+                && start.elapsed() < std::time::Duration::from_secs(120)
+            {
+                std::thread::sleep(std::time::Duration::from_millis(5));
+            }
+        }
         std::thread::sleep(std::time::Duration::from_millis(30 + 10 * (attempt % 12)));
         if child.try_wait().unwrap().is_none() {
             child.kill().unwrap(); // SIGKILL

@@ -64,7 +64,8 @@ impl TrainedCascade {
     /// use candle_core::Device;
     /// use ssr_core::Observation;
     /// use ssr_pipeline::TrainedCascade;
-    /// use ssr_tabletop::{execute, render_view, ColorSplit, Scene, View};
+    /// use ssr_core::View;
+    /// use ssr_tabletop::{execute, render_view, ColorSplit, Scene};
     ///
     /// let policy = TrainedCascade::shipped(&Device::Cpu)?;
     /// // Test scene 0 of the seen split, seen by the three cameras.

@@ -17,7 +17,8 @@ use crate::palette::ColorSplit;
 use crate::randomize::{random_perturbations, render_perturbed};
 use crate::render::TopDown;
 use crate::scene::Scene;
-use crate::view::{render_view, View};
+use crate::view::render_view;
+use ssr_core::View;
 
 /// First seed of the training partition.
 pub const TRAIN_FIRST_SEED: u64 = 0;

@@ -11,7 +11,8 @@ use crate::executor::{execute, Outcome};
 use crate::labels::ground_truth_objects;
 use crate::palette::ColorSplit;
 use crate::scene::Scene;
-use crate::view::{render_view, View};
+use crate::view::render_view;
+use ssr_core::View;
 
 /// Rates over a set of episodes, with the JSON keys of the paper's table.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

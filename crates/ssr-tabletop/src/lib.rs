@@ -54,4 +54,4 @@ pub use render::{
 };
 pub use rng::SimRng;
 pub use scene::{Direction, InstructionSlots, Paraphrase, Scene, UNAMBIGUITY_MARGIN_M};
-pub use view::{render_view, View};
+pub use view::render_view;

@@ -349,7 +349,8 @@ fn missing_depth(view: &mut CameraView, rng: &mut SimRng) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::{render_view, ColorSplit, Scene, View};
+    use crate::{render_view, ColorSplit, Scene};
+    use ssr_core::View;
 
     #[test]
     fn no_perturbation_renders_the_camera_view_and_each_is_seeded() {

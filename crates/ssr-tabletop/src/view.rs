@@ -1,7 +1,7 @@
 //! How an agent sees a scene: the direct top-down render, or the Ravens
 //! rig's three RGB-D cameras fused into a heightmap.
 
-pub use ssr_core::View;
+use ssr_core::View;
 use ssr_core::{HeightmapGrid, Result};
 use ssr_geometry::{fuse_heightmap, Camera, RgbdFrame};
 

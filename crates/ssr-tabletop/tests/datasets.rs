@@ -151,7 +151,8 @@ fn episodes_on_disk_are_byte_identical_across_runs() {
 /// view, and refused with the top-down view.
 #[test]
 fn randomised_camera_datasets_are_seeded_and_need_the_cameras() {
-    use ssr_tabletop::{random_perturbations, View};
+    use ssr_core::View;
+    use ssr_tabletop::random_perturbations;
     let seeds = SeedRange::new(Partition::Train, 0, 3).unwrap();
     let plain = ProceduralDataset::new(ColorSplit::Seen, seeds).with_view(View::Cameras);
     let randomised = plain.with_randomization(true);
