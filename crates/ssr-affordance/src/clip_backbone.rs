@@ -11,27 +11,21 @@
 //! distinct input.
 
 use std::collections::HashMap;
-use std::hash::{Hash, Hasher};
+use std::hash::Hash;
 use std::sync::Mutex;
 
 use candle_core::{DType, Device, Tensor};
+use ssr_clip::cache::{content_key, ContentKey as Key};
 use ssr_clip::{Clip, ClipFiles, ClipSpec};
 use ssr_core::{Error, Result};
 
-/// A content key: two independent 64-bit hashes.
-type Key = (u64, u64);
-
 fn key(shape: &[usize], data: &[f32]) -> Key {
-    let mut a = std::hash::DefaultHasher::new();
-    let mut b = std::hash::DefaultHasher::new();
-    0x5Au8.hash(&mut b); // a different start state for the second hash
-    for h in [&mut a, &mut b] {
+    content_key(|h| {
         shape.hash(h);
         for v in data {
             v.to_bits().hash(h);
         }
-    }
-    (a.finish(), b.finish())
+    })
 }
 
 /// How many image grids the cache keeps before it starts over (ViT-B/32:

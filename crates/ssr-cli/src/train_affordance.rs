@@ -7,8 +7,8 @@ use crate::progress::{print_line, smooth, step_bar};
 use anyhow::Context;
 use clap::{Args, ValueEnum};
 use ssr_affordance::{
-    AffordanceConfig, AffordanceMeta, AffordanceTrainer, AttentionSource, DemoSource, DiskDemos,
-    ProceduralDemos, Se2Augment, TrainConfig, TrainEvent, DEFAULT_CLIPORT_DIR, DEFAULT_ORACLE_DIR,
+    AffordanceConfig, AffordanceTrainer, AttentionSource, DemoSource, DiskDemos, ProceduralDemos,
+    Se2Augment, TrainConfig, TrainEvent, DEFAULT_CLIPORT_DIR, DEFAULT_ORACLE_DIR,
 };
 use ssr_core::{select_device, View};
 use ssr_tabletop::{ColorSplit, Partition, ProceduralDataset, SeedRange};
@@ -189,14 +189,8 @@ pub fn run(args: &TrainAffordanceArgs) -> anyhow::Result<()> {
     let device = select_device(args.cpu)?;
     let out = args.out();
     let mut trainer = if args.resume {
-        let reads_clip = AffordanceMeta::read(&out)
-            .map(|m| m.network.clip.is_some())
-            .unwrap_or(false);
-        let clip = if reads_clip {
-            Some(args.clip.files()?)
-        } else {
-            None
-        };
+        // A run on CLIP says so itself when the files are missing.
+        let clip = args.clip.optional()?;
         let mut t = AffordanceTrainer::resume(&out, clip.as_ref(), &device)
             .with_context(|| format!("cannot resume from {}", out.display()))?;
         t.extend_steps(args.steps);

@@ -12,18 +12,28 @@ use std::sync::Mutex;
 use candle_core::{Device, Tensor};
 use ssr_core::{Error, ImageEncoder, Result, RgbImage};
 
-/// A content key: two independent 64-bit hashes of the patch.
-type Key = (u64, u64);
+/// A content key: two independent 64-bit hashes (128 bits: collisions
+/// are out of reach for any cache size).
+pub type ContentKey = (u64, u64);
 
-fn key(patch: &RgbImage) -> Key {
+/// The [`ContentKey`] of whatever `feed` writes into a hasher (it is
+/// called twice, once per hash).
+pub fn content_key(feed: impl Fn(&mut std::hash::DefaultHasher)) -> ContentKey {
     let mut a = std::hash::DefaultHasher::new();
     let mut b = std::hash::DefaultHasher::new();
     0xA5u8.hash(&mut b); // a different start state for the second hash
-    for h in [&mut a, &mut b] {
+    feed(&mut a);
+    feed(&mut b);
+    (a.finish(), b.finish())
+}
+
+type Key = ContentKey;
+
+fn key(patch: &RgbImage) -> Key {
+    content_key(|h| {
         patch.shape().hash(h);
         patch.as_slice().hash(h);
-    }
-    (a.finish(), b.finish())
+    })
 }
 
 /// An [`ImageEncoder`] that caches the features of a frozen inner encoder.
