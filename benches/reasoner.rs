@@ -99,6 +99,7 @@ fn bench_cpu_training_step(c: &mut Criterion) {
         ),
         augment_directions: true,
         paraphrase: true,
+        randomize_colors: false,
     };
     let mut group = c.benchmark_group("reasoner_training");
     group.sample_size(10);

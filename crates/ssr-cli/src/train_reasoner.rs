@@ -99,6 +99,10 @@ pub struct TrainReasonerArgs {
     /// Turn off the direction-pair augmentation.
     #[arg(long)]
     no_augment: bool,
+    /// Recolour each training scene with a seeded draw of a real rig's colour
+    /// perturbations (lighting, sensor noise, object colours, table colour).
+    #[arg(long)]
+    randomize: bool,
     /// Also train on the instruction's paraphrases (wording drawn per example).
     #[arg(long)]
     paraphrase: bool,
@@ -168,6 +172,7 @@ impl TrainReasonerArgs {
             scenes: self.scenes,
             augment: !self.no_augment,
             paraphrase: self.paraphrase,
+            randomize_colors: self.randomize,
             batch_size: self.batch_size,
             steps: self.steps,
             learning_rate: self.lr,
@@ -190,6 +195,7 @@ fn train_source(config: &TrainConfig) -> anyhow::Result<ProceduralExamples> {
         ),
         augment_directions: config.augment,
         paraphrase: config.paraphrase,
+        randomize_colors: config.randomize_colors,
     })
 }
 
@@ -231,7 +237,12 @@ pub fn run(args: &TrainReasonerArgs) -> anyhow::Result<()> {
         "training the reasoner ({} encoders) on {} scenes{}: {} steps of {} from step {}, checkpoints in {}",
         trainer.encoders().spec().family(),
         config.scenes,
-        if config.augment { " with augmentation" } else { "" },
+        match (config.augment, config.randomize_colors) {
+            (true, true) => " with augmentation and colour randomisation",
+            (true, false) => " with augmentation",
+            (false, true) => " with colour randomisation",
+            (false, false) => "",
+        },
         config.steps,
         config.batch_size,
         trainer.step(),

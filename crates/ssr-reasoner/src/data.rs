@@ -176,9 +176,11 @@ pub use procedural::ProceduralExamples;
 
 #[cfg(feature = "tabletop")]
 mod procedural {
+    use ssr_core::train::splitmix64;
     use ssr_core::Result;
     use ssr_tabletop::{
-        ground_truth_objects, render_topdown, Paraphrase, ProceduralDataset, Scene,
+        ground_truth_objects, perturb_topdown_colors, random_perturbations, render_topdown,
+        Paraphrase, Perturbation, ProceduralDataset, Scene,
     };
 
     use super::{ExampleSource, ReasonerExample};
@@ -197,6 +199,13 @@ mod procedural {
         /// Each `variant` also picks one of the instruction's wordings
         /// ([`Paraphrase::ALL`]); off, the paper's template is used.
         pub paraphrase: bool,
+        /// Each `variant` also recolours the render with a seeded draw of
+        /// the colour perturbations a real rig shows (lighting, sensor
+        /// noise, object colour jitter, table colour and texture: each of
+        /// [`Perturbation::PHOTOMETRIC`] with the domain randomisation's
+        /// probability), so that the patch encoder does not key on the
+        /// renderer's exact colours.
+        pub randomize_colors: bool,
     }
 
     impl ProceduralExamples {
@@ -206,6 +215,7 @@ mod procedural {
                 dataset,
                 augment_directions: false,
                 paraphrase: false,
+                randomize_colors: false,
             }
         }
     }
@@ -218,7 +228,16 @@ mod procedural {
         fn example(&self, index: usize, variant: u64) -> Result<ReasonerExample> {
             let mut scene = Scene::sample(self.dataset.split, self.dataset.seed(index)?)?;
             // Directions change labels, not the table: render once.
-            let topdown = render_topdown(&scene.objects, &self.dataset.grid);
+            let mut topdown = render_topdown(&scene.objects, &self.dataset.grid);
+            if self.randomize_colors {
+                // Its own bits of the variant: the other draws stay as they were.
+                let seed = splitmix64(variant ^ 0x00C0_10E5);
+                let colors: Vec<Perturbation> = random_perturbations(seed)
+                    .into_iter()
+                    .filter(|p| p.is_photometric())
+                    .collect();
+                perturb_topdown_colors(&mut topdown, &colors, seed)?;
+            }
             if self.augment_directions {
                 let mut rewrites = scene.direction_rewrites();
                 if !rewrites.is_empty() {

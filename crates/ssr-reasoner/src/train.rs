@@ -44,6 +44,10 @@ pub struct TrainConfig {
     /// Also draw the instruction's wording among the paraphrases.
     #[serde(default)]
     pub paraphrase: bool,
+    /// Recolour each drawn scene with the colour perturbations of a real
+    /// rig ([`ProceduralExamples::randomize_colors`](crate::data::ProceduralExamples)).
+    #[serde(default)]
+    pub randomize_colors: bool,
     /// Examples per step.
     pub batch_size: usize,
     /// Optimiser steps of the whole run.
@@ -73,6 +77,7 @@ impl TrainConfig {
             scenes: 100_000,
             augment: true,
             paraphrase: false,
+            randomize_colors: false,
             batch_size: 32,
             steps: 3000,
             learning_rate: 1e-3,

@@ -28,6 +28,7 @@ fn scenes(partition: Partition, n: u64, augment: bool) -> ProceduralExamples {
         dataset: ProceduralDataset::new(ColorSplit::Seen, SeedRange::new(partition, 0, n).unwrap()),
         augment_directions: augment,
         paraphrase: augment,
+        randomize_colors: false,
     }
 }
 
@@ -36,6 +37,7 @@ fn config(steps: u64) -> TrainConfig {
         scenes: 4,
         augment: false,
         paraphrase: false,
+        randomize_colors: false,
         batch_size: 4,
         steps,
         learning_rate: 3e-3,
@@ -288,4 +290,30 @@ fn bad_input_fails_with_a_clear_error() {
     .unwrap_err()
     .to_string();
     assert!(err.contains("batch_size"), "{err}");
+}
+
+#[test]
+fn colour_randomisation_changes_patches_never_labels_and_is_seeded() {
+    let plain = scenes(Partition::Train, 8, false);
+    let randomized = ProceduralExamples {
+        randomize_colors: true,
+        ..plain
+    };
+    let mut changed = 0;
+    for index in 0..8 {
+        for variant in [3u64, 1 << 40, 0xDEAD_BEEF] {
+            let a = plain.example(index, variant).unwrap();
+            let b = randomized.example(index, variant).unwrap();
+            assert_eq!(b, randomized.example(index, variant).unwrap(), "seeded");
+            assert_eq!(a.instruction, b.instruction);
+            assert_eq!(a.objects.len(), b.objects.len());
+            for (x, y) in a.objects.iter().zip(&b.objects) {
+                assert_eq!(x.label, y.label);
+                assert_eq!((x.center, &x.mask), (y.center, &y.mask));
+                changed += usize::from(x.patch != y.patch);
+            }
+        }
+    }
+    // About one draw in six is clean; the rest recolour every patch.
+    assert!(changed > 0, "no patch was recoloured");
 }

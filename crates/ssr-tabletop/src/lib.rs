@@ -47,7 +47,8 @@ pub use labels::ground_truth_objects;
 pub use objects::{surface_at, BowlShape, TableObject, BLOCK_SIZE_M, BOWL};
 pub use palette::{Color, ColorSplit};
 pub use randomize::{
-    random_perturbations, render_cameras_perturbed, render_perturbed, Perturbation,
+    perturb_topdown_colors, random_perturbations, render_cameras_perturbed, render_perturbed,
+    Perturbation,
 };
 pub use render::{
     fuse_object_ids, render_camera, render_cameras, render_topdown, CameraView, TopDown,

@@ -23,7 +23,7 @@
 //! light direction.
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-use ssr_core::{Error, HeightmapGrid, Result};
+use ssr_core::{Error, HeightmapGrid, Result, Rgb};
 use ssr_geometry::{fuse_heightmap, Camera, RgbdFrame};
 
 use crate::objects::TableObject;
@@ -78,6 +78,20 @@ impl Perturbation {
         Perturbation::TableColor,
         Perturbation::CameraPose,
     ];
+
+    /// The perturbations that change colours only, so that they apply to
+    /// a top-down render as well ([`perturb_topdown_colors`]).
+    pub const PHOTOMETRIC: [Perturbation; 4] = [
+        Perturbation::ColorNoise,
+        Perturbation::Lighting,
+        Perturbation::ObjectColors,
+        Perturbation::TableColor,
+    ];
+
+    /// Whether it changes colours only.
+    pub fn is_photometric(self) -> bool {
+        Self::PHOTOMETRIC.contains(&self)
+    }
 
     /// Whether domain randomisation trains with it.
     pub fn is_randomized(self) -> bool {
@@ -183,13 +197,19 @@ pub fn render_cameras_perturbed(
         for &p in &ordered {
             let mut rng = p.rng(seed, i as u64);
             match p {
-                Perturbation::ObjectColors => object_colors(view, seed),
-                Perturbation::TableColor => table_color(view, seed),
-                Perturbation::Lighting => lighting(view, &mut rng),
-                Perturbation::ColorNoise => color_noise(view, &mut rng),
                 Perturbation::DepthNoise => depth_noise(view, &mut rng),
                 Perturbation::MissingDepth => missing_depth(view, &mut rng),
                 Perturbation::CameraPose | Perturbation::Shadows => {}
+                _ => {
+                    let ids = view.segmentation.as_slice();
+                    let depth = view.frame.depth.as_slice();
+                    // The texture's stream as the camera path has always drawn it.
+                    let texture_stream = 1 + view.frame.color.cols() as u64;
+                    // The table is what the sensor saw without an object id.
+                    let table = |i: usize| ids[i] == 0 && depth[i] > 0.0;
+                    let colors = view.frame.color.as_mut_slice();
+                    recolor(p, colors, ids, table, seed, texture_stream, &mut rng);
+                }
             }
         }
     }
@@ -212,6 +232,40 @@ pub fn render_perturbed(
         heightmap: fuse_heightmap(grid, &cameras, &frames)?.heightmap,
         object_ids,
     })
+}
+
+/// Applies the colour perturbations among `perturbations` (the
+/// [`Perturbation::PHOTOMETRIC`] ones) to a top-down render, as if one
+/// camera had taken it: what trains a model that reads top-down patches to
+/// the colours a real rig shows. Seeded like the camera path; the table is
+/// every cell without an object. A perturbation of the geometry (depth,
+/// pose, shadows) needs the cameras and is refused, by name.
+pub fn perturb_topdown_colors(
+    topdown: &mut TopDown,
+    perturbations: &[Perturbation],
+    seed: u64,
+) -> Result<()> {
+    if let Some(p) = perturbations.iter().find(|p| !p.is_photometric()) {
+        return Err(Error::invalid_argument(
+            "top-down perturbation",
+            format!(
+                "`{}` changes what the cameras measure, not the colours; only {} apply to a top-down render",
+                p.name(),
+                Perturbation::PHOTOMETRIC.map(Perturbation::name).join(", ")
+            ),
+        ));
+    }
+    let mut ordered: Vec<Perturbation> = perturbations.to_vec();
+    ordered.sort();
+    ordered.dedup();
+    let (color, _) = topdown.heightmap.maps_mut();
+    let colors = color.as_mut_slice();
+    let ids = topdown.object_ids.as_slice();
+    for p in ordered {
+        let table = |i: usize| ids[i] == 0;
+        recolor(p, colors, ids, table, seed, 1, &mut p.rng(seed, 0));
+    }
+    Ok(())
 }
 
 fn jitter_pose(camera: &Camera, rng: &mut SimRng) -> Result<Camera> {
@@ -256,15 +310,38 @@ fn shadows(view: &mut CameraView, camera: &Camera, objects: &[TableObject]) {
     }
 }
 
-fn object_colors(view: &mut CameraView, seed: u64) {
+/// Applies photometric perturbation `p` to `colors` (object ids `ids`,
+/// table cells where `table` holds); other perturbations are left to the
+/// camera path.
+fn recolor(
+    p: Perturbation,
+    colors: &mut [Rgb],
+    ids: &[u8],
+    table: impl Fn(usize) -> bool,
+    seed: u64,
+    texture_stream: u64,
+    rng: &mut SimRng,
+) {
+    match p {
+        Perturbation::ObjectColors => object_colors(colors, ids, seed),
+        Perturbation::TableColor => table_color(colors, table, seed, texture_stream),
+        Perturbation::Lighting => lighting(colors, rng),
+        Perturbation::ColorNoise => color_noise(colors, rng),
+        Perturbation::DepthNoise
+        | Perturbation::MissingDepth
+        | Perturbation::CameraPose
+        | Perturbation::Shadows => {}
+    }
+}
+
+fn object_colors(colors: &mut [Rgb], ids: &[u8], seed: u64) {
     // One factor per object id and channel, the same in every camera.
     let mut factors = [[1f64; 3]; 256];
     for (id, f) in factors.iter_mut().enumerate().skip(1) {
         let mut rng = Perturbation::ObjectColors.rng(seed, 1000 + id as u64);
         *f = [0; 3].map(|_| rng.uniform(0.9, 1.1));
     }
-    let seg = view.segmentation.as_slice();
-    for (px, &id) in view.frame.color.as_mut_slice().iter_mut().zip(seg) {
+    for (px, &id) in colors.iter_mut().zip(ids) {
         if id != 0 {
             let f = factors[usize::from(id)];
             *px = [0, 1, 2].map(|c| scale_u8(px[c], f[c]));
@@ -272,39 +349,30 @@ fn object_colors(view: &mut CameraView, seed: u64) {
     }
 }
 
-fn table_color(view: &mut CameraView, seed: u64) {
+fn table_color(colors: &mut [Rgb], table: impl Fn(usize) -> bool, seed: u64, stream: u64) {
     let mut rng = Perturbation::TableColor.rng(seed, 0);
     // Between a cool grey and a beige, the same for every camera.
     let t = rng.unit();
     let base = [0.0, 1.0, 2.0].map(|c: f64| 0.85 + t * 0.15 * (1.0 - c) + rng.uniform(-0.03, 0.03));
-    let mut texture = Perturbation::TableColor.rng(seed, 1 + view.frame.color.cols() as u64);
-    let seg = view.segmentation.as_slice();
-    let depth = view.frame.depth.as_slice();
-    for ((px, &id), &d) in view
-        .frame
-        .color
-        .as_mut_slice()
-        .iter_mut()
-        .zip(seg)
-        .zip(depth)
-    {
-        if id == 0 && d > 0.0 {
+    let mut texture = Perturbation::TableColor.rng(seed, stream);
+    for (i, px) in colors.iter_mut().enumerate() {
+        if table(i) {
             let grain = 1.0 + 0.04 * normal(&mut texture);
             *px = [0, 1, 2].map(|c| scale_u8(px[c], base[c] * grain));
         }
     }
 }
 
-fn lighting(view: &mut CameraView, rng: &mut SimRng) {
+fn lighting(colors: &mut [Rgb], rng: &mut SimRng) {
     let gain = rng.uniform(0.75, 1.25);
     let tint = [0; 3].map(|_| gain * rng.uniform(0.94, 1.06));
-    for px in view.frame.color.as_mut_slice() {
+    for px in colors {
         *px = [0, 1, 2].map(|c| scale_u8(px[c], tint[c]));
     }
 }
 
-fn color_noise(view: &mut CameraView, rng: &mut SimRng) {
-    for px in view.frame.color.as_mut_slice() {
+fn color_noise(colors: &mut [Rgb], rng: &mut SimRng) {
+    for px in colors {
         *px = px.map(|c| (f64::from(c) + 4.0 * normal(rng)).round().clamp(0.0, 255.0) as u8);
     }
 }
@@ -382,5 +450,59 @@ mod tests {
         let reordered: Vec<Perturbation> = Perturbation::ALL.iter().rev().copied().collect();
         assert!(render_perturbed(&scene.objects, &grid, &reordered, 7).unwrap() == all);
         assert!("fog".parse::<Perturbation>().is_err());
+    }
+
+    #[test]
+    fn a_top_down_render_takes_the_colour_perturbations_and_refuses_the_others() {
+        let scene = Scene::sample(ColorSplit::Seen, 3).unwrap();
+        let grid = HeightmapGrid::ravens();
+        let plain = crate::render_topdown(&scene.objects, &grid);
+        let mut same = plain.clone();
+        perturb_topdown_colors(&mut same, &[], 5).unwrap();
+        assert!(same == plain, "no perturbation, no change");
+        for p in Perturbation::PHOTOMETRIC {
+            let run = |seed| {
+                let mut t = plain.clone();
+                perturb_topdown_colors(&mut t, &[p], seed).unwrap();
+                t
+            };
+            let (a, b, c) = (run(5), run(5), run(6));
+            assert!(a == b, "{}: same seed, same colours", p.name());
+            assert!(
+                a.heightmap.color() != plain.heightmap.color(),
+                "{}",
+                p.name()
+            );
+            assert!(a.heightmap.color() != c.heightmap.color(), "{}", p.name());
+            assert!(a.heightmap.height() == plain.heightmap.height());
+            assert!(a.object_ids == plain.object_ids);
+        }
+        // Object colours touch objects only, the table colour the table only.
+        let mut objects = plain.clone();
+        perturb_topdown_colors(&mut objects, &[Perturbation::ObjectColors], 5).unwrap();
+        let mut table = plain.clone();
+        perturb_topdown_colors(&mut table, &[Perturbation::TableColor], 5).unwrap();
+        let ids = plain.object_ids.as_slice();
+        let before = plain.heightmap.color().as_slice();
+        for (i, &id) in ids.iter().enumerate() {
+            if id == 0 {
+                assert_eq!(objects.heightmap.color().as_slice()[i], before[i]);
+            } else {
+                assert_eq!(table.heightmap.color().as_slice()[i], before[i]);
+            }
+        }
+        for p in [
+            Perturbation::DepthNoise,
+            Perturbation::MissingDepth,
+            Perturbation::CameraPose,
+            Perturbation::Shadows,
+        ] {
+            let mut t = plain.clone();
+            let err = perturb_topdown_colors(&mut t, &[Perturbation::Lighting, p], 5)
+                .unwrap_err()
+                .to_string();
+            assert!(err.contains(p.name()), "{err}");
+            assert!(t == plain, "a refused call changes nothing");
+        }
     }
 }
