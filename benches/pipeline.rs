@@ -25,7 +25,7 @@ use ssr::tabletop::{render_cameras, ColorSplit, Partition, ProceduralDataset, Sc
 
 fn compact_affordance() -> TrainedAffordance {
     let varmap = VarMap::new();
-    let vb = ssr::core::train::seeded_var_builder(&varmap, 1, DType::F32, &Device::Cpu);
+    let vb = ssr::nn::train::seeded_var_builder(&varmap, 1, DType::F32, &Device::Cpu);
     let network = AffordanceConfig::cpu();
     let net = AffordanceNet::new(network.clone(), vb).expect("network");
     let meta = AffordanceMeta {

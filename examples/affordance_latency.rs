@@ -33,8 +33,8 @@ use ssr::affordance::{
 };
 use ssr::clip::tokenizer::fixture_tokenizer_json;
 use ssr::clip::{Clip, ClipSpec, ClipTokenizer};
-use ssr::core::train::AdamW;
 use ssr::core::Pixel;
+use ssr::nn::train::AdamW;
 use ssr::tabletop::{ColorSplit, Partition, ProceduralDataset, SeedRange};
 
 fn median_s(runs: usize, mut f: impl FnMut() -> Result<()>) -> Result<f64> {
@@ -95,7 +95,7 @@ fn preset(
     // Forwards run as inference does: weights as plain tensors, no graph.
     let frozen = AffordanceNet::with_clip(
         config.clone(),
-        ssr::core::train::inference_var_builder(&varmap, DType::F32, &device)?,
+        ssr::nn::train::inference_var_builder(&varmap, DType::F32, &device)?,
         clip,
     )?;
     let params: usize = varmap.all_vars().iter().map(|v| v.elem_count()).sum();

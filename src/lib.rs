@@ -9,6 +9,8 @@
 //!   stage traits and the error type;
 //! - [`geometry`]: cameras, RGB-D -> fused heightmap, pixel <-> world,
 //!   patch cropping and rotation, the external episode format;
+//! - [`nn`]: the GEMM convolution, the FFT correlation, seeded
+//!   initialisation, AdamW with saved state, the shared training loop;
 //! - [`clip`]: encoders (pretrained CLIP ViT-B/32, a light offline pair,
 //!   the frozen-feature cache);
 //! - [`fusion`]: object selection from relevance scores and the attention map;
@@ -57,6 +59,7 @@ pub use ssr_clip as clip;
 pub use ssr_core as core;
 pub use ssr_fusion as fusion;
 pub use ssr_geometry as geometry;
+pub use ssr_nn as nn;
 pub use ssr_pipeline as pipeline;
 pub use ssr_reasoner as reasoner;
 pub use ssr_tabletop as tabletop;

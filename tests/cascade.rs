@@ -18,7 +18,7 @@ use ssr::tabletop::{ground_truth_objects, render_topdown, scene_episode, ColorSp
 
 fn untrained_affordance() -> TrainedAffordance {
     let varmap = VarMap::new();
-    let vb = ssr::core::train::seeded_var_builder(&varmap, 3, DType::F32, &Device::Cpu);
+    let vb = ssr::nn::train::seeded_var_builder(&varmap, 3, DType::F32, &Device::Cpu);
     let config = AffordanceConfig::cpu();
     let net = AffordanceNet::new(config.clone(), vb).unwrap();
     let meta = AffordanceMeta {

@@ -1,11 +1,11 @@
 //! Layers of the streams, in the spatial-major `(H, W, N, C)` layout in
-//! which [`GemmConv2d`] gathers whole rows (see `ssr_core::conv`): every
+//! which [`GemmConv2d`] gathers whole rows (see `ssr_nn::conv`): every
 //! stream converts once at its ends.
 
 use candle_core::{Tensor, D};
 use candle_nn::{Conv2d, Conv2dConfig, Init, VarBuilder};
-use ssr_core::conv::GemmConv2d;
 use ssr_core::Result;
+use ssr_nn::conv::GemmConv2d;
 
 /// A `k x k` convolution (padding `k / 2`) in spatial-major layout.
 #[derive(Debug, Clone)]

@@ -16,7 +16,7 @@ use candle_core::{DType, Device, Tensor};
 use candle_nn::{ops::softmax_last_dim, VarBuilder, VarMap};
 use serde::{Deserialize, Serialize};
 use ssr_clip::ClipFiles;
-use ssr_core::io::{replace_dir_atomic, resolve_replaced_dir, write_atomic};
+use ssr_core::io::{replace_dir_atomic, resolve_replaced_dir};
 use ssr_core::{
     AffordanceModel, AttentionMap, Error, FloatImage, Grid, Heightmap, PickHeatmap, Pixel,
     PlaceHeatmap, Result,
@@ -27,7 +27,8 @@ use crate::config::AffordanceConfig;
 use crate::data::AttentionSource;
 use crate::metrics::{network_cell, DemoMetrics};
 use crate::model::AffordanceNet;
-use crate::train::TrainConfig;
+use crate::train_config::TrainConfig;
+use ssr_nn::run::{read_meta, write_meta};
 
 /// Checkpoint metadata file.
 pub const AFFORDANCE_JSON: &str = "affordance.json";
@@ -43,17 +44,7 @@ pub const DEFAULT_ORACLE_DIR: &str = "weights/cliport-oracle";
 pub const DEFAULT_CLIPORT_DIR: &str = "weights/cliport";
 
 /// One validation pass during training.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ValidationRecord {
-    /// Steps taken when it ran.
-    pub step: u64,
-    /// Mean training loss since the previous record.
-    pub train_loss: f64,
-    /// The validation metrics.
-    pub metrics: DemoMetrics,
-    /// Seconds in training steps so far.
-    pub elapsed_s: f64,
-}
+pub type ValidationRecord = ssr_nn::run::ValidationRecord<DemoMetrics>;
 
 /// Everything `affordance.json` holds.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -75,33 +66,16 @@ pub struct AffordanceMeta {
 impl AffordanceMeta {
     /// Reads `dir/affordance.json` (or the old folder an interrupted save left).
     pub fn read(dir: &Path) -> Result<Self> {
-        let dir = resolve_replaced_dir(dir);
-        let path = dir.join(AFFORDANCE_JSON);
-        if !path.is_file() {
-            return Err(Error::MissingAsset {
-                what: "affordance checkpoint".into(),
-                path,
-                hint: "train one with `ssr train affordance --out DIR`, or pass --weights DIR"
-                    .into(),
-            });
-        }
-        let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
-        let meta: Self = serde_json::from_str(&text).map_err(|source| Error::Json {
-            path: path.clone(),
-            source,
-        })?;
-        if meta.format != CHECKPOINT_FORMAT {
-            return Err(Error::InvalidField {
-                file: path,
-                field: "format".into(),
-                reason: format!(
-                    "this version reads format {CHECKPOINT_FORMAT}, found {}",
-                    meta.format
-                ),
-            });
-        }
+        let (path, meta) = read_meta::<Self>(
+            dir,
+            AFFORDANCE_JSON,
+            "affordance checkpoint",
+            "train one with `ssr train affordance --out DIR`, or pass --weights DIR",
+            |m| m.format,
+            CHECKPOINT_FORMAT,
+        )?;
         meta.network.validate().map_err(|e| Error::InvalidField {
-            file: path.clone(),
+            file: path,
             field: "network".into(),
             reason: e.to_string(),
         })?;
@@ -110,12 +84,7 @@ impl AffordanceMeta {
 
     /// Writes `dir/affordance.json` atomically.
     pub fn write(&self, dir: &Path) -> Result<()> {
-        let path = dir.join(AFFORDANCE_JSON);
-        let json = serde_json::to_vec_pretty(self).map_err(|source| Error::Json {
-            path: path.clone(),
-            source,
-        })?;
-        write_atomic(&path, &json)
+        write_meta(dir, AFFORDANCE_JSON, self)
     }
 
     /// The attention map the network was trained with.

@@ -2,10 +2,10 @@
 //! augmentation of them.
 
 use serde::{Deserialize, Serialize};
-use ssr_core::train::splitmix64;
 use ssr_core::{AttentionMap, Error, Heightmap, Pixel, Result, RgbImage, Role, SceneObject};
 use ssr_fusion::{fuse, Selection};
 use ssr_geometry::{warp_se2, ImageRotation, Interpolation};
+use ssr_nn::train::splitmix64;
 
 /// Where the attention map stacked onto the spatial streams comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]

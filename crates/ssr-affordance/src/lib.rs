@@ -44,7 +44,7 @@ pub(crate) mod blocks;
 pub mod checkpoint;
 pub mod clip_backbone;
 pub mod config;
-pub mod correlate;
+
 pub mod data;
 pub(crate) mod input;
 pub mod metrics;
@@ -52,6 +52,7 @@ pub mod model;
 pub mod policy;
 pub(crate) mod streams;
 pub mod train;
+pub mod train_config;
 
 pub use checkpoint::{
     export_weights, AffordanceMeta, TrainedAffordance, ValidationRecord, DEFAULT_CLIPORT_DIR,
@@ -59,7 +60,6 @@ pub use checkpoint::{
 };
 pub use clip_backbone::{backbone_for, ClipBackbone};
 pub use config::{AffordanceConfig, EncoderStage, SemanticConfig, SpatialConfig};
-pub use correlate::{correlate, correlate_direct};
 pub use data::{oracle_attention, AttentionSource, Demo, DemoSource, Se2Augment};
 #[cfg(feature = "tabletop")]
 pub use data::{DiskDemos, ProceduralDemos};
@@ -70,4 +70,5 @@ pub use policy::{
     act_on, cell_pose, decide, denoised, parse_instruction, require_detections, require_objects,
     AffordanceDecision, AffordancePolicy, SURFACE_MIN_HEIGHT_M,
 };
+pub use ssr_nn::correlation::{correlate, correlate_direct};
 pub use train::{AffordanceTrainer, StepStats, TrainConfig, TrainEvent};

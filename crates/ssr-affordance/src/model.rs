@@ -12,9 +12,9 @@ use ssr_core::{Error, Heightmap, Pixel, Result, RgbImage};
 use crate::blocks::{cat_channels, Conv};
 use crate::clip_backbone::ClipBackbone;
 use crate::config::AffordanceConfig;
-use crate::correlate::correlate;
 use crate::input::{round_up, stack, Planes, StreamInput};
 use crate::streams::{to_nchw, SemanticStream, SpatialStream};
+use ssr_nn::correlation::correlate;
 
 /// The sentence feature. With the light word encoder: its token features
 /// (word + position embeddings) of the whole padded instruction, flattened
@@ -367,7 +367,7 @@ mod tests {
 
     fn tiny() -> (AffordanceNet, VarMap) {
         let varmap = VarMap::new();
-        let vb = ssr_core::train::seeded_var_builder(&varmap, 1, DType::F32, &Device::Cpu);
+        let vb = ssr_nn::train::seeded_var_builder(&varmap, 1, DType::F32, &Device::Cpu);
         (
             AffordanceNet::new(AffordanceConfig::tiny(), vb).unwrap(),
             varmap,

@@ -6,18 +6,18 @@
 //! of the whole batch. A run is a pure function of its [`TrainConfig`] and
 //! its data (seeded initialisation, batch order and augmentation keyed on
 //! `(seed, draw)`, optimiser state saved with the weights), so a resumed
-//! run continues exactly.
+//! run continues exactly. The loop itself is the shared
+//! [`ssr_nn::run::fit`].
 
 use std::path::Path;
-use std::time::Instant;
 
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{ParamsAdamW, VarMap};
-use serde::{Deserialize, Serialize};
 use ssr_clip::ClipFiles;
 use ssr_core::io::{replace_dir_atomic, resolve_replaced_dir};
-use ssr_core::train::{save_varmap, seeded_var_builder, warmup_cosine, AdamW, BatchOrder};
-use ssr_core::{Error, Result, View};
+use ssr_core::{Error, Result};
+use ssr_nn::run::{self, load_optimizer, resumable, Cadence, Progress, Run, RunEvent};
+use ssr_nn::train::{save_varmap, seeded_var_builder, AdamW, BatchOrder};
 
 use crate::checkpoint::{
     load_network, set_from_file, warm_start_from_file, AffordanceMeta, ValidationRecord,
@@ -25,135 +25,10 @@ use crate::checkpoint::{
 };
 use crate::clip_backbone::backbone_for;
 use crate::config::AffordanceConfig;
-use crate::data::{AttentionSource, Demo, DemoSource, Se2Augment};
+use crate::data::{AttentionSource, Demo, DemoSource};
 use crate::metrics::{evaluate_demos, network_cell, DemoMetrics};
 use crate::model::AffordanceNet;
-
-/// How an affordance network is trained.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct TrainConfig {
-    /// Training demonstrations (procedural train seeds `0..demos`, or the
-    /// first `demos` episodes of `demos_dir`).
-    pub demos: usize,
-    /// A folder of labelled episodes to train on instead of procedural
-    /// scenes (see `DiskDemos`).
-    #[serde(default)]
-    pub demos_dir: Option<std::path::PathBuf>,
-    /// The attention map the network reads.
-    pub attention: AttentionSource,
-    /// Start from the weights of this checkpoint folder (same network
-    /// sizes and attention input) instead of a seeded initialisation:
-    /// fine-tuning. The optimiser and the schedule start fresh. The text
-    /// encoder may differ (the colour lexicon turned on, a larger
-    /// vocabulary): what still fits is copied, words row by row, and the
-    /// rest starts seeded ([`AffordanceTrainer::fresh_tensors`]).
-    #[serde(default)]
-    pub init_from: Option<std::path::PathBuf>,
-    /// How the procedural training and validation scenes are observed
-    /// (episodes from `demos_dir` are always fused from their own cameras).
-    /// Checkpoints saved before the field existed were trained top-down.
-    #[serde(default)]
-    pub view: View,
-    /// Domain randomisation of the procedural camera views
-    /// ([`ssr_tabletop::random_perturbations`]); needs `view` cameras.
-    #[serde(default)]
-    pub randomize: bool,
-    /// CLIPort's SE(2) augmentation, or none.
-    pub augment: Option<Se2Augment>,
-    /// Demonstrations per step.
-    pub batch_size: usize,
-    /// Optimiser steps of the whole run.
-    pub steps: u64,
-    /// Peak learning rate.
-    pub learning_rate: f64,
-    /// Steps of linear warm-up.
-    pub warmup_steps: u64,
-    /// The cosine decay ends at this fraction of the peak.
-    pub final_lr_fraction: f64,
-    /// AdamW's decoupled weight decay.
-    pub weight_decay: f64,
-    /// Seed of the initialisation, batch order and augmentation.
-    pub seed: u64,
-    /// Validation demonstrations (procedural validation seeds `0..n`).
-    pub validation_demos: usize,
-    /// Validate every this many steps (and at the end).
-    pub validate_every: u64,
-    /// Checkpoint every this many steps (and at the end).
-    pub checkpoint_every: u64,
-}
-
-impl TrainConfig {
-    /// The CPU recipe for [`AffordanceConfig::cpu`]: 1000 demonstrations,
-    /// the oracle attention map, CLIPort's augmentation, batch 8.
-    pub fn cpu() -> Self {
-        Self {
-            demos: 1000,
-            demos_dir: None,
-            attention: AttentionSource::Oracle,
-            init_from: None,
-            view: View::TopDown,
-            randomize: false,
-            augment: Some(Se2Augment::cliport()),
-            batch_size: 8,
-            steps: 3000,
-            learning_rate: 1e-3,
-            warmup_steps: 100,
-            final_lr_fraction: 0.05,
-            weight_decay: 0.0,
-            seed: 0,
-            validation_demos: 64,
-            validate_every: 250,
-            checkpoint_every: 250,
-        }
-    }
-
-    /// Checks the values make a run.
-    pub fn validate(&self) -> Result<()> {
-        let bad = |field: &str, why: String| Err(Error::invalid_argument(field, why));
-        if self.demos == 0 {
-            return bad("demos", "need at least one demonstration".into());
-        }
-        if self.batch_size == 0 {
-            return bad("batch_size", "must be at least 1".into());
-        }
-        if self.randomize && self.view != View::Cameras {
-            return bad(
-                "randomize",
-                "domain randomisation perturbs the camera path: train with view `cameras`".into(),
-            );
-        }
-        if !(self.learning_rate.is_finite() && self.learning_rate > 0.0) {
-            return bad(
-                "learning_rate",
-                format!("{} is not a positive number", self.learning_rate),
-            );
-        }
-        if !(0.0..=1.0).contains(&self.final_lr_fraction) {
-            return bad(
-                "final_lr_fraction",
-                format!("{} is outside [0, 1]", self.final_lr_fraction),
-            );
-        }
-        if self.validate_every == 0 || self.checkpoint_every == 0 {
-            return bad(
-                "validate_every / checkpoint_every",
-                "must be at least 1".into(),
-            );
-        }
-        Ok(())
-    }
-
-    /// The learning rate of step `step` (warm-up, then cosine).
-    pub fn learning_rate_at(&self, step: u64) -> f64 {
-        warmup_cosine(
-            self.learning_rate,
-            self.warmup_steps,
-            self.steps,
-            self.final_lr_fraction,
-            step,
-        )
-    }
-}
+pub use crate::train_config::TrainConfig;
 
 /// What one optimiser step did.
 #[derive(Debug, Clone, PartialEq)]
@@ -168,16 +43,9 @@ pub struct StepStats {
     pub learning_rate: f64,
 }
 
-/// What [`AffordanceTrainer::fit`] reports as it goes.
-#[derive(Debug, Clone, PartialEq)]
-pub enum TrainEvent {
-    /// A step finished.
-    Step(StepStats),
-    /// A validation pass finished.
-    Validated(ValidationRecord),
-    /// A checkpoint was written at this step.
-    Saved(u64),
-}
+/// What [`AffordanceTrainer::fit`] reports as it goes: a step, a
+/// validation pass, a checkpoint.
+pub type TrainEvent = RunEvent<StepStats, DemoMetrics>;
 
 /// Trains an [`AffordanceNet`] with AdamW.
 pub struct AffordanceTrainer {
@@ -185,10 +53,7 @@ pub struct AffordanceTrainer {
     net: AffordanceNet,
     varmap: VarMap,
     optimizer: AdamW,
-    step: u64,
-    history: Vec<ValidationRecord>,
-    elapsed_s: f64,
-    loss_since_record: (f64, u64),
+    progress: Progress<DemoMetrics>,
     order: BatchOrder,
     /// Tensors `init_from` could not provide (left at their seeded values).
     fresh_tensors: Vec<String>,
@@ -198,7 +63,7 @@ impl std::fmt::Debug for AffordanceTrainer {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("AffordanceTrainer")
             .field("config", &self.config)
-            .field("step", &self.step)
+            .field("step", &self.progress.step)
             .finish_non_exhaustive()
     }
 }
@@ -261,10 +126,7 @@ impl AffordanceTrainer {
             net,
             varmap,
             optimizer,
-            step: 0,
-            history: Vec::new(),
-            elapsed_s: 0.0,
-            loss_since_record: (0.0, 0),
+            progress: Progress::default(),
             order,
             fresh_tensors,
         })
@@ -286,11 +148,8 @@ impl AffordanceTrainer {
     pub fn resume(dir: &Path, clip_files: Option<&ClipFiles>, device: &Device) -> Result<Self> {
         let meta = AffordanceMeta::read(dir)?;
         let dir = resolve_replaced_dir(dir);
-        let config = meta.training.clone().ok_or_else(|| Error::InvalidField {
-            file: dir.join(AFFORDANCE_JSON),
-            field: "training".into(),
-            reason: "these weights were not saved by a trainer; there is nothing to resume".into(),
-        })?;
+        let meta_path = dir.join(AFFORDANCE_JSON);
+        let config = resumable(meta.training.clone(), &meta_path)?;
         config.validate()?;
         let varmap = VarMap::new();
         let net = load_network(
@@ -301,28 +160,19 @@ impl AffordanceTrainer {
             device,
         )?;
         let mut optimizer = Self::optimizer(&varmap, &config)?;
-        optimizer.load_state(&dir.join(OPTIMIZER_STATE))?;
-        if optimizer.steps() != meta.step {
-            return Err(Error::InvalidField {
-                file: dir.join(OPTIMIZER_STATE),
-                field: "step".into(),
-                reason: format!(
-                    "the optimizer took {} steps but affordance.json says {}",
-                    optimizer.steps(),
-                    meta.step
-                ),
-            });
-        }
+        load_optimizer(
+            &mut optimizer,
+            &dir.join(OPTIMIZER_STATE),
+            meta.step,
+            &meta_path,
+        )?;
         let order = BatchOrder::new(config.seed);
         Ok(Self {
             config,
             net,
             varmap,
             optimizer,
-            step: meta.step,
-            history: meta.history,
-            elapsed_s: meta.elapsed_s,
-            loss_since_record: (0.0, 0),
+            progress: Progress::resumed(meta.step, meta.elapsed_s, meta.history),
             order,
             fresh_tensors: Vec::new(),
         })
@@ -348,7 +198,7 @@ impl AffordanceTrainer {
 
     /// Steps taken so far.
     pub fn step(&self) -> u64 {
-        self.step
+        self.progress.step
     }
 
     /// The network being trained.
@@ -363,7 +213,7 @@ impl AffordanceTrainer {
 
     /// Validation passes so far.
     pub fn history(&self) -> &[ValidationRecord] {
-        &self.history
+        &self.progress.history
     }
 
     /// The `(index, variant)` pairs of the batch at `step` over `n` demos.
@@ -421,7 +271,8 @@ impl AffordanceTrainer {
         if demos.is_empty() {
             return Err(Error::invalid_argument("training batch", "is empty"));
         }
-        let lr = self.config.learning_rate_at(self.step);
+        let step = self.progress.step;
+        let lr = self.config.learning_rate_at(step);
         self.optimizer.params.lr = lr;
         let (pick, place) = self.losses(demos)?;
         let (pl, ql) = (
@@ -431,15 +282,13 @@ impl AffordanceTrainer {
         if !(pl.is_finite() && ql.is_finite()) {
             return Err(Error::invalid_argument(
                 "training loss",
-                format!("pick {pl}, place {ql} at step {}", self.step),
+                format!("pick {pl}, place {ql} at step {step}"),
             ));
         }
         self.optimizer.backward_step(&(pick + place)?)?;
-        self.step += 1;
-        self.loss_since_record.0 += pl + ql;
-        self.loss_since_record.1 += 1;
+        self.progress.stepped(pl + ql);
         Ok(StepStats {
-            step: self.step,
+            step: self.progress.step,
             pick_loss: pl,
             place_loss: ql,
             learning_rate: lr,
@@ -448,7 +297,7 @@ impl AffordanceTrainer {
 
     /// The demonstrations of the batch at the current step, augmented.
     fn next_batch(&mut self, train: &dyn DemoSource) -> Result<Vec<Demo>> {
-        let plan = self.batch_plan(self.step, train.len());
+        let plan = self.batch_plan(self.progress.step, train.len());
         plan.iter()
             .map(|&(i, variant)| {
                 let demo = train.demo(i)?;
@@ -475,42 +324,7 @@ impl AffordanceTrainer {
         until: u64,
         observer: &mut dyn FnMut(TrainEvent),
     ) -> Result<()> {
-        if train.is_empty() {
-            return Err(Error::invalid_argument(
-                "training demonstrations",
-                "the source is empty",
-            ));
-        }
-        let until = until.min(self.config.steps);
-        while self.step < until {
-            let clock = Instant::now();
-            let demos = self.next_batch(train)?;
-            let stats = self.train_step(&demos)?;
-            self.elapsed_s += clock.elapsed().as_secs_f64();
-            observer(TrainEvent::Step(stats));
-            let last = self.step == until;
-            if let Some(val) = validation {
-                if self.step.is_multiple_of(self.config.validate_every) || last {
-                    let metrics = self.evaluate(val, self.config.validation_demos)?;
-                    let (sum, n) = std::mem::take(&mut self.loss_since_record);
-                    let record = ValidationRecord {
-                        step: self.step,
-                        train_loss: if n == 0 { 0.0 } else { sum / n as f64 },
-                        metrics,
-                        elapsed_s: self.elapsed_s,
-                    };
-                    self.history.push(record.clone());
-                    observer(TrainEvent::Validated(record));
-                }
-            }
-            if let Some(dir) = checkpoint {
-                if self.step.is_multiple_of(self.config.checkpoint_every) || last {
-                    self.save(dir)?;
-                    observer(TrainEvent::Saved(self.step));
-                }
-            }
-        }
-        Ok(())
+        run::fit(self, train, validation, checkpoint, until, observer)
     }
 
     /// The checkpoint's metadata as of now.
@@ -519,9 +333,9 @@ impl AffordanceTrainer {
             format: CHECKPOINT_FORMAT,
             network: self.net.config().clone(),
             training: Some(self.config.clone()),
-            step: self.step,
-            elapsed_s: self.elapsed_s,
-            history: self.history.clone(),
+            step: self.progress.step,
+            elapsed_s: self.progress.elapsed_s,
+            history: self.progress.history.clone(),
         }
     }
 
@@ -532,5 +346,44 @@ impl AffordanceTrainer {
             self.optimizer.save_state(&tmp.join(OPTIMIZER_STATE))?;
             self.meta().write(tmp)
         })
+    }
+}
+
+impl<'a> Run<dyn DemoSource + 'a> for AffordanceTrainer {
+    type Stats = StepStats;
+    type Metrics = DemoMetrics;
+    const EXAMPLES: &'static str = "training demonstrations";
+
+    fn is_empty(source: &(dyn DemoSource + 'a)) -> bool {
+        source.is_empty()
+    }
+
+    fn total_steps(&self) -> u64 {
+        self.config.steps
+    }
+
+    fn cadence(&self) -> Cadence {
+        self.config.cadence()
+    }
+
+    fn progress(&self) -> &Progress<DemoMetrics> {
+        &self.progress
+    }
+
+    fn progress_mut(&mut self) -> &mut Progress<DemoMetrics> {
+        &mut self.progress
+    }
+
+    fn train_next(&mut self, train: &(dyn DemoSource + 'a)) -> Result<StepStats> {
+        let demos = self.next_batch(train)?;
+        self.train_step(&demos)
+    }
+
+    fn validate(&self, validation: &(dyn DemoSource + 'a)) -> Result<DemoMetrics> {
+        self.evaluate(validation, self.config.validation_demos)
+    }
+
+    fn save(&self, dir: &Path) -> Result<()> {
+        AffordanceTrainer::save(self, dir)
     }
 }

@@ -268,7 +268,7 @@ pub fn run(args: &TrainReasonerArgs) -> anyhow::Result<()> {
                 ));
             }
             TrainEvent::Validated(r) => {
-                last_validation = role_summary(&r.exact);
+                last_validation = role_summary(&r.metrics);
                 let line = format!(
                     "step {:>6}: train loss {:.4}, validation exact {} ({:.0} s of training)",
                     r.step, r.train_loss, last_validation, r.elapsed_s
@@ -286,7 +286,7 @@ pub fn run(args: &TrainReasonerArgs) -> anyhow::Result<()> {
         meta.elapsed_s,
         meta.history
             .last()
-            .map_or_else(|| "not run".to_string(), |r| role_summary(&r.exact)),
+            .map_or_else(|| "not run".to_string(), |r| role_summary(&r.metrics)),
         args.out.display()
     );
     Ok(())

@@ -9,9 +9,9 @@ use candle_core::{DType, Device, Module, Tensor, D};
 use candle_nn::{Conv2dConfig, Embedding, Linear, VarBuilder, VarMap};
 use serde::{Deserialize, Serialize};
 use ssr_core::color_lexicon;
-use ssr_core::conv::GemmConv2d;
 use ssr_core::io::write_atomic;
 use ssr_core::{Error, ImageEncoder, Result, RgbImage, TextEncoder, TextFeatures};
+use ssr_nn::conv::GemmConv2d;
 use tokenizers::Tokenizer;
 
 use crate::preprocess::{resize_bicubic, CLIP_MEAN, CLIP_STD};
@@ -438,10 +438,10 @@ impl LightEncoders {
     }
 
     /// Freshly initialised encoders, the same for the same `seed` (see
-    /// [`ssr_core::train::seeded_var_builder`]).
+    /// [`ssr_nn::train::seeded_var_builder`]).
     pub fn seeded(config: LightConfig, seed: u64, device: &Device) -> Result<Self> {
         let varmap = VarMap::new();
-        let vb = ssr_core::train::seeded_var_builder(&varmap, seed, DType::F32, device);
+        let vb = ssr_nn::train::seeded_var_builder(&varmap, seed, DType::F32, device);
         Self::build(config, varmap, vb)
     }
 
@@ -460,7 +460,7 @@ impl LightEncoders {
     /// `dir`, each atomically.
     pub fn save(&self, dir: &Path) -> Result<()> {
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-        ssr_core::train::save_varmap(&self.varmap, &dir.join(LIGHT_WEIGHTS))?;
+        ssr_nn::train::save_varmap(&self.varmap, &dir.join(LIGHT_WEIGHTS))?;
         let json = serde_json::to_vec_pretty(&self.config).map_err(|source| Error::Json {
             path: dir.join(LIGHT_CONFIG_JSON),
             source,

@@ -30,8 +30,6 @@
 #![warn(missing_docs)]
 
 pub mod color_lexicon;
-#[cfg(feature = "candle")]
-pub mod conv;
 pub mod decision;
 pub mod error;
 pub mod grid;
@@ -42,8 +40,6 @@ pub mod object;
 pub mod stage;
 #[cfg(feature = "candle")]
 pub mod tensor;
-#[cfg(feature = "candle")]
-pub mod train;
 pub mod view;
 pub mod weights;
 

@@ -16,14 +16,15 @@ use candle_core::{DType, Device};
 use candle_nn::{VarBuilder, VarMap};
 use serde::{Deserialize, Serialize};
 use ssr_clip::ClipFiles;
-use ssr_core::io::{resolve_replaced_dir, write_atomic};
+use ssr_core::io::resolve_replaced_dir;
 use ssr_core::{Error, Reasoner, Relevance, Result, Role, SceneObject};
+use ssr_nn::run::{read_meta, write_meta};
 
 use crate::config::ReasonerConfig;
 use crate::encoders::{EncoderSpec, Encoders};
 use crate::model::ReasonerModel;
 use crate::stage::relevance_of;
-use crate::train::TrainConfig;
+use crate::train_config::TrainConfig;
 
 /// Checkpoint metadata file.
 pub const REASONER_JSON: &str = "reasoner.json";
@@ -36,18 +37,9 @@ pub const CHECKPOINT_FORMAT: u32 = 1;
 /// Where the CLI looks for trained reasoner weights by default.
 pub const DEFAULT_WEIGHTS_DIR: &str = "weights/reasoner";
 
-/// One validation pass during training.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ValidationRecord {
-    /// Steps taken when it ran.
-    pub step: u64,
-    /// Mean training loss over the steps since the previous record.
-    pub train_loss: f64,
-    /// Exact-set accuracy per role (`"place"`, `"pick"`).
-    pub exact: std::collections::BTreeMap<Role, f64>,
-    /// Seconds spent in training steps so far (validation excluded).
-    pub elapsed_s: f64,
-}
+/// One validation pass during training: its metrics are the exact-set
+/// accuracy per role (`"place"`, `"pick"`).
+pub type ValidationRecord = ssr_nn::run::ValidationRecord<std::collections::BTreeMap<Role, f64>>;
 
 /// Everything `reasoner.json` holds.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -73,43 +65,21 @@ pub struct CheckpointMeta {
 impl CheckpointMeta {
     /// Reads `dir/reasoner.json` (or the old folder an interrupted save left).
     pub fn read(dir: &Path) -> Result<Self> {
-        let dir = resolve_replaced_dir(dir);
-        let path = dir.join(REASONER_JSON);
-        if !path.is_file() {
-            return Err(Error::MissingAsset {
-                what: "reasoner checkpoint".into(),
-                path,
-                hint: "train one with `ssr train reasoner --out DIR`, or pass `--weights DIR`"
-                    .into(),
-            });
-        }
-        let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
-        let meta: Self = serde_json::from_str(&text).map_err(|source| Error::Json {
-            path: path.clone(),
-            source,
-        })?;
-        if meta.format != CHECKPOINT_FORMAT {
-            return Err(Error::InvalidField {
-                file: path,
-                field: "format".into(),
-                reason: format!(
-                    "format {} is not the supported format {CHECKPOINT_FORMAT}",
-                    meta.format
-                ),
-            });
-        }
+        let (_, meta) = read_meta::<Self>(
+            dir,
+            REASONER_JSON,
+            "reasoner checkpoint",
+            "train one with `ssr train reasoner --out DIR`, or pass `--weights DIR`",
+            |m| m.format,
+            CHECKPOINT_FORMAT,
+        )?;
         meta.reasoner.validate()?;
         Ok(meta)
     }
 
     /// Writes `dir/reasoner.json` atomically.
     pub fn write(&self, dir: &Path) -> Result<()> {
-        let path = dir.join(REASONER_JSON);
-        let json = serde_json::to_vec_pretty(self).map_err(|source| Error::Json {
-            path: path.clone(),
-            source,
-        })?;
-        write_atomic(&path, &json)
+        write_meta(dir, REASONER_JSON, self)
     }
 }
 

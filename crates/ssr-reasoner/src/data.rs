@@ -176,8 +176,8 @@ pub use procedural::ProceduralExamples;
 
 #[cfg(feature = "tabletop")]
 mod procedural {
-    use ssr_core::train::splitmix64;
     use ssr_core::Result;
+    use ssr_nn::train::splitmix64;
     use ssr_tabletop::{
         ground_truth_objects, perturb_topdown_colors, random_perturbations, render_topdown,
         Paraphrase, Perturbation, ProceduralDataset, Scene,

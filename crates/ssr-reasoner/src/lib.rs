@@ -41,6 +41,7 @@ pub mod metrics;
 pub mod model;
 pub mod stage;
 pub mod train;
+pub mod train_config;
 
 pub use checkpoint::{CheckpointMeta, TrainedReasoner, DEFAULT_WEIGHTS_DIR};
 pub use config::{LossKind, ReasonerConfig};

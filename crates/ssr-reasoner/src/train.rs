@@ -3,136 +3,34 @@
 //! A run is a pure function of its [`TrainConfig`] and its data: the batch
 //! at step `s` is drawn from a per-epoch permutation and a per-example
 //! augmentation variant that depend only on `(seed, s)`, parameters start
-//! from [`ssr_core::train::seeded_var_builder`], and the optimiser state is
+//! from [`ssr_nn::train::seeded_var_builder`], and the optimiser state is
 //! saved with the weights, so a run resumed from a checkpoint continues
 //! exactly as if it had not stopped (with dropout 0: candle's dropout draws
-//! from an unseedable generator).
+//! from an unseedable generator). The loop itself is the shared
+//! [`ssr_nn::run::fit`].
 
 use std::collections::BTreeMap;
 use std::path::Path;
-use std::time::Instant;
 
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{ParamsAdamW, VarMap};
-use serde::{Deserialize, Serialize};
 use ssr_clip::ClipFiles;
 use ssr_core::io::{replace_dir_atomic, resolve_replaced_dir};
-use ssr_core::train::{
-    save_varmap, seeded_var_builder, splitmix64, warmup_cosine, AdamW, BatchOrder,
-};
 use ssr_core::{Error, Relevance, Result, Role};
 use ssr_fusion::{select, Selection};
+use ssr_nn::run::{self, load_optimizer, resumable, Cadence, Progress, Run, RunEvent};
+use ssr_nn::train::{save_varmap, seeded_var_builder, splitmix64, AdamW, BatchOrder};
 
 use crate::checkpoint::{
     load_model, CheckpointMeta, ValidationRecord, CHECKPOINT_FORMAT, OPTIMIZER_STATE,
-    REASONER_WEIGHTS,
+    REASONER_JSON, REASONER_WEIGHTS,
 };
 use crate::config::ReasonerConfig;
 use crate::data::{encode_batch, label_batch, ExampleSource, ReasonerExample};
 use crate::encoders::{EncoderSpec, Encoders};
 use crate::metrics::{evaluate, ReasonerMetrics, RoleCounts};
 use crate::model::{masked_softmax, ReasonerModel};
-
-/// How a reasoner is trained.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct TrainConfig {
-    /// Training scenes (procedural train seeds `0..scenes`).
-    pub scenes: usize,
-    /// Rewrite each drawn scene's instruction with one of its direction
-    /// pairs (the paper's augmentation).
-    pub augment: bool,
-    /// Also draw the instruction's wording among the paraphrases.
-    #[serde(default)]
-    pub paraphrase: bool,
-    /// Recolour each drawn scene with the colour perturbations of a real
-    /// rig ([`ProceduralExamples::randomize_colors`](crate::data::ProceduralExamples)).
-    #[serde(default)]
-    pub randomize_colors: bool,
-    /// Examples per step.
-    pub batch_size: usize,
-    /// Optimiser steps of the whole run.
-    pub steps: u64,
-    /// Peak learning rate.
-    pub learning_rate: f64,
-    /// Steps of linear warm-up from 0 to the peak.
-    pub warmup_steps: u64,
-    /// The cosine decay ends at this fraction of the peak.
-    pub final_lr_fraction: f64,
-    /// AdamW's decoupled weight decay.
-    pub weight_decay: f64,
-    /// Seed of the initialisation, the batch order and the augmentation.
-    pub seed: u64,
-    /// Validation scenes (procedural validation seeds `0..n`).
-    pub validation_scenes: usize,
-    /// Validate every this many steps (and at the end).
-    pub validate_every: u64,
-    /// Save a checkpoint every this many steps (and at the end).
-    pub checkpoint_every: u64,
-}
-
-impl TrainConfig {
-    /// The CPU recipe for [`ReasonerConfig::cpu`] with the light encoders.
-    pub fn cpu() -> Self {
-        Self {
-            scenes: 100_000,
-            augment: true,
-            paraphrase: false,
-            randomize_colors: false,
-            batch_size: 32,
-            steps: 3000,
-            learning_rate: 1e-3,
-            warmup_steps: 100,
-            final_lr_fraction: 0.05,
-            weight_decay: 0.01,
-            seed: 0,
-            validation_scenes: 200,
-            validate_every: 250,
-            checkpoint_every: 250,
-        }
-    }
-
-    /// Checks the values make a run.
-    pub fn validate(&self) -> Result<()> {
-        let bad = |field: &str, why: String| Err(Error::invalid_argument(field, why));
-        if self.scenes == 0 {
-            return bad("scenes", "need at least one training scene".into());
-        }
-        if self.batch_size == 0 {
-            return bad("batch_size", "must be at least 1".into());
-        }
-        if !(self.learning_rate.is_finite() && self.learning_rate > 0.0) {
-            return bad(
-                "learning_rate",
-                format!("{} is not a positive number", self.learning_rate),
-            );
-        }
-        if !(0.0..=1.0).contains(&self.final_lr_fraction) {
-            return bad(
-                "final_lr_fraction",
-                format!("{} is outside [0, 1]", self.final_lr_fraction),
-            );
-        }
-        if self.validate_every == 0 || self.checkpoint_every == 0 {
-            return bad(
-                "validate_every / checkpoint_every",
-                "must be at least 1".into(),
-            );
-        }
-        Ok(())
-    }
-
-    /// The learning rate of step `step` (0-based): linear warm-up, then a
-    /// cosine from the peak down to `final_lr_fraction` of it at the last step.
-    pub fn learning_rate_at(&self, step: u64) -> f64 {
-        warmup_cosine(
-            self.learning_rate,
-            self.warmup_steps,
-            self.steps,
-            self.final_lr_fraction,
-            step,
-        )
-    }
-}
+pub use crate::train_config::TrainConfig;
 
 /// What one optimiser step did.
 #[derive(Debug, Clone, PartialEq)]
@@ -147,16 +45,9 @@ pub struct StepStats {
     pub exact: BTreeMap<Role, f64>,
 }
 
-/// What [`ReasonerTrainer::fit`] reports as it goes.
-#[derive(Debug, Clone, PartialEq)]
-pub enum TrainEvent {
-    /// A step finished.
-    Step(StepStats),
-    /// A validation pass finished.
-    Validated(ValidationRecord),
-    /// A checkpoint was written at this step.
-    Saved(u64),
-}
+/// What [`ReasonerTrainer::fit`] reports as it goes: a step, a
+/// validation pass (exact-set accuracy per role), a checkpoint.
+pub type TrainEvent = RunEvent<StepStats, BTreeMap<Role, f64>>;
 
 /// Trains a reasoner (and its light encoders) with AdamW.
 pub struct ReasonerTrainer {
@@ -166,10 +57,7 @@ pub struct ReasonerTrainer {
     varmap: VarMap,
     encoders: Encoders,
     optimizer: AdamW,
-    step: u64,
-    history: Vec<ValidationRecord>,
-    elapsed_s: f64,
-    loss_since_record: (f64, u64),
+    progress: Progress<BTreeMap<Role, f64>>,
     order: BatchOrder,
     device: Device,
 }
@@ -178,7 +66,7 @@ impl std::fmt::Debug for ReasonerTrainer {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("ReasonerTrainer")
             .field("config", &self.config)
-            .field("step", &self.step)
+            .field("step", &self.progress.step)
             .finish_non_exhaustive()
     }
 }
@@ -222,10 +110,7 @@ impl ReasonerTrainer {
             varmap,
             encoders,
             optimizer,
-            step: 0,
-            history: Vec::new(),
-            elapsed_s: 0.0,
-            loss_since_record: (0.0, 0),
+            progress: Progress::default(),
             order,
             device: device.clone(),
         })
@@ -247,29 +132,19 @@ impl ReasonerTrainer {
     pub fn resume(dir: &Path, clip_files: Option<&ClipFiles>, device: &Device) -> Result<Self> {
         let meta = CheckpointMeta::read(dir)?;
         let dir = resolve_replaced_dir(dir);
-        let config = meta.training.clone().ok_or_else(|| Error::InvalidField {
-            file: dir.join(crate::checkpoint::REASONER_JSON),
-            field: "training".into(),
-            reason: "these weights were not saved by a trainer; there is nothing to resume".into(),
-        })?;
+        let meta_path = dir.join(REASONER_JSON);
+        let config = resumable(meta.training.clone(), &meta_path)?;
         config.validate()?;
         let varmap = VarMap::new();
         let model = load_model(&meta.reasoner, &varmap, &dir.join(REASONER_WEIGHTS), device)?;
         let encoders = Encoders::load(&meta.encoder, &dir, clip_files, device)?;
         let mut optimizer = Self::optimizer(&varmap, &encoders, &config)?;
-        optimizer.load_state(&dir.join(OPTIMIZER_STATE))?;
-        if optimizer.steps() != meta.step {
-            return Err(Error::InvalidField {
-                file: dir.join(OPTIMIZER_STATE),
-                field: "step".into(),
-                reason: format!(
-                    "the optimizer took {} steps but reasoner.json says {}",
-                    optimizer.steps(),
-                    meta.step
-                ),
-            });
-        }
-        let elapsed_s = meta.elapsed_s;
+        load_optimizer(
+            &mut optimizer,
+            &dir.join(OPTIMIZER_STATE),
+            meta.step,
+            &meta_path,
+        )?;
         let order = BatchOrder::new(config.seed);
         Ok(Self {
             model_config: meta.reasoner.clone(),
@@ -278,10 +153,7 @@ impl ReasonerTrainer {
             varmap,
             encoders,
             optimizer,
-            step: meta.step,
-            history: meta.history,
-            elapsed_s,
-            loss_since_record: (0.0, 0),
+            progress: Progress::resumed(meta.step, meta.elapsed_s, meta.history),
             order,
             device: device.clone(),
         })
@@ -301,7 +173,7 @@ impl ReasonerTrainer {
 
     /// Steps taken so far.
     pub fn step(&self) -> u64 {
-        self.step
+        self.progress.step
     }
 
     /// The model being trained.
@@ -321,7 +193,7 @@ impl ReasonerTrainer {
 
     /// Validation passes so far.
     pub fn history(&self) -> &[ValidationRecord] {
-        &self.history
+        &self.progress.history
     }
 
     /// The `(index, variant)` pairs of the batch at `step` over a source of
@@ -332,7 +204,8 @@ impl ReasonerTrainer {
 
     /// One optimiser step on `examples`.
     pub fn train_step(&mut self, examples: &[ReasonerExample]) -> Result<StepStats> {
-        let lr = self.config.learning_rate_at(self.step);
+        let step = self.progress.step;
+        let lr = self.config.learning_rate_at(step);
         self.optimizer.params.lr = lr;
         let roles = self.model_config.trained_roles.clone();
         let batch = encode_batch(self.encoders.text(), self.encoders.image(), examples)?;
@@ -354,15 +227,13 @@ impl ReasonerTrainer {
         if !loss.is_finite() {
             return Err(Error::invalid_argument(
                 "training loss",
-                format!("the loss is {loss} at step {}", self.step),
+                format!("the loss is {loss} at step {step}"),
             ));
         }
         self.optimizer.backward_step(&total)?;
-        self.step += 1;
-        self.loss_since_record.0 += loss;
-        self.loss_since_record.1 += 1;
+        self.progress.stepped(loss);
         Ok(StepStats {
-            step: self.step,
+            step: self.progress.step,
             loss,
             learning_rate: lr,
             exact,
@@ -393,50 +264,7 @@ impl ReasonerTrainer {
         until: u64,
         observer: &mut dyn FnMut(TrainEvent),
     ) -> Result<()> {
-        if train.is_empty() {
-            return Err(Error::invalid_argument(
-                "training examples",
-                "the source is empty",
-            ));
-        }
-        let until = until.min(self.config.steps);
-        while self.step < until {
-            let clock = Instant::now();
-            let plan = self.batch_plan(self.step, train.len());
-            let examples = plan
-                .iter()
-                .map(|&(i, v)| train.example(i, v))
-                .collect::<Result<Vec<_>>>()?;
-            let stats = self.train_step(&examples)?;
-            self.elapsed_s += clock.elapsed().as_secs_f64();
-            observer(TrainEvent::Step(stats));
-            let last = self.step == until;
-            if let Some(val) = validation {
-                if self.step.is_multiple_of(self.config.validate_every) || last {
-                    let metrics = self.evaluate(val, self.config.validation_scenes)?;
-                    let (sum, n) = std::mem::take(&mut self.loss_since_record);
-                    let record = ValidationRecord {
-                        step: self.step,
-                        train_loss: if n == 0 { 0.0 } else { sum / n as f64 },
-                        exact: metrics
-                            .roles
-                            .iter()
-                            .map(|(r, c)| (*r, c.exact_rate()))
-                            .collect(),
-                        elapsed_s: self.elapsed_s,
-                    };
-                    self.history.push(record.clone());
-                    observer(TrainEvent::Validated(record));
-                }
-            }
-            if let Some(dir) = checkpoint {
-                if self.step.is_multiple_of(self.config.checkpoint_every) || last {
-                    self.save(dir)?;
-                    observer(TrainEvent::Saved(self.step));
-                }
-            }
-        }
-        Ok(())
+        run::fit(self, train, validation, checkpoint, until, observer)
     }
 
     /// The checkpoint's metadata as of now.
@@ -446,9 +274,9 @@ impl ReasonerTrainer {
             reasoner: self.model_config.clone(),
             encoder: self.encoders.spec(),
             training: Some(self.config.clone()),
-            step: self.step,
-            elapsed_s: self.elapsed_s,
-            history: self.history.clone(),
+            step: self.progress.step,
+            elapsed_s: self.progress.elapsed_s,
+            history: self.progress.history.clone(),
         }
     }
 
@@ -461,6 +289,54 @@ impl ReasonerTrainer {
             self.optimizer.save_state(&tmp.join(OPTIMIZER_STATE))?;
             self.meta().write(tmp)
         })
+    }
+}
+
+impl<'a> Run<dyn ExampleSource + 'a> for ReasonerTrainer {
+    type Stats = StepStats;
+    type Metrics = BTreeMap<Role, f64>;
+    const EXAMPLES: &'static str = "training examples";
+
+    fn is_empty(source: &(dyn ExampleSource + 'a)) -> bool {
+        source.is_empty()
+    }
+
+    fn total_steps(&self) -> u64 {
+        self.config.steps
+    }
+
+    fn cadence(&self) -> Cadence {
+        self.config.cadence()
+    }
+
+    fn progress(&self) -> &Progress<Self::Metrics> {
+        &self.progress
+    }
+
+    fn progress_mut(&mut self) -> &mut Progress<Self::Metrics> {
+        &mut self.progress
+    }
+
+    fn train_next(&mut self, train: &(dyn ExampleSource + 'a)) -> Result<StepStats> {
+        let plan = self.batch_plan(self.progress.step, train.len());
+        let examples = plan
+            .iter()
+            .map(|&(i, v)| train.example(i, v))
+            .collect::<Result<Vec<_>>>()?;
+        self.train_step(&examples)
+    }
+
+    fn validate(&self, validation: &(dyn ExampleSource + 'a)) -> Result<Self::Metrics> {
+        let metrics = self.evaluate(validation, self.config.validation_scenes)?;
+        Ok(metrics
+            .roles
+            .iter()
+            .map(|(r, c)| (*r, c.exact_rate()))
+            .collect())
+    }
+
+    fn save(&self, dir: &Path) -> Result<()> {
+        ReasonerTrainer::save(self, dir)
     }
 }
 
@@ -483,25 +359,4 @@ fn batch_exact(
         );
     }
     Ok(counts.exact_rate())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_schedule_warms_up_then_decays_to_its_floor() {
-        let c = TrainConfig {
-            steps: 1000,
-            warmup_steps: 100,
-            ..TrainConfig::cpu()
-        };
-        assert!((c.learning_rate_at(0) - 1e-5).abs() < 1e-12);
-        assert!((c.learning_rate_at(99) - 1e-3).abs() < 1e-12);
-        assert!((c.learning_rate_at(100) - 1e-3).abs() < 1e-12);
-        let mid = c.learning_rate_at(550);
-        assert!((mid - (0.05e-3 + 0.95e-3 * 0.5)).abs() < 1e-9, "{mid}");
-        assert!((c.learning_rate_at(1000) - 0.05e-3).abs() < 1e-12);
-        assert!((c.learning_rate_at(5000) - 0.05e-3).abs() < 1e-12);
-    }
 }

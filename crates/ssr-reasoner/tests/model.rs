@@ -13,7 +13,7 @@ use ssr_reasoner::{loss, masked_softmax, ReasonerBatch, ReasonerConfig, Reasoner
 fn model(cfg: ReasonerConfig) -> (VarMap, ReasonerModel) {
     let varmap = VarMap::new();
     // Seeded: the same initial weights on every run.
-    let vb = ssr_core::train::seeded_var_builder(&varmap, 11, DType::F32, &Device::Cpu);
+    let vb = ssr_nn::train::seeded_var_builder(&varmap, 11, DType::F32, &Device::Cpu);
     let m = ReasonerModel::new(cfg, vb).unwrap();
     (varmap, m)
 }

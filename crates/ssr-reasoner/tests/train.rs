@@ -155,7 +155,7 @@ fn a_handful_of_scenes_is_learnt_exactly_and_the_checkpoint_reloads() {
     assert_eq!(top1.exact(Role::Pick), 1.0, "{top1:?}");
     // The run validated once, at its end, on the same scenes.
     assert_eq!(t.history().len(), 1);
-    assert_eq!(t.history()[0].exact[&Role::Place], 1.0);
+    assert_eq!(t.history()[0].metrics[&Role::Place], 1.0);
 
     // The saved folder loads as a cascade stage with the same scores.
     let loaded = TrainedReasoner::load(&ckpt, None, &Device::Cpu).unwrap();

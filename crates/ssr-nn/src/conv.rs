@@ -20,7 +20,7 @@ use candle_core::{CpuStorage, CustomOp1, DType, Device, Layout, Shape, Tensor};
 use candle_nn::Conv2d;
 use rayon::prelude::*;
 
-use crate::error::{Error, Result};
+use ssr_core::{Error, Result};
 
 /// Gather indices for one input geometry, kept because every batch of the
 /// same size reuses them.

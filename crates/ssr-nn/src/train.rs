@@ -17,8 +17,8 @@ use candle_nn::init::{FanInOut, NormalOrUniform};
 use candle_nn::var_builder::SimpleBackend;
 use candle_nn::{Init, ParamsAdamW, VarBuilder, VarMap};
 
-use crate::error::{Error, Result};
-use crate::io::temporary_sibling;
+use ssr_core::io::temporary_sibling;
+use ssr_core::{Error, Result};
 
 /// SplitMix64: a tiny generator for parameter draws.
 struct SplitMix(u64);

@@ -1,0 +1,38 @@
+//! Neural-network building blocks of the ssr workspace, on candle.
+//!
+//! - [`conv`]: a GEMM convolution with its backward (candle 0.11.1's CPU
+//!   `conv2d` backward is slow at the affordance network's sizes);
+//! - [`correlation`]: the transport's cross-correlation by
+//!   FFT, with its backward;
+//! - [`train`]: seeded initialisation, the batch order, the learning-rate
+//!   schedule and an AdamW whose state is saved with a checkpoint;
+//! - [`run`]: the skeleton both trainers share: the step / validate /
+//!   checkpoint loop, the progress a checkpoint records, and the checks
+//!   that let a saved run resume exactly.
+//!
+//! `ssr-core` stays the vocabulary (heightmaps, objects, traits) that
+//! geometry users take without candle; everything here needs candle.
+//!
+//! ```
+//! use candle_core::{DType, Device, Tensor};
+//! use ssr_nn::correlate;
+//!
+//! # fn main() -> ssr_core::Result<()> {
+//! let key = Tensor::ones((1, 2, 8, 8), DType::F32, &Device::Cpu)?;
+//! let kernels = Tensor::ones((1, 3, 2, 3, 3), DType::F32, &Device::Cpu)?;
+//! let out = correlate(&key, &kernels)?;
+//! assert_eq!(out.dims(), &[1, 3, 6, 6]);
+//! # Ok(())
+//! # }
+//! ```
+
+#![warn(missing_docs)]
+
+pub mod conv;
+pub mod correlation;
+pub mod run;
+pub mod train;
+
+pub use conv::GemmConv2d;
+pub use correlation::{correlate, correlate_direct};
+pub use train::{AdamW, BatchOrder};
