@@ -42,15 +42,14 @@ impl Detector for TallObjects {
 
 fn main() -> anyhow::Result<()> {
     let shipped = TrainedCascade::shipped(&candle_core::Device::Cpu)?;
-    let policy = CascadePolicy {
-        detector: TallObjects {
+    let policy = CascadePolicy::from_trained(
+        TallObjects {
             inner: SegmentingDetector::default(),
             min_top_m: 0.02,
         },
-        reasoner: shipped.reasoner,
-        affordance: shipped.affordance,
-        selection: shipped.selection,
-    };
+        shipped.reasoner,
+        shipped.affordance,
+    )?;
     let grid = HeightmapGrid::ravens();
     let mut successes = 0;
     let seeds = SeedRange::new(Partition::Test, 0, 5)?;

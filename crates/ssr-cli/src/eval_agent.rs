@@ -6,7 +6,6 @@ use std::path::PathBuf;
 use clap::Args;
 use ssr_affordance::{AffordancePolicy, TrainedAffordance};
 use ssr_core::{select_device, Action, HeightmapGrid, Observation, Policy, Role, View};
-use ssr_fusion::Selection;
 use ssr_pipeline::{CascadePolicy, ObjectSource, OracleDetector, SegmentingDetector};
 use ssr_reasoner::{TrainedReasoner, DEFAULT_WEIGHTS_DIR};
 use ssr_tabletop::{run_episodes, ColorSplit, EpisodeReport, Partition, SeedRange};
@@ -54,6 +53,16 @@ struct Counting<D> {
     policy: CascadePolicy<D, TrainedReasoner, TrainedAffordance>,
     exact: usize,
     episodes: usize,
+}
+
+impl<D> Counting<D> {
+    fn new(policy: CascadePolicy<D, TrainedReasoner, TrainedAffordance>) -> Self {
+        Self {
+            policy,
+            exact: 0,
+            episodes: 0,
+        }
+    }
 }
 
 impl<D: ObjectSource> Policy for Counting<D> {
@@ -118,29 +127,19 @@ pub fn evaluate_agent(
             (run(&mut policy)?, None)
         }
         Agent::SsrAllMask => cascade(
-            &mut Counting {
-                policy: CascadePolicy {
-                    detector: OracleDetector,
-                    reasoner: load_reasoner(reasoner_dir, clip, device)?,
-                    affordance: model,
-                    selection: Selection::AboveMean,
-                },
-                exact: 0,
-                episodes: 0,
-            },
+            &mut Counting::new(CascadePolicy::from_trained(
+                OracleDetector,
+                load_reasoner(reasoner_dir, clip, device)?,
+                model,
+            )?),
             &mut run,
         )?,
         Agent::SsrDetector => cascade(
-            &mut Counting {
-                policy: CascadePolicy {
-                    detector: SegmentingDetector::default(),
-                    reasoner: load_reasoner(reasoner_dir, clip, device)?,
-                    affordance: model,
-                    selection: Selection::AboveMean,
-                },
-                exact: 0,
-                episodes: 0,
-            },
+            &mut Counting::new(CascadePolicy::from_trained(
+                SegmentingDetector::default(),
+                load_reasoner(reasoner_dir, clip, device)?,
+                model,
+            )?),
             &mut run,
         )?,
     };

@@ -89,6 +89,19 @@ pub struct CascadePolicy<D, R, A> {
     pub selection: Selection,
 }
 
+impl<D, R, A> CascadePolicy<D, R, A> {
+    /// The cascade of these stages with the paper's selection rule
+    /// ([`Selection::AboveMean`]); set `selection` for another.
+    pub fn new(detector: D, reasoner: R, affordance: A) -> Self {
+        Self {
+            detector,
+            reasoner,
+            affordance,
+            selection: Selection::AboveMean,
+        }
+    }
+}
+
 impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
     /// One decision with everything it went through.
     ///

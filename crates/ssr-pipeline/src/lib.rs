@@ -33,12 +33,12 @@
 //! }
 //!
 //! let shipped = TrainedCascade::shipped(&candle_core::Device::Cpu)?;
-//! let policy = CascadePolicy {
-//!     detector: BackOnly(SegmentingDetector::default()),
-//!     reasoner: shipped.reasoner,
-//!     affordance: shipped.affordance,
-//!     selection: shipped.selection,
-//! };
+//! // The shipped stages behind another detector.
+//! let policy = CascadePolicy::from_trained(
+//!     BackOnly(SegmentingDetector::default()),
+//!     shipped.reasoner,
+//!     shipped.affordance,
+//! )?;
 //! # let _ = policy;
 //! # Ok::<(), ssr_core::Error>(())
 //! ```

@@ -8,14 +8,39 @@ use ssr_affordance::{AttentionSource, TrainedAffordance, DEFAULT_ORACLE_DIR};
 use ssr_clip::ClipFiles;
 use ssr_core::weights::locate;
 use ssr_core::{Error, Result};
-use ssr_fusion::Selection;
 use ssr_reasoner::{TrainedReasoner, DEFAULT_WEIGHTS_DIR};
 
 use crate::cascade::CascadePolicy;
-use crate::detect::SegmentingDetector;
+use crate::detect::{ObjectSource, SegmentingDetector};
 
 /// The paper's `ssr-detector` agent with trained stages.
 pub type TrainedCascade = CascadePolicy<SegmentingDetector, TrainedReasoner, TrainedAffordance>;
+
+impl<D: ObjectSource> CascadePolicy<D, TrainedReasoner, TrainedAffordance> {
+    /// The cascade of `detector` (any [`ObjectSource`]: a detector, or
+    /// [`crate::OracleDetector`] for the paper's "all mask" agent) and two
+    /// loaded checkpoints, with the paper's above-the-mean selection. Fails
+    /// when the affordance network was not trained with the attention map
+    /// the cascade gives it.
+    pub fn from_trained(
+        detector: D,
+        reasoner: TrainedReasoner,
+        affordance: TrainedAffordance,
+    ) -> Result<Self> {
+        if affordance.meta.attention() != AttentionSource::Oracle {
+            return Err(Error::InvalidField {
+                file: affordance.dir.join("affordance.json"),
+                field: "network.attention".into(),
+                reason: format!(
+                    "the cascade gives the network an attention map, and these weights were \
+                     trained with attention `{}`",
+                    affordance.meta.attention().name()
+                ),
+            });
+        }
+        Ok(Self::new(detector, reasoner, affordance))
+    }
+}
 
 impl TrainedCascade {
     /// The cascade from a reasoner checkpoint folder and an affordance
@@ -36,25 +61,8 @@ impl TrainedCascade {
         device: &Device,
     ) -> Result<Self> {
         let reasoner = TrainedReasoner::load(&locate(reasoner)?, clip, device)?;
-        let affordance_dir = locate(affordance)?;
-        let affordance = TrainedAffordance::load(&affordance_dir, clip, device)?;
-        if affordance.meta.attention() != AttentionSource::Oracle {
-            return Err(Error::InvalidField {
-                file: affordance_dir.join("affordance.json"),
-                field: "network.attention".into(),
-                reason: format!(
-                    "the cascade gives the network an attention map, and these weights were \
-                     trained with attention `{}`",
-                    affordance.meta.attention().name()
-                ),
-            });
-        }
-        Ok(Self {
-            detector: SegmentingDetector::default(),
-            reasoner,
-            affordance,
-            selection: Selection::AboveMean,
-        })
+        let affordance = TrainedAffordance::load(&locate(affordance)?, clip, device)?;
+        Self::from_trained(SegmentingDetector::default(), reasoner, affordance)
     }
 
     /// The cascade with the project's shipped weights (`weights/reasoner`
