@@ -17,7 +17,16 @@
 //! the place forward, the pick and place training steps (forward,
 //! backward, AdamW) at batch 1 (and batch 8 for the compact preset), the
 //! transport correlation by FFT against the direct convolution at the
-//! preset's size, and the peak resident memory. Paper-size steps take
+//! preset's size, and the peak resident memory.
+//!
+//! Each row also gives its work in multiply-accumulates, counted by
+//! [`ssr::nn::macs`] from the shapes the convolutions and the correlation
+//! ran on (a training step counts as three forwards: the forward, the
+//! input gradient and the weight gradient), and the fraction of the
+//! machine's peak it reached. The peak is measured first, in the same run:
+//! a 2048 x 2048 x 2048 f32 matrix product through candle's CPU kernel (the
+//! one the convolutions use) on all cores, beside the theoretical figure
+//! of the CPU `/proc/cpuinfo` names. Paper-size steps take
 //! seconds to minutes each, which is why this is a command and not a
 //! criterion benchmark (criterion needs at least ten samples).
 
@@ -34,6 +43,7 @@ use ssr::affordance::{
 use ssr::clip::tokenizer::fixture_tokenizer_json;
 use ssr::clip::{Clip, ClipSpec, ClipTokenizer};
 use ssr::core::Pixel;
+use ssr::nn::macs;
 use ssr::nn::train::AdamW;
 use ssr::tabletop::{ColorSplit, Partition, ProceduralDataset, SeedRange};
 
@@ -56,11 +66,74 @@ fn peak_rss_gb() -> Option<f64> {
     Some(kb / 1e6)
 }
 
-fn row(what: &str, ours: f64, cliport: Option<f64>) {
+/// One table row: the time, the work and its rate against `peak`
+/// (MAC/s), and CLIPort's time where there is one.
+fn row(what: &str, ours: f64, macs: u64, peak: f64, cliport: Option<f64>) {
+    let work = format!(
+        "{:.2} | {:.0}%",
+        macs as f64 / 1e9,
+        100.0 * macs as f64 / ours / peak
+    );
     match cliport {
-        Some(c) => println!("| {what} | {ours:.3} s | {c:.2} s | {:.2}x |", c / ours),
-        None => println!("| {what} | {ours:.3} s | | |"),
+        Some(c) => println!(
+            "| {what} | {ours:.3} s | {work} | {c:.2} s | {:.2}x |",
+            c / ours
+        ),
+        None => println!("| {what} | {ours:.3} s | {work} | | |"),
     }
+}
+
+/// The measured peak: MAC/s of a large f32 matrix product on all cores.
+fn measured_peak(runs: usize) -> Result<f64> {
+    let n = 2048;
+    let device = Device::Cpu;
+    let a = Tensor::randn(0f32, 1.0, (n, n), &device)?;
+    let b = Tensor::randn(0f32, 1.0, (n, n), &device)?;
+    a.matmul(&b)?; // warm-up
+    let t = median_s(runs.max(3), || {
+        a.matmul(&b)?;
+        Ok(())
+    })?;
+    Ok((n * n * n) as f64 / t)
+}
+
+/// The theoretical f32 peak of the CPU `/proc/cpuinfo` names, MAC/s, with
+/// what it assumes; `None` where the file does not say enough.
+fn theoretical_peak() -> Option<(f64, String)> {
+    let info = std::fs::read_to_string("/proc/cpuinfo").ok()?;
+    let field = |key: &str| {
+        info.lines()
+            .find(|l| l.split(':').next().is_some_and(|k| k.trim() == key))
+            .and_then(|l| l.split(':').nth(1))
+            .map(|v| v.trim().to_string())
+    };
+    let flags = field("flags")?;
+    let has = |f: &str| flags.split_whitespace().any(|x| x == f);
+    let mhz: f64 = field("cpu MHz")?.parse().ok()?;
+    let cores = std::thread::available_parallelism().ok()?.get();
+    let vendor = field("vendor_id").unwrap_or_default();
+    let family: u32 = field("cpu family")?.parse().ok()?;
+    let model: u32 = field("model")?.parse().ok()?;
+    let lanes = if has("avx512f") {
+        16
+    } else if has("avx2") && has("fma") {
+        8
+    } else {
+        4
+    };
+    // FMA pipes of the vector width: Zen 1 splits 256-bit FMAs over its
+    // two 128-bit pipes (one per cycle); other AVX2 / AVX-512 cores have two.
+    let zen1 = vendor == "AuthenticAMD" && family == 23 && model < 0x30;
+    let pipes = if zen1 { 1 } else { 2 };
+    let peak = cores as f64 * mhz * 1e6 * (lanes * pipes) as f64;
+    let what = format!(
+        "{} ({cores} cores x {:.2} GHz x {lanes} lanes x {pipes} FMA/cycle; the clock \
+         is 'cpu MHz', which a virtual machine may report at the base clock, and \
+         every core counts as a physical core)",
+        field("model name").unwrap_or_default(),
+        mhz / 1e3
+    );
+    Some((peak, what))
 }
 
 /// Frozen CLIP ViT-B/32 with random weights and the grid cache off.
@@ -86,6 +159,7 @@ fn preset(
     clip: Option<Arc<ClipBackbone>>,
     runs: usize,
     only: Option<&str>,
+    peak: f64,
 ) -> Result<()> {
     let want = |row: &str| only.is_none_or(|o| row.contains(o));
     let device = Device::Cpu;
@@ -116,26 +190,42 @@ fn preset(
         planes.cols,
         config.rotations
     );
-    println!("| work (median of {runs}) | ours | CLIPort PyTorch | speed-up |");
-    println!("|---|---|---|---|");
+    println!("| work (median of {runs}) | ours | GMAC | of peak | CLIPort PyTorch | speed-up |");
+    println!("|---|---|---|---|---|---|");
     let text = demo.instruction.as_str();
+    let pick_forward = || -> Result<()> {
+        let s = frozen.sentences(&[text])?;
+        frozen.pick_logits(&[&planes], &s)?;
+        Ok(())
+    };
+    let place_forward = || -> Result<()> {
+        let s = frozen.sentences(&[text])?;
+        frozen.place_logits(&[&planes], &[pick], &s)?;
+        Ok(())
+    };
+    let (_, pick_macs) = macs::count(pick_forward)?;
+    let (_, place_macs) = macs::count(place_forward)?;
     if want("pick forward, batch 1") {
-        let t = median_s(runs, || {
-            let s = frozen.sentences(&[text])?;
-            frozen.pick_logits(&[&planes], &s)?;
-            Ok(())
-        })?;
-        row("pick forward, batch 1", t, paper.then_some(3.67));
+        let t = median_s(runs, pick_forward)?;
+        row(
+            "pick forward, batch 1",
+            t,
+            pick_macs,
+            peak,
+            paper.then_some(3.67),
+        );
     }
     if want("place forward, batch 1") {
-        let t = median_s(runs, || {
-            let s = frozen.sentences(&[text])?;
-            frozen.place_logits(&[&planes], &[pick], &s)?;
-            Ok(())
-        })?;
-        row("place forward, batch 1", t, paper.then_some(10.85));
+        let t = median_s(runs, place_forward)?;
+        row(
+            "place forward, batch 1",
+            t,
+            place_macs,
+            peak,
+            paper.then_some(10.85),
+        );
     }
-    let peak = peak_rss_gb();
+    let peak_rss = peak_rss_gb();
     drop(frozen);
     let target = |k: usize| Tensor::new(vec![k as u32], &device);
     if want("pick training step, batch 1") {
@@ -145,7 +235,13 @@ fn preset(
             opt.backward_step(&candle_nn::loss::cross_entropy(&logits, &target(5)?)?)?;
             Ok(())
         })?;
-        row("pick training step, batch 1", t, paper.then_some(11.68));
+        row(
+            "pick training step, batch 1",
+            t,
+            3 * pick_macs,
+            peak,
+            paper.then_some(11.68),
+        );
     }
     if want("place training step, batch 1") {
         let t = median_s(runs, || {
@@ -154,7 +250,13 @@ fn preset(
             opt.backward_step(&candle_nn::loss::cross_entropy(&logits, &target(5)?)?)?;
             Ok(())
         })?;
-        row("place training step, batch 1", t, paper.then_some(299.9));
+        row(
+            "place training step, batch 1",
+            t,
+            3 * place_macs,
+            peak,
+            paper.then_some(299.9),
+        );
     }
     if !paper && want("pick + place training step, batch 8") {
         let batch: Vec<_> = (0..8)
@@ -171,6 +273,12 @@ fn preset(
             .map(|d| Pixel::new(d.pick.row / ds, d.pick.col / ds))
             .collect();
         let targets = Tensor::new(vec![5u32; 8], &device)?;
+        let (_, forward_macs) = macs::count(|| -> Result<()> {
+            let s = net.sentences(&texts)?;
+            net.pick_logits(&refs, &s)?;
+            net.place_logits(&refs, &picks, &s)?;
+            Ok(())
+        })?;
         let step = median_s(runs, || {
             let s = net.sentences(&texts)?;
             let a = candle_nn::loss::cross_entropy(&net.pick_logits(&refs, &s)?, &targets)?;
@@ -179,10 +287,16 @@ fn preset(
             opt.backward_step(&(a + b)?)?;
             Ok(())
         })?;
-        row("pick + place training step, batch 8", step, None);
+        row(
+            "pick + place training step, batch 8",
+            step,
+            3 * forward_macs,
+            peak,
+            None,
+        );
     }
     let print_peak = || {
-        if let Some(gb) = peak {
+        if let Some(gb) = peak_rss {
             println!(
                 "\nPeak resident memory after the two forwards: {gb:.2} GB{}",
                 if paper { " (CLIPort: 3.8 GB)" } else { "" }
@@ -207,8 +321,14 @@ fn preset(
         correlate_direct(key.as_tensor(), kernels.as_tensor())?;
         Ok(())
     })?;
+    let (_, corr_macs) = macs::count(|| correlate(key.as_tensor(), kernels.as_tensor()))?;
+    // The FFT does far fewer operations than the direct MACs it is counted
+    // as, so its "of peak" is an equivalent rate and may pass 100%.
+    let rate = |t: f64| 100.0 * corr_macs as f64 / t / peak;
     println!(
-        "| correlation forward ({r} x {c} x {side}^2 over {hk} x {wk}): FFT vs direct conv2d | {fft:.3} s | {direct:.3} s (candle direct) | {:.1}x |",
+        "| correlation forward ({r} x {c} x {side}^2 over {hk} x {wk}): FFT vs direct conv2d | {fft:.4} s | {:.3} | {:.0}% as direct | {direct:.3} s (candle direct) | {:.1}x |",
+        corr_macs as f64 / 1e9,
+        rate(fft),
         direct / fft
     );
     let fft_b = median_s(runs, || {
@@ -224,7 +344,9 @@ fn preset(
         Ok(())
     })?;
     println!(
-        "| correlation forward + backward: FFT vs direct conv2d | {fft_b:.3} s | {direct_b:.3} s (candle direct, 1 run) | {:.1}x |",
+        "| correlation forward + backward: FFT vs direct conv2d | {fft_b:.4} s | {:.3} | {:.0}% as direct | {direct_b:.3} s (candle direct, 1 run) | {:.1}x |",
+        3.0 * corr_macs as f64 / 1e9,
+        rate(fft_b / 3.0),
         direct_b / fft_b
     );
     print_peak();
@@ -239,8 +361,28 @@ fn main() -> Result<()> {
         .transpose()?
         .unwrap_or(3);
     let only = std::env::args().nth(3);
+    let peak = measured_peak(runs)?;
+    println!(
+        "Peak: {:.1} GMAC/s measured (f32 2048^3 matrix product, all cores)",
+        peak / 1e9
+    );
+    match theoretical_peak() {
+        Some((t, what)) => println!(
+            "      {:.1} GMAC/s theoretical: {what}; measured is {:.0}% of it",
+            t / 1e9,
+            100.0 * peak / t
+        ),
+        None => println!("      no theoretical figure (/proc/cpuinfo does not say enough)"),
+    }
     if which == "cpu" || which == "both" {
-        preset("cpu", AffordanceConfig::cpu(), None, runs, only.as_deref())?;
+        preset(
+            "cpu",
+            AffordanceConfig::cpu(),
+            None,
+            runs,
+            only.as_deref(),
+            peak,
+        )?;
     }
     if which == "cpu-clip" {
         let config = AffordanceConfig {
@@ -248,7 +390,7 @@ fn main() -> Result<()> {
             ..AffordanceConfig::cpu()
         };
         let clip = random_vit_b32(&Device::Cpu)?;
-        preset("cpu-clip", config, Some(clip), runs, only.as_deref())?;
+        preset("cpu-clip", config, Some(clip), runs, only.as_deref(), peak)?;
     }
     if which == "paper" || which == "both" {
         preset(
@@ -257,6 +399,7 @@ fn main() -> Result<()> {
             None,
             runs,
             only.as_deref(),
+            peak,
         )?;
     }
     Ok(())

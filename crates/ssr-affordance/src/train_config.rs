@@ -24,7 +24,7 @@ pub struct TrainConfig {
     /// fine-tuning. The optimiser and the schedule start fresh. The text
     /// encoder may differ (the colour lexicon turned on, a larger
     /// vocabulary): what still fits is copied, words row by row, and the
-    /// rest starts seeded ([`AffordanceTrainer::fresh_tensors`]).
+    /// rest starts seeded ([`AffordanceTrainer::fresh_tensors`](crate::AffordanceTrainer::fresh_tensors)).
     #[serde(default)]
     pub init_from: Option<std::path::PathBuf>,
     /// How the procedural training and validation scenes are observed
@@ -61,7 +61,7 @@ pub struct TrainConfig {
 }
 
 impl TrainConfig {
-    /// The CPU recipe for [`AffordanceConfig::cpu`]: 1000 demonstrations,
+    /// The CPU recipe for [`AffordanceConfig::cpu`](crate::AffordanceConfig::cpu): 1000 demonstrations,
     /// the oracle attention map, CLIPort's augmentation, batch 8.
     pub fn cpu() -> Self {
         Self {

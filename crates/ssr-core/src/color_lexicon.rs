@@ -86,10 +86,7 @@ mod tests {
     }
 
     #[test]
-    fn the_task_colours_are_all_named() {
-        for w in crate::instruction::COLOR_WORDS {
-            assert!(is_color(w), "{w}");
-        }
+    fn names_are_lower_case_with_both_greys() {
         assert_eq!(srgb("gray"), srgb("grey"));
         assert_eq!(srgb("Orange"), None, "names are lower case");
         // The CSS values of the unseen split's colours.

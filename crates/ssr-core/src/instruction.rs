@@ -514,6 +514,13 @@ mod tests {
     const CANON: &str = "pick the blue block in the middle of front red block and right gray bowl";
 
     #[test]
+    fn every_task_colour_is_a_lexicon_colour() {
+        for w in COLOR_WORDS {
+            assert!(crate::color_lexicon::is_color(w), "{w}");
+        }
+    }
+
+    #[test]
     fn the_template_is_a_fixed_point() {
         assert_eq!(canonical_instruction(CANON).unwrap(), CANON);
     }

@@ -86,6 +86,7 @@ impl GemmConv2d {
         }
         let (stride, padding) = (cfg.stride, cfg.padding);
         if (kh, kw, stride, padding) == (1, 1, 1, 0) {
+            crate::macs::add((h * w * n * co * ci) as u64);
             // A pointwise convolution is already a matrix product: no gather.
             let kernel = weight.reshape((co, ci))?.t()?;
             let out = x.reshape((h * w * n, c))?.matmul(&kernel)?;
@@ -95,6 +96,7 @@ impl GemmConv2d {
             out_side(h, kh, stride, padding)?,
             out_side(w, kw, stride, padding)?,
         );
+        crate::macs::add((ho * wo * n * co * kh * kw * ci) as u64);
         // (C_out, kh kw C_in), contiguous: the products read it transposed.
         let kernel = weight.permute((0, 2, 3, 1))?.reshape((co, kh * kw * ci))?;
         let cpu = x.device().is_cpu() && x.dtype() == DType::F32;

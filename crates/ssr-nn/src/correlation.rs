@@ -35,8 +35,9 @@ use ssr_core::{Error, Result};
 /// key: `(N, C, Hk, Wk)`; kernels: `(N, R, C, kh, kw)` with `kh <= Hk`,
 /// `kw <= Wk`; output `(N, R, Hk - kh + 1, Wk - kw + 1)`.
 pub fn correlate(key: &Tensor, kernels: &Tensor) -> Result<Tensor> {
-    check_shapes(key, kernels)?;
+    let dims = check_shapes(key, kernels)?;
     if key.device().is_cpu() && key.dtype() == candle_core::DType::F32 {
+        count_direct_macs(dims);
         Ok(key
             .contiguous()?
             .apply_op2(&kernels.contiguous()?, FftCorrelation)?)
@@ -48,7 +49,9 @@ pub fn correlate(key: &Tensor, kernels: &Tensor) -> Result<Tensor> {
 /// The same correlation as a grouped convolution (candle's `conv2d`):
 /// the reference for [`correlate`], and its path on GPUs.
 pub fn correlate_direct(key: &Tensor, kernels: &Tensor) -> Result<Tensor> {
-    let (n, c, hk, wk, r, kh, kw) = check_shapes(key, kernels)?;
+    let dims = check_shapes(key, kernels)?;
+    count_direct_macs(dims);
+    let (n, c, hk, wk, r, kh, kw) = dims;
     let out = key.reshape((1, n * c, hk, wk))?.conv2d(
         &kernels.reshape((n * r, c, kh, kw))?,
         0,
@@ -60,6 +63,12 @@ pub fn correlate_direct(key: &Tensor, kernels: &Tensor) -> Result<Tensor> {
 }
 
 type Dims = (usize, usize, usize, usize, usize, usize, usize);
+
+/// Counts the correlation as the direct convolution it equals
+/// ([`crate::macs`]), however it is computed.
+fn count_direct_macs((n, c, hk, wk, r, kh, kw): Dims) {
+    crate::macs::add((n * r * c * kh * kw * (hk - kh + 1) * (wk - kw + 1)) as u64);
+}
 
 fn check_shapes(key: &Tensor, kernels: &Tensor) -> Result<Dims> {
     let (n, c, hk, wk) = key.dims4().map_err(|_| {

@@ -6,6 +6,7 @@
 //!   FFT, with its backward;
 //! - [`train`]: seeded initialisation, the batch order, the learning-rate
 //!   schedule and an AdamW whose state is saved with a checkpoint;
+//! - [`macs`]: multiply-accumulates counted from the shapes the ops run on;
 //! - [`run`]: the skeleton both trainers share: the step / validate /
 //!   checkpoint loop, the progress a checkpoint records, and the checks
 //!   that let a saved run resume exactly.
@@ -30,6 +31,7 @@
 
 pub mod conv;
 pub mod correlation;
+pub mod macs;
 pub mod run;
 pub mod train;
 

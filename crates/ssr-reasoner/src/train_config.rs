@@ -43,7 +43,7 @@ pub struct TrainConfig {
 }
 
 impl TrainConfig {
-    /// The CPU recipe for [`ReasonerConfig::cpu`] with the light encoders.
+    /// The CPU recipe for [`ReasonerConfig::cpu`](crate::ReasonerConfig::cpu) with the light encoders.
     pub fn cpu() -> Self {
         Self {
             scenes: 100_000,
