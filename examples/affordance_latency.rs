@@ -402,5 +402,12 @@ fn main() -> Result<()> {
             peak,
         )?;
     }
+    // The machine's speed drifts (shared hosts): a second measurement
+    // shows how far, and so how far the fractions above can be trusted.
+    println!(
+        "\nPeak measured again at the end: {:.1} GMAC/s (the fractions above use the first, {:.1})",
+        measured_peak(runs)? / 1e9,
+        peak / 1e9
+    );
     Ok(())
 }
