@@ -6,7 +6,7 @@
 //! validating and checkpointing on the [`Cadence`] and at the target, and
 //! reports each event. [`Progress`] is what a checkpoint records of a run
 //! (steps, seconds of training, the validation history), and the checks
-//! here ([`resumable`], [`check_optimizer_steps`], [`read_meta`]) make a
+//! here ([`resumable`], [`load_optimizer`], [`read_meta`]) make a
 //! saved run resume exactly or fail naming the file and field.
 
 use std::path::{Path, PathBuf};
@@ -276,17 +276,6 @@ pub fn load_optimizer(
     meta_path: &Path,
 ) -> Result<()> {
     optimizer.load_state(state)?;
-    check_optimizer_steps(optimizer, state, step, meta_path)
-}
-
-/// Checks that `optimizer` (loaded from `state`) took the `step` steps the
-/// metadata at `meta_path` records.
-pub fn check_optimizer_steps(
-    optimizer: &AdamW,
-    state: &Path,
-    step: u64,
-    meta_path: &Path,
-) -> Result<()> {
     if optimizer.steps() != step {
         let meta = meta_path.file_name().map_or_else(
             || meta_path.display().to_string(),
