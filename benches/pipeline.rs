@@ -28,14 +28,7 @@ fn compact_affordance() -> TrainedAffordance {
     let vb = ssr::nn::train::seeded_var_builder(&varmap, 1, DType::F32, &Device::Cpu);
     let network = AffordanceConfig::cpu();
     let net = AffordanceNet::new(network.clone(), vb).expect("network");
-    let meta = AffordanceMeta {
-        format: 1,
-        network,
-        training: None,
-        step: 0,
-        elapsed_s: 0.0,
-        history: vec![],
-    };
+    let meta = AffordanceMeta::untrained(network);
     TrainedAffordance::from_network(net, meta)
 }
 

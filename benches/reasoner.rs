@@ -106,7 +106,7 @@ fn bench_cpu_training_step(c: &mut Criterion) {
     let mut step = 0u64;
     group.bench_function("cpu_reasoner_cpu_preset_light_b32_train_step", |bench| {
         bench.iter(|| {
-            let plan = trainer.batch_plan(step, source.len());
+            let plan = trainer.state().batch_plan(step, source.len());
             let examples: Vec<_> = plan
                 .iter()
                 .map(|&(i, v)| source.example(i, v).expect("example"))

@@ -21,14 +21,7 @@ fn untrained_affordance() -> TrainedAffordance {
     let vb = ssr::nn::train::seeded_var_builder(&varmap, 3, DType::F32, &Device::Cpu);
     let config = AffordanceConfig::cpu();
     let net = AffordanceNet::new(config.clone(), vb).unwrap();
-    let meta = AffordanceMeta {
-        format: 1,
-        network: config,
-        training: None,
-        step: 0,
-        elapsed_s: 0.0,
-        history: vec![],
-    };
+    let meta = AffordanceMeta::untrained(config);
     TrainedAffordance::from_network(net, meta)
 }
 

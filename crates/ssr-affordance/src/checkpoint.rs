@@ -28,14 +28,14 @@ use crate::data::AttentionSource;
 use crate::metrics::{network_cell, DemoMetrics};
 use crate::model::AffordanceNet;
 use crate::train_config::TrainConfig;
-use ssr_nn::run::{read_meta, write_meta};
+use ssr_nn::run::{read_meta, write_meta, RunRecord};
 
 /// Checkpoint metadata file.
 pub const AFFORDANCE_JSON: &str = "affordance.json";
 /// Weights file.
 pub const AFFORDANCE_WEIGHTS: &str = "affordance.safetensors";
 /// Optimiser state file.
-pub const OPTIMIZER_STATE: &str = "optimizer.safetensors";
+pub use ssr_nn::run::OPTIMIZER_STATE;
 /// The format this version writes and reads.
 pub const CHECKPOINT_FORMAT: u32 = 1;
 /// Where the CLI looks for the CLIPort-oracle weights (attention map input).
@@ -53,17 +53,24 @@ pub struct AffordanceMeta {
     pub format: u32,
     /// The network's sizes.
     pub network: AffordanceConfig,
-    /// How it was trained (absent for weights saved outside a trainer).
-    pub training: Option<TrainConfig>,
-    /// Optimiser steps taken.
-    pub step: u64,
-    /// Seconds in training steps (demonstration generation included).
-    pub elapsed_s: f64,
-    /// Validation passes so far.
-    pub history: Vec<ValidationRecord>,
+    /// How it was trained, steps taken, seconds of training and the
+    /// validation history (flattened: `training`, `step`, `elapsed_s` and
+    /// `history` sit at the file's top level).
+    #[serde(flatten)]
+    pub run: RunRecord<TrainConfig, DemoMetrics>,
 }
 
 impl AffordanceMeta {
+    /// The metadata of a network made outside a trainer (its weights
+    /// random or set by hand): current format, no training record.
+    pub fn untrained(network: AffordanceConfig) -> Self {
+        Self {
+            format: CHECKPOINT_FORMAT,
+            network,
+            run: RunRecord::untrained(),
+        }
+    }
+
     /// Reads `dir/affordance.json` (or the old folder an interrupted save left).
     pub fn read(dir: &Path) -> Result<Self> {
         let (path, meta) = read_meta::<Self>(

@@ -71,4 +71,6 @@ pub use policy::{
     AffordanceDecision, AffordancePolicy, SURFACE_MIN_HEIGHT_M,
 };
 pub use ssr_nn::correlation::{correlate, correlate_direct};
+pub use ssr_nn::run::{Recipe, Run, RunRecord, RunState};
+pub use ssr_nn::Schedule;
 pub use train::{AffordanceTrainer, StepStats, TrainConfig, TrainEvent};

@@ -16,12 +16,12 @@ use candle_nn::{ParamsAdamW, VarMap};
 use ssr_clip::ClipFiles;
 use ssr_core::io::{replace_dir_atomic, resolve_replaced_dir};
 use ssr_core::{Error, Result};
-use ssr_nn::run::{self, load_optimizer, resumable, Cadence, Progress, Run, RunEvent};
-use ssr_nn::train::{save_varmap, seeded_var_builder, AdamW, BatchOrder};
+use ssr_nn::run::{Recipe, Run, RunEvent, RunState};
+use ssr_nn::train::{save_varmap, seeded_var_builder, AdamW};
 
 use crate::checkpoint::{
-    load_network, set_from_file, warm_start_from_file, AffordanceMeta, ValidationRecord,
-    AFFORDANCE_JSON, AFFORDANCE_WEIGHTS, CHECKPOINT_FORMAT, OPTIMIZER_STATE,
+    load_network, set_from_file, warm_start_from_file, AffordanceMeta, AFFORDANCE_JSON,
+    AFFORDANCE_WEIGHTS, CHECKPOINT_FORMAT,
 };
 use crate::clip_backbone::backbone_for;
 use crate::config::AffordanceConfig;
@@ -43,33 +43,27 @@ pub struct StepStats {
     pub learning_rate: f64,
 }
 
-/// What [`AffordanceTrainer::fit`] reports as it goes: a step, a
+/// What [`Run::fit`] reports as it goes: a step, a
 /// validation pass, a checkpoint.
 pub type TrainEvent = RunEvent<StepStats, DemoMetrics>;
 
-/// Trains an [`AffordanceNet`] with AdamW.
+/// Trains an [`AffordanceNet`] with AdamW. Drive it with [`Run::fit`].
 pub struct AffordanceTrainer {
-    config: TrainConfig,
+    run: RunState<TrainConfig, DemoMetrics>,
     net: AffordanceNet,
     varmap: VarMap,
-    optimizer: AdamW,
-    progress: Progress<DemoMetrics>,
-    order: BatchOrder,
     /// Tensors `init_from` could not provide (left at their seeded values).
     fresh_tensors: Vec<String>,
 }
 
 impl std::fmt::Debug for AffordanceTrainer {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("AffordanceTrainer")
-            .field("config", &self.config)
-            .field("step", &self.progress.step)
-            .finish_non_exhaustive()
+        write!(f, "AffordanceTrainer {{ run: {:?}, .. }}", self.run)
     }
 }
 
 impl AffordanceTrainer {
-    /// A fresh run, initialised from `config.seed`. The network reads an
+    /// A fresh run, initialised from `config.schedule.seed`. The network reads an
     /// attention map exactly when `config.attention` gives one, and frozen
     /// CLIP from `clip_files` when `network.clip` says so.
     pub fn new(
@@ -78,7 +72,7 @@ impl AffordanceTrainer {
         clip_files: Option<&ClipFiles>,
         device: &Device,
     ) -> Result<Self> {
-        config.validate()?;
+        Recipe::validate(&config)?;
         let network = AffordanceConfig {
             attention_input: config.attention != AttentionSource::None,
             ..network
@@ -87,7 +81,7 @@ impl AffordanceTrainer {
         let clip = backbone_for(network.clip.as_ref(), clip_files, device)?;
         let net = AffordanceNet::with_clip(
             network,
-            seeded_var_builder(&varmap, config.seed, DType::F32, device),
+            seeded_var_builder(&varmap, config.schedule.seed, DType::F32, device),
             clip,
         )?;
         let mut fresh_tensors = Vec::new();
@@ -120,14 +114,10 @@ impl AffordanceTrainer {
             }
         }
         let optimizer = Self::optimizer(&varmap, &config)?;
-        let order = BatchOrder::new(config.seed);
         Ok(Self {
-            config,
+            run: RunState::fresh(config, optimizer)?,
             net,
             varmap,
-            optimizer,
-            progress: Progress::default(),
-            order,
             fresh_tensors,
         })
     }
@@ -136,8 +126,8 @@ impl AffordanceTrainer {
         AdamW::new(
             varmap,
             ParamsAdamW {
-                lr: config.learning_rate_at(0),
-                weight_decay: config.weight_decay,
+                lr: config.schedule.learning_rate_at(0),
+                weight_decay: config.schedule.weight_decay,
                 ..ParamsAdamW::default()
             },
         )
@@ -148,32 +138,16 @@ impl AffordanceTrainer {
     pub fn resume(dir: &Path, clip_files: Option<&ClipFiles>, device: &Device) -> Result<Self> {
         let meta = AffordanceMeta::read(dir)?;
         let dir = resolve_replaced_dir(dir);
-        let meta_path = dir.join(AFFORDANCE_JSON);
-        let config = resumable(meta.training.clone(), &meta_path)?;
-        config.validate()?;
         let varmap = VarMap::new();
-        let net = load_network(
-            &meta.network,
-            &varmap,
-            &dir.join(AFFORDANCE_WEIGHTS),
-            clip_files,
-            device,
-        )?;
-        let mut optimizer = Self::optimizer(&varmap, &config)?;
-        load_optimizer(
-            &mut optimizer,
-            &dir.join(OPTIMIZER_STATE),
-            meta.step,
-            &meta_path,
-        )?;
-        let order = BatchOrder::new(config.seed);
+        let weights = dir.join(AFFORDANCE_WEIGHTS);
+        let net = load_network(&meta.network, &varmap, &weights, clip_files, device)?;
+        let run = RunState::resume(meta.run, &dir, AFFORDANCE_JSON, |config| {
+            Self::optimizer(&varmap, config)
+        })?;
         Ok(Self {
-            config,
+            run,
             net,
             varmap,
-            optimizer,
-            progress: Progress::resumed(meta.step, meta.elapsed_s, meta.history),
-            order,
             fresh_tensors: Vec::new(),
         })
     }
@@ -185,20 +159,10 @@ impl AffordanceTrainer {
         &self.fresh_tensors
     }
 
-    /// Raises the run's total steps to `steps` (never lowers it); the
-    /// cosine stretches to the new end.
-    pub fn extend_steps(&mut self, steps: u64) {
-        self.config.steps = self.config.steps.max(steps);
-    }
-
-    /// The training config.
-    pub fn config(&self) -> &TrainConfig {
-        &self.config
-    }
-
-    /// Steps taken so far.
-    pub fn step(&self) -> u64 {
-        self.progress.step
+    /// The run: its recipe, steps taken, validation history; and, to
+    /// change, its total steps ([`RunState::extend_steps`]).
+    pub fn state(&self) -> &RunState<TrainConfig, DemoMetrics> {
+        &self.run
     }
 
     /// The network being trained.
@@ -209,16 +173,6 @@ impl AffordanceTrainer {
     /// Its parameters.
     pub fn varmap(&self) -> &VarMap {
         &self.varmap
-    }
-
-    /// Validation passes so far.
-    pub fn history(&self) -> &[ValidationRecord] {
-        &self.progress.history
-    }
-
-    /// The `(index, variant)` pairs of the batch at `step` over `n` demos.
-    pub fn batch_plan(&mut self, step: u64, n: usize) -> Vec<(usize, u64)> {
-        self.order.batch(step, self.config.batch_size, n)
     }
 
     /// The pick and place losses of `demos` (mean cross-entropy over the
@@ -271,24 +225,15 @@ impl AffordanceTrainer {
         if demos.is_empty() {
             return Err(Error::invalid_argument("training batch", "is empty"));
         }
-        let step = self.progress.step;
-        let lr = self.config.learning_rate_at(step);
-        self.optimizer.params.lr = lr;
+        let lr = self.run.begin_step();
         let (pick, place) = self.losses(demos)?;
         let (pl, ql) = (
             f64::from(pick.to_scalar::<f32>()?),
             f64::from(place.to_scalar::<f32>()?),
         );
-        if !(pl.is_finite() && ql.is_finite()) {
-            return Err(Error::invalid_argument(
-                "training loss",
-                format!("pick {pl}, place {ql} at step {step}"),
-            ));
-        }
-        self.optimizer.backward_step(&(pick + place)?)?;
-        self.progress.stepped(pl + ql);
+        self.run.finish_step(&(pick + place)?, pl + ql)?;
         Ok(StepStats {
-            step: self.progress.step,
+            step: self.run.step(),
             pick_loss: pl,
             place_loss: ql,
             learning_rate: lr,
@@ -297,11 +242,13 @@ impl AffordanceTrainer {
 
     /// The demonstrations of the batch at the current step, augmented.
     fn next_batch(&mut self, train: &dyn DemoSource) -> Result<Vec<Demo>> {
-        let plan = self.batch_plan(self.progress.step, train.len());
+        let plan = self
+            .run
+            .next_batch_plan(train.len(), "training demonstrations")?;
         plan.iter()
             .map(|&(i, variant)| {
                 let demo = train.demo(i)?;
-                match &self.config.augment {
+                match &self.run.config().augment {
                     Some(aug) => aug.apply(&demo, variant),
                     None => Ok(demo),
                 }
@@ -314,28 +261,12 @@ impl AffordanceTrainer {
         evaluate_demos(&self.net, source, count, 16)
     }
 
-    /// Trains until step `until` (at most the config's `steps`),
-    /// validating and checkpointing on the config's schedule and at `until`.
-    pub fn fit(
-        &mut self,
-        train: &dyn DemoSource,
-        validation: Option<&dyn DemoSource>,
-        checkpoint: Option<&Path>,
-        until: u64,
-        observer: &mut dyn FnMut(TrainEvent),
-    ) -> Result<()> {
-        run::fit(self, train, validation, checkpoint, until, observer)
-    }
-
     /// The checkpoint's metadata as of now.
     pub fn meta(&self) -> AffordanceMeta {
         AffordanceMeta {
             format: CHECKPOINT_FORMAT,
             network: self.net.config().clone(),
-            training: Some(self.config.clone()),
-            step: self.progress.step,
-            elapsed_s: self.progress.elapsed_s,
-            history: self.progress.history.clone(),
+            run: self.run.record(),
         }
     }
 
@@ -343,7 +274,7 @@ impl AffordanceTrainer {
     pub fn save(&self, dir: &Path) -> Result<()> {
         replace_dir_atomic(dir, |tmp| {
             save_varmap(&self.varmap, &tmp.join(AFFORDANCE_WEIGHTS))?;
-            self.optimizer.save_state(&tmp.join(OPTIMIZER_STATE))?;
+            self.run.save_optimizer(tmp)?;
             self.meta().write(tmp)
         })
     }
@@ -351,27 +282,11 @@ impl AffordanceTrainer {
 
 impl<'a> Run<dyn DemoSource + 'a> for AffordanceTrainer {
     type Stats = StepStats;
+    type Config = TrainConfig;
     type Metrics = DemoMetrics;
-    const EXAMPLES: &'static str = "training demonstrations";
 
-    fn is_empty(source: &(dyn DemoSource + 'a)) -> bool {
-        source.is_empty()
-    }
-
-    fn total_steps(&self) -> u64 {
-        self.config.steps
-    }
-
-    fn cadence(&self) -> Cadence {
-        self.config.cadence()
-    }
-
-    fn progress(&self) -> &Progress<DemoMetrics> {
-        &self.progress
-    }
-
-    fn progress_mut(&mut self) -> &mut Progress<DemoMetrics> {
-        &mut self.progress
+    fn state_mut(&mut self) -> &mut RunState<TrainConfig, DemoMetrics> {
+        &mut self.run
     }
 
     fn train_next(&mut self, train: &(dyn DemoSource + 'a)) -> Result<StepStats> {
@@ -380,7 +295,7 @@ impl<'a> Run<dyn DemoSource + 'a> for AffordanceTrainer {
     }
 
     fn validate(&self, validation: &(dyn DemoSource + 'a)) -> Result<DemoMetrics> {
-        self.evaluate(validation, self.config.validation_demos)
+        self.evaluate(validation, self.run.config().validation_demos)
     }
 
     fn save(&self, dir: &Path) -> Result<()> {

@@ -2,8 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 use ssr_core::{Error, Result, View};
-use ssr_nn::run::{validate_schedule, Cadence};
-use ssr_nn::train::warmup_cosine;
+use ssr_nn::run::Recipe;
+use ssr_nn::Schedule;
 
 use crate::data::{AttentionSource, Se2Augment};
 
@@ -38,31 +38,18 @@ pub struct TrainConfig {
     pub randomize: bool,
     /// CLIPort's SE(2) augmentation, or none.
     pub augment: Option<Se2Augment>,
-    /// Demonstrations per step.
-    pub batch_size: usize,
-    /// Optimiser steps of the whole run.
-    pub steps: u64,
-    /// Peak learning rate.
-    pub learning_rate: f64,
-    /// Steps of linear warm-up.
-    pub warmup_steps: u64,
-    /// The cosine decay ends at this fraction of the peak.
-    pub final_lr_fraction: f64,
-    /// AdamW's decoupled weight decay.
-    pub weight_decay: f64,
-    /// Seed of the initialisation, batch order and augmentation.
-    pub seed: u64,
     /// Validation demonstrations (procedural validation seeds `0..n`).
     pub validation_demos: usize,
-    /// Validate every this many steps (and at the end).
-    pub validate_every: u64,
-    /// Checkpoint every this many steps (and at the end).
-    pub checkpoint_every: u64,
+    /// Batch, steps, learning rate, weight decay, seed and cadence
+    /// (flattened: the fields sit at this config's top level in JSON).
+    #[serde(flatten)]
+    pub schedule: Schedule,
 }
 
 impl TrainConfig {
     /// The CPU recipe for [`AffordanceConfig::cpu`](crate::AffordanceConfig::cpu): 1000 demonstrations,
-    /// the oracle attention map, CLIPort's augmentation, batch 8.
+    /// the oracle attention map, CLIPort's augmentation, and the default
+    /// [`Schedule`] (batch 8, 3000 steps, no weight decay).
     pub fn cpu() -> Self {
         Self {
             demos: 1000,
@@ -72,21 +59,19 @@ impl TrainConfig {
             view: View::TopDown,
             randomize: false,
             augment: Some(Se2Augment::cliport()),
-            batch_size: 8,
-            steps: 3000,
-            learning_rate: 1e-3,
-            warmup_steps: 100,
-            final_lr_fraction: 0.05,
-            weight_decay: 0.0,
-            seed: 0,
             validation_demos: 64,
-            validate_every: 250,
-            checkpoint_every: 250,
+            schedule: Schedule::default(),
         }
     }
+}
 
-    /// Checks the values make a run.
-    pub fn validate(&self) -> Result<()> {
+impl Recipe for TrainConfig {
+    fn schedule_mut(&mut self) -> &mut Schedule {
+        &mut self.schedule
+    }
+
+    /// Checks the values make a run; the error names the field.
+    fn validate(&self) -> Result<()> {
         if self.demos == 0 {
             return Err(Error::invalid_argument(
                 "demos",
@@ -99,30 +84,6 @@ impl TrainConfig {
                 "domain randomisation perturbs the camera path: train with view `cameras`",
             ));
         }
-        validate_schedule(
-            self.batch_size,
-            self.learning_rate,
-            self.final_lr_fraction,
-            self.cadence(),
-        )
-    }
-
-    /// When the run validates and checkpoints.
-    pub fn cadence(&self) -> Cadence {
-        Cadence {
-            validate_every: self.validate_every,
-            checkpoint_every: self.checkpoint_every,
-        }
-    }
-
-    /// The learning rate of step `step` (warm-up, then cosine).
-    pub fn learning_rate_at(&self, step: u64) -> f64 {
-        warmup_cosine(
-            self.learning_rate,
-            self.warmup_steps,
-            self.steps,
-            self.final_lr_fraction,
-            step,
-        )
+        self.schedule.validate()
     }
 }

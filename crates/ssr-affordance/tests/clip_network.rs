@@ -11,7 +11,7 @@ use std::path::PathBuf;
 use candle_core::Device;
 use ssr_affordance::{
     AffordanceConfig, AffordanceMeta, AffordanceTrainer, AttentionSource, DemoSource,
-    ProceduralDemos, TrainConfig, TrainedAffordance,
+    ProceduralDemos, Run, Schedule, TrainConfig, TrainedAffordance,
 };
 use ssr_clip::{ClipFiles, ClipSpec};
 use ssr_core::{AffordanceModel, AttentionMap, Pixel};
@@ -43,14 +43,17 @@ fn run(steps: u64) -> TrainConfig {
     TrainConfig {
         demos: 4,
         augment: None,
-        batch_size: 4,
-        steps,
-        learning_rate: 3e-3,
-        warmup_steps: 5,
-        final_lr_fraction: 1.0,
         validation_demos: 4,
-        validate_every: 1000,
-        checkpoint_every: 1000,
+        schedule: Schedule {
+            batch_size: 4,
+            steps,
+            learning_rate: 3e-3,
+            warmup_steps: 5,
+            final_lr_fraction: 1.0,
+            validate_every: 1000,
+            checkpoint_every: 1000,
+            ..TrainConfig::cpu().schedule
+        },
         ..TrainConfig::cpu()
     }
 }
@@ -173,5 +176,5 @@ fn a_saved_clip_network_loads_back_and_needs_the_clip_files() {
         .to_string();
     assert!(e.contains("--clip-dir"), "{e}");
     let resumed = AffordanceTrainer::resume(&ckpt, Some(&files), &device).unwrap();
-    assert_eq!(resumed.step(), 2);
+    assert_eq!(resumed.state().step(), 2);
 }

@@ -8,7 +8,7 @@ use candle_core::{DType, Device};
 use candle_nn::{VarBuilder, VarMap};
 use ssr_affordance::{
     export_weights, AffordanceConfig, AffordanceNet, AffordanceTrainer, AttentionSource,
-    DemoSource, ProceduralDemos, TrainConfig, TrainedAffordance,
+    DemoSource, ProceduralDemos, Recipe, Run, Schedule, TrainConfig, TrainedAffordance,
 };
 use ssr_core::{AffordanceModel, Pixel};
 use ssr_tabletop::{ColorSplit, Partition, ProceduralDataset, SeedRange};
@@ -47,14 +47,17 @@ fn tiny_run(steps: u64) -> TrainConfig {
     TrainConfig {
         demos: 4,
         augment: None,
-        batch_size: 4,
-        steps,
-        learning_rate: 3e-3,
-        warmup_steps: 5,
-        final_lr_fraction: 1.0,
         validation_demos: 4,
-        validate_every: 1000,
-        checkpoint_every: 1000,
+        schedule: Schedule {
+            batch_size: 4,
+            steps,
+            learning_rate: 3e-3,
+            warmup_steps: 5,
+            final_lr_fraction: 1.0,
+            validate_every: 1000,
+            checkpoint_every: 1000,
+            ..TrainConfig::cpu().schedule
+        },
         ..TrainConfig::cpu()
     }
 }
@@ -136,7 +139,10 @@ fn checkpoints_round_trip_and_resume_exactly() {
     let ckpt = dir.path().join("ckpt");
     let source = demos(4);
     let config = TrainConfig {
-        batch_size: 2,
+        schedule: Schedule {
+            batch_size: 2,
+            ..tiny_run(4).schedule
+        },
         ..tiny_run(4)
     };
     let mut straight =
@@ -149,7 +155,7 @@ fn checkpoints_round_trip_and_resume_exactly() {
         .fit(&source, None, Some(&ckpt), 2, &mut |_| {})
         .unwrap();
     let mut resumed = AffordanceTrainer::resume(&ckpt, None, &device).unwrap();
-    assert_eq!(resumed.step(), 2);
+    assert_eq!(resumed.state().step(), 2);
     resumed.fit(&source, None, None, 4, &mut |_| {}).unwrap();
 
     assert_same_weights(straight.varmap(), resumed.varmap(), "differs after resume");
@@ -269,14 +275,17 @@ fn fine_tuning_starts_from_the_checkpoint_weights() {
         AffordanceConfig::tiny(),
         TrainConfig {
             init_from: Some(ckpt.clone()),
-            seed: 7,
+            schedule: Schedule {
+                seed: 7,
+                ..tiny_run(2).schedule
+            },
             ..tiny_run(2)
         },
         None,
         &device,
     )
     .unwrap();
-    assert_eq!(tuned.step(), 0);
+    assert_eq!(tuned.state().step(), 0);
     assert_same_weights(
         first.varmap(),
         tuned.varmap(),
@@ -321,14 +330,17 @@ fn a_network_without_the_colour_lexicon_warm_starts_one_with_it() {
         AffordanceConfig::tiny(),
         TrainConfig {
             init_from: Some(ckpt),
-            seed: 7,
+            schedule: Schedule {
+                seed: 7,
+                ..tiny_run(2).schedule
+            },
             ..tiny_run(2)
         },
         None,
         &device,
     )
     .unwrap();
-    assert!(tuned.config().init_from.is_some());
+    assert!(tuned.state().config().init_from.is_some());
     assert_eq!(
         tuned.fresh_tensors(),
         ["sentence.words.colors.bias", "sentence.words.colors.weight"]

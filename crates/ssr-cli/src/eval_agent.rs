@@ -175,7 +175,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     let clip = args.clip.optional()?;
     let (model, weights) =
         load_affordance(args.agent, args.weights.as_deref(), clip.as_ref(), &device)?;
-    let steps = model.meta.step;
+    let steps = model.meta.run.step;
     let AgentResult {
         report,
         relevance_exact: relevance,

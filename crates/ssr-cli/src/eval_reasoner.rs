@@ -80,7 +80,7 @@ pub fn run(args: &EvalReasonerArgs) -> anyhow::Result<()> {
         "cannot find the reasoner checkpoint (reasoner.json and its weights); train one with \
          `ssr train reasoner --out DIR`, then pass --weights DIR"
     })?;
-    let meta = ssr_reasoner::CheckpointMeta::read(&weights)?;
+    let meta = ssr_reasoner::ReasonerMeta::read(&weights)?;
     let clip_files = match meta.encoder {
         EncoderSpec::Clip { .. } => Some(args.clip.files()?),
         EncoderSpec::Light { .. } => None,
@@ -131,7 +131,7 @@ pub fn run(args: &EvalReasonerArgs) -> anyhow::Result<()> {
             "episodes": args.episodes,
             "weights": weights.display().to_string(),
             "encoder": reasoner.meta.encoder.family(),
-            "trained_steps": reasoner.meta.step,
+            "trained_steps": reasoner.meta.run.step,
             "selection": format!("{:?}", args.select.0),
             "place_exact": place.exact_rate(),
             "place_precision": place.precision(),
@@ -151,7 +151,7 @@ pub fn run(args: &EvalReasonerArgs) -> anyhow::Result<()> {
             "reasoner {} ({} encoders, {} steps) on {} {} test episodes, selection {:?}:",
             weights.display(),
             reasoner.meta.encoder.family(),
-            reasoner.meta.step,
+            reasoner.meta.run.step,
             args.episodes,
             args.split.name(),
             args.select.0

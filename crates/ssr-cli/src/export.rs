@@ -45,7 +45,7 @@ pub fn run(args: &ExportAffordanceArgs) -> anyhow::Result<()> {
     println!(
         "exported {} (step {}) to {} as {:?}: {:.1} MB of weights",
         args.from.display(),
-        model.meta.step,
+        model.meta.run.step,
         args.to.display(),
         dtype,
         bytes as f64 / 1e6

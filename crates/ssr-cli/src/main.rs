@@ -12,6 +12,7 @@ mod heightmap;
 mod predict;
 mod progress;
 mod robustness;
+mod schedule_args;
 mod show;
 mod soak;
 mod table;

@@ -10,7 +10,7 @@ use serde::Serialize;
 use ssr_affordance::{AttentionSource, TrainedAffordance, DEFAULT_CLIPORT_DIR, DEFAULT_ORACLE_DIR};
 use ssr_core::io::write_atomic;
 use ssr_core::{select_device, View};
-use ssr_reasoner::{CheckpointMeta, DEFAULT_WEIGHTS_DIR};
+use ssr_reasoner::{ReasonerMeta, DEFAULT_WEIGHTS_DIR};
 use ssr_tabletop::{ColorSplit, EpisodeReport};
 
 use crate::agents::Agent;
@@ -151,7 +151,7 @@ pub fn run(args: &TableArgs) -> anyhow::Result<()> {
     for dir in &affordance {
         let meta = ssr_affordance::AffordanceMeta::read(dir)?;
         let family = meta.network.family();
-        let demos = meta.training.as_ref().map_or(0, |t| t.demos);
+        let demos = meta.run.training.as_ref().map_or(0, |t| t.demos);
         let agent = match meta.attention() {
             AttentionSource::None => Agent::Cliport,
             AttentionSource::Oracle => {
@@ -164,9 +164,9 @@ pub fn run(args: &TableArgs) -> anyhow::Result<()> {
         }
     }
     for r in &reasoners {
-        let meta = CheckpointMeta::read(r)?;
+        let meta = ReasonerMeta::read(r)?;
         let family = meta.encoder.family();
-        let scenes = meta.training.map_or(0, |t| t.scenes);
+        let scenes = meta.run.training.map_or(0, |t| t.scenes);
         // Stage two: the oracle network of the same family, else the first.
         let oracle = oracles
             .iter()

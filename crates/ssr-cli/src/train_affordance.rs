@@ -3,12 +3,13 @@
 
 use std::path::PathBuf;
 
-use crate::progress::{print_line, smooth, step_bar};
+use crate::progress::{fit_with_bar, FitDisplay};
+use crate::schedule_args::ScheduleArgs;
 use anyhow::Context;
 use clap::{Args, ValueEnum};
 use ssr_affordance::{
     AffordanceConfig, AffordanceTrainer, AttentionSource, DemoSource, DiskDemos, ProceduralDemos,
-    Se2Augment, TrainConfig, TrainEvent, DEFAULT_CLIPORT_DIR, DEFAULT_ORACLE_DIR,
+    Run, Se2Augment, StepStats, TrainConfig, DEFAULT_CLIPORT_DIR, DEFAULT_ORACLE_DIR,
 };
 use ssr_core::{select_device, View};
 use ssr_tabletop::{ColorSplit, Partition, ProceduralDataset, SeedRange};
@@ -69,21 +70,12 @@ pub struct TrainAffordanceArgs {
     /// writes them) instead of procedural scenes.
     #[arg(long)]
     demos_dir: Option<PathBuf>,
-    /// Optimiser steps.
-    #[arg(long, default_value_t = 3000)]
-    steps: u64,
+    /// Steps, learning rate, warm-up, seed and cadence.
+    #[command(flatten)]
+    schedule: ScheduleArgs,
     /// Demonstrations per step.
     #[arg(long, default_value_t = 8)]
     batch_size: usize,
-    /// Peak learning rate.
-    #[arg(long, default_value_t = 1e-3)]
-    lr: f64,
-    /// Warm-up steps.
-    #[arg(long, default_value_t = 100)]
-    warmup: u64,
-    /// Seed of initialisation, batch order and augmentation.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
     /// Turn off CLIPort's SE(2) augmentation.
     #[arg(long)]
     no_augment: bool,
@@ -109,12 +101,6 @@ pub struct TrainAffordanceArgs {
     /// Validation demonstrations (validation seeds, seen colours).
     #[arg(long, default_value_t = 64)]
     validation_demos: usize,
-    /// Validate every this many steps.
-    #[arg(long, default_value_t = 250)]
-    validate_every: u64,
-    /// Checkpoint every this many steps.
-    #[arg(long, default_value_t = 250)]
-    checkpoint_every: u64,
     /// Checkpoint folder (default: weights/cliport-oracle or weights/cliport).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -163,15 +149,10 @@ impl TrainAffordanceArgs {
                 rotation_sigma_deg: self.rotation_sigma,
                 ..Se2Augment::cliport()
             }),
-            batch_size: self.batch_size,
-            steps: self.steps,
-            learning_rate: self.lr,
-            warmup_steps: self.warmup,
-            seed: self.seed,
             validation_demos: self.validation_demos,
-            validate_every: self.validate_every,
-            checkpoint_every: self.checkpoint_every,
-            ..TrainConfig::cpu()
+            schedule: self
+                .schedule
+                .schedule(self.batch_size, TrainConfig::cpu().schedule),
         };
         (network, train)
     }
@@ -193,7 +174,7 @@ pub fn run(args: &TrainAffordanceArgs) -> anyhow::Result<()> {
         let clip = args.clip.optional()?;
         let mut t = AffordanceTrainer::resume(&out, clip.as_ref(), &device)
             .with_context(|| format!("cannot resume from {}", out.display()))?;
-        t.extend_steps(args.steps);
+        t.state_mut().extend_steps(args.schedule.steps);
         t
     } else {
         let clip = match args.encoder {
@@ -204,7 +185,7 @@ pub fn run(args: &TrainAffordanceArgs) -> anyhow::Result<()> {
         let (network, train) = args.configs(spec);
         AffordanceTrainer::new(network, train, clip.as_ref(), &device)?
     };
-    let config = trainer.config().clone();
+    let config = trainer.state().config().clone();
     let demos = |partition, n: usize| -> anyhow::Result<ProceduralDemos> {
         Ok(ProceduralDemos {
             dataset: ProceduralDataset::new(
@@ -247,50 +228,18 @@ pub fn run(args: &TrainAffordanceArgs) -> anyhow::Result<()> {
         "training the affordance network (attention {}) on {} demonstrations{source}: {} steps of {} from step {}, checkpoints in {}",
         config.attention.name(),
         train.len(),
-        config.steps,
-        config.batch_size,
-        trainer.step(),
+        config.schedule.steps,
+        config.schedule.batch_size,
+        trainer.state().step(),
         out.display()
     );
-    let bar = step_bar(config.steps, trainer.step());
-    let mut smoothed: Option<(f64, f64)> = None;
-    let mut last_validation = String::from("not yet validated");
-    trainer.fit(
-        train.as_ref(),
-        (config.validation_demos > 0).then_some(&validation as _),
-        Some(&out),
-        config.steps,
-        &mut |event| match event {
-            TrainEvent::Step(s) => {
-                let (p, q) = smooth(smoothed, (s.pick_loss, s.place_loss));
-                smoothed = Some((p, q));
-                bar.set_position(s.step);
-                bar.set_message(format!(
-                    "loss pick {p:.3} place {q:.3} lr {:.1e} | val {last_validation}",
-                    s.learning_rate
-                ));
-            }
-            TrainEvent::Validated(r) => {
-                last_validation = summary(&r.metrics);
-                let line = format!(
-                    "step {:>6}: train loss {:.4}, validation {} ({:.0} s of training)",
-                    r.step, r.train_loss, last_validation, r.elapsed_s
-                );
-                print_line(&bar, &line);
-            }
-            TrainEvent::Saved(_) => {}
-        },
-    )?;
-    bar.finish_and_clear();
-    let meta = trainer.meta();
-    println!(
-        "done: {} steps in {:.0} s of training; validation {}; weights in {}",
-        meta.step,
-        meta.elapsed_s,
-        meta.history
-            .last()
-            .map_or_else(|| "not run".to_string(), |r| summary(&r.metrics)),
-        out.display()
-    );
+    let show = FitDisplay {
+        step: &|s: &StepStats| (s.step, (s.pick_loss, s.place_loss), s.learning_rate),
+        figures: &|(p, q)| format!("loss pick {p:.3} place {q:.3}"),
+        metrics: &summary,
+        validation: "validation",
+    };
+    let validation = (config.validation_demos > 0).then_some(&validation as _);
+    fit_with_bar(&mut trainer, train.as_ref(), validation, &out, &show)?;
     Ok(())
 }

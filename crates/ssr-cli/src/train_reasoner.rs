@@ -3,13 +3,14 @@
 
 use std::path::PathBuf;
 
-use crate::progress::{print_line, smooth, step_bar};
+use crate::progress::{fit_with_bar, FitDisplay};
+use crate::schedule_args::ScheduleArgs;
 use anyhow::Context;
 use clap::{Args, ValueEnum};
 use ssr_core::{select_device, Role};
 use ssr_reasoner::{
-    EncoderSpec, LossKind, ProceduralExamples, ReasonerConfig, ReasonerTrainer, TrainConfig,
-    TrainEvent, DEFAULT_WEIGHTS_DIR,
+    EncoderSpec, LossKind, ProceduralExamples, ReasonerConfig, ReasonerTrainer, Run, StepStats,
+    TrainConfig, DEFAULT_WEIGHTS_DIR,
 };
 use ssr_tabletop::{ColorSplit, Partition, ProceduralDataset, SeedRange};
 
@@ -81,21 +82,12 @@ pub struct TrainReasonerArgs {
     /// Training scenes (train seeds 0..N, seen colours).
     #[arg(long, default_value_t = 100_000)]
     scenes: usize,
-    /// Optimiser steps.
-    #[arg(long, default_value_t = 3000)]
-    steps: u64,
+    /// Steps, learning rate, warm-up, seed and cadence.
+    #[command(flatten)]
+    schedule: ScheduleArgs,
     /// Examples per step.
     #[arg(long, default_value_t = 32)]
     batch_size: usize,
-    /// Peak learning rate.
-    #[arg(long, default_value_t = 1e-3)]
-    lr: f64,
-    /// Warm-up steps.
-    #[arg(long, default_value_t = 100)]
-    warmup: u64,
-    /// Seed of initialisation, batch order and augmentation.
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
     /// Turn off the direction-pair augmentation.
     #[arg(long)]
     no_augment: bool,
@@ -109,12 +101,6 @@ pub struct TrainReasonerArgs {
     /// Validation scenes (validation seeds, seen colours).
     #[arg(long, default_value_t = 200)]
     validation_scenes: usize,
-    /// Validate every this many steps.
-    #[arg(long, default_value_t = 250)]
-    validate_every: u64,
-    /// Checkpoint every this many steps.
-    #[arg(long, default_value_t = 250)]
-    checkpoint_every: u64,
     /// Checkpoint folder (weights, config, optimiser state).
     #[arg(long, default_value = DEFAULT_WEIGHTS_DIR)]
     out: PathBuf,
@@ -173,15 +159,10 @@ impl TrainReasonerArgs {
             augment: !self.no_augment,
             paraphrase: self.paraphrase,
             randomize_colors: self.randomize,
-            batch_size: self.batch_size,
-            steps: self.steps,
-            learning_rate: self.lr,
-            warmup_steps: self.warmup,
-            seed: self.seed,
             validation_scenes: self.validation_scenes,
-            validate_every: self.validate_every,
-            checkpoint_every: self.checkpoint_every,
-            ..TrainConfig::cpu()
+            schedule: self
+                .schedule
+                .schedule(self.batch_size, TrainConfig::cpu().schedule),
         };
         (model, encoder, train)
     }
@@ -217,7 +198,7 @@ pub fn run(args: &TrainReasonerArgs) -> anyhow::Result<()> {
     let mut trainer = if args.resume {
         let mut t = ReasonerTrainer::resume(&args.out, clip_files.as_ref(), &device)
             .with_context(|| format!("cannot resume from {}", args.out.display()))?;
-        t.extend_steps(args.steps);
+        t.state_mut().extend_steps(args.schedule.steps);
         t
     } else {
         let spec = clip_files
@@ -227,7 +208,7 @@ pub fn run(args: &TrainReasonerArgs) -> anyhow::Result<()> {
         let (model, encoder, train) = args.configs(spec);
         ReasonerTrainer::new(model, &encoder, train, clip_files.as_ref(), &device)?
     };
-    let config = trainer.config().clone();
+    let config = trainer.state().config().clone();
     let train = train_source(&config)?;
     let validation = ProceduralExamples::plain(ProceduralDataset::new(
         ColorSplit::Seen,
@@ -243,51 +224,21 @@ pub fn run(args: &TrainReasonerArgs) -> anyhow::Result<()> {
             (false, true) => " with colour randomisation",
             (false, false) => "",
         },
-        config.steps,
-        config.batch_size,
-        trainer.step(),
+        config.schedule.steps,
+        config.schedule.batch_size,
+        trainer.state().step(),
         args.out.display()
     );
-    let bar = step_bar(config.steps, trainer.step());
-    let mut smoothed: Option<(f64, f64)> = None;
-    let mut last_validation = String::from("not yet validated");
-    trainer.fit(
-        &train,
-        (config.validation_scenes > 0).then_some(&validation as _),
-        Some(&args.out),
-        config.steps,
-        &mut |event| match event {
-            TrainEvent::Step(s) => {
-                let acc = s.exact.get(&Role::Place).copied().unwrap_or(0.0);
-                let (l, a) = smooth(smoothed, (s.loss, acc));
-                smoothed = Some((l, a));
-                bar.set_position(s.step);
-                bar.set_message(format!(
-                    "loss {l:.4} batch place exact {a:.3} lr {:.1e} | val {last_validation}",
-                    s.learning_rate
-                ));
-            }
-            TrainEvent::Validated(r) => {
-                last_validation = role_summary(&r.metrics);
-                let line = format!(
-                    "step {:>6}: train loss {:.4}, validation exact {} ({:.0} s of training)",
-                    r.step, r.train_loss, last_validation, r.elapsed_s
-                );
-                print_line(&bar, &line);
-            }
-            TrainEvent::Saved(_) => {}
+    let show = FitDisplay {
+        step: &|s: &StepStats| {
+            let place = s.exact.get(&Role::Place).copied().unwrap_or(0.0);
+            (s.step, (s.loss, place), s.learning_rate)
         },
-    )?;
-    bar.finish_and_clear();
-    let meta = trainer.meta();
-    println!(
-        "done: {} steps in {:.0} s of training; validation exact {}; weights in {}",
-        meta.step,
-        meta.elapsed_s,
-        meta.history
-            .last()
-            .map_or_else(|| "not run".to_string(), |r| role_summary(&r.metrics)),
-        args.out.display()
-    );
+        figures: &|(l, a)| format!("loss {l:.4} batch place exact {a:.3}"),
+        metrics: &role_summary,
+        validation: "validation exact",
+    };
+    let validation = (config.validation_scenes > 0).then_some(&validation as _);
+    fit_with_bar(&mut trainer, &train, validation, &args.out, &show)?;
     Ok(())
 }

@@ -7,6 +7,9 @@
 //! - [`train`]: seeded initialisation, the batch order, the learning-rate
 //!   schedule and an AdamW whose state is saved with a checkpoint;
 //! - [`macs`]: multiply-accumulates counted from the shapes the ops run on;
+//! - [`schedule`]: the optimisation schedule every trainer's config holds
+//!   (batch, steps, learning rate and its shape, weight decay, seed,
+//!   cadence);
 //! - [`run`]: the skeleton both trainers share: the step / validate /
 //!   checkpoint loop, the progress a checkpoint records, and the checks
 //!   that let a saved run resume exactly.
@@ -33,8 +36,10 @@ pub mod conv;
 pub mod correlation;
 pub mod macs;
 pub mod run;
+pub mod schedule;
 pub mod train;
 
 pub use conv::GemmConv2d;
 pub use correlation::{correlate, correlate_direct};
+pub use schedule::Schedule;
 pub use train::{AdamW, BatchOrder};

@@ -5,7 +5,7 @@
 //!
 //! | file | what |
 //! |---|---|
-//! | `reasoner.json` | [`CheckpointMeta`]: model config, encoder spec, training config, step, validation history |
+//! | `reasoner.json` | [`ReasonerMeta`]: model config, encoder spec, training config, step, validation history |
 //! | `reasoner.safetensors` | the model's weights |
 //! | `light_encoders.json`, `light_encoders.safetensors` | the light encoders (when they are the encoders) |
 //! | `optimizer.safetensors` | AdamW's moments and step (training checkpoints only) |
@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 use ssr_clip::ClipFiles;
 use ssr_core::io::resolve_replaced_dir;
 use ssr_core::{Error, Reasoner, Relevance, Result, Role, SceneObject};
-use ssr_nn::run::{read_meta, write_meta};
+use ssr_nn::run::{read_meta, write_meta, RunRecord};
 
 use crate::config::ReasonerConfig;
 use crate::encoders::{EncoderSpec, Encoders};
@@ -31,7 +31,7 @@ pub const REASONER_JSON: &str = "reasoner.json";
 /// Model weights file.
 pub const REASONER_WEIGHTS: &str = "reasoner.safetensors";
 /// Optimiser state file.
-pub const OPTIMIZER_STATE: &str = "optimizer.safetensors";
+pub use ssr_nn::run::OPTIMIZER_STATE;
 /// The checkpoint format this version writes and reads.
 pub const CHECKPOINT_FORMAT: u32 = 1;
 /// Where the CLI looks for trained reasoner weights by default.
@@ -41,28 +41,30 @@ pub const DEFAULT_WEIGHTS_DIR: &str = "weights/reasoner";
 /// accuracy per role (`"place"`, `"pick"`).
 pub type ValidationRecord = ssr_nn::run::ValidationRecord<std::collections::BTreeMap<Role, f64>>;
 
+/// The former name of [`ReasonerMeta`].
+#[deprecated(
+    since = "0.1.0",
+    note = "renamed `ReasonerMeta`, after `AffordanceMeta`"
+)]
+pub type CheckpointMeta = ReasonerMeta;
+
 /// Everything `reasoner.json` holds.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct CheckpointMeta {
+pub struct ReasonerMeta {
     /// [`CHECKPOINT_FORMAT`].
     pub format: u32,
     /// The model's sizes.
     pub reasoner: ReasonerConfig,
     /// The encoders.
     pub encoder: EncoderSpec,
-    /// How it was trained (absent for weights saved outside a trainer).
-    pub training: Option<TrainConfig>,
-    /// Optimiser steps taken.
-    pub step: u64,
-    /// Seconds spent in training steps (example generation included,
-    /// validation and saving excluded), over every resumed run.
-    #[serde(default)]
-    pub elapsed_s: f64,
-    /// Validation passes so far.
-    pub history: Vec<ValidationRecord>,
+    /// How it was trained, steps taken, seconds of training and the
+    /// validation history (flattened: `training`, `step`, `elapsed_s` and
+    /// `history` sit at the file's top level).
+    #[serde(flatten)]
+    pub run: RunRecord<TrainConfig, std::collections::BTreeMap<Role, f64>>,
 }
 
-impl CheckpointMeta {
+impl ReasonerMeta {
     /// Reads `dir/reasoner.json` (or the old folder an interrupted save left).
     pub fn read(dir: &Path) -> Result<Self> {
         let (_, meta) = read_meta::<Self>(
@@ -115,7 +117,7 @@ pub(crate) fn load_model(
 #[derive(Debug)]
 pub struct TrainedReasoner {
     /// What the checkpoint says about itself.
-    pub meta: CheckpointMeta,
+    pub meta: ReasonerMeta,
     /// The model.
     pub model: ReasonerModel,
     /// Its encoders.
@@ -128,7 +130,7 @@ impl TrainedReasoner {
     /// Loads the checkpoint in `dir`. CLIP-based checkpoints need
     /// `clip_files`; light ones carry their encoders.
     pub fn load(dir: &Path, clip_files: Option<&ClipFiles>, device: &Device) -> Result<Self> {
-        let meta = CheckpointMeta::read(dir)?;
+        let meta = ReasonerMeta::read(dir)?;
         let dir = resolve_replaced_dir(dir);
         let varmap = VarMap::new();
         let model = load_model(&meta.reasoner, &varmap, &dir.join(REASONER_WEIGHTS), device)?;

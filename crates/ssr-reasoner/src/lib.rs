@@ -43,7 +43,9 @@ pub mod stage;
 pub mod train;
 pub mod train_config;
 
-pub use checkpoint::{CheckpointMeta, TrainedReasoner, DEFAULT_WEIGHTS_DIR};
+#[allow(deprecated)]
+pub use checkpoint::CheckpointMeta;
+pub use checkpoint::{ReasonerMeta, TrainedReasoner, DEFAULT_WEIGHTS_DIR};
 pub use config::{LossKind, ReasonerConfig};
 #[cfg(feature = "tabletop")]
 pub use data::ProceduralExamples;
@@ -51,5 +53,7 @@ pub use data::{encode_batch, label_batch, ExampleSource, ReasonerExample};
 pub use encoders::{EncoderSpec, Encoders};
 pub use metrics::{evaluate, ReasonerMetrics, RoleCounts};
 pub use model::{loss, masked_softmax, ReasonerBatch, ReasonerModel};
+pub use ssr_nn::run::{Recipe, Run, RunRecord, RunState};
+pub use ssr_nn::Schedule;
 pub use stage::{score_examples, ReasonerStage};
 pub use train::{ReasonerTrainer, StepStats, TrainConfig, TrainEvent};

@@ -18,12 +18,11 @@ use ssr_clip::ClipFiles;
 use ssr_core::io::{replace_dir_atomic, resolve_replaced_dir};
 use ssr_core::{Error, Relevance, Result, Role};
 use ssr_fusion::{select, Selection};
-use ssr_nn::run::{self, load_optimizer, resumable, Cadence, Progress, Run, RunEvent};
-use ssr_nn::train::{save_varmap, seeded_var_builder, splitmix64, AdamW, BatchOrder};
+use ssr_nn::run::{Recipe, Run, RunEvent, RunState};
+use ssr_nn::train::{save_varmap, seeded_var_builder, splitmix64, AdamW};
 
 use crate::checkpoint::{
-    load_model, CheckpointMeta, ValidationRecord, CHECKPOINT_FORMAT, OPTIMIZER_STATE,
-    REASONER_JSON, REASONER_WEIGHTS,
+    load_model, ReasonerMeta, CHECKPOINT_FORMAT, REASONER_JSON, REASONER_WEIGHTS,
 };
 use crate::config::ReasonerConfig;
 use crate::data::{encode_batch, label_batch, ExampleSource, ReasonerExample};
@@ -45,34 +44,29 @@ pub struct StepStats {
     pub exact: BTreeMap<Role, f64>,
 }
 
-/// What [`ReasonerTrainer::fit`] reports as it goes: a step, a
+/// What [`Run::fit`] reports as it goes: a step, a
 /// validation pass (exact-set accuracy per role), a checkpoint.
 pub type TrainEvent = RunEvent<StepStats, BTreeMap<Role, f64>>;
 
-/// Trains a reasoner (and its light encoders) with AdamW.
+/// Trains a reasoner (and its light encoders) with AdamW. Drive it with
+/// [`Run::fit`].
 pub struct ReasonerTrainer {
-    config: TrainConfig,
+    run: RunState<TrainConfig, BTreeMap<Role, f64>>,
     model_config: ReasonerConfig,
     model: ReasonerModel,
     varmap: VarMap,
     encoders: Encoders,
-    optimizer: AdamW,
-    progress: Progress<BTreeMap<Role, f64>>,
-    order: BatchOrder,
     device: Device,
 }
 
 impl std::fmt::Debug for ReasonerTrainer {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("ReasonerTrainer")
-            .field("config", &self.config)
-            .field("step", &self.progress.step)
-            .finish_non_exhaustive()
+        write!(f, "ReasonerTrainer {{ run: {:?}, .. }}", self.run)
     }
 }
 
 impl ReasonerTrainer {
-    /// A fresh run: model and (light) encoders initialised from `config.seed`.
+    /// A fresh run: model and (light) encoders initialised from `config.schedule.seed`.
     pub fn new(
         model_config: ReasonerConfig,
         encoder: &EncoderSpec,
@@ -80,7 +74,7 @@ impl ReasonerTrainer {
         clip_files: Option<&ClipFiles>,
         device: &Device,
     ) -> Result<Self> {
-        config.validate()?;
+        Recipe::validate(&config)?;
         model_config.validate()?;
         let (dt, di) = encoder.dims();
         if (dt, di) != (model_config.text_dim, model_config.image_dim) {
@@ -93,33 +87,29 @@ impl ReasonerTrainer {
         let varmap = VarMap::new();
         let model = ReasonerModel::new(
             model_config.clone(),
-            seeded_var_builder(&varmap, config.seed, DType::F32, device),
+            seeded_var_builder(&varmap, config.schedule.seed, DType::F32, device),
         )?;
         let encoders = Encoders::build(
             encoder,
-            splitmix64(config.seed ^ 0xE1C0),
+            splitmix64(config.schedule.seed ^ 0xE1C0),
             clip_files,
             device,
         )?;
         let optimizer = Self::optimizer(&varmap, &encoders, &config)?;
-        let order = BatchOrder::new(config.seed);
         Ok(Self {
-            config,
+            run: RunState::fresh(config, optimizer)?,
             model_config,
             model,
             varmap,
             encoders,
-            optimizer,
-            progress: Progress::default(),
-            order,
             device: device.clone(),
         })
     }
 
     fn optimizer(varmap: &VarMap, encoders: &Encoders, config: &TrainConfig) -> Result<AdamW> {
         let params = ParamsAdamW {
-            lr: config.learning_rate_at(0),
-            weight_decay: config.weight_decay,
+            lr: config.schedule.learning_rate_at(0),
+            weight_decay: config.schedule.weight_decay,
             ..ParamsAdamW::default()
         };
         match encoders.trainable() {
@@ -130,50 +120,28 @@ impl ReasonerTrainer {
 
     /// Continues the run saved in `dir` by [`ReasonerTrainer::save`].
     pub fn resume(dir: &Path, clip_files: Option<&ClipFiles>, device: &Device) -> Result<Self> {
-        let meta = CheckpointMeta::read(dir)?;
+        let meta = ReasonerMeta::read(dir)?;
         let dir = resolve_replaced_dir(dir);
-        let meta_path = dir.join(REASONER_JSON);
-        let config = resumable(meta.training.clone(), &meta_path)?;
-        config.validate()?;
         let varmap = VarMap::new();
         let model = load_model(&meta.reasoner, &varmap, &dir.join(REASONER_WEIGHTS), device)?;
         let encoders = Encoders::load(&meta.encoder, &dir, clip_files, device)?;
-        let mut optimizer = Self::optimizer(&varmap, &encoders, &config)?;
-        load_optimizer(
-            &mut optimizer,
-            &dir.join(OPTIMIZER_STATE),
-            meta.step,
-            &meta_path,
-        )?;
-        let order = BatchOrder::new(config.seed);
+        let run = RunState::resume(meta.run, &dir, REASONER_JSON, |config| {
+            Self::optimizer(&varmap, &encoders, config)
+        })?;
         Ok(Self {
-            model_config: meta.reasoner.clone(),
-            config,
+            run,
+            model_config: meta.reasoner,
             model,
             varmap,
             encoders,
-            optimizer,
-            progress: Progress::resumed(meta.step, meta.elapsed_s, meta.history),
-            order,
             device: device.clone(),
         })
     }
 
-    /// Raises the run's total steps to `steps` (never lowers it). The
-    /// cosine schedule stretches to the new end, so the remaining steps
-    /// differ from those of the original plan.
-    pub fn extend_steps(&mut self, steps: u64) {
-        self.config.steps = self.config.steps.max(steps);
-    }
-
-    /// The training config.
-    pub fn config(&self) -> &TrainConfig {
-        &self.config
-    }
-
-    /// Steps taken so far.
-    pub fn step(&self) -> u64 {
-        self.progress.step
+    /// The run: its recipe, steps taken, validation history; and, to
+    /// change, its total steps ([`RunState::extend_steps`]).
+    pub fn state(&self) -> &RunState<TrainConfig, BTreeMap<Role, f64>> {
+        &self.run
     }
 
     /// The model being trained.
@@ -191,22 +159,9 @@ impl ReasonerTrainer {
         &self.encoders
     }
 
-    /// Validation passes so far.
-    pub fn history(&self) -> &[ValidationRecord] {
-        &self.progress.history
-    }
-
-    /// The `(index, variant)` pairs of the batch at `step` over a source of
-    /// `n` examples: a fresh permutation every epoch, a variant per draw.
-    pub fn batch_plan(&mut self, step: u64, n: usize) -> Vec<(usize, u64)> {
-        self.order.batch(step, self.config.batch_size, n)
-    }
-
     /// One optimiser step on `examples`.
     pub fn train_step(&mut self, examples: &[ReasonerExample]) -> Result<StepStats> {
-        let step = self.progress.step;
-        let lr = self.config.learning_rate_at(step);
-        self.optimizer.params.lr = lr;
+        let lr = self.run.begin_step();
         let roles = self.model_config.trained_roles.clone();
         let batch = encode_batch(self.encoders.text(), self.encoders.image(), examples)?;
         let labels = label_batch(examples, &roles, &self.device)?;
@@ -224,16 +179,9 @@ impl ReasonerTrainer {
         }
         let total = total.ok_or_else(|| Error::invalid_argument("trained roles", "none"))?;
         let loss = f64::from(total.to_scalar::<f32>()?);
-        if !loss.is_finite() {
-            return Err(Error::invalid_argument(
-                "training loss",
-                format!("the loss is {loss} at step {step}"),
-            ));
-        }
-        self.optimizer.backward_step(&total)?;
-        self.progress.stepped(loss);
+        self.run.finish_step(&total, loss)?;
         Ok(StepStats {
-            step: self.progress.step,
+            step: self.run.step(),
             loss,
             learning_rate: lr,
             exact,
@@ -253,30 +201,13 @@ impl ReasonerTrainer {
         )
     }
 
-    /// Trains until step `until` (at most the config's `steps`), validating
-    /// on `validation` and checkpointing into `checkpoint` on the config's
-    /// schedule and at `until`.
-    pub fn fit(
-        &mut self,
-        train: &dyn ExampleSource,
-        validation: Option<&dyn ExampleSource>,
-        checkpoint: Option<&Path>,
-        until: u64,
-        observer: &mut dyn FnMut(TrainEvent),
-    ) -> Result<()> {
-        run::fit(self, train, validation, checkpoint, until, observer)
-    }
-
     /// The checkpoint's metadata as of now.
-    pub fn meta(&self) -> CheckpointMeta {
-        CheckpointMeta {
+    pub fn meta(&self) -> ReasonerMeta {
+        ReasonerMeta {
             format: CHECKPOINT_FORMAT,
             reasoner: self.model_config.clone(),
             encoder: self.encoders.spec(),
-            training: Some(self.config.clone()),
-            step: self.progress.step,
-            elapsed_s: self.progress.elapsed_s,
-            history: self.progress.history.clone(),
+            run: self.run.record(),
         }
     }
 
@@ -286,7 +217,7 @@ impl ReasonerTrainer {
         replace_dir_atomic(dir, |tmp| {
             save_varmap(&self.varmap, &tmp.join(REASONER_WEIGHTS))?;
             self.encoders.save(tmp)?;
-            self.optimizer.save_state(&tmp.join(OPTIMIZER_STATE))?;
+            self.run.save_optimizer(tmp)?;
             self.meta().write(tmp)
         })
     }
@@ -294,31 +225,15 @@ impl ReasonerTrainer {
 
 impl<'a> Run<dyn ExampleSource + 'a> for ReasonerTrainer {
     type Stats = StepStats;
+    type Config = TrainConfig;
     type Metrics = BTreeMap<Role, f64>;
-    const EXAMPLES: &'static str = "training examples";
 
-    fn is_empty(source: &(dyn ExampleSource + 'a)) -> bool {
-        source.is_empty()
-    }
-
-    fn total_steps(&self) -> u64 {
-        self.config.steps
-    }
-
-    fn cadence(&self) -> Cadence {
-        self.config.cadence()
-    }
-
-    fn progress(&self) -> &Progress<Self::Metrics> {
-        &self.progress
-    }
-
-    fn progress_mut(&mut self) -> &mut Progress<Self::Metrics> {
-        &mut self.progress
+    fn state_mut(&mut self) -> &mut RunState<TrainConfig, Self::Metrics> {
+        &mut self.run
     }
 
     fn train_next(&mut self, train: &(dyn ExampleSource + 'a)) -> Result<StepStats> {
-        let plan = self.batch_plan(self.progress.step, train.len());
+        let plan = self.run.next_batch_plan(train.len(), "training examples")?;
         let examples = plan
             .iter()
             .map(|&(i, v)| train.example(i, v))
@@ -327,7 +242,7 @@ impl<'a> Run<dyn ExampleSource + 'a> for ReasonerTrainer {
     }
 
     fn validate(&self, validation: &(dyn ExampleSource + 'a)) -> Result<Self::Metrics> {
-        let metrics = self.evaluate(validation, self.config.validation_scenes)?;
+        let metrics = self.evaluate(validation, self.run.config().validation_scenes)?;
         Ok(metrics
             .roles
             .iter()

@@ -13,7 +13,8 @@ use ssr_core::{Reasoner, Role};
 use ssr_fusion::Selection;
 use ssr_reasoner::{
     encode_batch, evaluate, label_batch, score_examples, EncoderSpec, ExampleSource,
-    ProceduralExamples, ReasonerConfig, ReasonerTrainer, TrainConfig, TrainEvent, TrainedReasoner,
+    ProceduralExamples, ReasonerConfig, ReasonerTrainer, Run, Schedule, TrainConfig, TrainEvent,
+    TrainedReasoner,
 };
 use ssr_tabletop::{ColorSplit, Partition, ProceduralDataset, SeedRange};
 
@@ -38,16 +39,18 @@ fn config(steps: u64) -> TrainConfig {
         augment: false,
         paraphrase: false,
         randomize_colors: false,
-        batch_size: 4,
-        steps,
-        learning_rate: 3e-3,
-        warmup_steps: 5,
-        final_lr_fraction: 0.1,
-        weight_decay: 0.0,
-        seed: 7,
         validation_scenes: 4,
-        validate_every: 1000,
-        checkpoint_every: 1000,
+        schedule: Schedule {
+            batch_size: 4,
+            steps,
+            learning_rate: 3e-3,
+            warmup_steps: 5,
+            final_lr_fraction: 0.1,
+            weight_decay: 0.0,
+            seed: 7,
+            validate_every: 1000,
+            checkpoint_every: 1000,
+        },
     }
 }
 
@@ -154,12 +157,12 @@ fn a_handful_of_scenes_is_learnt_exactly_and_the_checkpoint_reloads() {
     .unwrap();
     assert_eq!(top1.exact(Role::Pick), 1.0, "{top1:?}");
     // The run validated once, at its end, on the same scenes.
-    assert_eq!(t.history().len(), 1);
-    assert_eq!(t.history()[0].metrics[&Role::Place], 1.0);
+    assert_eq!(t.state().history().len(), 1);
+    assert_eq!(t.state().history()[0].metrics[&Role::Place], 1.0);
 
     // The saved folder loads as a cascade stage with the same scores.
     let loaded = TrainedReasoner::load(&ckpt, None, &Device::Cpu).unwrap();
-    assert_eq!(loaded.meta.step, 400);
+    assert_eq!(loaded.meta.run.step, 400);
     let example = train.example(2, 0).unwrap();
     let expected = score_examples(
         t.model(),
@@ -188,21 +191,24 @@ fn a_resumed_run_continues_exactly() {
         .unwrap();
     drop(first);
     let mut resumed = ReasonerTrainer::resume(&ckpt, None, &Device::Cpu).unwrap();
-    assert_eq!(resumed.step(), 3);
+    assert_eq!(resumed.state().step(), 3);
     resumed
         .fit(&train, None, Some(&ckpt), 6, &mut |_| {})
         .unwrap();
-    assert_eq!(resumed.step(), 6);
+    assert_eq!(resumed.state().step(), 6);
     assert_eq!(all_values(&resumed), all_values(&straight));
 }
 
 #[test]
 fn batches_cover_every_scene_once_per_epoch() {
-    let mut t = ReasonerTrainer::new(
+    let t = ReasonerTrainer::new(
         ReasonerConfig::tiny(),
         &tiny_encoders(),
         TrainConfig {
-            batch_size: 3,
+            schedule: Schedule {
+                batch_size: 3,
+                ..config(10).schedule
+            },
             ..config(10)
         },
         None,
@@ -211,7 +217,7 @@ fn batches_cover_every_scene_once_per_epoch() {
     .unwrap();
     // 4 batches of 3 over 6 scenes: two epochs, each a permutation.
     let draws: Vec<usize> = (0..4)
-        .flat_map(|s| t.batch_plan(s, 6).into_iter().map(|(i, _)| i))
+        .flat_map(|s| t.state().batch_plan(s, 6).into_iter().map(|(i, _)| i))
         .collect();
     for epoch in draws.chunks(6) {
         let mut e = epoch.to_vec();
@@ -281,7 +287,10 @@ fn bad_input_fails_with_a_clear_error() {
         ReasonerConfig::tiny(),
         &tiny_encoders(),
         TrainConfig {
-            batch_size: 0,
+            schedule: Schedule {
+                batch_size: 0,
+                ..config(1).schedule
+            },
             ..config(1)
         },
         None,
