@@ -82,30 +82,7 @@ impl ClipFiles {
     /// names the file and the cache folder.
     #[cfg(feature = "hub")]
     pub fn from_hub() -> Result<Self> {
-        use hf_hub::{api::sync::ApiBuilder, Repo, RepoType};
-        let repo = Repo::with_revision(CLIP_REPO.into(), RepoType::Model, CLIP_REVISION.into());
-        let cache = hf_hub::Cache::from_env();
-        let cache_dir = cache.path().clone();
-        let fetch = |file: &str| -> Result<PathBuf> {
-            if let Some(path) = cache.repo(repo.clone()).get(file) {
-                return Ok(path);
-            }
-            let api = ApiBuilder::from_env()
-                .build()
-                .map_err(|e| Error::MissingAsset {
-                    what: format!("{file} of {CLIP_REPO}"),
-                    path: cache_dir.clone(),
-                    hint: format!("the Hugging Face hub client could not start ({e})"),
-                })?;
-            api.repo(repo.clone()).get(file).map_err(|e| Error::MissingAsset {
-                what: format!("{file} of {CLIP_REPO}"),
-                path: cache_dir.clone(),
-                hint: format!(
-                    "it is not in the cache and the download failed ({e}); on a machine without network, \
-                     copy the file into a folder and pass that folder instead"
-                ),
-            })
-        };
+        let fetch = |file: &str| ssr_core::hub::fetch_file(CLIP_REPO, CLIP_REVISION, file);
         Ok(Self {
             weights: fetch("model.safetensors")?,
             tokenizer: fetch("tokenizer.json")?,

@@ -25,6 +25,9 @@
 //! # Features
 //! - `candle`: device selection, heightmap -> tensor, [`TextEncoder`] and
 //!   [`ImageEncoder`]. Off by default so that the geometry crate needs no candle.
+//! - `hub`: [`weights::locate`] falls back to the shipped weights on the
+//!   Hugging Face hub, and [`hub::fetch_file`] fetches any hub file (cache
+//!   first).
 //! - `cuda`, `metal`: candle's GPU backends (imply `candle`).
 
 #![warn(missing_docs)]
@@ -34,6 +37,8 @@ pub mod decision;
 pub mod error;
 pub mod grid;
 pub mod heightmap;
+#[cfg(feature = "hub")]
+pub mod hub;
 pub mod instruction;
 pub mod io;
 pub mod object;
