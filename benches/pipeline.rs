@@ -3,6 +3,12 @@
 //! light encoders, fusion, the compact affordance preset) on a heightmap
 //! fused from the three cameras; and the parts of the compact affordance
 //! network (pick forward, place forward, one training step at batch 8).
+//!
+//! Each row's throughput is its counted multiply-accumulates
+//! (`ssr_nn::macs`; a training step counts its forward three times, the
+//! backward's two products per layer being the forward's size), so
+//! criterion's `thrpt` is MAC/s: divide by the peak the bench prints
+//! first, measured in the same run, for the fraction of the machine.
 
 #![allow(clippy::expect_used)] // a benchmark aborts loudly on a broken setup
 
@@ -11,7 +17,7 @@ use std::path::Path;
 
 use candle_core::{DType, Device};
 use candle_nn::VarMap;
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use ssr::affordance::{
     AffordanceConfig, AffordanceMeta, AffordanceNet, AffordanceTrainer, DemoSource,
     ProceduralDemos, TrainConfig, TrainedAffordance,
@@ -19,6 +25,7 @@ use ssr::affordance::{
 use ssr::core::{HeightmapGrid, Observation, Pixel};
 use ssr::fusion::Selection;
 use ssr::geometry::{fuse_heightmap, Camera};
+use ssr::nn::{macs, peak};
 use ssr::pipeline::{CascadePolicy, SegmentingDetector};
 use ssr::reasoner::TrainedReasoner;
 use ssr::tabletop::{render_cameras, ColorSplit, Partition, ProceduralDataset, Scene, SeedRange};
@@ -32,7 +39,18 @@ fn compact_affordance() -> TrainedAffordance {
     TrainedAffordance::from_network(net, meta)
 }
 
+/// The multiply-accumulates `f` performs, as a criterion throughput.
+fn work<T>(f: impl FnOnce() -> ssr::core::Result<T>) -> Throughput {
+    Throughput::Elements(macs::count(f).expect("counted run").1)
+}
+
+/// A training step's work: its counted forward, three times (see above).
+fn step_work<T>(f: impl FnOnce() -> ssr::core::Result<T>) -> Throughput {
+    Throughput::Elements(3 * macs::count(f).expect("counted step").1)
+}
+
 fn bench_pipeline(c: &mut Criterion) {
+    peak::report(5).expect("peak");
     let mut group = c.benchmark_group("pipeline");
     group.sample_size(10);
     let scene = Scene::sample(ColorSplit::Seen, 3).expect("scene");
@@ -56,11 +74,13 @@ fn bench_pipeline(c: &mut Criterion) {
         affordance: compact_affordance(),
         selection: Selection::AboveMean,
     };
-    group.bench_function("cpu_ssr_detector_decision_compact_320x160", |b| {
-        b.iter(|| black_box(policy.decide(&observation).expect("decision")))
-    });
+    // The detector does no multiply-accumulates: no throughput.
     group.bench_function("cpu_segmenting_detector_320x160", |b| {
         b.iter(|| black_box(SegmentingDetector::default().segment(&observation.heightmap)))
+    });
+    group.throughput(work(|| policy.decide(&observation)));
+    group.bench_function("cpu_ssr_detector_decision_compact_320x160", |b| {
+        b.iter(|| black_box(policy.decide(&observation).expect("decision")))
     });
     group.finish();
 
@@ -80,12 +100,15 @@ fn bench_pipeline(c: &mut Criterion) {
         .planes(&batch[0].heightmap, batch[0].attention.as_ref())
         .expect("planes");
     let pick = Pixel::new(batch[0].pick.row / 4, batch[0].pick.col / 4);
+    let sentence = net.sentences(&[&batch[0].instruction]).expect("sentence");
+    group.throughput(work(|| net.pick_logits(&[&planes], &sentence)));
     group.bench_function("cpu_pick_forward_b1", |b| {
         b.iter(|| {
             let s = net.sentences(&[&batch[0].instruction]).expect("sentence");
             black_box(net.pick_logits(&[&planes], &s).expect("pick"))
         })
     });
+    group.throughput(work(|| net.place_logits(&[&planes], &[pick], &sentence)));
     group.bench_function("cpu_place_forward_b1", |b| {
         b.iter(|| {
             let s = net.sentences(&[&batch[0].instruction]).expect("sentence");
@@ -98,6 +121,7 @@ fn bench_pipeline(c: &mut Criterion) {
     };
     let mut trainer = AffordanceTrainer::new(AffordanceConfig::cpu(), config, None, &Device::Cpu)
         .expect("trainer");
+    group.throughput(step_work(|| trainer.train_step(&batch)));
     group.bench_function("cpu_train_step_b8", |b| {
         b.iter(|| black_box(trainer.train_step(&batch).expect("step")))
     });

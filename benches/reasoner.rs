@@ -8,6 +8,12 @@
 //!   step 307 ms and 5.67 s), for a like-for-like ratio;
 //! - `reasoner_training`: the default `ssr train reasoner` step (CPU
 //!   preset, light encoders, batch 32 of procedural scenes).
+//!
+//! Each row's throughput is its counted multiply-accumulates
+//! (`ssr_nn::macs`: the linear layers and the attention products; a
+//! training step counts its forward three times), so criterion's `thrpt`
+//! is MAC/s: divide by the peak the bench prints first, measured in the
+//! same run.
 
 #![allow(clippy::expect_used)] // a benchmark aborts loudly on a broken setup
 
@@ -15,8 +21,9 @@ use std::hint::black_box;
 
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarBuilder, VarMap};
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use ssr::core::Role;
+use ssr::nn::{macs, peak};
 use ssr::reasoner::model::zeros_batch;
 use ssr::reasoner::{
     score_examples, EncoderSpec, ExampleSource, ProceduralExamples, ReasonerConfig, ReasonerModel,
@@ -24,7 +31,14 @@ use ssr::reasoner::{
 };
 use ssr::tabletop::{ColorSplit, Partition, ProceduralDataset, SeedRange};
 
+/// The multiply-accumulates `f` performs, times `passes`, as a criterion
+/// throughput.
+fn work<T>(passes: u64, f: impl FnOnce() -> ssr::core::Result<T>) -> Throughput {
+    Throughput::Elements(passes * macs::count(f).expect("counted run").1)
+}
+
 fn bench_reasoner(c: &mut Criterion) {
+    peak::report(5).expect("peak");
     let dev = Device::Cpu;
     let torch_like = ReasonerConfig {
         heads: 8,
@@ -58,10 +72,12 @@ fn bench_reasoner(c: &mut Criterion) {
         for b in [1usize, 64] {
             let batch = zeros_batch(&cfg, b, words, objects, &dev).expect("batch");
             let labels = Tensor::zeros((b, objects), DType::F32, &dev).expect("labels");
+            group.throughput(work(1, || model.forward(&batch, false)));
             group.bench_function(
                 format!("cpu_reasoner_{name}_f32_b{b}_t{tokens}_forward"),
                 |bench| bench.iter(|| black_box(model.forward(&batch, false).expect("forward"))),
             );
+            group.throughput(work(3, || model.forward(&batch, true)));
             group.bench_function(
                 format!("cpu_reasoner_{name}_f32_b{b}_t{tokens}_train_step"),
                 |bench| {
@@ -104,6 +120,10 @@ fn bench_cpu_training_step(c: &mut Criterion) {
     let mut group = c.benchmark_group("reasoner_training");
     group.sample_size(10);
     let mut step = 0u64;
+    let first: Vec<_> = (0..32)
+        .map(|i| source.example(i, 0).expect("example"))
+        .collect();
+    group.throughput(work(3, || trainer.train_step(&first)));
     group.bench_function("cpu_reasoner_cpu_preset_light_b32_train_step", |bench| {
         bench.iter(|| {
             let plan = trainer.state().batch_plan(step, source.len());
@@ -118,6 +138,11 @@ fn bench_cpu_training_step(c: &mut Criterion) {
     let examples: Vec<_> = (0..32)
         .map(|i| source.example(i, 0).expect("example"))
         .collect();
+    group.finish();
+    // Data and scoring: generation does no multiply-accumulates, so it
+    // runs first, before the group has a throughput.
+    let mut group = c.benchmark_group("reasoner_data");
+    group.sample_size(10);
     group.bench_function(
         "cpu_reasoner_cpu_preset_light_b32_generate_examples",
         |bench| {
@@ -130,6 +155,14 @@ fn bench_cpu_training_step(c: &mut Criterion) {
             })
         },
     );
+    group.throughput(work(1, || {
+        score_examples(
+            trainer.model(),
+            trainer.encoders().text(),
+            trainer.encoders().image(),
+            &examples,
+        )
+    }));
     group.bench_function("cpu_reasoner_cpu_preset_light_b32_score", |bench| {
         bench.iter(|| {
             black_box(

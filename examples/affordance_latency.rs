@@ -43,8 +43,8 @@ use ssr::affordance::{
 use ssr::clip::tokenizer::fixture_tokenizer_json;
 use ssr::clip::{Clip, ClipSpec, ClipTokenizer};
 use ssr::core::Pixel;
-use ssr::nn::macs;
 use ssr::nn::train::AdamW;
+use ssr::nn::{macs, peak};
 use ssr::tabletop::{ColorSplit, Partition, ProceduralDataset, SeedRange};
 
 fn median_s(runs: usize, mut f: impl FnMut() -> Result<()>) -> Result<f64> {
@@ -81,59 +81,6 @@ fn row(what: &str, ours: f64, macs: u64, peak: f64, cliport: Option<f64>) {
         ),
         None => println!("| {what} | {ours:.3} s | {work} | | |"),
     }
-}
-
-/// The measured peak: MAC/s of a large f32 matrix product on all cores.
-fn measured_peak(runs: usize) -> Result<f64> {
-    let n = 2048;
-    let device = Device::Cpu;
-    let a = Tensor::randn(0f32, 1.0, (n, n), &device)?;
-    let b = Tensor::randn(0f32, 1.0, (n, n), &device)?;
-    a.matmul(&b)?; // warm-up
-    let t = median_s(runs.max(3), || {
-        a.matmul(&b)?;
-        Ok(())
-    })?;
-    Ok((n * n * n) as f64 / t)
-}
-
-/// The theoretical f32 peak of the CPU `/proc/cpuinfo` names, MAC/s, with
-/// what it assumes; `None` where the file does not say enough.
-fn theoretical_peak() -> Option<(f64, String)> {
-    let info = std::fs::read_to_string("/proc/cpuinfo").ok()?;
-    let field = |key: &str| {
-        info.lines()
-            .find(|l| l.split(':').next().is_some_and(|k| k.trim() == key))
-            .and_then(|l| l.split(':').nth(1))
-            .map(|v| v.trim().to_string())
-    };
-    let flags = field("flags")?;
-    let has = |f: &str| flags.split_whitespace().any(|x| x == f);
-    let mhz: f64 = field("cpu MHz")?.parse().ok()?;
-    let cores = std::thread::available_parallelism().ok()?.get();
-    let vendor = field("vendor_id").unwrap_or_default();
-    let family: u32 = field("cpu family")?.parse().ok()?;
-    let model: u32 = field("model")?.parse().ok()?;
-    let lanes = if has("avx512f") {
-        16
-    } else if has("avx2") && has("fma") {
-        8
-    } else {
-        4
-    };
-    // FMA pipes of the vector width: Zen 1 splits 256-bit FMAs over its
-    // two 128-bit pipes (one per cycle); other AVX2 / AVX-512 cores have two.
-    let zen1 = vendor == "AuthenticAMD" && family == 23 && model < 0x30;
-    let pipes = if zen1 { 1 } else { 2 };
-    let peak = cores as f64 * mhz * 1e6 * (lanes * pipes) as f64;
-    let what = format!(
-        "{} ({cores} cores x {:.2} GHz x {lanes} lanes x {pipes} FMA/cycle; the clock \
-         is 'cpu MHz', which a virtual machine may report at the base clock, and \
-         every core counts as a physical core)",
-        field("model name").unwrap_or_default(),
-        mhz / 1e3
-    );
-    Some((peak, what))
 }
 
 /// Frozen CLIP ViT-B/32 with random weights and the grid cache off.
@@ -361,12 +308,12 @@ fn main() -> Result<()> {
         .transpose()?
         .unwrap_or(3);
     let only = std::env::args().nth(3);
-    let peak = measured_peak(runs)?;
+    let peak = peak::measured(runs)?;
     println!(
         "Peak: {:.1} GMAC/s measured (f32 2048^3 matrix product, all cores)",
         peak / 1e9
     );
-    match theoretical_peak() {
+    match peak::theoretical() {
         Some((t, what)) => println!(
             "      {:.1} GMAC/s theoretical: {what}; measured is {:.0}% of it",
             t / 1e9,
@@ -406,7 +353,7 @@ fn main() -> Result<()> {
     // shows how far, and so how far the fractions above can be trusted.
     println!(
         "\nPeak measured again at the end: {:.1} GMAC/s (the fractions above use the first, {:.1})",
-        measured_peak(runs)? / 1e9,
+        peak::measured(runs)? / 1e9,
         peak / 1e9
     );
     Ok(())

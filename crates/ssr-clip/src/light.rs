@@ -6,12 +6,13 @@
 use std::path::Path;
 
 use candle_core::{DType, Device, Module, Tensor, D};
-use candle_nn::{Conv2dConfig, Embedding, Linear, VarBuilder, VarMap};
+use candle_nn::{Conv2dConfig, Embedding, VarBuilder, VarMap};
 use serde::{Deserialize, Serialize};
 use ssr_core::color_lexicon;
 use ssr_core::io::write_atomic;
 use ssr_core::{Error, ImageEncoder, Result, RgbImage, TextEncoder, TextFeatures};
 use ssr_nn::conv::GemmConv2d;
+use ssr_nn::linear::{linear, Linear};
 use tokenizers::Tokenizer;
 
 use crate::preprocess::{resize_bicubic, CLIP_MEAN, CLIP_STD};
@@ -207,7 +208,7 @@ impl LightTextEncoder {
         let words = candle_nn::embedding(tokenizer.vocab_size(), cfg.dim, vb.pp("words"))?;
         let colors = cfg
             .color_lexicon
-            .then(|| candle_nn::linear(3, cfg.dim, vb.pp("colors")))
+            .then(|| linear(3, cfg.dim, vb.pp("colors")))
             .transpose()?;
         let positions = candle_nn::embedding(cfg.max_tokens, cfg.dim, vb.pp("positions"))?;
         Ok(Self {
@@ -349,7 +350,7 @@ impl PatchCnn {
             c_in = c;
         }
         let side = (0..cfg.channels.len()).fold(cfg.patch_size, |s, _| s.saturating_sub(1) / 2 + 1);
-        let head = candle_nn::linear(c_in * side * side, cfg.dim, vb.pp("head"))?;
+        let head = linear(c_in * side * side, cfg.dim, vb.pp("head"))?;
         Ok(Self {
             convs,
             head,

@@ -6,7 +6,9 @@
 //!   FFT, with its backward;
 //! - [`train`]: seeded initialisation, the batch order, the learning-rate
 //!   schedule and an AdamW whose state is saved with a checkpoint;
+//! - [`linear`]: candle's linear layer, its calls counted;
 //! - [`macs`]: multiply-accumulates counted from the shapes the ops run on;
+//! - [`peak`]: the machine's measured and theoretical multiply rate;
 //! - [`schedule`]: the optimisation schedule every trainer's config holds
 //!   (batch, steps, learning rate and its shape, weight decay, seed,
 //!   cadence);
@@ -34,7 +36,9 @@
 
 pub mod conv;
 pub mod correlation;
+pub mod linear;
 pub mod macs;
+pub mod peak;
 pub mod run;
 pub mod schedule;
 pub mod train;

@@ -4,8 +4,10 @@
 //! counted ops performed inside it: every [`GemmConv2d`](crate::GemmConv2d)
 //! (`N x C_out x H_out x W_out x C_in x kh x kw`) and the transport
 //! correlation (its direct-convolution equivalent, `N x R x C x kh x kw x
-//! H_out x W_out`, whichever way it is computed). Linear layers,
-//! element-wise ops and resizing are not counted. Only forward passes are
+//! H_out x W_out`, whichever way it is computed), every
+//! [`linear::Linear`](crate::linear::Linear) (`rows x in x out`), and the
+//! reasoner's attention products. candle's own `Linear`, element-wise ops
+//! and resizing are not counted. Only forward passes are
 //! counted; a training step's backward adds about twice its forward (the
 //! input and the weight gradients).
 //!

@@ -7,8 +7,10 @@
 use std::collections::BTreeMap;
 
 use candle_core::{DType, Device, Module, Tensor, D};
-use candle_nn::{ops, Dropout, Embedding, Linear, VarBuilder};
+use candle_nn::{ops, Dropout, Embedding, VarBuilder};
 use ssr_core::{Error, Result, Role};
+use ssr_nn::linear::{linear, Linear};
+use ssr_nn::macs;
 
 use crate::config::{LossKind, ReasonerConfig};
 
@@ -43,13 +45,13 @@ impl EncoderLayer {
     fn new(cfg: &ReasonerConfig, vb: VarBuilder) -> Result<Self> {
         let d = cfg.d_model();
         Ok(Self {
-            q: candle_nn::linear(d, d, vb.pp("self_attn.q_proj"))?,
-            k: candle_nn::linear(d, d, vb.pp("self_attn.k_proj"))?,
-            v: candle_nn::linear(d, d, vb.pp("self_attn.v_proj"))?,
-            out: candle_nn::linear(d, d, vb.pp("self_attn.out_proj"))?,
+            q: linear(d, d, vb.pp("self_attn.q_proj"))?,
+            k: linear(d, d, vb.pp("self_attn.k_proj"))?,
+            v: linear(d, d, vb.pp("self_attn.v_proj"))?,
+            out: linear(d, d, vb.pp("self_attn.out_proj"))?,
             norm1: layer_norm_params(d, vb.pp("norm1"))?,
-            ff1: candle_nn::linear(d, cfg.ff_dim, vb.pp("linear1"))?,
-            ff2: candle_nn::linear(cfg.ff_dim, d, vb.pp("linear2"))?,
+            ff1: linear(d, cfg.ff_dim, vb.pp("linear1"))?,
+            ff2: linear(cfg.ff_dim, d, vb.pp("linear2"))?,
             norm2: layer_norm_params(d, vb.pp("norm2"))?,
             heads: cfg.heads,
             dropout: Dropout::new(cfg.dropout),
@@ -69,6 +71,8 @@ impl EncoderLayer {
         let q = split(self.q.forward(x)?)?;
         let k = split(self.k.forward(x)?)?;
         let v = split(self.v.forward(x)?)?;
+        // Q K^T and the weights times V: each B x heads x T x T x dh.
+        macs::add(2 * (b * self.heads * t * t * dh) as u64);
         let scores = (q.matmul(&k.transpose(2, 3)?.contiguous()?)? / (dh as f64).sqrt())?
             .broadcast_add(key_bias)?;
         let weights = self
@@ -109,8 +113,8 @@ struct Mlp2 {
 impl Mlp2 {
     fn new(input: usize, hidden: usize, output: usize, vb: VarBuilder) -> Result<Self> {
         Ok(Self {
-            a: candle_nn::linear(input, hidden, vb.pp("0"))?,
-            b: candle_nn::linear(hidden, output, vb.pp("1"))?,
+            a: linear(input, hidden, vb.pp("0"))?,
+            b: linear(hidden, output, vb.pp("1"))?,
         })
     }
 
@@ -131,9 +135,9 @@ impl RoleHead {
         let [h0, h1] = cfg.head_hidden;
         Ok(Self {
             layers: [
-                candle_nn::linear(cfg.d_model(), h0, vb.pp("0"))?,
-                candle_nn::linear(h0, h1, vb.pp("1"))?,
-                candle_nn::linear(h1, 1, vb.pp("2"))?,
+                linear(cfg.d_model(), h0, vb.pp("0"))?,
+                linear(h0, h1, vb.pp("1"))?,
+                linear(h1, 1, vb.pp("2"))?,
             ],
             final_relu: cfg.final_relu,
         })
@@ -209,7 +213,7 @@ impl ReasonerModel {
                 cfg.feature_dim,
                 vb.pp("object_mlp"),
             )?,
-            position: candle_nn::linear(2, cfg.position_dim, vb.pp("position"))?,
+            position: linear(2, cfg.position_dim, vb.pp("position"))?,
             slots: candle_nn::embedding(
                 cfg.max_words + cfg.max_objects,
                 cfg.embed_dim,
