@@ -26,8 +26,8 @@ fn first_30(name: &str, attention: AttentionSource, view: View) -> EpisodeReport
 
 #[test]
 fn the_shipped_oracle_network_picks_and_places_in_both_views() {
-    // When shipped: 28 of 30 through the cameras, 25 of 30 top-down (0.95
-    // and 0.92 on the first 100).
+    // When shipped: 28 of 30 through the cameras, 29 of 30 top-down (0.97
+    // through the cameras on the first 100).
     let cameras = first_30("cliport-oracle", AttentionSource::Oracle, View::Cameras);
     assert!(cameras.success_010 >= 26.0 / 30.0, "{cameras:?}");
     let topdown = first_30("cliport-oracle", AttentionSource::Oracle, View::TopDown);
@@ -44,46 +44,37 @@ fn the_shipped_cliport_baseline_picks_but_rarely_places() {
     assert!((4.0 / 30.0..=14.0 / 30.0).contains(&r.success_010), "{r:?}");
 }
 
-/// The domain-randomised oracle network, on clean camera views and under
-/// the lighting perturbation that it was trained with, on the first 30
-/// seen test episodes.
+/// The shipped oracle network was fine-tuned with domain randomisation:
+/// on the first 30 seen test episodes it acts under the lighting and the
+/// table-colour perturbations too.
 #[test]
-fn the_randomized_oracle_network_acts_on_clean_and_relit_views() {
-    let clean = first_30(
-        "cliport-oracle-randomized",
-        AttentionSource::Oracle,
-        View::Cameras,
-    );
-    assert!(clean.success_010 >= 26.0 / 30.0, "{clean:?}");
-
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("weights/cliport-oracle-randomized");
+fn the_oracle_network_acts_on_relit_and_recoloured_views() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("weights/cliport-oracle");
     let mut policy = AffordancePolicy {
         model: TrainedAffordance::load(&dir, None, &Device::Cpu).unwrap(),
         attention: AttentionSource::Oracle,
     };
     let grid = ssr::core::HeightmapGrid::ravens();
-    let mut successes = 0;
-    for seed in SeedRange::new(Partition::Test, 0, 30).unwrap().seeds() {
-        let scene = ssr::tabletop::Scene::sample(ColorSplit::Seen, seed).unwrap();
-        let seen = ssr::tabletop::render_perturbed(
-            &scene.objects,
-            &grid,
-            &[ssr::tabletop::Perturbation::Lighting],
-            seed,
-        )
-        .unwrap();
-        let observation = ssr::core::Observation {
-            instruction: scene.instruction(),
-            ground_truth: Some(ssr::tabletop::ground_truth_objects(&scene, &seen).unwrap()),
-            heightmap: seen.heightmap,
-        };
-        let action = ssr::core::Policy::act(&mut policy, &observation).unwrap();
-        let (outcome, _) = ssr::tabletop::execute(&scene, &action).unwrap();
-        successes += usize::from(outcome.success_010);
+    for perturbation in [
+        ssr::tabletop::Perturbation::Lighting,
+        ssr::tabletop::Perturbation::TableColor,
+    ] {
+        let mut successes = 0;
+        for seed in SeedRange::new(Partition::Test, 0, 30).unwrap().seeds() {
+            let scene = ssr::tabletop::Scene::sample(ColorSplit::Seen, seed).unwrap();
+            let seen =
+                ssr::tabletop::render_perturbed(&scene.objects, &grid, &[perturbation], seed)
+                    .unwrap();
+            let observation = ssr::core::Observation {
+                instruction: scene.instruction(),
+                ground_truth: Some(ssr::tabletop::ground_truth_objects(&scene, &seen).unwrap()),
+                heightmap: seen.heightmap,
+            };
+            let action = ssr::core::Policy::act(&mut policy, &observation).unwrap();
+            let (outcome, _) = ssr::tabletop::execute(&scene, &action).unwrap();
+            successes += usize::from(outcome.success_010);
+        }
+        println!("{perturbation:?}: {successes} of 30");
+        assert!(successes >= 25, "{successes} of 30 under {perturbation:?}");
     }
-    println!("relit: {successes} of 30");
-    assert!(
-        successes >= 18,
-        "{successes} of 30 under the lighting perturbation"
-    );
 }

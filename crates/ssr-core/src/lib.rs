@@ -26,8 +26,8 @@
 //! - `candle`: device selection, heightmap -> tensor, [`TextEncoder`] and
 //!   [`ImageEncoder`]. Off by default so that the geometry crate needs no candle.
 //! - `hub`: [`weights::locate`] falls back to the shipped weights on the
-//!   Hugging Face hub, and [`hub::fetch_file`] fetches any hub file (cache
-//!   first).
+//!   Hugging Face hub, and `hub::fetch_file` fetches any hub file (cache
+//!   first; the `hub` module exists with the feature only).
 //! - `cuda`, `metal`: candle's GPU backends (imply `candle`).
 
 #![warn(missing_docs)]

@@ -40,7 +40,6 @@ pub const SHIPPED: &[(&str, &[&str])] = &[
     ("reasoner-light", REASONER_FILES),
     ("cliport-oracle", AFFORDANCE_FILES),
     ("cliport-oracle-light", AFFORDANCE_FILES),
-    ("cliport-oracle-randomized", AFFORDANCE_FILES),
     ("cliport", AFFORDANCE_FILES),
 ];
 
