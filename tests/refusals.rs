@@ -10,7 +10,7 @@ use ssr::affordance::TrainedAffordance;
 use ssr::core::View;
 use ssr::core::{Error, HeightmapGrid, Observation, Refusal};
 use ssr::fusion::Selection;
-use ssr::pipeline::{CascadePolicy, SegmentingDetector};
+use ssr::pipeline::{CascadePolicy, OracleDetector, SegmentingDetector};
 use ssr::reasoner::TrainedReasoner;
 use ssr::tabletop::{render_view, ColorSplit, Paraphrase, Scene};
 
@@ -65,6 +65,38 @@ fn each_refusal_is_its_own_typed_error() {
         matches!(empty, Err(Error::Refused(Refusal::NoObjects { .. }))),
         "{empty:?}"
     );
+}
+
+/// A detector that reports kinds and colours (here the ground truth, the
+/// paper's all-mask setting) lets the cascade refuse a referent that is
+/// not on the table, naming it.
+#[test]
+fn a_named_object_missing_from_labelled_detections_is_refused() {
+    let stages = shipped();
+    let policy = CascadePolicy::new(OracleDetector, stages.reasoner, stages.affordance);
+    let scene = Scene::sample(ColorSplit::Seen, 3).unwrap();
+    let grid = HeightmapGrid::ravens();
+    let seen = render_view(&scene.objects, &grid, View::Cameras).unwrap();
+    let with_truth = |instruction: String| Observation {
+        instruction,
+        ground_truth: Some(ssr::tabletop::ground_truth_objects(&scene, &seen).unwrap()),
+        heightmap: seen.heightmap.clone(),
+    };
+
+    assert!(policy.decide(&with_truth(scene.instruction())).is_ok());
+    // Teal is a colour word (the colour lexicon's) that no scene holds.
+    let teal = "put the teal block between the red block and the blue bowl";
+    let missing = policy.decide(&with_truth(teal.into()));
+    match missing {
+        Err(Error::Refused(Refusal::ReferentNotFound { phrase, detail })) => {
+            assert_eq!(phrase, "teal block");
+            assert!(detail.contains("12 detected objects"), "{detail}");
+        }
+        other => panic!("a teal block on a table without one: {other:?}"),
+    }
+    // Unlabelled detections say nothing of colour: the segmenting
+    // detector's cascade decides.
+    assert!(shipped().decide(&observation(&scene, teal.into())).is_ok());
 }
 
 #[test]

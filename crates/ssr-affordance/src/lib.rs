@@ -68,7 +68,7 @@ pub use metrics::{evaluate_demos, DemoMetrics};
 pub use model::{AffordanceNet, SentenceEncoder};
 pub use policy::{
     act_on, cell_pose, decide, denoised, parse_instruction, require_detections, require_objects,
-    AffordanceDecision, AffordancePolicy, SURFACE_MIN_HEIGHT_M,
+    require_referents, AffordanceDecision, AffordancePolicy, SURFACE_MIN_HEIGHT_M,
 };
 pub use ssr_nn::correlation::{correlate, correlate_direct};
 pub use ssr_nn::run::{Recipe, Run, RunRecord, RunState};

@@ -4,8 +4,9 @@
 use std::borrow::Cow;
 
 use ssr_core::{
-    Action, AffordanceModel, AttentionMap, Error, Heightmap, Observation, ParsedInstruction,
-    PickHeatmap, Pixel, PlaceHeatmap, Policy, Pose, Refusal, Result,
+    Action, AffordanceModel, AttentionMap, Error, Heightmap, ObjectLabel, Observation,
+    ParsedInstruction, PickHeatmap, Pixel, PlaceHeatmap, Policy, Pose, Refusal, Result,
+    SceneObject,
 };
 
 use crate::data::{oracle_attention, AttentionSource};
@@ -120,6 +121,48 @@ fn no_objects(heightmap: &Heightmap) -> Error {
 pub fn require_detections<T>(heightmap: &Heightmap, detections: &[T]) -> Result<()> {
     if detections.is_empty() {
         return Err(no_objects(heightmap));
+    }
+    Ok(())
+}
+
+/// Refuses an instruction whose pick or reference names an object that
+/// none of `objects` is ([`Refusal::ReferentNotFound`]), when the detector
+/// reports what its objects are: every object carries a label (kind and
+/// colour). A phrase matches an object of its kind (when it names one) and
+/// its colour (when it names one); directions are left to the reasoner.
+/// Objects without labels say nothing of colour, so with any unlabelled
+/// object the check passes.
+pub fn require_referents(instruction: &ParsedInstruction, objects: &[SceneObject]) -> Result<()> {
+    let Some(labels) = objects
+        .iter()
+        .map(|o| o.label.as_ref())
+        .collect::<Option<Vec<_>>>()
+    else {
+        return Ok(());
+    };
+    let phrases = instruction.pick.iter().chain(&instruction.references);
+    for phrase in phrases {
+        let matches = |label: &&ObjectLabel| {
+            phrase.kind.is_none_or(|k| k == label.kind)
+                && phrase.color.as_ref().is_none_or(|c| *c == label.color)
+        };
+        if !labels.iter().any(matches) {
+            let mut found: Vec<String> = labels
+                .iter()
+                .map(|l| format!("{} {}", l.color, l.kind.noun()))
+                .collect();
+            found.sort();
+            found.dedup();
+            return Err(Refusal::ReferentNotFound {
+                phrase: phrase.render(),
+                detail: format!(
+                    "the {} detected objects are: {}",
+                    labels.len(),
+                    found.join(", ")
+                ),
+            }
+            .into());
+        }
     }
     Ok(())
 }

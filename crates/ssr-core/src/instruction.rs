@@ -249,10 +249,7 @@ pub struct NounPhrase {
 impl NounPhrase {
     /// The phrase in canonical order: direction, colour, noun.
     pub fn render(&self) -> String {
-        let noun = self.kind.map(|k| match k {
-            ObjectKind::Block => "block",
-            ObjectKind::Bowl => "bowl",
-        });
+        let noun = self.kind.map(ObjectKind::noun);
         [self.direction.as_deref(), self.color.as_deref(), noun]
             .into_iter()
             .flatten()

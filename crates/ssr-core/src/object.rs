@@ -18,6 +18,16 @@ pub enum ObjectKind {
     Bowl,
 }
 
+impl ObjectKind {
+    /// The noun an instruction names it by: `block` or `bowl`.
+    pub fn noun(self) -> &'static str {
+        match self {
+            Self::Block => "block",
+            Self::Bowl => "bowl",
+        }
+    }
+}
+
 /// The part an object plays in an instruction.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]

@@ -2,7 +2,8 @@
 //! affordance -> poses.
 
 use ssr_affordance::{
-    act_on, denoised, parse_instruction, require_detections, require_objects, AffordanceDecision,
+    act_on, denoised, parse_instruction, require_detections, require_objects, require_referents,
+    AffordanceDecision,
 };
 use ssr_core::{
     Action, AffordanceModel, AttentionMap, Observation, Policy, Reasoner, Relevance, Result, Role,
@@ -107,7 +108,9 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
     ///
     /// Refuses ([`ssr_core::Error::Refused`]) instead of acting blindly: an
     /// instruction that names nothing known or lacks a pick or a reference,
-    /// a table with nothing on it, no detected object. The reasoner and the
+    /// a table with nothing on it, no detected object, and (when the
+    /// detector reports kinds and colours) a pick or reference that no
+    /// detection is ([`ssr_affordance::require_referents`]). The reasoner and the
     /// affordance model read the instruction's canonical wording.
     pub fn decide(&self, observation: &Observation) -> Result<CascadeDecision> {
         let instruction = parse_instruction(&observation.instruction)?;
@@ -116,6 +119,7 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
         let hm = &observation.heightmap;
         let objects = self.detector.objects(&observation)?;
         require_detections(hm, &objects)?;
+        require_referents(&instruction.0, &objects)?;
         let relevance = self
             .reasoner
             .relevance(&instruction.1, &objects, Role::Place)?;
