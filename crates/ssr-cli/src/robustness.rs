@@ -4,6 +4,7 @@
 
 use clap::Args;
 use serde_json::json;
+use ssr_core::io::write_atomic;
 use ssr_core::{select_device, HeightmapGrid, Observation, Role};
 use ssr_tabletop::{
     execute, ground_truth_objects, render_perturbed, ColorSplit, Paraphrase, Partition,
@@ -26,6 +27,9 @@ pub struct RobustnessArgs {
     /// Print one JSON object instead of a table.
     #[arg(long)]
     json: bool,
+    /// Also write both forms: PREFIX.md (the tables) and PREFIX.json.
+    #[arg(long, value_name = "PREFIX")]
+    out: Option<std::path::PathBuf>,
     /// Stay on the CPU even when a GPU is available.
     #[arg(long)]
     cpu: bool,
@@ -74,6 +78,9 @@ pub fn run(args: &RobustnessArgs) -> anyhow::Result<()> {
             .iter()
             .map(|p| (p.name().to_string(), vec![*p])),
     );
+    // Those that domain randomisation trains with, together; then every
+    // one, the held-out ones included.
+    visual_rows.push(("randomized".into(), Perturbation::RANDOMIZED.to_vec()));
     visual_rows.push(("all".into(), Perturbation::ALL.to_vec()));
 
     let mut wording = vec![Tally::default(); Paraphrase::ALL.len()];
@@ -130,63 +137,99 @@ pub fn run(args: &RobustnessArgs) -> anyhow::Result<()> {
             eprint!("\r{} / {} episodes", k + 1, args.episodes);
         }
     }
-    if args.json {
-        let families: serde_json::Map<String, serde_json::Value> = Paraphrase::ALL
-            .iter()
-            .zip(&wording)
-            .map(|(f, t)| (f.name().to_string(), t.json()))
-            .collect();
-        let visual: serde_json::Map<String, serde_json::Value> = visual_rows
-            .iter()
-            .zip(&visual)
-            .map(|((name, _), t)| (name.clone(), t.json()))
-            .collect();
-        let value = json!({
-            "agent": Agent::SsrDetector.name(),
-            "split": args.split.name(),
-            "view": "cameras",
-            "episodes": args.episodes,
-            "wording": families,
-            "visual": visual,
-        });
-        println!("{}", serde_json::to_string(&value)?);
-    } else {
+    if !args.json {
         eprintln!();
-        println!(
-            "ssr-detector on {} {} test episodes through the fused cameras",
-            args.episodes,
-            args.split.name()
-        );
-        println!(
-            "| wording family | example | success at 0.10 m | relevance exact | refused | errors |"
-        );
-        println!("|---|---|---|---|---|---|");
-        let example = Scene::sample(args.split, seeds.seeds().start)?;
-        for (f, t) in Paraphrase::ALL.iter().zip(&wording) {
-            println!(
-                "| {} | `{}` | {:.2} | {:.2} | {} | {} |",
-                f.name(),
-                example.slots.render(*f).trim(),
-                t.rate(),
-                t.exact_rate(),
-                t.refused,
-                t.errors
-            );
+    }
+    let families: serde_json::Map<String, serde_json::Value> = Paraphrase::ALL
+        .iter()
+        .zip(&wording)
+        .map(|(f, t)| (f.name().to_string(), t.json()))
+        .collect();
+    let visual_json: serde_json::Map<String, serde_json::Value> = visual_rows
+        .iter()
+        .zip(&visual)
+        .map(|((name, _), t)| (name.clone(), t.json()))
+        .collect();
+    let value = json!({
+        "agent": Agent::SsrDetector.name(),
+        "split": args.split.name(),
+        "view": "cameras",
+        "episodes": args.episodes,
+        "wording": families,
+        "visual": visual_json,
+    });
+    let json_text = serde_json::to_string(&value)?;
+    let example = Scene::sample(args.split, seeds.seeds().start)?;
+    let markdown = render(args, &example, &wording, &visual_rows, &visual);
+    if args.json {
+        println!("{json_text}");
+    } else {
+        print!("{markdown}");
+    }
+    if let Some(prefix) = &args.out {
+        let (md, json_path) = (prefix.with_extension("md"), prefix.with_extension("json"));
+        if let Some(parent) = md.parent().filter(|p| !p.as_os_str().is_empty()) {
+            std::fs::create_dir_all(parent).map_err(|e| ssr_core::Error::io(parent, e))?;
         }
-        println!();
-        println!(
-            "| visual perturbation (paper wording) | success at 0.10 m | relevance exact | refused | errors |"
-        );
-        println!("|---|---|---|---|---|");
-        for ((name, _), t) in visual_rows.iter().zip(&visual) {
-            println!(
-                "| {name} | {:.2} | {:.2} | {} | {} |",
-                t.rate(),
-                t.exact_rate(),
-                t.refused,
-                t.errors
-            );
-        }
+        write_atomic(&md, markdown.as_bytes())?;
+        write_atomic(&json_path, json_text.as_bytes())?;
+        eprintln!("written: {} and {}", md.display(), json_path.display());
     }
     Ok(())
+}
+
+/// The report's two Markdown tables: per wording family, then per visual
+/// perturbation (whether domain randomisation trains with it).
+fn render(
+    args: &RobustnessArgs,
+    example: &Scene,
+    wording: &[Tally],
+    visual_rows: &[(String, Vec<Perturbation>)],
+    visual: &[Tally],
+) -> String {
+    let mut out = format!(
+        "ssr-detector on {} {} test episodes through the fused cameras\n\n",
+        args.episodes,
+        args.split.name()
+    );
+    out +=
+        "| wording family | example | success at 0.10 m | relevance exact | refused | errors |\n";
+    out += "|---|---|---|---|---|---|\n";
+    for (f, t) in Paraphrase::ALL.iter().zip(wording) {
+        out += &format!(
+            "| {} | `{}` | {:.2} | {:.2} | {} | {} |\n",
+            f.name(),
+            example.slots.render(*f).trim(),
+            t.rate(),
+            t.exact_rate(),
+            t.refused,
+            t.errors
+        );
+    }
+    out += "\n| visual perturbation (paper wording) | in the randomised training | success at 0.10 m | relevance exact | refused | errors |\n";
+    out += "|---|---|---|---|---|---|\n";
+    for ((name, perturbations), t) in visual_rows.iter().zip(visual) {
+        let trained = match perturbations.as_slice() {
+            [] => "-".to_string(),
+            [p] => if p.is_randomized() {
+                "yes"
+            } else {
+                "no (held out)"
+            }
+            .to_string(),
+            all => format!(
+                "{} of {}",
+                all.iter().filter(|p| p.is_randomized()).count(),
+                all.len()
+            ),
+        };
+        out += &format!(
+            "| {name} | {trained} | {:.2} | {:.2} | {} | {} |\n",
+            t.rate(),
+            t.exact_rate(),
+            t.refused,
+            t.errors
+        );
+    }
+    out
 }

@@ -22,7 +22,8 @@ pub struct ShowArgs {
     out: PathBuf,
     /// Render with these visual perturbations (comma-separated:
     /// depth-noise, missing-depth, color-noise, lighting, object-colors,
-    /// table-color, camera-pose, shadows), seeded by the scene's seed.
+    /// table-color, camera-pose, shadows, floor, arm), seeded by the
+    /// scene's seed.
     #[arg(long, value_delimiter = ',')]
     perturb: Vec<Perturbation>,
 }

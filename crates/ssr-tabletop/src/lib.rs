@@ -37,6 +37,7 @@ pub mod randomize;
 pub mod render;
 pub mod rng;
 pub mod scene;
+pub mod surroundings;
 pub mod view;
 
 pub use dataset::{Partition, ProceduralDataset, Sample, SeedRange, TEST_EPISODES};

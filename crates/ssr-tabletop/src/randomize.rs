@@ -14,13 +14,14 @@
 //! | `table-color` | the table recoloured (grey to beige) with a fine texture |
 //! | `camera-pose` | each camera moved by up to 3 mm and turned by up to 0.5 degree, fused with the nominal calibration |
 //! | `shadows` | cast shadows of the renderer's light on the table and inside the bowls (bowl walls on their bottoms) |
+//! | `floor` | a checkered floor 1 mm below the table top, so that every pixel looking down has depth (Ravens' ground plane) |
+//! | `arm` | a robot arm parked above the workspace at a seeded pose: it hides parts of the table from a camera and casts its shadow |
 //!
 //! Domain randomisation for training ([`random_perturbations`]) draws from
-//! [`Perturbation::RANDOMIZED`], every perturbation but `shadows`, which
-//! stays out of training to measure a perturbation never trained on.
+//! [`Perturbation::RANDOMIZED`]. `shadows`, `floor` and `arm` stay out of
+//! it, to measure perturbations never trained on.
 //!
-//! Not modelled: a robot arm in view, a floor beyond the table, another
-//! light direction.
+//! Not modelled: another light direction.
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use ssr_core::{Error, HeightmapGrid, Result, Rgb};
@@ -32,6 +33,7 @@ use crate::render::{
     DIFFUSE,
 };
 use crate::rng::SimRng;
+use crate::surroundings::{add_floor, Arm};
 
 /// One way a real rig's images differ from the renderer's.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -52,11 +54,15 @@ pub enum Perturbation {
     CameraPose,
     /// Cast shadows on the table and inside the bowls.
     Shadows,
+    /// A floor beyond the table: depth over the whole image.
+    Floor,
+    /// A robot arm above the workspace, occluding and casting a shadow.
+    Arm,
 }
 
 impl Perturbation {
     /// Every perturbation.
-    pub const ALL: [Perturbation; 8] = [
+    pub const ALL: [Perturbation; 10] = [
         Perturbation::DepthNoise,
         Perturbation::MissingDepth,
         Perturbation::ColorNoise,
@@ -65,10 +71,13 @@ impl Perturbation {
         Perturbation::TableColor,
         Perturbation::CameraPose,
         Perturbation::Shadows,
+        Perturbation::Floor,
+        Perturbation::Arm,
     ];
 
     /// The perturbations that domain randomisation trains with (all but
-    /// [`Perturbation::Shadows`]).
+    /// [`Perturbation::Shadows`], [`Perturbation::Floor`] and
+    /// [`Perturbation::Arm`]).
     pub const RANDOMIZED: [Perturbation; 7] = [
         Perturbation::DepthNoise,
         Perturbation::MissingDepth,
@@ -109,6 +118,8 @@ impl Perturbation {
             Perturbation::TableColor => "table-color",
             Perturbation::CameraPose => "camera-pose",
             Perturbation::Shadows => "shadows",
+            Perturbation::Floor => "floor",
+            Perturbation::Arm => "arm",
         }
     }
 
@@ -189,8 +200,19 @@ pub fn render_cameras_perturbed(
     let mut ordered: Vec<Perturbation> = perturbations.to_vec();
     ordered.sort();
     ordered.dedup();
+    // One arm pose for every camera.
+    let arm = has(Perturbation::Arm).then(|| Arm::sample(&mut Perturbation::Arm.rng(seed, 0)));
     for (i, view) in views.iter_mut().enumerate() {
-        // Shadows first: they darken the surface, before the sensor sees it.
+        // The scene around the objects, then shadows: they darken the
+        // surface before the sensor sees it.
+        if has(Perturbation::Floor) {
+            // One floor texture for every camera.
+            add_floor(view, &taken_from[i], &mut Perturbation::Floor.rng(seed, 0));
+        }
+        if let Some(arm) = &arm {
+            arm.draw(view, &taken_from[i]);
+            arm.cast_shadow(view, &taken_from[i]);
+        }
         if has(Perturbation::Shadows) {
             shadows(view, &taken_from[i], objects);
         }
@@ -199,7 +221,10 @@ pub fn render_cameras_perturbed(
             match p {
                 Perturbation::DepthNoise => depth_noise(view, &mut rng),
                 Perturbation::MissingDepth => missing_depth(view, &mut rng),
-                Perturbation::CameraPose | Perturbation::Shadows => {}
+                Perturbation::CameraPose
+                | Perturbation::Shadows
+                | Perturbation::Floor
+                | Perturbation::Arm => {}
                 _ => {
                     let ids = view.segmentation.as_slice();
                     let depth = view.frame.depth.as_slice();
@@ -330,7 +355,9 @@ fn recolor(
         Perturbation::DepthNoise
         | Perturbation::MissingDepth
         | Perturbation::CameraPose
-        | Perturbation::Shadows => {}
+        | Perturbation::Shadows
+        | Perturbation::Floor
+        | Perturbation::Arm => {}
     }
 }
 
@@ -426,22 +453,31 @@ mod tests {
         let grid = HeightmapGrid::ravens();
         let plain = render_view(&scene.objects, &grid, View::Cameras).unwrap();
         assert!(render_perturbed(&scene.objects, &grid, &[], 7).unwrap() == plain);
+        let (plain_views, _) = render_cameras_perturbed(&scene.objects, &[], 7).unwrap();
         for p in Perturbation::ALL {
-            let a = render_perturbed(&scene.objects, &grid, &[p], 7).unwrap();
-            let b = render_perturbed(&scene.objects, &grid, &[p], 7).unwrap();
-            let c = render_perturbed(&scene.objects, &grid, &[p], 8).unwrap();
-            // (assert! rather than assert_eq!: a heightmap is too long to print.)
-            assert!(a == b, "{}: same seed, same render", p.name());
-            assert!(
-                a.heightmap != plain.heightmap,
-                "{}: changes the render",
-                p.name()
-            );
+            let views = |seed| {
+                render_cameras_perturbed(&scene.objects, &[p], seed)
+                    .unwrap()
+                    .0
+            };
+            let (a, b, c) = (views(7), views(7), views(8));
+            // (assert! rather than assert_eq!: a view is too long to print.)
+            assert!(a == b, "{}: same seed, same views", p.name());
+            assert!(a != plain_views, "{}: changes the views", p.name());
             // Shadows follow from the scene alone; the rest draw noise.
             let seeded = p != Perturbation::Shadows;
             assert!(
-                (a.heightmap != c.heightmap) == seeded,
-                "{}: another seed changes the render exactly when it draws noise",
+                (a != c) == seeded,
+                "{}: another seed changes the views exactly when it draws noise",
+                p.name()
+            );
+            // What the heightmap holds changes too, but for the floor:
+            // it lies beyond the table, outside the workspace.
+            let fused = render_perturbed(&scene.objects, &grid, &[p], 7).unwrap();
+            assert_eq!(
+                fused.heightmap == plain.heightmap,
+                p == Perturbation::Floor,
+                "{}",
                 p.name()
             );
             assert_eq!(p.name().parse::<Perturbation>().unwrap(), p);
@@ -496,6 +532,8 @@ mod tests {
             Perturbation::MissingDepth,
             Perturbation::CameraPose,
             Perturbation::Shadows,
+            Perturbation::Floor,
+            Perturbation::Arm,
         ] {
             let mut t = plain.clone();
             let err = perturb_topdown_colors(&mut t, &[Perturbation::Lighting, p], 5)
