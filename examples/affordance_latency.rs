@@ -13,6 +13,17 @@
 //! With `only`, just the rows whose name contains it run (for example
 //! `place training`).
 //!
+//! With `SSR_TORCH_PYTHON` naming a Python that has torch, each preset
+//! first runs `scripts/bench_affordance_torch.py`: the same network built
+//! in PyTorch from the preset's config, with random weights, timed on the
+//! same rows and as many threads in this run. Its column and the ratio
+//! (its time over ours) sit beside ours, and the work its hooks count is
+//! printed beside ours (the same network gives the same count):
+//!
+//! ```text
+//! SSR_TORCH_PYTHON=python3 cargo run --release --example affordance_latency -- cpu 5
+//! ```
+//!
 //! Prints the median of `runs` timings (default 3) of the pick forward,
 //! the place forward, the pick and place training steps (forward,
 //! backward, AdamW) at batch 1 (and batch 8 for the compact preset), the
@@ -68,22 +79,90 @@ fn peak_rss_gb() -> Option<f64> {
 
 /// One table row: the time, the work and its rate against `peak`
 /// (MAC/s), and CLIPort's time where there is one.
-fn row(what: &str, ours: f64, macs: u64, peak: f64, cliport: Option<f64>) {
+fn row(what: &str, ours: f64, macs: u64, peak: f64, cliport: Option<f64>, torch: Option<f64>) {
     let work = format!(
         "{:.2} | {:.0}%",
         macs as f64 / 1e9,
         100.0 * macs as f64 / ours / peak
     );
-    match cliport {
-        Some(c) => println!(
-            "| {what} | {ours:.3} s | {work} | {c:.2} s | {:.2}x |",
-            c / ours
-        ),
-        None => println!("| {what} | {ours:.3} s | {work} | | |"),
+    let vs = |t: Option<f64>, unit: &str| match t {
+        Some(t) => format!("{t:.3} s{unit} | {:.2}x", t / ours),
+        None => " | ".to_string(),
+    };
+    println!(
+        "| {what} | {ours:.3} s | {work} | {} | {} |",
+        vs(cliport, ""),
+        vs(torch, "")
+    );
+}
+
+/// The same network in PyTorch, timed in this run by
+/// `scripts/bench_affordance_torch.py` with the Python that
+/// `SSR_TORCH_PYTHON` names (one with torch installed), on as many threads
+/// as candle uses: seconds per row, and the multiply-accumulates its hooks
+/// counted per forward.
+struct TorchReference {
+    seconds: serde_json::Map<String, serde_json::Value>,
+    macs: serde_json::Map<String, serde_json::Value>,
+    version: String,
+    threads: usize,
+}
+
+impl TorchReference {
+    fn run(
+        config: &AffordanceConfig,
+        rows: usize,
+        cols: usize,
+        runs: usize,
+    ) -> Result<Option<Self>> {
+        let Some(python) = std::env::var_os("SSR_TORCH_PYTHON") else {
+            return Ok(None);
+        };
+        if config.clip.is_some() {
+            println!("(no PyTorch column: the script builds the convolutional image encoder only)");
+            return Ok(None);
+        }
+        let dir = tempfile::tempdir()?;
+        let input = dir.path().join("input.json");
+        let network = serde_json::json!({ "network": config, "rows": rows, "cols": cols });
+        std::fs::write(&input, serde_json::to_vec(&network)?)?;
+        let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("scripts/bench_affordance_torch.py");
+        let threads = candle_core::utils::get_num_threads();
+        let out = std::process::Command::new(&python)
+            .arg(&script)
+            .arg(&input)
+            .arg(runs.to_string())
+            .arg(threads.to_string())
+            .output()
+            .map_err(|e| anyhow::anyhow!("running {}: {e}", python.to_string_lossy()))?;
+        if !out.status.success() {
+            anyhow::bail!(
+                "{} failed: {}",
+                script.display(),
+                String::from_utf8_lossy(&out.stderr)
+            );
+        }
+        let value: serde_json::Value = serde_json::from_slice(&out.stdout)?;
+        let map = |key: &str| {
+            value[key]
+                .as_object()
+                .cloned()
+                .ok_or_else(|| anyhow::anyhow!("the script's output has no `{key}` object"))
+        };
+        Ok(Some(Self {
+            seconds: map("rows")?,
+            macs: map("macs")?,
+            version: value["torch"].as_str().unwrap_or("?").to_string(),
+            threads,
+        }))
+    }
+
+    fn seconds(this: &Option<Self>, row: &str) -> Option<f64> {
+        this.as_ref()?.seconds.get(row)?.as_f64()
     }
 }
 
-/// Frozen CLIP ViT-B/32 with random weights and the grid cache off.
 fn random_vit_b32(device: &Device) -> Result<Arc<ClipBackbone>> {
     let tokenizer: tokenizers::Tokenizer = fixture_tokenizer_json(&[])
         .parse()
@@ -137,8 +216,15 @@ fn preset(
         planes.cols,
         config.rotations
     );
-    println!("| work (median of {runs}) | ours | GMAC | of peak | CLIPort PyTorch | speed-up |");
-    println!("|---|---|---|---|---|---|");
+    // PyTorch first, so that neither side runs beside the other.
+    let torch = TorchReference::run(&config, planes.rows, planes.cols, runs)?;
+    if let Some(t) = &torch {
+        println!(
+            "PyTorch {} on {} threads, the same network with random weights \
+             (`scripts/bench_affordance_torch.py`), timed in this run before ours.\n",
+            t.version, t.threads
+        );
+    }
     let text = demo.instruction.as_str();
     let pick_forward = || -> Result<()> {
         let s = frozen.sentences(&[text])?;
@@ -152,6 +238,19 @@ fn preset(
     };
     let (_, pick_macs) = macs::count(pick_forward)?;
     let (_, place_macs) = macs::count(place_forward)?;
+    if let Some(t) = &torch {
+        let theirs = |k: &str| t.macs.get(k).and_then(|v| v.as_u64()).unwrap_or(0);
+        println!(
+            "Counted convolution and correlation work per forward, ours / PyTorch's hooks: \
+             pick {pick_macs} / {}, place {place_macs} / {}\n",
+            theirs("pick forward"),
+            theirs("place forward")
+        );
+    }
+    println!(
+        "| work (median of {runs}) | ours | GMAC | of peak | CLIPort PyTorch | its time / ours | PyTorch, this run | its time / ours |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
     if want("pick forward, batch 1") {
         let t = median_s(runs, pick_forward)?;
         row(
@@ -160,6 +259,7 @@ fn preset(
             pick_macs,
             peak,
             paper.then_some(3.67),
+            TorchReference::seconds(&torch, "pick forward, batch 1"),
         );
     }
     if want("place forward, batch 1") {
@@ -170,6 +270,7 @@ fn preset(
             place_macs,
             peak,
             paper.then_some(10.85),
+            TorchReference::seconds(&torch, "place forward, batch 1"),
         );
     }
     let peak_rss = peak_rss_gb();
@@ -188,6 +289,7 @@ fn preset(
             3 * pick_macs,
             peak,
             paper.then_some(11.68),
+            TorchReference::seconds(&torch, "pick training step, batch 1"),
         );
     }
     if want("place training step, batch 1") {
@@ -203,6 +305,7 @@ fn preset(
             3 * place_macs,
             peak,
             paper.then_some(299.9),
+            TorchReference::seconds(&torch, "place training step, batch 1"),
         );
     }
     if !paper && want("pick + place training step, batch 8") {
@@ -240,6 +343,7 @@ fn preset(
             3 * forward_macs,
             peak,
             None,
+            TorchReference::seconds(&torch, "pick + place training step, batch 8"),
         );
     }
     let print_peak = || {
