@@ -29,8 +29,7 @@ use ssr_geometry::{fuse_heightmap, Camera, RgbdFrame};
 
 use crate::objects::TableObject;
 use crate::render::{
-    fuse_object_ids, in_shadow, light_direction, render_cameras, CameraView, TopDown, AMBIENT,
-    DIFFUSE,
+    darken_shadowed, fuse_object_ids, in_shadow, render_cameras, CameraView, TopDown,
 };
 use crate::rng::SimRng;
 use crate::surroundings::{add_floor, Arm};
@@ -319,20 +318,7 @@ fn jitter_pose(camera: &Camera, rng: &mut SimRng) -> Result<Camera> {
 /// that an object hides from the light to the ambient share of their
 /// shading.
 fn shadows(view: &mut CameraView, camera: &Camera, objects: &[TableObject]) {
-    let lit = AMBIENT + DIFFUSE * light_direction().z;
-    let factor = AMBIENT / lit;
-    let cols = view.frame.depth.cols();
-    let depth = view.frame.depth.as_slice();
-    for (i, px) in view.frame.color.as_mut_slice().iter_mut().enumerate() {
-        let d = depth[i];
-        if d <= 0.0 {
-            continue;
-        }
-        let p = camera.pixel_to_world((i % cols) as f64, (i / cols) as f64, f64::from(d));
-        if p.z < 0.01 && in_shadow(objects, &p) {
-            *px = px.map(|c| scale_u8(c, factor));
-        }
-    }
+    darken_shadowed(view, camera, |p| p.z < 0.01 && in_shadow(objects, p));
 }
 
 /// Applies photometric perturbation `p` to `colors` (object ids `ids`,

@@ -437,6 +437,29 @@ pub(crate) fn in_shadow(objects: &[TableObject], p: &Point3<f64>) -> bool {
     })
 }
 
+/// Darkens every observed point of `view` for which `shadowed` holds to
+/// the ambient share of a lit table's shading: a point the light cannot
+/// reach keeps only its ambient light.
+pub(crate) fn darken_shadowed(
+    view: &mut CameraView,
+    camera: &Camera,
+    shadowed: impl Fn(&Point3<f64>) -> bool,
+) {
+    let factor = AMBIENT / (AMBIENT + DIFFUSE * light_direction().z);
+    let cols = view.frame.depth.cols();
+    let depth = view.frame.depth.as_slice();
+    for (i, px) in view.frame.color.as_mut_slice().iter_mut().enumerate() {
+        let d = depth[i];
+        if d <= 0.0 {
+            continue;
+        }
+        let p = camera.pixel_to_world((i % cols) as f64, (i / cols) as f64, f64::from(d));
+        if shadowed(&p) {
+            *px = px.map(|c| (f64::from(c) * factor).round().clamp(0.0, 255.0) as u8);
+        }
+    }
+}
+
 /// Real roots of `a t^2 + b t + c = 0` (the linear case included).
 fn quadratic_roots(a: f64, b: f64, c: f64) -> Vec<f64> {
     if a.abs() < 1e-14 {

@@ -9,7 +9,7 @@ use ssr_core::Rgb;
 use ssr_geometry::synthetic::SceneBox;
 use ssr_geometry::{Camera, PixelRays};
 
-use crate::render::{light_direction, shade, CameraView, AMBIENT, DIFFUSE};
+use crate::render::{darken_shadowed, light_direction, shade, CameraView};
 use crate::rng::SimRng;
 
 /// Height of the floor: Ravens' ground plane sits 1 mm below the table top.
@@ -145,23 +145,10 @@ impl Arm {
     /// the floor) to the ambient share of a lit table's shading.
     pub(crate) fn cast_shadow(&self, view: &mut CameraView, camera: &Camera) {
         let l = light_direction();
-        let factor = AMBIENT / (AMBIENT + DIFFUSE * l.z);
-        let cols = view.frame.depth.cols();
-        let depth = view.frame.depth.as_slice();
-        for (i, px) in view.frame.color.as_mut_slice().iter_mut().enumerate() {
-            let d = depth[i];
-            if d <= 0.0 {
-                continue;
-            }
-            let p = camera.pixel_to_world((i % cols) as f64, (i / cols) as f64, f64::from(d));
-            // The arm's own surfaces are above every scene surface.
-            if p.z > 0.25 {
-                continue;
-            }
-            if self.intersect(&(p + l * 1e-4), &l).is_some() {
-                *px = px.map(|c| (f64::from(c) * factor).round().clamp(0.0, 255.0) as u8);
-            }
-        }
+        // The arm's own surfaces are above every scene surface.
+        darken_shadowed(view, camera, |p| {
+            p.z <= 0.25 && self.intersect(&(p + l * 1e-4), &l).is_some()
+        });
     }
 }
 
@@ -218,14 +205,10 @@ mod tests {
         let plain = render_camera(&scene.objects, &camera);
         let mut drawn = plain.clone();
         arm.draw(&mut drawn, &camera);
-        let changed = plain
-            .frame
-            .depth
-            .as_slice()
-            .iter()
-            .zip(drawn.frame.depth.as_slice())
-            .filter(|(a, b)| a != b)
-            .count();
+        let count = |before: &[f32], after: &[f32]| {
+            before.iter().zip(after).filter(|(a, b)| a != b).count()
+        };
+        let changed = count(plain.frame.depth.as_slice(), drawn.frame.depth.as_slice());
         assert!(changed > 1000, "the arm covers {changed} pixels");
         let mut shadowed = plain.clone();
         arm.cast_shadow(&mut shadowed, &camera);
