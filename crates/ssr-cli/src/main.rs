@@ -11,6 +11,7 @@ mod generate;
 mod heightmap;
 mod predict;
 mod progress;
+mod report_files;
 mod robustness;
 mod schedule_args;
 mod show;

@@ -4,7 +4,6 @@
 
 use clap::Args;
 use serde_json::json;
-use ssr_core::io::write_atomic;
 use ssr_core::{select_device, HeightmapGrid, Observation, Role};
 use ssr_tabletop::{
     execute, ground_truth_objects, render_perturbed, ColorSplit, Paraphrase, Partition,
@@ -12,6 +11,7 @@ use ssr_tabletop::{
 };
 
 use crate::agents::{ssr_detector, Agent, CascadeWeights};
+use crate::report_files::write_report;
 
 /// Arguments of `ssr robustness`.
 #[derive(Debug, Args)]
@@ -167,12 +167,7 @@ pub fn run(args: &RobustnessArgs) -> anyhow::Result<()> {
         print!("{markdown}");
     }
     if let Some(prefix) = &args.out {
-        let (md, json_path) = (prefix.with_extension("md"), prefix.with_extension("json"));
-        if let Some(parent) = md.parent().filter(|p| !p.as_os_str().is_empty()) {
-            std::fs::create_dir_all(parent).map_err(|e| ssr_core::Error::io(parent, e))?;
-        }
-        write_atomic(&md, markdown.as_bytes())?;
-        write_atomic(&json_path, json_text.as_bytes())?;
+        let (md, json_path) = write_report(prefix, &markdown, &json_text)?;
         eprintln!("written: {} and {}", md.display(), json_path.display());
     }
     Ok(())

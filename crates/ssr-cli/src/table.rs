@@ -8,7 +8,6 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 use serde::Serialize;
 use ssr_affordance::{AttentionSource, TrainedAffordance, DEFAULT_CLIPORT_DIR, DEFAULT_ORACLE_DIR};
-use ssr_core::io::write_atomic;
 use ssr_core::{select_device, View};
 use ssr_reasoner::{ReasonerMeta, DEFAULT_WEIGHTS_DIR};
 use ssr_tabletop::{ColorSplit, EpisodeReport};
@@ -16,6 +15,7 @@ use ssr_tabletop::{ColorSplit, EpisodeReport};
 use crate::agents::Agent;
 use crate::by_color::ByColor;
 use crate::eval_agent::{evaluate_agent, AgentResult};
+use crate::report_files::write_report;
 
 /// Seen and unseen success rates.
 type Rates = Option<(f64, f64)>;
@@ -231,14 +231,6 @@ pub fn run(args: &TableArgs) -> anyhow::Result<()> {
     }
     let markdown = render(&cells, args.episodes, args.view);
     print!("{markdown}");
-    let (md, json) = (
-        args.out.with_extension("md"),
-        args.out.with_extension("json"),
-    );
-    if let Some(parent) = md.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(parent).map_err(|e| ssr_core::Error::io(parent, e))?;
-    }
-    write_atomic(&md, markdown.as_bytes())?;
     let paper: BTreeMap<&str, BTreeMap<usize, Rates>> = PAPER
         .iter()
         .map(|(a, row)| (a.name(), row.iter().copied().collect()))
@@ -250,7 +242,7 @@ pub fn run(args: &TableArgs) -> anyhow::Result<()> {
         "cells": cells,
         "paper": paper,
     });
-    write_atomic(&json, serde_json::to_string_pretty(&value)?.as_bytes())?;
+    let (md, json) = write_report(&args.out, &markdown, &serde_json::to_string_pretty(&value)?)?;
     println!("\nwritten: {} and {}", md.display(), json.display());
     Ok(())
 }
