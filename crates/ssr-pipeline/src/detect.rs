@@ -61,6 +61,20 @@ pub struct SegmentConfig {
     pub max_brightness_step: f32,
     /// Components smaller than this many cells are noise.
     pub min_cells: usize,
+    /// A component smaller than this that touches a larger one is a
+    /// fringe of it (a misregistered view paints an object's edge in the
+    /// colour of its side or of the table) and joins the neighbour it
+    /// shares the most border with; an isolated one stays an object when
+    /// it has at least `min_cells`. 0 turns the merge off.
+    #[serde(default = "default_fragment_cells")]
+    pub fragment_cells: usize,
+    /// Where a component narrows to a neck less than twice this many
+    /// cells wide (two touching objects of one colour, joined by depth
+    /// noise in the gap), it is split: the cells deeper than this inside
+    /// the component (holes filled) form cores, and every cell goes to the
+    /// core it is nearest to. 0 turns the split off.
+    #[serde(default = "default_neck_cells")]
+    pub neck_cells: usize,
     /// At most this many objects are kept, the largest (the reasoner reads
     /// at most 16; misaligned views or clutter can add fringe components).
     pub max_objects: usize,
@@ -74,9 +88,22 @@ impl Default for SegmentConfig {
             max_chroma_step: 0.08,
             max_brightness_step: 0.35,
             min_cells: 30,
+            fragment_cells: default_fragment_cells(),
+            neck_cells: default_neck_cells(),
             max_objects: 16,
         }
     }
+}
+
+/// Half the task's smallest object (a block covers about 250 cells of
+/// 3.125 mm).
+fn default_fragment_cells() -> usize {
+    130
+}
+
+/// 1 cm: a 4 cm block keeps a core of a third of its width.
+fn default_neck_cells() -> usize {
+    3
 }
 
 /// Finds objects in the fused heightmap alone, with nothing from ground
@@ -146,11 +173,15 @@ impl SegmentingDetector {
                     visit(i + 1);
                 }
             }
-            if cells.len() >= cfg.min_cells {
-                components.push(cells);
-            }
+            components.push(cells);
             next += 1;
         }
+        let components = merge_fragments(components, &mut label, cols, cfg.fragment_cells);
+        let mut components: Vec<Vec<usize>> = components
+            .into_iter()
+            .flat_map(|cells| split_all_necks(cells, rows, cols, cfg.neck_cells))
+            .filter(|cells| cells.len() >= cfg.min_cells)
+            .collect();
         if components.len() > cfg.max_objects {
             // The largest, then back in row-major order of the first cell.
             let mut order: Vec<usize> = (0..components.len()).collect();
@@ -189,6 +220,208 @@ impl SegmentingDetector {
         let patch = crop_patch(heightmap.color(), center, PATCH_SIZE)?;
         SceneObject::new(id, mask, center, patch)
     }
+}
+
+/// Joins each component smaller than `fragment_cells` to the larger
+/// component it shares the most 4-connected border with (smallest first,
+/// so a fragment joins a whole object, not another fragment). `label`
+/// holds each cell's component index plus one (0: not occupied) and is
+/// kept up to date. The result keeps the original order, merged ones
+/// removed.
+fn merge_fragments(
+    mut components: Vec<Vec<usize>>,
+    label: &mut [u32],
+    cols: usize,
+    fragment_cells: usize,
+) -> Vec<Vec<usize>> {
+    for (k, cells) in components.iter().enumerate() {
+        for &i in cells {
+            label[i] = k as u32 + 1;
+        }
+    }
+    let mut small: Vec<usize> = (0..components.len())
+        .filter(|&k| components[k].len() < fragment_cells)
+        .collect();
+    small.sort_by_key(|&k| components[k].len());
+    let rows = label.len() / cols.max(1);
+    for k in small {
+        let mut border: Vec<(u32, usize)> = Vec::new();
+        for &i in &components[k] {
+            let (r, c) = (i / cols, i % cols);
+            let neighbours = [
+                (r > 0).then(|| i - cols),
+                (r + 1 < rows).then(|| i + cols),
+                (c > 0).then(|| i - 1),
+                (c + 1 < cols).then(|| i + 1),
+            ];
+            for j in neighbours.into_iter().flatten() {
+                let l = label[j];
+                if l == 0 || l == k as u32 + 1 {
+                    continue;
+                }
+                match border.iter_mut().find(|(m, _)| *m == l) {
+                    Some((_, n)) => *n += 1,
+                    None => border.push((l, 1)),
+                }
+            }
+        }
+        let target = border
+            .into_iter()
+            .filter(|&(l, _)| components[l as usize - 1].len() >= fragment_cells)
+            .max_by_key(|&(l, n)| (n, std::cmp::Reverse(l)))
+            .map(|(l, _)| l as usize - 1);
+        if let Some(t) = target {
+            let cells = std::mem::take(&mut components[k]);
+            for &i in &cells {
+                label[i] = t as u32 + 1;
+            }
+            components[t].extend(cells);
+        }
+    }
+    components.retain(|c| !c.is_empty());
+    components
+}
+
+/// [`split_necks`] at depths `neck`, `neck + 2`, ... up to `3 * neck`,
+/// the shallowest that splits first, each part split again: a narrow
+/// bridge between two blocks and a wider one between two bowls both part.
+fn split_all_necks(cells: Vec<usize>, rows: usize, cols: usize, neck: usize) -> Vec<Vec<usize>> {
+    if neck == 0 {
+        return vec![cells];
+    }
+    let mut done = Vec::new();
+    let mut todo = vec![cells];
+    'parts: while let Some(cells) = todo.pop() {
+        for depth in (neck..=3 * neck).step_by(2) {
+            let parts = split_necks(&cells, rows, cols, depth, neck * neck);
+            if parts.len() > 1 {
+                todo.extend(parts);
+                continue 'parts;
+            }
+        }
+        done.push(cells);
+    }
+    done
+}
+
+/// Splits a component where it narrows: the cells more than `neck` cells
+/// (4-connected) from its outside, holes filled, are its cores; with two
+/// or more cores of at least `min_core` cells, every cell goes to the
+/// core a breadth-first growth inside the component reaches it from
+/// first. One core, or none, leaves the component whole.
+fn split_necks(
+    cells: &[usize],
+    rows: usize,
+    cols: usize,
+    neck: usize,
+    min_core: usize,
+) -> Vec<Vec<usize>> {
+    if neck == 0 || cells.len() < 2 * min_core {
+        return vec![cells.to_vec()];
+    }
+    let mut filled = Grid::new(rows, cols, false);
+    for &i in cells {
+        filled.as_mut_slice()[i] = true;
+    }
+    fill_holes(&mut filled, cells);
+    let inside = filled.as_slice();
+    let neighbours = |i: usize| {
+        let (r, c) = (i / cols, i % cols);
+        [
+            (r > 0).then(|| i - cols),
+            (r + 1 < rows).then(|| i + cols),
+            (c > 0).then(|| i - 1),
+            (c + 1 < cols).then(|| i + 1),
+        ]
+        .into_iter()
+        .flatten()
+    };
+    let region: Vec<usize> = (0..rows * cols).filter(|&i| inside[i]).collect();
+    // Depth: 1 on the boundary (a neighbour outside, or the grid's edge),
+    // growing inwards.
+    let mut depth = vec![0u32; rows * cols];
+    let mut frontier: Vec<usize> = region
+        .iter()
+        .copied()
+        .filter(|&i| {
+            let (r, c) = (i / cols, i % cols);
+            r == 0 || c == 0 || r + 1 == rows || c + 1 == cols || neighbours(i).any(|j| !inside[j])
+        })
+        .collect();
+    for &i in &frontier {
+        depth[i] = 1;
+    }
+    let mut d = 1;
+    while !frontier.is_empty() {
+        d += 1;
+        let mut next = Vec::new();
+        for &i in &frontier {
+            for j in neighbours(i) {
+                if inside[j] && depth[j] == 0 {
+                    depth[j] = d;
+                    next.push(j);
+                }
+            }
+        }
+        frontier = next;
+    }
+    // Cores: connected sets of cells deeper than `neck`.
+    let mut owner = vec![u32::MAX; rows * cols];
+    let mut cores: Vec<Vec<usize>> = Vec::new();
+    for &start in &region {
+        if depth[start] as usize <= neck || owner[start] != u32::MAX {
+            continue;
+        }
+        let id = cores.len() as u32;
+        owner[start] = id;
+        let (mut stack, mut core) = (vec![start], Vec::new());
+        while let Some(i) = stack.pop() {
+            core.push(i);
+            for j in neighbours(i) {
+                if inside[j] && depth[j] as usize > neck && owner[j] == u32::MAX {
+                    owner[j] = id;
+                    stack.push(j);
+                }
+            }
+        }
+        cores.push(core);
+    }
+    let big: Vec<usize> = (0..cores.len())
+        .filter(|&k| cores[k].len() >= min_core)
+        .collect();
+    if big.len() < 2 {
+        return vec![cells.to_vec()];
+    }
+    // Grow the big cores through the filled component, one layer at a time.
+    let mut owner = vec![u32::MAX; rows * cols];
+    let mut frontier = Vec::new();
+    for (n, &k) in big.iter().enumerate() {
+        for &i in &cores[k] {
+            owner[i] = n as u32;
+            frontier.push(i);
+        }
+    }
+    while !frontier.is_empty() {
+        let mut next = Vec::new();
+        for &i in &frontier {
+            for j in neighbours(i) {
+                if inside[j] && owner[j] == u32::MAX {
+                    owner[j] = owner[i];
+                    next.push(j);
+                }
+            }
+        }
+        frontier = next;
+    }
+    let mut parts = vec![Vec::new(); big.len()];
+    for &i in cells {
+        // Every cell is reached (the component is connected); a stray one
+        // would join the first part rather than be lost.
+        let k = owner[i];
+        parts[if k == u32::MAX { 0 } else { k as usize }].push(i);
+    }
+    parts.retain(|p| !p.is_empty());
+    parts
 }
 
 /// Adds to `mask` the cells it encloses (a bowl's bottom inside its rim):
@@ -286,6 +519,114 @@ mod tests {
             }
         }
         (good, total, notes)
+    }
+
+    fn paint(hm: &mut Heightmap, cells: impl Iterator<Item = (usize, usize)>, rgb: [u8; 3]) {
+        for (r, c) in cells {
+            hm.maps_mut().1[(r, c)] = 0.04;
+            hm.maps_mut().0[(r, c)] = rgb;
+        }
+    }
+
+    fn disc(center: (f64, f64), radius: f64) -> impl Iterator<Item = (usize, usize)> {
+        let (r0, c0) = center;
+        (0..320usize).flat_map(move |r| {
+            (0..160usize).filter_map(move |c| {
+                let (dr, dc) = (r as f64 - r0, c as f64 - c0);
+                (dr * dr + dc * dc <= radius * radius).then_some((r, c))
+            })
+        })
+    }
+
+    #[test]
+    fn splits_touching_objects_of_one_colour_at_their_neck() {
+        // Two gray discs of radius 19 cells (bowls) 40 cells apart, their
+        // gap bridged by a 10-cell-wide band (depth noise in the crevice),
+        // and two gray 16-cell squares (blocks) joined by a 4-wide bridge.
+        let gray = [128, 128, 128];
+        let mut hm = Heightmap::empty(HeightmapGrid::ravens());
+        paint(&mut hm, disc((60.0, 40.0), 19.0), gray);
+        paint(&mut hm, disc((100.0, 40.0), 19.0), gray);
+        paint(
+            &mut hm,
+            (75..86).flat_map(|r| (35..45).map(move |c| (r, c))),
+            gray,
+        );
+        paint(
+            &mut hm,
+            (200..216).flat_map(|r| (20..36).map(move |c| (r, c))),
+            gray,
+        );
+        paint(
+            &mut hm,
+            (200..216).flat_map(|r| (40..56).map(move |c| (r, c))),
+            gray,
+        );
+        paint(
+            &mut hm,
+            (206..210).flat_map(|r| (36..40).map(move |c| (r, c))),
+            gray,
+        );
+        let mut found = SegmentingDetector::default().segment(&hm).unwrap();
+        found.sort_by_key(|o| (o.center.row, o.center.col));
+        let centers: Vec<(usize, usize)> =
+            found.iter().map(|o| (o.center.row, o.center.col)).collect();
+        assert_eq!(centers.len(), 4, "{centers:?}");
+        for (got, want) in centers
+            .iter()
+            .zip([(60, 40), (100, 40), (207, 27), (207, 48)])
+        {
+            let d = (got.0 as f64 - want.0 as f64).hypot(got.1 as f64 - want.1 as f64);
+            assert!(d <= 2.0, "centre {got:?}, expected near {want:?}");
+        }
+        // With the split off, each pair is one object.
+        let whole = SegmentingDetector {
+            config: SegmentConfig {
+                neck_cells: 0,
+                ..SegmentConfig::default()
+            },
+        };
+        assert_eq!(whole.segment(&hm).unwrap().len(), 2);
+    }
+
+    #[test]
+    fn a_fringe_of_another_colour_joins_the_object_it_borders() {
+        // A red 16-cell block with a 3-cell strip of its side's darker
+        // colour along one edge (48 cells: above `min_cells`, so alone it
+        // would be an object), and an isolated strip like it elsewhere.
+        let mut hm = Heightmap::empty(HeightmapGrid::ravens());
+        paint(
+            &mut hm,
+            (100..116).flat_map(|r| (50..66).map(move |c| (r, c))),
+            [200, 40, 40],
+        );
+        paint(
+            &mut hm,
+            (100..116).flat_map(|r| (66..69).map(move |c| (r, c))),
+            [60, 60, 60],
+        );
+        paint(
+            &mut hm,
+            (200..216).flat_map(|r| (50..53).map(move |c| (r, c))),
+            [60, 60, 60],
+        );
+        let found = SegmentingDetector::default().segment(&hm).unwrap();
+        let sizes: Vec<usize> = found
+            .iter()
+            .map(|o| o.mask.as_slice().iter().filter(|&&m| m).count())
+            .collect();
+        assert_eq!(
+            sizes,
+            vec![16 * 19, 48],
+            "the block with its fringe, then the lone strip"
+        );
+        let apart = SegmentingDetector {
+            config: SegmentConfig {
+                fragment_cells: 0,
+                ..SegmentConfig::default()
+            },
+        };
+        assert_eq!(apart.segment(&hm).unwrap().len(), 3);
     }
 
     #[test]
