@@ -101,6 +101,10 @@ pub struct TrainReasonerArgs {
     /// Validation scenes (validation seeds, seen colours).
     #[arg(long, default_value_t = 200)]
     validation_scenes: usize,
+    /// Fine-tune: start from this reasoner checkpoint folder's weights
+    /// (same sizes and encoders) instead of a fresh initialisation.
+    #[arg(long, value_name = "DIR")]
+    init_from: Option<PathBuf>,
     /// Checkpoint folder (weights, config, optimiser state).
     #[arg(long, default_value = DEFAULT_WEIGHTS_DIR)]
     out: PathBuf,
@@ -160,6 +164,7 @@ impl TrainReasonerArgs {
             paraphrase: self.paraphrase,
             randomize_colors: self.randomize,
             validation_scenes: self.validation_scenes,
+            init_from: self.init_from.clone(),
             schedule: self
                 .schedule
                 .schedule(self.batch_size, TrainConfig::cpu().schedule),
@@ -205,7 +210,13 @@ pub fn run(args: &TrainReasonerArgs) -> anyhow::Result<()> {
             .as_ref()
             .map(ssr_clip::ClipFiles::spec)
             .transpose()?;
-        let (model, encoder, train) = args.configs(spec);
+        let (model, encoder, mut train) = args.configs(spec);
+        if let Some(dir) = &train.init_from {
+            let found = ssr_core::weights::locate(dir).with_context(|| {
+                format!("cannot find the reasoner to start from ({})", dir.display())
+            })?;
+            train.init_from = Some(found);
+        }
         ReasonerTrainer::new(model, &encoder, train, clip_files.as_ref(), &device)?
     };
     let config = trainer.state().config().clone();
@@ -229,6 +240,9 @@ pub fn run(args: &TrainReasonerArgs) -> anyhow::Result<()> {
         trainer.state().step(),
         args.out.display()
     );
+    if let Some(dir) = &config.init_from {
+        println!("starting from the weights in {}", dir.display());
+    }
     let show = FitDisplay {
         step: &|s: &StepStats| {
             let place = s.exact.get(&Role::Place).copied().unwrap_or(0.0);

@@ -85,16 +85,23 @@ impl ReasonerTrainer {
             ));
         }
         let varmap = VarMap::new();
-        let model = ReasonerModel::new(
-            model_config.clone(),
-            seeded_var_builder(&varmap, config.schedule.seed, DType::F32, device),
-        )?;
-        let encoders = Encoders::build(
-            encoder,
-            splitmix64(config.schedule.seed ^ 0xE1C0),
-            clip_files,
-            device,
-        )?;
+        let (model, encoders) = match &config.init_from {
+            Some(dir) => {
+                Self::warm_start(dir, &model_config, encoder, &varmap, clip_files, device)?
+            }
+            None => (
+                ReasonerModel::new(
+                    model_config.clone(),
+                    seeded_var_builder(&varmap, config.schedule.seed, DType::F32, device),
+                )?,
+                Encoders::build(
+                    encoder,
+                    splitmix64(config.schedule.seed ^ 0xE1C0),
+                    clip_files,
+                    device,
+                )?,
+            ),
+        };
         let optimizer = Self::optimizer(&varmap, &encoders, &config)?;
         Ok(Self {
             run: RunState::fresh(config, optimizer)?,
@@ -104,6 +111,45 @@ impl ReasonerTrainer {
             encoders,
             device: device.clone(),
         })
+    }
+
+    /// The model and encoders of the checkpoint in `dir`, which must have
+    /// been trained with these sizes and encoders (a fine-tune changes the
+    /// data and schedule, not the network).
+    fn warm_start(
+        dir: &Path,
+        model_config: &ReasonerConfig,
+        encoder: &EncoderSpec,
+        varmap: &VarMap,
+        clip_files: Option<&ClipFiles>,
+        device: &Device,
+    ) -> Result<(ReasonerModel, Encoders)> {
+        let meta = ReasonerMeta::read(dir)?;
+        let dir = resolve_replaced_dir(dir);
+        let differs = |field: &str, theirs: String, ours: String| Error::InvalidField {
+            file: dir.join(REASONER_JSON),
+            field: field.into(),
+            reason: format!(
+                "a fine-tune keeps the network: the checkpoint has {theirs}, this run {ours}"
+            ),
+        };
+        if &meta.reasoner != model_config {
+            return Err(differs(
+                "reasoner",
+                format!("{:?}", meta.reasoner),
+                format!("{model_config:?}"),
+            ));
+        }
+        if &meta.encoder != encoder {
+            return Err(differs(
+                "encoder",
+                format!("{:?}", meta.encoder),
+                format!("{encoder:?}"),
+            ));
+        }
+        let model = load_model(model_config, varmap, &dir.join(REASONER_WEIGHTS), device)?;
+        let encoders = Encoders::load(encoder, &dir, clip_files, device)?;
+        Ok((model, encoders))
     }
 
     fn optimizer(varmap: &VarMap, encoders: &Encoders, config: &TrainConfig) -> Result<AdamW> {

@@ -22,6 +22,11 @@ pub struct TrainConfig {
     pub randomize_colors: bool,
     /// Validation scenes (procedural validation seeds `0..n`).
     pub validation_scenes: usize,
+    /// Start from the weights of this reasoner checkpoint folder (same
+    /// model sizes and encoders) instead of the seeded initialisation: a
+    /// fine-tune. The optimiser starts fresh.
+    #[serde(default)]
+    pub init_from: Option<std::path::PathBuf>,
     /// Batch, steps, learning rate, weight decay, seed and cadence
     /// (flattened: the fields sit at this config's top level in JSON).
     #[serde(flatten)]
@@ -39,6 +44,7 @@ impl TrainConfig {
             paraphrase: false,
             randomize_colors: false,
             validation_scenes: 200,
+            init_from: None,
             schedule: Schedule {
                 batch_size: 32,
                 weight_decay: 0.01,

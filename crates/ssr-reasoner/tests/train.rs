@@ -40,6 +40,7 @@ fn config(steps: u64) -> TrainConfig {
         paraphrase: false,
         randomize_colors: false,
         validation_scenes: 4,
+        init_from: None,
         schedule: Schedule {
             batch_size: 4,
             steps,
@@ -197,6 +198,51 @@ fn a_resumed_run_continues_exactly() {
         .unwrap();
     assert_eq!(resumed.state().step(), 6);
     assert_eq!(all_values(&resumed), all_values(&straight));
+}
+
+#[test]
+fn a_fine_tune_starts_from_the_checkpoint_and_keeps_its_network() {
+    let train = scenes(Partition::Train, 4, true);
+    let dir = tempfile::tempdir().unwrap();
+    let ckpt = dir.path().join("base");
+    let mut base = trainer(3);
+    base.fit(&train, None, Some(&ckpt), 3, &mut |_| {}).unwrap();
+    let tuned = ReasonerTrainer::new(
+        ReasonerConfig::tiny(),
+        &tiny_encoders(),
+        TrainConfig {
+            init_from: Some(ckpt.clone()),
+            randomize_colors: true,
+            ..config(5)
+        },
+        None,
+        &Device::Cpu,
+    )
+    .unwrap();
+    assert_eq!(tuned.state().step(), 0, "a new run, not a resume");
+    assert_eq!(all_values(&tuned), all_values(&base));
+    assert_ne!(all_values(&trainer(5)), all_values(&base));
+
+    // Other sizes cannot start from it; the error names the file and field.
+    let err = ReasonerTrainer::new(
+        ReasonerConfig {
+            layers: ReasonerConfig::tiny().layers + 1,
+            ..ReasonerConfig::tiny()
+        },
+        &tiny_encoders(),
+        TrainConfig {
+            init_from: Some(ckpt.clone()),
+            ..config(5)
+        },
+        None,
+        &Device::Cpu,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.contains("reasoner.json") && err.contains("reasoner"),
+        "{err}"
+    );
 }
 
 #[test]
