@@ -41,6 +41,9 @@ struct Tally {
     success: usize,
     /// Decisions whose selected objects were exactly the referenced ones.
     exact: usize,
+    /// Decisions whose detector found every object once, centre within
+    /// 1 cm, and nothing else.
+    found: usize,
     refused: usize,
     errors: usize,
     episodes: usize,
@@ -55,10 +58,15 @@ impl Tally {
         self.exact as f64 / self.episodes.max(1) as f64
     }
 
+    fn found_rate(self) -> f64 {
+        self.found as f64 / self.episodes.max(1) as f64
+    }
+
     fn json(self) -> serde_json::Value {
         json!({
             "success_at_0.10": self.rate(),
             "relevance_exact": self.exact_rate(),
+            "all_objects_found": self.found_rate(),
             "refused": self.refused,
             "errors": self.errors,
             "episodes": self.episodes,
@@ -93,6 +101,7 @@ pub fn run(args: &RobustnessArgs) -> anyhow::Result<()> {
         match policy.decide(observation) {
             Ok(d) => {
                 tally.exact += usize::from(d.selects_exactly(truth, Role::Place, &grid, 0.01));
+                tally.found += usize::from(finds_every_object(&d.objects, truth, &grid));
                 let (outcome, _) = execute(scene, &d.affordance.action)?;
                 tally.success += usize::from(outcome.success_010);
                 Ok(())
@@ -173,6 +182,22 @@ pub fn run(args: &RobustnessArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// True when `found` holds one detection within 1 cm of each object of
+/// `truth`, and nothing more.
+fn finds_every_object(
+    found: &[ssr_core::SceneObject],
+    truth: &[ssr_core::SceneObject],
+    grid: &HeightmapGrid,
+) -> bool {
+    let near = |a: &ssr_core::SceneObject, b: &ssr_core::SceneObject| {
+        (grid.pixel_to_world(a.center) - grid.pixel_to_world(b.center)).norm() <= 0.01
+    };
+    found.len() == truth.len()
+        && truth
+            .iter()
+            .all(|t| found.iter().filter(|f| near(t, f)).count() == 1)
+}
+
 /// The report's two Markdown tables: per wording family, then per visual
 /// perturbation (whether domain randomisation trains with it).
 fn render(
@@ -201,8 +226,8 @@ fn render(
             t.errors
         );
     }
-    out += "\n| visual perturbation (paper wording) | in the randomised training | success at 0.10 m | relevance exact | refused | errors |\n";
-    out += "|---|---|---|---|---|---|\n";
+    out += "\n| visual perturbation (paper wording) | in the randomised training | success at 0.10 m | relevance exact | all objects found | refused | errors |\n";
+    out += "|---|---|---|---|---|---|---|\n";
     for ((name, perturbations), t) in visual_rows.iter().zip(visual) {
         let trained = match perturbations.as_slice() {
             [] => "-".to_string(),
@@ -219,9 +244,10 @@ fn render(
             ),
         };
         out += &format!(
-            "| {name} | {trained} | {:.2} | {:.2} | {} | {} |\n",
+            "| {name} | {trained} | {:.2} | {:.2} | {:.2} | {} | {} |\n",
             t.rate(),
             t.exact_rate(),
+            t.found_rate(),
             t.refused,
             t.errors
         );
