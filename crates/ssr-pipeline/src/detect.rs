@@ -87,7 +87,7 @@ impl Default for SegmentConfig {
             noise_deviations: 4.0,
             max_chroma_step: 0.08,
             max_brightness_step: 0.35,
-            min_cells: 30,
+            min_cells: 50,
             fragment_cells: default_fragment_cells(),
             neck_cells: default_neck_cells(),
             max_objects: 16,
@@ -177,6 +177,8 @@ impl SegmentingDetector {
             next += 1;
         }
         let components = merge_fragments(components, &mut label, cols, cfg.fragment_cells);
+        let chroma_of = |i: usize| chroma(i).0;
+        let components = merge_same_hue(components, &label, cols, cfg, &chroma_of);
         let mut components: Vec<Vec<usize>> = components
             .into_iter()
             .flat_map(|cells| split_all_necks(cells, rows, cols, cfg.neck_cells))
@@ -282,7 +284,7 @@ fn merge_fragments(
     components
 }
 
-/// [`split_necks`] at depths `neck`, `neck + 2`, ... up to `3 * neck`,
+/// [`split_necks`] at depths `neck`, `neck + 2`, ... up to `5 * neck`,
 /// the shallowest that splits first, each part split again: a narrow
 /// bridge between two blocks and a wider one between two bowls both part.
 fn split_all_necks(cells: Vec<usize>, rows: usize, cols: usize, neck: usize) -> Vec<Vec<usize>> {
@@ -292,7 +294,7 @@ fn split_all_necks(cells: Vec<usize>, rows: usize, cols: usize, neck: usize) -> 
     let mut done = Vec::new();
     let mut todo = vec![cells];
     'parts: while let Some(cells) = todo.pop() {
-        for depth in (neck..=3 * neck).step_by(2) {
+        for depth in (neck..=5 * neck).step_by(2) {
             let parts = split_necks(&cells, rows, cols, depth, neck * neck);
             if parts.len() > 1 {
                 todo.extend(parts);
@@ -302,6 +304,101 @@ fn split_all_necks(cells: Vec<usize>, rows: usize, cols: usize, neck: usize) -> 
         done.push(cells);
     }
     done
+}
+
+/// Joins neighbouring components whose mean chromaticities differ by at
+/// most `max_chroma_step` (L1) along a shared border of at least
+/// `SHARED_BORDER` cells, or by at most twice that when the smaller lies
+/// inside the larger's outline: a shadow's edge across one object, or a
+/// bowl's shaded inside against its rim, is a brightness step the
+/// cell-level join refuses, not a change of hue. Two objects of one hue joined so
+/// part again at their neck ([`split_all_necks`]). `label` holds each
+/// cell's component index plus one, as [`merge_fragments`] left it.
+fn merge_same_hue(
+    components: Vec<Vec<usize>>,
+    label: &[u32],
+    cols: usize,
+    cfg: SegmentConfig,
+    chroma: &dyn Fn(usize) -> [f32; 3],
+) -> Vec<Vec<usize>> {
+    const SHARED_BORDER: usize = 6;
+    if cfg.neck_cells == 0 || components.len() < 2 {
+        return components;
+    }
+    let rows = label.len() / cols.max(1);
+    let mut index = vec![usize::MAX; label.len()];
+    let mut means = Vec::with_capacity(components.len());
+    for (k, cells) in components.iter().enumerate() {
+        let mut sum = [0f32; 3];
+        for &i in cells {
+            index[i] = k;
+            let c = chroma(i);
+            for (s, v) in sum.iter_mut().zip(c) {
+                *s += v;
+            }
+        }
+        means.push(sum.map(|s| s / cells.len() as f32));
+    }
+    // Shared border cells per pair of components (each cell counted once
+    // per neighbouring component).
+    let mut borders: std::collections::BTreeMap<(usize, usize), usize> = Default::default();
+    for (k, cells) in components.iter().enumerate() {
+        for &i in cells {
+            let (r, c) = (i / cols, i % cols);
+            let neighbours = [
+                (r + 1 < rows).then(|| i + cols),
+                (c + 1 < cols).then(|| i + 1),
+            ];
+            for j in neighbours.into_iter().flatten() {
+                let m = index[j];
+                if m != usize::MAX && m != k {
+                    *borders.entry((k.min(m), k.max(m))).or_default() += 1;
+                }
+            }
+        }
+    }
+    let mut parent: Vec<usize> = (0..components.len()).collect();
+    fn root(parent: &mut [usize], mut k: usize) -> usize {
+        while parent[k] != k {
+            parent[k] = parent[parent[k]];
+            k = parent[k];
+        }
+        k
+    }
+    // `inner` lies inside `outer`'s outline (a bowl's shaded bottom).
+    let enclosed = |inner: usize, outer: usize| {
+        let mut filled = Grid::new(rows, cols, false);
+        for &i in &components[outer] {
+            filled.as_mut_slice()[i] = true;
+        }
+        fill_holes(&mut filled, &components[outer]);
+        components[inner].iter().all(|&i| filled.as_slice()[i])
+    };
+    for (&(a, b), &n) in &borders {
+        let step: f32 = means[a]
+            .iter()
+            .zip(means[b])
+            .map(|(x, y)| (x - y).abs())
+            .sum();
+        let (small, large) = if components[a].len() < components[b].len() {
+            (a, b)
+        } else {
+            (b, a)
+        };
+        let same_hue = n >= SHARED_BORDER && step <= cfg.max_chroma_step;
+        let inside = step <= 2.0 * cfg.max_chroma_step && enclosed(small, large);
+        if same_hue || inside {
+            let (ra, rb) = (root(&mut parent, a), root(&mut parent, b));
+            parent[ra.max(rb)] = ra.min(rb);
+        }
+    }
+    let mut merged: Vec<Vec<usize>> = vec![Vec::new(); components.len()];
+    for (k, cells) in components.into_iter().enumerate() {
+        let r = root(&mut parent, k);
+        merged[r].extend(cells);
+    }
+    merged.retain(|c| !c.is_empty());
+    merged
 }
 
 /// Splits a component where it narrows: the cells more than `neck` cells
@@ -487,8 +584,11 @@ impl Detector for SegmentingDetector {
 mod tests {
     use super::*;
     use ssr_core::HeightmapGrid;
+    use ssr_geometry::denoise_heights;
     use ssr_geometry::{fuse_heightmap, Camera};
-    use ssr_tabletop::{render_cameras, render_topdown, ColorSplit, Scene};
+    use ssr_tabletop::{
+        render_cameras, render_perturbed, render_topdown, ColorSplit, Perturbation, Scene,
+    };
 
     /// Scenes where every object was found once, centre within 1 cm.
     fn score(heightmaps: impl Iterator<Item = (Scene, Heightmap)>) -> (usize, usize, Vec<String>) {
@@ -590,9 +690,49 @@ mod tests {
     }
 
     #[test]
+    fn a_shadow_or_a_shaded_inside_does_not_cut_an_object_and_a_touching_one_stays_apart() {
+        let mut hm = Heightmap::empty(HeightmapGrid::ravens());
+        // A blue bowl, its lower half in a shadow (45% of the light).
+        paint(
+            &mut hm,
+            disc((60.0, 60.0), 19.0).filter(|&(r, _)| r < 60),
+            [78, 121, 167],
+        );
+        paint(
+            &mut hm,
+            disc((60.0, 60.0), 19.0).filter(|&(r, _)| r >= 60),
+            [35, 54, 75],
+        );
+        // A red bowl whose inside is shaded darker than its rim.
+        paint(&mut hm, disc((160.0, 60.0), 19.0), [255, 87, 89]);
+        paint(&mut hm, disc((160.0, 60.0), 11.0), [140, 50, 50]);
+        // A gray bowl and a white block whose corner touches it: one hue,
+        // two objects (parted at the neck). Pressed face to face they would
+        // stay one: brightness alone does not tell them from a shadow.
+        paint(&mut hm, disc((250.0, 60.0), 19.0), [128, 128, 128]);
+        paint(
+            &mut hm,
+            (263..276).flat_map(|r| (73..86).map(move |c| (r, c))),
+            [250, 250, 250],
+        );
+        let mut found = SegmentingDetector::default().segment(&hm).unwrap();
+        found.sort_by_key(|o| (o.center.row, o.center.col));
+        let centers: Vec<(usize, usize)> =
+            found.iter().map(|o| (o.center.row, o.center.col)).collect();
+        assert_eq!(centers.len(), 4, "{centers:?}");
+        for (got, want) in centers
+            .iter()
+            .zip([(60, 60), (160, 60), (250, 60), (269, 79)])
+        {
+            let d = (got.0 as f64 - want.0 as f64).hypot(got.1 as f64 - want.1 as f64);
+            assert!(d <= 2.0, "centre {got:?}, expected near {want:?}");
+        }
+    }
+
+    #[test]
     fn a_fringe_of_another_colour_joins_the_object_it_borders() {
-        // A red 16-cell block with a 3-cell strip of its side's darker
-        // colour along one edge (48 cells: above `min_cells`, so alone it
+        // A red 16-cell block with a 4-cell strip of its side's darker
+        // colour along one edge (64 cells: above `min_cells`, so alone it
         // would be an object), and an isolated strip like it elsewhere.
         let mut hm = Heightmap::empty(HeightmapGrid::ravens());
         paint(
@@ -602,12 +742,12 @@ mod tests {
         );
         paint(
             &mut hm,
-            (100..116).flat_map(|r| (66..69).map(move |c| (r, c))),
+            (100..116).flat_map(|r| (66..70).map(move |c| (r, c))),
             [60, 60, 60],
         );
         paint(
             &mut hm,
-            (200..216).flat_map(|r| (50..53).map(move |c| (r, c))),
+            (200..216).flat_map(|r| (50..54).map(move |c| (r, c))),
             [60, 60, 60],
         );
         let found = SegmentingDetector::default().segment(&hm).unwrap();
@@ -617,7 +757,7 @@ mod tests {
             .collect();
         assert_eq!(
             sizes,
-            vec![16 * 19, 48],
+            vec![16 * 20, 64],
             "the block with its fringe, then the lone strip"
         );
         let apart = SegmentingDetector {
@@ -726,5 +866,24 @@ mod tests {
             (scene, hm)
         }));
         assert!(good * 100 >= total * 95, "{good}/{total}: {notes:?}");
+    }
+
+    #[test]
+    fn finds_every_object_under_camera_pose_jitter_and_depth_noise() {
+        // A jittered camera paints fringes along object edges, and depth
+        // noise joins touching bowls of one colour: before fragments were
+        // merged and necks split, 32 and 42 of the first 50 such scenes.
+        let grid = HeightmapGrid::ravens();
+        for perturbation in [Perturbation::CameraPose, Perturbation::DepthNoise] {
+            let (good, total, notes) = score((0..20).map(|k| {
+                let seed = 2_000_000_000 + k;
+                let scene = Scene::sample(ColorSplit::Seen, seed).unwrap();
+                let hm = render_perturbed(&scene.objects, &grid, &[perturbation], seed)
+                    .unwrap()
+                    .heightmap;
+                (scene, denoise_heights(&hm).into_owned())
+            }));
+            assert!(good >= 19, "{perturbation:?}: {good}/{total}: {notes:?}");
+        }
     }
 }
