@@ -284,28 +284,6 @@ fn merge_fragments(
     components
 }
 
-/// [`split_necks`] at depths `neck`, `neck + 2`, ... up to `5 * neck`,
-/// the shallowest that splits first, each part split again: a narrow
-/// bridge between two blocks and a wider one between two bowls both part.
-fn split_all_necks(cells: Vec<usize>, rows: usize, cols: usize, neck: usize) -> Vec<Vec<usize>> {
-    if neck == 0 {
-        return vec![cells];
-    }
-    let mut done = Vec::new();
-    let mut todo = vec![cells];
-    'parts: while let Some(cells) = todo.pop() {
-        for depth in (neck..=5 * neck).step_by(2) {
-            let parts = split_necks(&cells, rows, cols, depth, neck * neck);
-            if parts.len() > 1 {
-                todo.extend(parts);
-                continue 'parts;
-            }
-        }
-        done.push(cells);
-    }
-    done
-}
-
 /// Joins neighbouring components whose mean chromaticities differ by at
 /// most `max_chroma_step` (L1) along a shared border of at least
 /// `SHARED_BORDER` cells, or by at most twice that when the smaller lies
@@ -367,12 +345,8 @@ fn merge_same_hue(
     }
     // `inner` lies inside `outer`'s outline (a bowl's shaded bottom).
     let enclosed = |inner: usize, outer: usize| {
-        let mut filled = Grid::new(rows, cols, false);
-        for &i in &components[outer] {
-            filled.as_mut_slice()[i] = true;
-        }
-        fill_holes(&mut filled, &components[outer]);
-        components[inner].iter().all(|&i| filled.as_slice()[i])
+        let outline = Outline::new(&components[outer], rows, cols);
+        components[inner].iter().all(|&i| outline.contains(i))
     };
     for (&(a, b), &n) in &borders {
         let step: f32 = means[a]
@@ -401,124 +375,182 @@ fn merge_same_hue(
     merged
 }
 
-/// Splits a component where it narrows: the cells more than `neck` cells
-/// (4-connected) from its outside, holes filled, are its cores; with two
-/// or more cores of at least `min_core` cells, every cell goes to the
-/// core a breadth-first growth inside the component reaches it from
-/// first. One core, or none, leaves the component whole.
-fn split_necks(
-    cells: &[usize],
-    rows: usize,
-    cols: usize,
-    neck: usize,
-    min_core: usize,
-) -> Vec<Vec<usize>> {
+/// [`Outline::split`] at depths `neck`, `neck + 2`, ... up to `5 * neck`,
+/// the shallowest that splits first, each part split again: a narrow
+/// bridge between two blocks and a wider one between two bowls both part.
+fn split_all_necks(cells: Vec<usize>, rows: usize, cols: usize, neck: usize) -> Vec<Vec<usize>> {
+    let min_core = neck * neck;
     if neck == 0 || cells.len() < 2 * min_core {
-        return vec![cells.to_vec()];
+        return vec![cells];
     }
-    let mut filled = Grid::new(rows, cols, false);
-    for &i in cells {
-        filled.as_mut_slice()[i] = true;
+    let mut done = Vec::new();
+    let mut todo = vec![cells];
+    'parts: while let Some(cells) = todo.pop() {
+        let outline = Outline::new(&cells, rows, cols);
+        for depth in (neck..=5 * neck).step_by(2) {
+            if outline.max_depth as usize <= depth {
+                break;
+            }
+            let parts = outline.split(&cells, depth, min_core);
+            if parts.len() > 1 {
+                todo.extend(parts);
+                continue 'parts;
+            }
+        }
+        done.push(cells);
     }
-    fill_holes(&mut filled, cells);
-    let inside = filled.as_slice();
-    let neighbours = |i: usize| {
-        let (r, c) = (i / cols, i % cols);
-        [
-            (r > 0).then(|| i - cols),
-            (r + 1 < rows).then(|| i + cols),
-            (c > 0).then(|| i - 1),
-            (c + 1 < cols).then(|| i + 1),
-        ]
-        .into_iter()
-        .flatten()
-    };
-    let region: Vec<usize> = (0..rows * cols).filter(|&i| inside[i]).collect();
-    // Depth: 1 on the boundary (a neighbour outside, or the grid's edge),
-    // growing inwards.
-    let mut depth = vec![0u32; rows * cols];
-    let mut frontier: Vec<usize> = region
-        .iter()
-        .copied()
-        .filter(|&i| {
+    done
+}
+
+/// A component's cells with its holes filled, in a local grid over its
+/// bounding box grown by one, and each cell's depth: 1 on the boundary (a
+/// neighbour outside), growing inwards (4-connected).
+struct Outline {
+    /// Top-left corner of the local grid in the heightmap, and its size.
+    origin: (usize, usize),
+    shape: (usize, usize),
+    cols: usize,
+    inside: Vec<bool>,
+    depth: Vec<u32>,
+    max_depth: u32,
+}
+
+impl Outline {
+    fn new(cells: &[usize], rows: usize, cols: usize) -> Self {
+        let (mut r0, mut r1, mut c0, mut c1) = (rows, 0, cols, 0);
+        for &i in cells {
             let (r, c) = (i / cols, i % cols);
-            r == 0 || c == 0 || r + 1 == rows || c + 1 == cols || neighbours(i).any(|j| !inside[j])
-        })
-        .collect();
-    for &i in &frontier {
-        depth[i] = 1;
-    }
-    let mut d = 1;
-    while !frontier.is_empty() {
-        d += 1;
-        let mut next = Vec::new();
-        for &i in &frontier {
-            for j in neighbours(i) {
-                if inside[j] && depth[j] == 0 {
-                    depth[j] = d;
-                    next.push(j);
+            (r0, r1, c0, c1) = (r0.min(r), r1.max(r), c0.min(c), c1.max(c));
+        }
+        // One cell of margin on each side, so every boundary cell has an
+        // outside neighbour inside the local grid.
+        let (h, w) = (r1 - r0 + 3, c1 - c0 + 3);
+        let local = |i: usize| (i / cols + 1 - r0) * w + (i % cols + 1 - c0);
+        let mut mask = Grid::new(h, w, false);
+        let local_cells: Vec<usize> = cells.iter().map(|&i| local(i)).collect();
+        for &j in &local_cells {
+            mask.as_mut_slice()[j] = true;
+        }
+        fill_holes(&mut mask, &local_cells);
+        let inside = mask.as_slice().to_vec();
+        let mut depth = vec![0u32; h * w];
+        let mut frontier: Vec<usize> = (0..h * w)
+            .filter(|&j| inside[j] && neighbours(j, h, w).any(|k| !inside[k]))
+            .collect();
+        for &j in &frontier {
+            depth[j] = 1;
+        }
+        let mut d = 0;
+        while !frontier.is_empty() {
+            d += 1;
+            let mut next = Vec::new();
+            for &j in &frontier {
+                for k in neighbours(j, h, w) {
+                    if inside[k] && depth[k] == 0 {
+                        depth[k] = d + 1;
+                        next.push(k);
+                    }
                 }
             }
+            frontier = next;
         }
-        frontier = next;
+        Self {
+            origin: (r0, c0),
+            shape: (h, w),
+            cols,
+            inside,
+            depth,
+            max_depth: d,
+        }
     }
-    // Cores: connected sets of cells deeper than `neck`.
-    let mut owner = vec![u32::MAX; rows * cols];
-    let mut cores: Vec<Vec<usize>> = Vec::new();
-    for &start in &region {
-        if depth[start] as usize <= neck || owner[start] != u32::MAX {
-            continue;
-        }
-        let id = cores.len() as u32;
-        owner[start] = id;
-        let (mut stack, mut core) = (vec![start], Vec::new());
-        while let Some(i) = stack.pop() {
-            core.push(i);
-            for j in neighbours(i) {
-                if inside[j] && depth[j] as usize > neck && owner[j] == u32::MAX {
-                    owner[j] = id;
-                    stack.push(j);
+
+    fn local(&self, i: usize) -> usize {
+        let (r0, c0) = self.origin;
+        (i / self.cols + 1 - r0) * self.shape.1 + (i % self.cols + 1 - c0)
+    }
+
+    /// True when heightmap cell `i` lies inside the outline.
+    fn contains(&self, i: usize) -> bool {
+        let ((r0, c0), (h, w)) = (self.origin, self.shape);
+        let (r, c) = (i / self.cols + 1, i % self.cols + 1);
+        (r0..r0 + h).contains(&r) && (c0..c0 + w).contains(&c) && self.inside[self.local(i)]
+    }
+
+    /// The cells deeper than `neck` are cores; with two or more cores of
+    /// at least `min_core` cells, every cell of `cells` goes to the core a
+    /// breadth-first growth inside the outline reaches it from first. One
+    /// core, or none, leaves the component whole.
+    fn split(&self, cells: &[usize], neck: usize, min_core: usize) -> Vec<Vec<usize>> {
+        let (h, w) = self.shape;
+        let deep = |j: usize| self.depth[j] as usize > neck;
+        let mut owner = vec![u32::MAX; h * w];
+        let mut cores: Vec<Vec<usize>> = Vec::new();
+        for start in 0..h * w {
+            if !deep(start) || owner[start] != u32::MAX {
+                continue;
+            }
+            let id = cores.len() as u32;
+            owner[start] = id;
+            let (mut stack, mut core) = (vec![start], Vec::new());
+            while let Some(j) = stack.pop() {
+                core.push(j);
+                for k in neighbours(j, h, w) {
+                    if deep(k) && owner[k] == u32::MAX {
+                        owner[k] = id;
+                        stack.push(k);
+                    }
                 }
             }
+            cores.push(core);
         }
-        cores.push(core);
-    }
-    let big: Vec<usize> = (0..cores.len())
-        .filter(|&k| cores[k].len() >= min_core)
-        .collect();
-    if big.len() < 2 {
-        return vec![cells.to_vec()];
-    }
-    // Grow the big cores through the filled component, one layer at a time.
-    let mut owner = vec![u32::MAX; rows * cols];
-    let mut frontier = Vec::new();
-    for (n, &k) in big.iter().enumerate() {
-        for &i in &cores[k] {
-            owner[i] = n as u32;
-            frontier.push(i);
+        let big: Vec<&Vec<usize>> = cores.iter().filter(|c| c.len() >= min_core).collect();
+        if big.len() < 2 {
+            return vec![cells.to_vec()];
         }
-    }
-    while !frontier.is_empty() {
-        let mut next = Vec::new();
-        for &i in &frontier {
-            for j in neighbours(i) {
-                if inside[j] && owner[j] == u32::MAX {
-                    owner[j] = owner[i];
-                    next.push(j);
-                }
+        // Grow the big cores through the outline, one layer at a time.
+        let mut owner = vec![u32::MAX; h * w];
+        let mut frontier = Vec::new();
+        for (n, core) in big.iter().enumerate() {
+            for &j in core.iter() {
+                owner[j] = n as u32;
+                frontier.push(j);
             }
         }
-        frontier = next;
+        while !frontier.is_empty() {
+            let mut next = Vec::new();
+            for &j in &frontier {
+                for k in neighbours(j, h, w) {
+                    if self.inside[k] && owner[k] == u32::MAX {
+                        owner[k] = owner[j];
+                        next.push(k);
+                    }
+                }
+            }
+            frontier = next;
+        }
+        let mut parts = vec![Vec::new(); big.len()];
+        for &i in cells {
+            // Every cell is reached (the outline is connected); a stray one
+            // would join the first part rather than be lost.
+            let k = owner[self.local(i)];
+            parts[if k == u32::MAX { 0 } else { k as usize }].push(i);
+        }
+        parts.retain(|p| !p.is_empty());
+        parts
     }
-    let mut parts = vec![Vec::new(); big.len()];
-    for &i in cells {
-        // Every cell is reached (the component is connected); a stray one
-        // would join the first part rather than be lost.
-        let k = owner[i];
-        parts[if k == u32::MAX { 0 } else { k as usize }].push(i);
-    }
-    parts.retain(|p| !p.is_empty());
-    parts
+}
+
+/// The 4-connected neighbours of cell `j` of an `h` x `w` grid.
+fn neighbours(j: usize, h: usize, w: usize) -> impl Iterator<Item = usize> {
+    let (r, c) = (j / w, j % w);
+    [
+        (r > 0).then(|| j - w),
+        (r + 1 < h).then(|| j + w),
+        (c > 0).then(|| j - 1),
+        (c + 1 < w).then(|| j + 1),
+    ]
+    .into_iter()
+    .flatten()
 }
 
 /// Adds to `mask` the cells it encloses (a bowl's bottom inside its rim):
