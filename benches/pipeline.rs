@@ -26,7 +26,7 @@ use ssr::core::{HeightmapGrid, Observation, Pixel};
 use ssr::fusion::Selection;
 use ssr::geometry::{fuse_heightmap, Camera};
 use ssr::nn::{macs, peak};
-use ssr::pipeline::{CascadePolicy, SegmentingDetector};
+use ssr::pipeline::{CascadePolicy, SegmentConfig, SegmentingDetector};
 use ssr::reasoner::TrainedReasoner;
 use ssr::tabletop::{render_cameras, ColorSplit, Partition, ProceduralDataset, Scene, SeedRange};
 
@@ -77,6 +77,18 @@ fn bench_pipeline(c: &mut Criterion) {
     // The detector does no multiply-accumulates: no throughput.
     group.bench_function("cpu_segmenting_detector_320x160", |b| {
         b.iter(|| black_box(SegmentingDetector::default().segment(&observation.heightmap)))
+    });
+    // The same without the fragment merge, the hue merge and the neck
+    // split: what those cost.
+    let plain = SegmentingDetector {
+        config: SegmentConfig {
+            fragment_cells: 0,
+            neck_cells: 0,
+            ..SegmentConfig::default()
+        },
+    };
+    group.bench_function("cpu_segmenting_detector_320x160_no_merge_no_split", |b| {
+        b.iter(|| black_box(plain.segment(&observation.heightmap)))
     });
     group.throughput(work(|| policy.decide(&observation)));
     group.bench_function("cpu_ssr_detector_decision_compact_320x160", |b| {
