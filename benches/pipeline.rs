@@ -25,7 +25,7 @@ use ssr::affordance::{
 use ssr::core::{HeightmapGrid, Observation, Pixel};
 use ssr::fusion::Selection;
 use ssr::geometry::{fuse_heightmap, Camera};
-use ssr::nn::{macs, peak};
+use ssr::nn::{macs, peak, threads};
 use ssr::pipeline::{CascadePolicy, SegmentConfig, SegmentingDetector};
 use ssr::reasoner::TrainedReasoner;
 use ssr::tabletop::{render_cameras, ColorSplit, Partition, ProceduralDataset, Scene, SeedRange};
@@ -91,6 +91,20 @@ fn bench_pipeline(c: &mut Criterion) {
         b.iter(|| black_box(plain.segment(&observation.heightmap)))
     });
     group.throughput(work(|| policy.decide(&observation)));
+    // With the thread count unset, candle reads /proc/cpuinfo on every
+    // matrix product; `ssr` pins it at start-up (`ssr_nn::threads`). Both,
+    // in one run; the variable is read on each call, so toggling it between
+    // the two is enough (nothing else runs meanwhile).
+    let preset = std::env::var(threads::THREADS_VAR).ok();
+    std::env::remove_var(threads::THREADS_VAR);
+    group.bench_function(
+        "cpu_ssr_detector_decision_compact_320x160_threads_unset",
+        |b| b.iter(|| black_box(policy.decide(&observation).expect("decision"))),
+    );
+    if let Some(v) = &preset {
+        std::env::set_var(threads::THREADS_VAR, v);
+    }
+    threads::pin_thread_count();
     group.bench_function("cpu_ssr_detector_decision_compact_320x160", |b| {
         b.iter(|| black_box(policy.decide(&observation).expect("decision")))
     });

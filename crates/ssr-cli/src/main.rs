@@ -89,6 +89,9 @@ enum ExportCommand {
 }
 
 fn main() -> std::process::ExitCode {
+    // Before any thread starts: candle would otherwise read /proc/cpuinfo
+    // on every matrix product.
+    ssr_nn::threads::pin_thread_count();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Demo(args) => demo::run(&args),

@@ -14,7 +14,9 @@
 //!   cadence);
 //! - [`run`]: the skeleton both trainers share: the step / validate /
 //!   checkpoint loop, the progress a checkpoint records, and the checks
-//!   that let a saved run resume exactly.
+//!   that let a saved run resume exactly;
+//! - [`threads`]: the CPU thread count fixed once per process (candle
+//!   otherwise reads `/proc/cpuinfo` on every matrix product).
 //!
 //! `ssr-core` stays the vocabulary (heightmaps, objects, traits) that
 //! geometry users take without candle; everything here needs candle.
@@ -41,6 +43,7 @@ pub mod macs;
 pub mod peak;
 pub mod run;
 pub mod schedule;
+pub mod threads;
 pub mod train;
 
 pub use conv::GemmConv2d;
