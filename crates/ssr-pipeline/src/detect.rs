@@ -72,7 +72,10 @@ pub struct SegmentConfig {
     /// cells wide (two touching objects of one colour, joined by depth
     /// noise in the gap), it is split: the cells deeper than this inside
     /// the component (holes filled) form cores, and every cell goes to the
-    /// core it is nearest to. 0 turns the split off.
+    /// core it is nearest to. Neighbouring components of one hue that a
+    /// brightness step separates (a shadow's edge, a bowl's shaded inside)
+    /// are joined first, since the split parts them again where they are
+    /// two objects. 0 turns the split and that join off.
     #[serde(default = "default_neck_cells")]
     pub neck_cells: usize,
     /// At most this many objects are kept, the largest (the reasoner reads
@@ -109,9 +112,13 @@ fn default_neck_cells() -> usize {
 /// Finds objects in the fused heightmap alone, with nothing from ground
 /// truth: cells above the table, grouped into 4-connected components that
 /// split wherever the colour changes (so touching objects of different
-/// colours separate), small components dropped; each object gets its mask,
-/// the cell nearest its centroid inside the mask, and the 50 x 50 colour
-/// patch around that cell. Works on any rig's fused heightmap.
+/// colours separate). A real rig's defects are then undone: fringes join
+/// the object they border, neighbours of one hue join across a shadow's
+/// edge, and components split at their necks (touching objects of one
+/// colour); small components are dropped (see [`SegmentConfig`]). Each
+/// object gets its mask, the cell nearest its centroid inside the mask,
+/// and the 50 x 50 colour patch around that cell. Works on any rig's fused
+/// heightmap.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct SegmentingDetector {
     /// Thresholds.
@@ -184,6 +191,8 @@ impl SegmentingDetector {
             .flat_map(|cells| split_all_necks(cells, rows, cols, cfg.neck_cells))
             .filter(|cells| cells.len() >= cfg.min_cells)
             .collect();
+        // Merges and splits reorder: back to row-major order of the first cell.
+        components.sort_by_key(|cells| cells.iter().min().copied());
         if components.len() > cfg.max_objects {
             // The largest, then back in row-major order of the first cell.
             let mut order: Vec<usize> = (0..components.len()).collect();
