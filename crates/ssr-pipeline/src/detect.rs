@@ -679,6 +679,19 @@ mod tests {
         })
     }
 
+    /// The objects' centres, in row-major order, each within 2 cells of
+    /// the expected one.
+    fn assert_centres_near(found: &[SceneObject], want: &[(usize, usize)]) {
+        let mut centres: Vec<(usize, usize)> =
+            found.iter().map(|o| (o.center.row, o.center.col)).collect();
+        centres.sort_unstable();
+        assert_eq!(centres.len(), want.len(), "{centres:?}");
+        for (got, want) in centres.iter().zip(want) {
+            let d = (got.0 as f64 - want.0 as f64).hypot(got.1 as f64 - want.1 as f64);
+            assert!(d <= 2.0, "centre {got:?}, expected near {want:?}");
+        }
+    }
+
     #[test]
     fn splits_touching_objects_of_one_colour_at_their_neck() {
         // Two gray discs of radius 19 cells (bowls) 40 cells apart, their
@@ -708,18 +721,10 @@ mod tests {
             (206..210).flat_map(|r| (36..40).map(move |c| (r, c))),
             gray,
         );
-        let mut found = SegmentingDetector::default().segment(&hm).unwrap();
-        found.sort_by_key(|o| (o.center.row, o.center.col));
-        let centers: Vec<(usize, usize)> =
-            found.iter().map(|o| (o.center.row, o.center.col)).collect();
-        assert_eq!(centers.len(), 4, "{centers:?}");
-        for (got, want) in centers
-            .iter()
-            .zip([(60, 40), (100, 40), (207, 27), (207, 48)])
-        {
-            let d = (got.0 as f64 - want.0 as f64).hypot(got.1 as f64 - want.1 as f64);
-            assert!(d <= 2.0, "centre {got:?}, expected near {want:?}");
-        }
+        assert_centres_near(
+            &SegmentingDetector::default().segment(&hm).unwrap(),
+            &[(60, 40), (100, 40), (207, 27), (207, 48)],
+        );
         // With the split off, each pair is one object.
         let whole = SegmentingDetector {
             config: SegmentConfig {
@@ -756,18 +761,10 @@ mod tests {
             (263..276).flat_map(|r| (73..86).map(move |c| (r, c))),
             [250, 250, 250],
         );
-        let mut found = SegmentingDetector::default().segment(&hm).unwrap();
-        found.sort_by_key(|o| (o.center.row, o.center.col));
-        let centers: Vec<(usize, usize)> =
-            found.iter().map(|o| (o.center.row, o.center.col)).collect();
-        assert_eq!(centers.len(), 4, "{centers:?}");
-        for (got, want) in centers
-            .iter()
-            .zip([(60, 60), (160, 60), (250, 60), (269, 79)])
-        {
-            let d = (got.0 as f64 - want.0 as f64).hypot(got.1 as f64 - want.1 as f64);
-            assert!(d <= 2.0, "centre {got:?}, expected near {want:?}");
-        }
+        assert_centres_near(
+            &SegmentingDetector::default().segment(&hm).unwrap(),
+            &[(60, 60), (160, 60), (250, 60), (269, 79)],
+        );
     }
 
     #[test]
