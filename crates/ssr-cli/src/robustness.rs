@@ -101,7 +101,7 @@ pub fn run(args: &RobustnessArgs) -> anyhow::Result<()> {
         match policy.decide(observation) {
             Ok(d) => {
                 tally.exact += usize::from(d.selects_exactly(truth, Role::Place, &grid, 0.01));
-                tally.found += usize::from(finds_every_object(&d.objects, truth, &grid));
+                tally.found += usize::from(d.finds_every_object(truth, &grid, 0.01));
                 let (outcome, _) = execute(scene, &d.affordance.action)?;
                 tally.success += usize::from(outcome.success_010);
                 Ok(())
@@ -180,22 +180,6 @@ pub fn run(args: &RobustnessArgs) -> anyhow::Result<()> {
         eprintln!("written: {} and {}", md.display(), json_path.display());
     }
     Ok(())
-}
-
-/// True when `found` holds one detection within 1 cm of each object of
-/// `truth`, and nothing more.
-fn finds_every_object(
-    found: &[ssr_core::SceneObject],
-    truth: &[ssr_core::SceneObject],
-    grid: &HeightmapGrid,
-) -> bool {
-    let near = |a: &ssr_core::SceneObject, b: &ssr_core::SceneObject| {
-        (grid.pixel_to_world(a.center) - grid.pixel_to_world(b.center)).norm() <= 0.01
-    };
-    found.len() == truth.len()
-        && truth
-            .iter()
-            .all(|t| found.iter().filter(|f| near(t, f)).count() == 1)
 }
 
 /// The report's two Markdown tables: per wording family, then per visual

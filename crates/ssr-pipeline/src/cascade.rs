@@ -57,10 +57,7 @@ impl CascadeDecision {
         grid: &ssr_core::HeightmapGrid,
         tolerance_m: f64,
     ) -> bool {
-        let near = |a: &SceneObject, b: &SceneObject| {
-            let (p, q) = (grid.pixel_to_world(a.center), grid.pixel_to_world(b.center));
-            (p - q).norm() <= tolerance_m
-        };
+        let near = |a: &SceneObject, b: &SceneObject| near(grid, a, b, tolerance_m);
         let selected: Vec<&SceneObject> = self
             .objects
             .iter()
@@ -72,6 +69,35 @@ impl CascadeDecision {
                 .iter()
                 .all(|r| selected.iter().filter(|s| near(r, s)).count() == 1)
     }
+
+    /// True when the detected objects are exactly those of `truth`: one
+    /// detection within `tolerance_m` of each (by centre), and no other.
+    pub fn finds_every_object(
+        &self,
+        truth: &[SceneObject],
+        grid: &ssr_core::HeightmapGrid,
+        tolerance_m: f64,
+    ) -> bool {
+        self.objects.len() == truth.len()
+            && truth.iter().all(|t| {
+                self.objects
+                    .iter()
+                    .filter(|o| near(grid, t, o, tolerance_m))
+                    .count()
+                    == 1
+            })
+    }
+}
+
+/// True when the centres of `a` and `b` lie within `tolerance_m` on the table.
+fn near(
+    grid: &ssr_core::HeightmapGrid,
+    a: &SceneObject,
+    b: &SceneObject,
+    tolerance_m: f64,
+) -> bool {
+    let (p, q) = (grid.pixel_to_world(a.center), grid.pixel_to_world(b.center));
+    (p - q).norm() <= tolerance_m
 }
 
 /// The paper's agent: the detector's objects scored by the reasoner

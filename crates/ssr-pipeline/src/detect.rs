@@ -183,9 +183,9 @@ impl SegmentingDetector {
             components.push(cells);
             next += 1;
         }
-        let components = merge_fragments(components, &mut label, cols, cfg.fragment_cells);
+        let components = merge_fragments(components, rows, cols, cfg.fragment_cells);
         let chroma_of = |i: usize| chroma(i).0;
-        let components = merge_same_hue(components, &label, cols, cfg, &chroma_of);
+        let components = merge_same_hue(components, rows, cols, cfg, &chroma_of);
         let mut components: Vec<Vec<usize>> = components
             .into_iter()
             .flat_map(|cells| split_all_necks(cells, rows, cols, cfg.neck_cells))
@@ -235,16 +235,16 @@ impl SegmentingDetector {
 
 /// Joins each component smaller than `fragment_cells` to the larger
 /// component it shares the most 4-connected border with (smallest first,
-/// so a fragment joins a whole object, not another fragment). `label`
-/// holds each cell's component index plus one (0: not occupied) and is
-/// kept up to date. The result keeps the original order, merged ones
-/// removed.
+/// so a fragment joins a whole object, not another fragment). The result
+/// keeps the original order, merged ones removed.
 fn merge_fragments(
     mut components: Vec<Vec<usize>>,
-    label: &mut [u32],
+    rows: usize,
     cols: usize,
     fragment_cells: usize,
 ) -> Vec<Vec<usize>> {
+    // Each cell's component index plus one (0: not occupied).
+    let mut label = vec![0u32; rows * cols];
     for (k, cells) in components.iter().enumerate() {
         for &i in cells {
             label[i] = k as u32 + 1;
@@ -254,18 +254,10 @@ fn merge_fragments(
         .filter(|&k| components[k].len() < fragment_cells)
         .collect();
     small.sort_by_key(|&k| components[k].len());
-    let rows = label.len() / cols.max(1);
     for k in small {
         let mut border: Vec<(u32, usize)> = Vec::new();
         for &i in &components[k] {
-            let (r, c) = (i / cols, i % cols);
-            let neighbours = [
-                (r > 0).then(|| i - cols),
-                (r + 1 < rows).then(|| i + cols),
-                (c > 0).then(|| i - 1),
-                (c + 1 < cols).then(|| i + 1),
-            ];
-            for j in neighbours.into_iter().flatten() {
+            for j in neighbours(i, rows, cols) {
                 let l = label[j];
                 if l == 0 || l == k as u32 + 1 {
                     continue;
@@ -299,11 +291,10 @@ fn merge_fragments(
 /// inside the larger's outline: a shadow's edge across one object, or a
 /// bowl's shaded inside against its rim, is a brightness step the
 /// cell-level join refuses, not a change of hue. Two objects of one hue joined so
-/// part again at their neck ([`split_all_necks`]). `label` holds each
-/// cell's component index plus one, as [`merge_fragments`] left it.
+/// part again at their neck ([`split_all_necks`]).
 fn merge_same_hue(
     components: Vec<Vec<usize>>,
-    label: &[u32],
+    rows: usize,
     cols: usize,
     cfg: SegmentConfig,
     chroma: &dyn Fn(usize) -> [f32; 3],
@@ -312,8 +303,7 @@ fn merge_same_hue(
     if cfg.neck_cells == 0 || components.len() < 2 {
         return components;
     }
-    let rows = label.len() / cols.max(1);
-    let mut index = vec![usize::MAX; label.len()];
+    let mut index = vec![usize::MAX; rows * cols];
     let mut means = Vec::with_capacity(components.len());
     for (k, cells) in components.iter().enumerate() {
         let mut sum = [0f32; 3];
