@@ -14,7 +14,7 @@
 //! instead of keeping them, and runs col2im directly. The result equals
 //! `Tensor::conv2d` (tested, values and gradients).
 
-use std::sync::Mutex;
+use std::sync::{Mutex, OnceLock};
 
 use candle_core::{CpuStorage, CustomOp1, DType, Device, Layout, Shape, Tensor};
 use candle_nn::Conv2d;
@@ -32,6 +32,11 @@ type IndexKey = (usize, usize, usize, usize, usize, usize);
 pub struct GemmConv2d {
     conv: Conv2d,
     indices: Mutex<Option<(IndexKey, Tensor)>>,
+    /// The weight in the products' layout, `(C_out, kh kw C_in)`, kept for
+    /// a weight that is a plain tensor (inference): candle offers no way to
+    /// change a plain tensor's values, so the copy cannot go stale. A
+    /// variable (training) is rearranged on every call instead.
+    frozen_kernel: OnceLock<Tensor>,
 }
 
 impl Clone for GemmConv2d {
@@ -46,6 +51,7 @@ impl GemmConv2d {
         Self {
             conv,
             indices: Mutex::new(None),
+            frozen_kernel: OnceLock::new(),
         }
     }
 
@@ -97,8 +103,7 @@ impl GemmConv2d {
             out_side(w, kw, stride, padding)?,
         );
         crate::macs::add((ho * wo * n * co * kh * kw * ci) as u64);
-        // (C_out, kh kw C_in), contiguous: the products read it transposed.
-        let kernel = weight.permute((0, 2, 3, 1))?.reshape((co, kh * kw * ci))?;
+        let kernel = self.kernel()?;
         let cpu = x.device().is_cpu() && x.dtype() == DType::F32;
         let out = if cpu && !x.track_op() && !kernel.track_op() {
             // Inference: no graph, so no node to own a backward; the two
@@ -130,6 +135,26 @@ impl GemmConv2d {
         Ok(out.reshape((ho, wo, n, co))?)
     }
 
+    /// The weight as `(C_out, kh kw C_in)`, contiguous (the products read it
+    /// transposed): rearranged once for a plain tensor, on every call for a
+    /// variable (whose values the optimiser changes in place) or a tensor
+    /// computed from one.
+    fn kernel(&self) -> Result<Tensor> {
+        let weight = self.conv.weight();
+        let rearrange = || -> Result<Tensor> {
+            let (co, ci, kh, kw) = weight.dims4()?;
+            Ok(weight.permute((0, 2, 3, 1))?.reshape((co, kh * kw * ci))?)
+        };
+        if weight.track_op() {
+            return rearrange();
+        }
+        if let Some(k) = self.frozen_kernel.get() {
+            return Ok(k.clone());
+        }
+        let k = rearrange()?;
+        Ok(self.frozen_kernel.get_or_init(|| k).clone())
+    }
+
     /// The im2col matrix by `index_select` over whole rows (the path on
     /// devices without the CPU op).
     fn gather_columns(&self, x: &Tensor, geometry: (usize, usize, usize, usize)) -> Result<Tensor> {
@@ -159,9 +184,11 @@ impl GemmConv2d {
     /// `out` (rows x C_out) plus the bias on every row, as a rank-one
     /// product rather than a broadcast add: its gradient is then a matrix
     /// product too, where candle's backward of a broadcast is a slow
-    /// strided sum over the rows.
+    /// strided sum over the rows. Without a graph (inference) a broadcast
+    /// add is the cheaper of the two.
     fn add_bias(&self, out: Tensor) -> Result<Tensor> {
         Ok(match self.conv.bias() {
+            Some(b) if !out.track_op() && !b.track_op() => out.broadcast_add(b)?,
             Some(b) => {
                 let (rows, co) = out.dims2()?;
                 let ones = Tensor::ones((rows, 1), out.dtype(), out.device())?;
@@ -206,6 +233,113 @@ impl Im2Col {
         let i = (o * self.stride + k).checked_sub(self.padding)?;
         (i < side).then_some(i)
     }
+
+    /// Writes output row `oy` of the column matrix, in order: for each
+    /// `(ox, n)` its window `(ky, kx, c)`, zeros where it hangs over the
+    /// border. The offsets `kx` that fall inside read consecutive input
+    /// cells, one run copied at once when the batch is a single sample.
+    fn write_row(&self, input: &Im2ColInput, oy: usize, out: &mut impl ColumnSink) {
+        let Im2ColInput { x, h, w, n, c, wo } = *input;
+        for ox in 0..wo {
+            for b in 0..n {
+                for ky in 0..self.kh {
+                    let Some(iy) = self.source(oy, ky, h) else {
+                        out.zeros(self.kw * c);
+                        continue;
+                    };
+                    let mut kx = 0;
+                    while kx < self.kw {
+                        let Some(ix) = self.source(ox, kx, w) else {
+                            out.zeros(c);
+                            kx += 1;
+                            continue;
+                        };
+                        let mut end = kx + 1;
+                        if n == 1 {
+                            while end < self.kw && self.source(ox, end, w).is_some() {
+                                end += 1;
+                            }
+                        }
+                        let src = ((iy * w + ix) * n + b) * c;
+                        out.copy(&x[src..src + (end - kx) * c]);
+                        kx = end;
+                    }
+                }
+            }
+        }
+    }
+}
+
+impl Im2Col {
+    /// The column matrix, `ho` rows of output cells at a time, built on
+    /// the thread pool or (small maps, a single decision's) on this thread
+    /// appending in order, with no zero fill and no hand-off to the pool.
+    fn columns(&self, input: &Im2ColInput, ho: usize, parallel: bool) -> Vec<f32> {
+        let row = input.wo * input.n * self.kh * self.kw * input.c;
+        if parallel {
+            let mut out = vec![0f32; ho * row];
+            out.par_chunks_mut(row).enumerate().for_each(|(oy, dst)| {
+                self.write_row(input, oy, &mut PrezeroedRow { dst, at: 0 });
+            });
+            out
+        } else {
+            let mut out = Vec::with_capacity(ho * row);
+            for oy in 0..ho {
+                self.write_row(input, oy, &mut out);
+            }
+            out
+        }
+    }
+}
+
+/// Below this many values the column matrix is built on one thread: a
+/// single 80 x 40 decision map with 16 channels (460 800 values) builds
+/// faster alone than handed to the pool.
+const PARALLEL_IM2COL_VALUES: usize = 1 << 20;
+
+/// The spatial-major input of [`Im2Col`] and its sizes.
+struct Im2ColInput<'a> {
+    x: &'a [f32],
+    h: usize,
+    w: usize,
+    n: usize,
+    c: usize,
+    wo: usize,
+}
+
+/// Where [`Im2Col::write_row`] writes, in order.
+trait ColumnSink {
+    /// `count` zeros (the window outside the map).
+    fn zeros(&mut self, count: usize);
+    /// Input values.
+    fn copy(&mut self, values: &[f32]);
+}
+
+impl ColumnSink for Vec<f32> {
+    fn zeros(&mut self, count: usize) {
+        self.resize(self.len() + count, 0.0);
+    }
+
+    fn copy(&mut self, values: &[f32]) {
+        self.extend_from_slice(values);
+    }
+}
+
+/// One row of a zero-filled matrix, written from its start.
+struct PrezeroedRow<'a> {
+    dst: &'a mut [f32],
+    at: usize,
+}
+
+impl ColumnSink for PrezeroedRow<'_> {
+    fn zeros(&mut self, count: usize) {
+        self.at += count;
+    }
+
+    fn copy(&mut self, values: &[f32]) {
+        self.dst[self.at..self.at + values.len()].copy_from_slice(values);
+        self.at += values.len();
+    }
 }
 
 fn contiguous_f32<'a>(s: &'a CpuStorage, l: &Layout) -> candle_core::Result<&'a [f32]> {
@@ -238,28 +372,9 @@ impl CustomOp1 for Im2Col {
         let ho = out_side(h, self.kh, self.stride, self.padding).map_err(err)?;
         let wo = out_side(w, self.kw, self.stride, self.padding).map_err(err)?;
         let k = self.kh * self.kw * c;
-        let mut out = vec![0f32; ho * wo * n * k];
-        out.par_chunks_mut(wo * n * k)
-            .enumerate()
-            .for_each(|(oy, row)| {
-                for ky in 0..self.kh {
-                    let Some(iy) = self.source(oy, ky, h) else {
-                        continue;
-                    };
-                    for ox in 0..wo {
-                        for kx in 0..self.kw {
-                            let Some(ix) = self.source(ox, kx, w) else {
-                                continue;
-                            };
-                            for b in 0..n {
-                                let dst = (ox * n + b) * k + (ky * self.kw + kx) * c;
-                                let src = ((iy * w + ix) * n + b) * c;
-                                row[dst..dst + c].copy_from_slice(&x[src..src + c]);
-                            }
-                        }
-                    }
-                }
-            });
+        let input = Im2ColInput { x, h, w, n, c, wo };
+        let parallel = ho * wo * n * k >= PARALLEL_IM2COL_VALUES;
+        let out = self.columns(&input, ho, parallel);
         Ok((CpuStorage::F32(out), Shape::from((ho * wo * n, k))))
     }
 
@@ -518,6 +633,85 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn columns_built_on_one_thread_equal_the_parallel_ones() {
+        for (h, w, n, c, k, stride, padding) in [
+            (9, 7, 1, 3, 3, 1, 1),
+            (9, 7, 2, 3, 3, 2, 1),
+            (8, 6, 1, 5, 2, 2, 0),
+            (5, 11, 3, 2, 3, 1, 1),
+        ] {
+            let x = ramp(&[h, w, n, c], 2.0);
+            let op = Im2Col {
+                kh: k,
+                kw: k,
+                stride,
+                padding,
+            };
+            let (ho, wo) = (
+                out_side(h, k, stride, padding).unwrap(),
+                out_side(w, k, stride, padding).unwrap(),
+            );
+            let input = Im2ColInput {
+                x: &x,
+                h,
+                w,
+                n,
+                c,
+                wo,
+            };
+            let serial = op.columns(&input, ho, false);
+            assert_eq!(serial.len(), ho * wo * n * k * k * c);
+            assert_eq!(serial, op.columns(&input, ho, true));
+        }
+    }
+
+    #[test]
+    fn an_inference_convolution_keeps_its_kernel_and_equals_candles() {
+        let dev = Device::Cpu;
+        // Plain tensors (no graph): the inference path, with the
+        // rearranged kernel kept from the first call, and a broadcast bias.
+        for (h, w, n, k, stride, padding) in [(9, 7, 1, 3, 1, 1), (10, 6, 2, 3, 2, 1)] {
+            let x = Tensor::from_vec(ramp(&[n, 3, h, w], 2.0), (n, 3, h, w), &dev).unwrap();
+            let wt = Tensor::from_vec(ramp(&[4, 3, k, k], 1.0), (4, 3, k, k), &dev).unwrap();
+            let b = Tensor::new(&[0.1f32, -0.2, 0.3, 0.0], &dev).unwrap();
+            let cfg = Conv2dConfig {
+                padding,
+                stride,
+                ..Default::default()
+            };
+            let conv = Conv2d::new(wt, Some(b), cfg);
+            let reference = conv.forward(&x).unwrap();
+            let fast = GemmConv2d::new(conv);
+            for _ in 0..2 {
+                let y = fast.forward(&x).unwrap();
+                assert!(!y.track_op());
+                assert!(max_diff(&reference, &y) < 1e-5);
+            }
+            assert!(fast.frozen_kernel.get().is_some());
+        }
+    }
+
+    #[test]
+    fn a_variable_kernel_is_read_afresh_after_an_update() {
+        let dev = Device::Cpu;
+        let x = Tensor::from_vec(ramp(&[1, 3, 6, 5], 2.0), (1, 3, 6, 5), &dev).unwrap();
+        let wt = Var::from_vec(ramp(&[4, 3, 3, 3], 1.0), (4, 3, 3, 3), &dev).unwrap();
+        let cfg = Conv2dConfig {
+            padding: 1,
+            ..Default::default()
+        };
+        let conv = GemmConv2d::new(Conv2d::new(wt.as_tensor().clone(), None, cfg));
+        conv.forward(&x).unwrap();
+        // An optimiser step changes the variable in place.
+        wt.set(&wt.as_tensor().affine(-2.0, 0.5).unwrap()).unwrap();
+        let reference = Conv2d::new(wt.as_tensor().detach(), None, cfg)
+            .forward(&x)
+            .unwrap();
+        assert!(max_diff(&reference, &conv.forward(&x).unwrap()) < 1e-5);
+        assert!(conv.frozen_kernel.get().is_none());
     }
 
     #[test]
