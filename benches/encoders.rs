@@ -21,6 +21,7 @@ fn patches() -> Vec<RgbImage> {
 }
 
 fn bench_encoders(c: &mut Criterion) {
+    ssr::nn::threads::pin_thread_count();
     let dev = Device::Cpu;
     let tokenizer: tokenizers::Tokenizer = fixture_tokenizer_json(&["pick"])
         .parse()

@@ -38,6 +38,7 @@ fn work<T>(passes: u64, f: impl FnOnce() -> ssr::core::Result<T>) -> Throughput 
 }
 
 fn bench_reasoner(c: &mut Criterion) {
+    ssr::nn::threads::pin_thread_count();
     peak::report(5).expect("peak");
     let dev = Device::Cpu;
     let torch_like = ReasonerConfig {

@@ -405,6 +405,9 @@ fn preset(
 }
 
 fn main() -> Result<()> {
+    // As the `ssr` program does: candle otherwise parses /proc/cpuinfo on
+    // every matrix product.
+    ssr::nn::threads::pin_thread_count();
     let which = std::env::args().nth(1).unwrap_or_else(|| "both".into());
     let runs: usize = std::env::args()
         .nth(2)
