@@ -6,6 +6,7 @@ use candle_core::{Tensor, D};
 use candle_nn::{Conv2d, Conv2dConfig, Init, VarBuilder};
 use ssr_core::Result;
 use ssr_nn::conv::GemmConv2d;
+use ssr_nn::relu;
 
 /// A `k x k` convolution (padding `k / 2`) in spatial-major layout.
 #[derive(Debug, Clone)]
@@ -92,14 +93,14 @@ impl ResBlock {
     /// # Shapes
     /// x: `(H, W, N, cin)`; output `(H / stride, W / stride, N, f3)`.
     pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        let y = self.reduce.forward(x)?.relu()?;
-        let y = self.spatial.forward(&y)?.relu()?;
+        let y = relu(&self.reduce.forward(x)?)?;
+        let y = relu(&self.spatial.forward(&y)?)?;
         let y = self.expand.forward(&y)?;
         let y = match &self.shortcut {
             Some(s) => (y + s.forward(x)?)?,
             None => (y + x)?,
         };
-        Ok(if self.final_relu { y.relu()? } else { y })
+        Ok(if self.final_relu { relu(&y)? } else { y })
     }
 }
 
@@ -170,7 +171,7 @@ impl FuseConv {
     /// # Shapes
     /// x: `(H, W, N, a)`, y: `(H, W, N, b)`; output `(H, W, N, out)`.
     pub fn forward(&self, x: &Tensor, y: &Tensor) -> Result<Tensor> {
-        self.0.forward(&cat_channels(&[x, y])?.relu()?)
+        self.0.forward(&relu(&cat_channels(&[x, y])?)?)
     }
 }
 

@@ -15,6 +15,7 @@ use crate::config::AffordanceConfig;
 use crate::input::{round_up, stack, Planes, StreamInput};
 use crate::streams::{to_nchw, SemanticStream, SpatialStream};
 use ssr_nn::correlation::correlate;
+use ssr_nn::relu;
 
 /// The sentence feature. With the light word encoder: its token features
 /// (word + position embeddings) of the whole padded instruction, flattened
@@ -141,7 +142,7 @@ impl TwoStreams {
         let (x1, laterals) = self.spatial.forward(spatial_in)?;
         let x2 = self.semantic.forward(rgb, &laterals, sentence)?;
         match &self.fuse {
-            Some(conv) => conv.forward(&cat_channels(&[&x1, &x2])?.relu()?),
+            Some(conv) => conv.forward(&relu(&cat_channels(&[&x1, &x2])?)?),
             None => Ok((x1 + x2)?),
         }
     }

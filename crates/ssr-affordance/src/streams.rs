@@ -6,6 +6,7 @@ use std::sync::Arc;
 use candle_core::Tensor;
 use candle_nn::{Linear, Module, VarBuilder};
 use ssr_core::{Error, Result};
+use ssr_nn::relu;
 
 use crate::blocks::{avg_pool2, cat_channels, upsample2, Conv, FuseConv, ResBlock, Stage};
 use crate::clip_backbone::{resize_spatial_major, ClipBackbone};
@@ -61,7 +62,7 @@ impl SpatialStream {
     /// x: `(H, W, N, in)`, sides multiples of the config's granularity;
     /// output `(H, W, N, out)` and the laterals, coarsest first.
     pub fn forward(&self, x: &Tensor) -> Result<(Tensor, Vec<Tensor>)> {
-        let mut x = self.stem.forward(x)?.relu()?;
+        let mut x = relu(&self.stem.forward(x)?)?;
         for s in &self.encoder {
             x = s.forward(&x)?;
         }
@@ -93,10 +94,7 @@ impl DoubleConv {
     }
 
     fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        self.1
-            .forward(&self.0.forward(x)?.relu()?)?
-            .relu()
-            .map_err(Into::into)
+        relu(&self.1.forward(&relu(&self.0.forward(x)?)?)?)
     }
 }
 
@@ -139,7 +137,7 @@ impl ImageFeatures {
     fn forward(&self, rgb: &Tensor, frozen: bool) -> Result<Vec<Tensor>> {
         match self {
             Self::Conv { stem, stages } => {
-                let mut x = avg_pool2(&stem.forward(rgb)?.relu()?)?;
+                let mut x = avg_pool2(&relu(&stem.forward(rgb)?)?)?;
                 let mut features = Vec::with_capacity(stages.len());
                 for blocks in stages {
                     for b in blocks {
@@ -161,7 +159,7 @@ impl ImageFeatures {
                         let shift = i + 2; // stage i sits at 1 / 2^(i + 2)
                         let c = p.weight().dim(0)?;
                         let x = p.forward(&flat)?.reshape((g1, g2, n, c))?;
-                        Ok(resize_spatial_major(&x, h >> shift, w >> shift)?.relu()?)
+                        relu(&resize_spatial_major(&x, h >> shift, w >> shift)?)
                     })
                     .collect()
             }
@@ -296,14 +294,12 @@ impl SemanticStream {
     /// `(N, sentence_dim)`; output `(H, W, N, out)`.
     pub fn forward(&self, rgb: &Tensor, laterals: &[Tensor], sentence: &Tensor) -> Result<Tensor> {
         let features = self.image.forward(rgb, self.frozen)?;
-        let mut x = self
-            .bottleneck
-            .forward(
-                features
-                    .last()
-                    .ok_or_else(|| Error::invalid_argument("semantic encoder", "has no stage"))?,
-            )?
-            .relu()?;
+        let mut x =
+            relu(
+                &self.bottleneck.forward(features.last().ok_or_else(|| {
+                    Error::invalid_argument("semantic encoder", "has no stage")
+                })?)?,
+            )?;
         let mut lat = laterals.iter();
         let missing = || Error::invalid_argument("lateral features", "too few for the decoder");
         let n_feat = features.len();

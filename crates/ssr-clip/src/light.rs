@@ -391,7 +391,7 @@ impl PatchCnn {
         // (H, W, N, C) between the layers: see `GemmConv2d::forward_spatial_major`.
         let mut x = pixels.permute((2, 3, 0, 1))?.contiguous()?;
         for c in &self.convs {
-            x = c.forward_spatial_major(&x)?.relu()?;
+            x = ssr_nn::relu(&c.forward_spatial_major(&x)?)?;
         }
         let (h, w, n, c) = x.dims4()?;
         let flat = x.permute((2, 0, 1, 3))?.reshape((n, h * w * c))?;

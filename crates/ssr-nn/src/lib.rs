@@ -7,6 +7,8 @@
 //! - [`train`]: seeded initialisation, the batch order, the learning-rate
 //!   schedule and an AdamW whose state is saved with a checkpoint;
 //! - [`linear`]: candle's linear layer, its calls counted;
+//! - [`relu`](mod@relu): ReLU with a one-pass backward on the CPU (candle's
+//!   takes four passes);
 //! - [`macs`]: multiply-accumulates counted from the shapes the ops run on;
 //! - [`peak`]: the machine's measured and theoretical multiply rate;
 //! - [`schedule`]: the optimisation schedule every trainer's config holds
@@ -41,6 +43,7 @@ pub mod correlation;
 pub mod linear;
 pub mod macs;
 pub mod peak;
+pub mod relu;
 pub mod run;
 pub mod schedule;
 pub mod threads;
@@ -48,5 +51,6 @@ pub mod train;
 
 pub use conv::GemmConv2d;
 pub use correlation::{correlate, correlate_direct};
+pub use relu::relu;
 pub use schedule::Schedule;
 pub use train::{AdamW, BatchOrder};
