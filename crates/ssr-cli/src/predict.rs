@@ -107,18 +107,11 @@ pub fn run(args: &PredictArgs) -> anyhow::Result<()> {
             load_affordance(args.agent, args.weights.as_deref(), clip.as_ref(), &device)?;
         let d = decide(&model, &observation, None)?;
         let panel = args.png.as_ref().map(|_| {
-            explanation_panel(&PanelInputs {
-                instruction: &observation.instruction,
-                heightmap: hm,
-                objects: &[],
-                scores: None,
-                selected: &[],
-                attention: None,
-                pick: &d.pick,
-                place: &d.place,
-                pick_cell: d.pick_cell,
-                place_cell: d.place_cell.1,
-            })
+            explanation_panel(&PanelInputs::from_affordance(
+                &observation.instruction,
+                hm,
+                &d,
+            ))
         });
         (d, Vec::new(), None, panel)
     };

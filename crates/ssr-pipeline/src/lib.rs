@@ -52,5 +52,5 @@ pub mod shipped;
 
 pub use cascade::{CascadeDecision, CascadePolicy};
 pub use detect::{ObjectSource, OracleDetector, SegmentConfig, SegmentingDetector};
-pub use panel::{explanation_panel, PanelInputs};
+pub use panel::{explanation_panel, viridis, PanelInputs};
 pub use shipped::TrainedCascade;
