@@ -1,10 +1,10 @@
 //! `ssr eval`: an agent of the paper's table on the fixed test episodes,
 //! scored by executing its actions in the simulator.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use clap::Args;
-use ssr_affordance::{AffordancePolicy, TrainedAffordance};
+use ssr_affordance::{denoised, AffordancePolicy, TrainedAffordance};
 use ssr_core::{select_device, Action, HeightmapGrid, Observation, Policy, Role, View};
 use ssr_pipeline::{CascadePolicy, ObjectSource, OracleDetector, SegmentingDetector};
 use ssr_reasoner::{TrainedReasoner, DEFAULT_WEIGHTS_DIR};
@@ -12,6 +12,7 @@ use ssr_tabletop::{run_episodes, ColorSplit, EpisodeReport, Partition, SeedRange
 
 use crate::agents::{load_affordance, load_reasoner, Agent};
 use crate::by_color::ByColor;
+use crate::failure_panels::{Decision, DecisionSlot, FailurePanels};
 
 /// Arguments of `ssr eval`.
 #[derive(Debug, Args)]
@@ -36,6 +37,11 @@ pub struct EvalArgs {
     /// Checkpoint folder of the reasoner (ssr agents).
     #[arg(long, default_value = DEFAULT_WEIGHTS_DIR)]
     reasoner_weights: PathBuf,
+    /// Write the explanation panel of every failed episode (success at
+    /// 0.10 m) to DIR/episode-K.png, K the test scene index that `ssr demo
+    /// --scene K` takes.
+    #[arg(long, value_name = "DIR")]
+    panels: Option<PathBuf>,
     /// Print one JSON object instead of a table.
     #[arg(long)]
     json: bool,
@@ -48,20 +54,47 @@ pub struct EvalArgs {
 }
 
 /// A cascade that also counts how often its selection was exactly the
-/// ground-truth relevant objects.
+/// ground-truth relevant objects, and keeps its last decision in `slot`.
 struct Counting<D> {
     policy: CascadePolicy<D, TrainedReasoner, TrainedAffordance>,
     exact: usize,
     episodes: usize,
+    slot: DecisionSlot,
 }
 
 impl<D> Counting<D> {
-    fn new(policy: CascadePolicy<D, TrainedReasoner, TrainedAffordance>) -> Self {
+    fn new(
+        policy: CascadePolicy<D, TrainedReasoner, TrainedAffordance>,
+        slot: DecisionSlot,
+    ) -> Self {
         Self {
             policy,
             exact: 0,
             episodes: 0,
+            slot,
         }
+    }
+}
+
+/// CLIPort's policy (with or without the oracle attention map) keeping
+/// its last decision in `slot`.
+struct Affording {
+    policy: AffordancePolicy<TrainedAffordance>,
+    slot: DecisionSlot,
+}
+
+impl Policy for Affording {
+    fn act(&mut self, observation: &Observation) -> ssr_core::Result<Action> {
+        let attention = self.policy.attention_map(observation)?;
+        let d = ssr_affordance::decide(
+            &self.policy.model,
+            &denoised(observation),
+            attention.as_ref(),
+        )?;
+        let action = d.action;
+        self.slot
+            .keep(observation, Decision::Affordance(d, attention));
+        Ok(action)
     }
 }
 
@@ -73,7 +106,9 @@ impl<D: ObjectSource> Policy for Counting<D> {
             self.exact += usize::from(d.selects_exactly(truth, Role::Place, grid, 0.01));
         }
         self.episodes += 1;
-        Ok(d.affordance.action)
+        let action = d.affordance.action;
+        self.slot.keep(observation, Decision::Cascade(d));
+        Ok(action)
     }
 }
 
@@ -85,11 +120,14 @@ pub struct AgentResult {
     pub relevance_exact: Option<f64>,
     /// Success per colour and role.
     pub by_color: ByColor,
+    /// Failure panels written (with `panels`).
+    pub failure_panels: usize,
 }
 
 /// Success rates of `agent` with the affordance model `model` (and the
 /// reasoner in `reasoner_dir` for the cascades, reading CLIP from `clip`
-/// when it does) on test seeds `0..episodes`.
+/// when it does) on test seeds `0..episodes`; with `panels`, the
+/// explanation panel of each failed episode goes there.
 #[allow(clippy::too_many_arguments)] // one per axis of the evaluation
 pub fn evaluate_agent(
     agent: Agent,
@@ -100,14 +138,24 @@ pub fn evaluate_agent(
     episodes: u64,
     view: View,
     device: &candle_core::Device,
+    panels: Option<&Path>,
 ) -> anyhow::Result<AgentResult> {
     let seeds = SeedRange::new(Partition::Test, 0, episodes)?;
     let mut by_color = ByColor::new(split);
     let mut tally_error = None;
+    let slot = match panels {
+        Some(_) => DecisionSlot::keeping(),
+        None => DecisionSlot::default(),
+    };
+    let mut failures = panels.map(|dir| FailurePanels::new(dir, slot.clone()));
+    let mut panel_error = None;
     let mut run = |policy: &mut dyn Policy| -> anyhow::Result<EpisodeReport> {
         let report = run_episodes(policy, split, seeds, view, &mut |e| {
             if let Err(err) = by_color.add(e) {
                 tally_error.get_or_insert(err);
+            }
+            if let Some(Err(err)) = failures.as_mut().map(|f| f.record(e)) {
+                panel_error.get_or_insert(err);
             }
         })?;
         Ok(report)
@@ -120,36 +168,49 @@ pub fn evaluate_agent(
     };
     let (report, relevance_exact) = match agent {
         Agent::Cliport | Agent::CliportOracle => {
-            let mut policy = AffordancePolicy {
-                model,
-                attention: agent.attention(),
+            let mut policy = Affording {
+                policy: AffordancePolicy {
+                    model,
+                    attention: agent.attention(),
+                },
+                slot,
             };
             (run(&mut policy)?, None)
         }
         Agent::SsrAllMask => cascade(
-            &mut Counting::new(CascadePolicy::from_trained(
-                OracleDetector,
-                load_reasoner(reasoner_dir, clip, device)?,
-                model,
-            )?),
+            &mut Counting::new(
+                CascadePolicy::from_trained(
+                    OracleDetector,
+                    load_reasoner(reasoner_dir, clip, device)?,
+                    model,
+                )?,
+                slot,
+            ),
             &mut run,
         )?,
         Agent::SsrDetector => cascade(
-            &mut Counting::new(CascadePolicy::from_trained(
-                SegmentingDetector::default(),
-                load_reasoner(reasoner_dir, clip, device)?,
-                model,
-            )?),
+            &mut Counting::new(
+                CascadePolicy::from_trained(
+                    SegmentingDetector::default(),
+                    load_reasoner(reasoner_dir, clip, device)?,
+                    model,
+                )?,
+                slot,
+            ),
             &mut run,
         )?,
     };
     if let Some(err) = tally_error {
         return Err(err.into());
     }
+    if let Some(err) = panel_error {
+        return Err(err.into());
+    }
     Ok(AgentResult {
         report,
         relevance_exact,
         by_color,
+        failure_panels: failures.map_or(0, |f| f.written),
     })
 }
 
@@ -180,6 +241,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         report,
         relevance_exact: relevance,
         by_color,
+        failure_panels,
     } = evaluate_agent(
         args.agent,
         model,
@@ -189,6 +251,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         args.episodes,
         args.view,
         &device,
+        args.panels.as_deref(),
     )?;
     if args.json {
         let mut value = serde_json::to_value(report)?;
@@ -226,6 +289,13 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         println!("  ms per decision    {:.1}", report.ms_per_decision);
         println!("\nsuccess at 0.10 m by colour (episodes in parentheses):\n");
         print!("{}", by_color.markdown());
+    }
+    if let Some(dir) = &args.panels {
+        // On stderr, so that --json output stays one object.
+        eprintln!(
+            "explanation panels of the {failure_panels} failed episodes: {}",
+            dir.display()
+        );
     }
     Ok(())
 }

@@ -7,6 +7,7 @@ mod demo;
 mod eval_agent;
 mod eval_reasoner;
 mod export;
+mod failure_panels;
 mod generate;
 mod heightmap;
 mod predict;

@@ -206,6 +206,7 @@ pub fn run(args: &TableArgs) -> anyhow::Result<()> {
                 args.episodes,
                 args.view,
                 &device,
+                None,
             )
         };
         let seen = run(ColorSplit::Seen)?;

@@ -61,6 +61,7 @@ fn train_resume_and_evaluate_both_agents() {
     assert!(second.contains("from step 2"), "{second}");
     assert!(second.contains("done: 4 steps"), "{second}");
 
+    let panels = tmp.path().join("panels");
     let json = ok(&ssr(&[
         "eval",
         "--agent",
@@ -70,8 +71,27 @@ fn train_resume_and_evaluate_both_agents() {
         "--weights",
         oracle_s,
         "--json",
+        "--panels",
+        panels.to_str().unwrap(),
     ]));
     let v: serde_json::Value = serde_json::from_str(json.trim()).unwrap();
+    // One explanation panel per failed episode, named by its scene index.
+    let failed = (2.0 * (1.0 - v["success_at_0.10"].as_f64().unwrap())).round() as usize;
+    let mut written: Vec<String> = std::fs::read_dir(&panels)
+        .map(|d| {
+            d.map(|e| e.unwrap().file_name().into_string().unwrap())
+                .collect()
+        })
+        .unwrap_or_default();
+    written.sort();
+    assert_eq!(written.len(), failed, "{written:?}");
+    // A network trained four steps fails at least one of the two.
+    assert!(failed >= 1);
+    for name in &written {
+        assert!(name == "episode-0.png" || name == "episode-1.png", "{name}");
+        let panel = ssr_core::io::read_rgb_png(&panels.join(name)).unwrap();
+        assert_eq!(panel.shape(), (744, 1632));
+    }
     for key in [
         "agent",
         "split",
