@@ -241,6 +241,7 @@ pub fn run(args: &TableArgs) -> anyhow::Result<()> {
         "view": args.view.name(),
         "metric": "success_at_0.10",
         "cells": cells,
+        "summary": summarize(&cells),
         "paper": paper,
     });
     let (md, json) = write_report(&args.out, &markdown, &serde_json::to_string_pretty(&value)?)?;
@@ -248,7 +249,91 @@ pub fn run(args: &TableArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Several runs' success at one cell of the table: their mean and range.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+struct Spread {
+    runs: usize,
+    mean: f64,
+    min: f64,
+    max: f64,
+}
+
+impl Spread {
+    /// The spread of `values` (`None` for none).
+    fn of(values: &[f64]) -> Option<Self> {
+        if values.is_empty() {
+            return None;
+        }
+        let (min, max) = values
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
+                (lo.min(v), hi.max(v))
+            });
+        Some(Self {
+            runs: values.len(),
+            mean: values.iter().sum::<f64>() / values.len() as f64,
+            min,
+            max,
+        })
+    }
+}
+
+/// Every run of one agent, encoder family and size, summarised per split.
+#[derive(Debug, Serialize)]
+struct Summary {
+    agent: &'static str,
+    encoder: &'static str,
+    size: usize,
+    seen: Spread,
+    unseen: Spread,
+}
+
+/// The cells grouped by (agent, encoder, size), in the order they first
+/// appear, each group's success at 0.10 m summarised.
+fn summarize(cells: &[Cell]) -> Vec<Summary> {
+    let mut out: Vec<Summary> = Vec::new();
+    for c in cells {
+        if out
+            .iter()
+            .any(|s| (s.agent, s.encoder, s.size) == (c.agent, c.encoder, c.size))
+        {
+            continue;
+        }
+        let group: Vec<&Cell> = cells
+            .iter()
+            .filter(|d| (d.agent, d.encoder, d.size) == (c.agent, c.encoder, c.size))
+            .collect();
+        let rates = |f: fn(&Cell) -> f64| group.iter().map(|d| f(d)).collect::<Vec<_>>();
+        if let (Some(seen), Some(unseen)) = (
+            Spread::of(&rates(|d| d.seen.success_010)),
+            Spread::of(&rates(|d| d.unseen.success_010)),
+        ) {
+            out.push(Summary {
+                agent: c.agent,
+                encoder: c.encoder,
+                size: c.size,
+                seen,
+                unseen,
+            });
+        }
+    }
+    out
+}
+
+/// A table entry: the mean, and with several runs their range and count.
+fn entry(s: &Summary) -> String {
+    let mean = format!("**{:.2} / {:.2}**", s.seen.mean, s.unseen.mean);
+    if s.seen.runs == 1 {
+        return mean;
+    }
+    format!(
+        "{mean} [{:.2}-{:.2} / {:.2}-{:.2}, {} runs]",
+        s.seen.min, s.seen.max, s.unseen.min, s.unseen.max, s.seen.runs
+    )
+}
+
 fn render(cells: &[Cell], episodes: u64, view: View) -> String {
+    let summaries = summarize(cells);
     let mut sizes: Vec<usize> = vec![100, 1000, 10_000, 100_000];
     sizes.extend(cells.iter().map(|c| c.size));
     sizes.sort_unstable();
@@ -261,7 +346,8 @@ fn render(cells: &[Cell], episodes: u64, view: View) -> String {
         "Success at 0.10 m, seen / unseen, {episodes} test episodes per split, {}: **this \
          project** (the paper in parentheses). Sizes count demonstrations for the CLIPort rows and \
          reasoner training scenes for the SSR rows (whose affordance network is the CLIPort \
-         oracle's).\n\n| agent |",
+         oracle's). Where a size has several runs, the entry is their mean, with their range and \
+         count in brackets.\n\n| agent |",
         match view {
             View::TopDown => "observed by the direct top-down render",
             View::Cameras => "observed by the three cameras fused",
@@ -300,19 +386,11 @@ fn render(cells: &[Cell], episodes: u64, view: View) -> String {
             out += &format!("| {} |", agent.name());
         }
         for &s in &sizes {
-            let ours = cells
+            let ours = summaries
                 .iter()
                 .find(|c| c.agent == agent.name() && c.size == s && c.encoder == family);
             let theirs = paper.iter().find(|(n, _)| *n == s).and_then(|(_, v)| *v);
-            let ours = ours.map_or_else(
-                || "-".to_string(),
-                |c| {
-                    format!(
-                        "**{:.2} / {:.2}**",
-                        c.seen.success_010, c.unseen.success_010
-                    )
-                },
-            );
+            let ours = ours.map_or_else(|| "-".to_string(), entry);
             let theirs =
                 theirs.map_or_else(|| "n/a".to_string(), |(a, b)| format!("{a:.2} / {b:.2}"));
             out += &format!(" {ours} ({theirs}) |");
@@ -333,4 +411,69 @@ fn render(cells: &[Cell], episodes: u64, view: View) -> String {
         );
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn report(success_010: f64) -> EpisodeReport {
+        EpisodeReport {
+            episodes: 100,
+            success_010,
+            success_005: success_010,
+            pick_accuracy: 1.0,
+            ms_per_decision: 1.0,
+        }
+    }
+
+    fn cell(agent: Agent, size: usize, seen: f64, unseen: f64) -> Cell {
+        Cell {
+            agent: agent.name(),
+            encoder: "lexicon",
+            size,
+            affordance: "a".into(),
+            reasoner: None,
+            seen: report(seen),
+            unseen: report(unseen),
+            seen_relevance_exact: None,
+            unseen_relevance_exact: None,
+            unseen_by_color: ByColor::new(ColorSplit::Unseen),
+        }
+    }
+
+    #[test]
+    fn several_runs_of_a_size_give_their_mean_and_range() {
+        let cells = [
+            cell(Agent::SsrDetector, 1000, 0.90, 0.60),
+            cell(Agent::SsrDetector, 100_000, 0.97, 0.64),
+            cell(Agent::SsrDetector, 1000, 0.80, 0.50),
+            cell(Agent::SsrDetector, 1000, 0.85, 0.40),
+        ];
+        let s = summarize(&cells);
+        assert_eq!(s.len(), 2);
+        assert_eq!((s[0].size, s[1].size), (1000, 100_000));
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
+        assert_eq!(s[0].seen.runs, 3);
+        assert!(close(s[0].seen.mean, 0.85) && close(s[0].unseen.mean, 0.50));
+        assert_eq!((s[0].seen.min, s[0].seen.max), (0.80, 0.90));
+        assert_eq!((s[0].unseen.min, s[0].unseen.max), (0.40, 0.60));
+        assert_eq!(s[1].seen, Spread::of(&[0.97]).unwrap());
+        let table = render(&cells, 100, View::Cameras);
+        let row = table
+            .lines()
+            .find(|l| l.starts_with("| ssr-detector |"))
+            .unwrap();
+        assert!(
+            row.contains("**0.85 / 0.50** [0.80-0.90 / 0.40-0.60, 3 runs] (0.30 / 0.11)"),
+            "{row}"
+        );
+        // A single run is its value alone.
+        assert!(row.contains("**0.97 / 0.64** (0.65 / 0.29)"), "{row}");
+    }
+
+    #[test]
+    fn no_values_have_no_spread() {
+        assert_eq!(Spread::of(&[]), None);
+    }
 }
