@@ -77,7 +77,12 @@ pub struct Demo {
 }
 
 /// A dataset of demonstrations.
-pub trait DemoSource {
+///
+/// `Sync`, because a batch's demonstrations are read (or rendered) on the
+/// thread pool: a procedural demonstration seen by the fused cameras
+/// takes tens of milliseconds to render, a batch of them as long as the
+/// training step.
+pub trait DemoSource: Sync {
     /// Number of demonstrations.
     fn len(&self) -> usize;
 

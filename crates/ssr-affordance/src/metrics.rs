@@ -1,6 +1,7 @@
 //! Offline metrics of an affordance network on demonstrations: how often
 //! its argmax lands where the expert acted.
 
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use ssr_core::{Pixel, Result};
 
@@ -67,6 +68,7 @@ pub fn evaluate_demos(
     while start < count {
         let end = (start + batch.max(1)).min(count);
         let demos: Vec<Demo> = (start..end)
+            .into_par_iter()
             .map(|i| source.demo(i))
             .collect::<Result<_>>()?;
         let planes = demos

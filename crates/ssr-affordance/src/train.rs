@@ -13,6 +13,7 @@ use std::path::Path;
 
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{ParamsAdamW, VarMap};
+use rayon::prelude::*;
 use ssr_clip::ClipFiles;
 use ssr_core::io::{replace_dir_atomic, resolve_replaced_dir};
 use ssr_core::{Error, Result};
@@ -240,12 +241,14 @@ impl AffordanceTrainer {
         })
     }
 
-    /// The demonstrations of the batch at the current step, augmented.
+    /// The demonstrations of the batch at the current step, augmented, read
+    /// or rendered in parallel (each is keyed on its index and variant, so
+    /// the batch does not depend on the threads).
     fn next_batch(&mut self, train: &dyn DemoSource) -> Result<Vec<Demo>> {
         let plan = self
             .run
             .next_batch_plan(train.len(), "training demonstrations")?;
-        plan.iter()
+        plan.par_iter()
             .map(|&(i, variant)| {
                 let demo = train.demo(i)?;
                 match &self.run.config().augment {
