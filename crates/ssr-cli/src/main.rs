@@ -16,6 +16,7 @@ mod report_files;
 mod robustness;
 mod schedule_args;
 mod show;
+mod size_plot;
 mod soak;
 mod table;
 mod train_affordance;

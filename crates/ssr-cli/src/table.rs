@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 use serde::Serialize;
 use ssr_affordance::{AttentionSource, TrainedAffordance, DEFAULT_CLIPORT_DIR, DEFAULT_ORACLE_DIR};
+use ssr_core::io::write_rgb_png;
 use ssr_core::{select_device, View};
 use ssr_reasoner::{ReasonerMeta, DEFAULT_WEIGHTS_DIR};
 use ssr_tabletop::{ColorSplit, EpisodeReport};
@@ -16,6 +17,7 @@ use crate::agents::Agent;
 use crate::by_color::ByColor;
 use crate::eval_agent::{evaluate_agent, AgentResult};
 use crate::report_files::write_report;
+use crate::size_plot::{size_plot, Point, Series, PALETTE};
 
 /// Seen and unseen success rates.
 type Rates = Option<(f64, f64)>;
@@ -245,8 +247,74 @@ pub fn run(args: &TableArgs) -> anyhow::Result<()> {
         "paper": paper,
     });
     let (md, json) = write_report(&args.out, &markdown, &serde_json::to_string_pretty(&value)?)?;
-    println!("\nwritten: {} and {}", md.display(), json.display());
+    let png = args.out.with_extension("png");
+    write_rgb_png(&png, &plot(&summarize(&cells), args.view))?;
+    println!(
+        "\nwritten: {}, {} and {}",
+        md.display(),
+        json.display(),
+        png.display()
+    );
     Ok(())
+}
+
+/// The data-efficiency plot of `summaries`: a line per agent and encoder
+/// family, and the paper's figures dashed in the colour of the agent's
+/// first line.
+fn plot(summaries: &[Summary], view: View) -> ssr_core::RgbImage {
+    let mut series: Vec<Series> = Vec::new();
+    for s in summaries {
+        let label = format!("{} ({})", s.agent, s.encoder);
+        let point = |sp: Spread| Point {
+            size: s.size,
+            mean: sp.mean,
+            min: sp.min,
+            max: sp.max,
+        };
+        match series.iter_mut().find(|x| x.label == label) {
+            Some(x) => {
+                x.seen.push(point(s.seen));
+                x.unseen.push(point(s.unseen));
+            }
+            None => series.push(Series {
+                color: PALETTE[series.len() % PALETTE.len()],
+                label,
+                paper: false,
+                seen: vec![point(s.seen)],
+                unseen: vec![point(s.unseen)],
+            }),
+        }
+    }
+    let ours = series.len();
+    for (agent, row) in PAPER {
+        let color = series[..ours]
+            .iter()
+            .find(|x| x.label.starts_with(&format!("{} (", agent.name())))
+            .map_or(PALETTE[(ours + series.len()) % PALETTE.len()], |x| x.color);
+        let reported: Vec<(usize, (f64, f64))> =
+            row.iter().filter_map(|&(n, v)| v.map(|v| (n, v))).collect();
+        series.push(Series {
+            label: format!("paper: {}", agent.name()),
+            color,
+            paper: true,
+            seen: reported
+                .iter()
+                .map(|&(n, (a, _))| Point::single(n, a))
+                .collect(),
+            unseen: reported
+                .iter()
+                .map(|&(n, (_, b))| Point::single(n, b))
+                .collect(),
+        });
+    }
+    let title = format!(
+        "Success at 0.10 m against training-set size ({})",
+        match view {
+            View::TopDown => "top-down render",
+            View::Cameras => "three cameras fused",
+        }
+    );
+    size_plot(&title, &series)
 }
 
 /// Several runs' success at one cell of the table: their mean and range.

@@ -11,7 +11,7 @@
 //! - [`TrainedCascade`]: that cascade with trained stages in one call
 //!   ([`TrainedCascade::shipped`], [`TrainedCascade::from_dirs`]);
 //! - [`explanation_panel`]: one PNG-ready image of a decision (the
-//!   paper's Fig. 2).
+//!   paper's Fig. 2), drawn with [`raster`] (text, lines, rectangles).
 //!
 //! A custom detector plugs into the same cascade:
 //!
@@ -48,6 +48,7 @@
 pub mod cascade;
 pub mod detect;
 pub mod panel;
+pub mod raster;
 pub mod shipped;
 
 pub use cascade::{CascadeDecision, CascadePolicy};

@@ -2,7 +2,6 @@
 //! colour map, the detections with their scores, the attention map, the
 //! pick and place heatmaps with the chosen cells, and the instruction.
 
-use font8x8::BASIC_UNICODE;
 use ssr_core::{
     Grid, Heightmap, Mask, PickHeatmap, Pixel, PlaceHeatmap, Rgb, RgbImage, SceneObject,
 };
@@ -10,6 +9,7 @@ use ssr_core::{
 use ssr_affordance::AffordanceDecision;
 
 use crate::cascade::CascadeDecision;
+use crate::raster;
 
 /// Panel pixels per heightmap cell: the tiles are drawn at twice the
 /// heightmap's 320 x 160.
@@ -17,7 +17,7 @@ const SCALE: usize = 2;
 /// Glyph magnification: the 8 x 8 font drawn at 16 x 16.
 const FONT: usize = 2;
 /// Side of one glyph, pixels.
-const GLYPH: usize = 8 * FONT;
+const GLYPH: usize = raster::GLYPH * FONT;
 /// Gap between tiles, pixels.
 const GAP: usize = 8;
 /// Height of a tile's title strip.
@@ -139,37 +139,21 @@ impl<'a> PanelInputs<'a> {
 /// Draws `s` at `FONT` times the 8 x 8 glyphs, top-left corner at
 /// `(row, col)`, clipped to the image.
 fn text(img: &mut RgbImage, row: usize, col: usize, s: &str, color: Rgb) {
-    for (k, ch) in s.chars().enumerate() {
-        let glyph = BASIC_UNICODE
-            .get(ch as usize)
-            .map_or([0; 8], |g| g.byte_array());
-        for (dy, bits) in glyph.iter().enumerate() {
-            for dx in 0..8 {
-                if bits & (1 << dx) == 0 {
-                    continue;
-                }
-                for (fy, fx) in (0..FONT).flat_map(|a| (0..FONT).map(move |b| (a, b))) {
-                    let r = row + dy * FONT + fy;
-                    let c = col + GLYPH * k + dx * FONT + fx;
-                    if let Some(p) = img.get_mut(Pixel::new(r, c)) {
-                        *p = color;
-                    }
-                }
-            }
-        }
-    }
+    raster::text(img, row, col, s, color, FONT);
 }
 
 /// Text on a dark box, so that it reads over any tile.
 fn label(img: &mut RgbImage, row: usize, col: usize, s: &str, color: Rgb) {
-    let width = GLYPH * s.chars().count() + 4;
-    for r in row.saturating_sub(2)..row + GLYPH + 2 {
-        for c in col.saturating_sub(2)..col + width {
-            if let Some(p) = img.get_mut(Pixel::new(r, c)) {
-                *p = BACKGROUND;
-            }
-        }
-    }
+    let (top, left) = (row.saturating_sub(2), col.saturating_sub(2));
+    let width = raster::text_width(s, FONT) + 4;
+    raster::fill_rect(
+        img,
+        top,
+        left,
+        row + GLYPH + 2 - top,
+        col + width - left,
+        BACKGROUND,
+    );
     text(img, row, col, s, color);
 }
 
@@ -204,13 +188,8 @@ fn outline(mask: &Mask) -> Vec<Pixel> {
 /// in cells) of a scaled tile, with a one-pixel thickness on each side.
 fn plot(tile: &mut RgbImage, r: f64, c: f64, color: Rgb) {
     let (pr, pc) = ((r * SCALE as f64).round(), (c * SCALE as f64).round());
-    for (dr, dc) in [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0)] {
-        let (y, x) = (pr + dr, pc + dc);
-        if y >= 0.0 && x >= 0.0 {
-            if let Some(p) = tile.get_mut(Pixel::new(y as usize, x as usize)) {
-                *p = color;
-            }
-        }
+    for (dr, dc) in [(0, 0), (1, 0), (0, 1), (-1, 0), (0, -1)] {
+        raster::put(tile, pr as i64 + dr, pc as i64 + dc, color);
     }
 }
 
