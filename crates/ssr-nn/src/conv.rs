@@ -22,6 +22,8 @@ use rayon::prelude::*;
 
 use ssr_core::{Error, Result};
 
+use crate::cpu_slice::contiguous_f32;
+
 /// Gather indices for one input geometry, kept because every batch of the
 /// same size reuses them.
 type IndexKey = (usize, usize, usize, usize, usize, usize);
@@ -342,15 +344,6 @@ impl ColumnSink for PrezeroedRow<'_> {
     }
 }
 
-fn contiguous_f32<'a>(s: &'a CpuStorage, l: &Layout) -> candle_core::Result<&'a [f32]> {
-    match (s, l.contiguous_offsets()) {
-        (CpuStorage::F32(v), Some((a, b))) => Ok(&v[a..b]),
-        _ => Err(candle_core::Error::Msg(
-            "im2col: the input must be a contiguous f32 tensor".into(),
-        )),
-    }
-}
-
 fn dims4(l: &Layout) -> candle_core::Result<(usize, usize, usize, usize)> {
     match *l.shape().dims() {
         [a, b, c, d] => Ok((a, b, c, d)),
@@ -367,7 +360,7 @@ impl CustomOp1 for Im2Col {
 
     fn cpu_fwd(&self, s: &CpuStorage, l: &Layout) -> candle_core::Result<(CpuStorage, Shape)> {
         let (h, w, n, c) = dims4(l)?;
-        let x = contiguous_f32(s, l)?;
+        let x = contiguous_f32(s, l, "im2col", "input")?;
         let err = |e: Error| candle_core::Error::Msg(e.to_string());
         let ho = out_side(h, self.kh, self.stride, self.padding).map_err(err)?;
         let wo = out_side(w, self.kw, self.stride, self.padding).map_err(err)?;
@@ -420,7 +413,11 @@ impl candle_core::CustomOp2 for Im2ColMatmul {
     ) -> candle_core::Result<(CpuStorage, Shape)> {
         let (cols, cols_shape) = self.0.cpu_fwd(s1, l1)?;
         let (co, k) = l2.shape().dims2()?;
-        let kernel = Tensor::from_slice(contiguous_f32(s2, l2)?, (co, k), &Device::Cpu)?;
+        let kernel = Tensor::from_slice(
+            contiguous_f32(s2, l2, "im2col", "kernel")?,
+            (co, k),
+            &Device::Cpu,
+        )?;
         let CpuStorage::F32(cols) = cols else {
             return Err(candle_core::Error::Msg(
                 "im2col: expected f32 columns".into(),
@@ -480,7 +477,7 @@ impl CustomOp1 for Col2Im {
     }
 
     fn cpu_fwd(&self, s: &CpuStorage, l: &Layout) -> candle_core::Result<(CpuStorage, Shape)> {
-        let g = contiguous_f32(s, l)?;
+        let g = contiguous_f32(s, l, "col2im", "column gradient")?;
         let Self { op, h, w, n, c } = *self;
         let err = |e: Error| candle_core::Error::Msg(e.to_string());
         let ho = out_side(h, op.kh, op.stride, op.padding).map_err(err)?;

@@ -29,6 +29,8 @@ use rustfft::num_complex::Complex32;
 use rustfft::{Fft, FftPlanner};
 use ssr_core::{Error, Result};
 
+use crate::cpu_slice::contiguous_f32;
+
 /// Correlates `key` with each sample's kernels.
 ///
 /// # Shapes
@@ -202,23 +204,6 @@ fn accumulate(acc: &mut [Complex32], a: &[Complex32], b: &[Complex32], conj_b: b
     }
 }
 
-fn f32_slice<'a>(s: &'a CpuStorage, l: &Layout, what: &str) -> candle_core::Result<&'a [f32]> {
-    let data = match s {
-        CpuStorage::F32(v) => v.as_slice(),
-        _ => {
-            return Err(candle_core::Error::Msg(format!(
-                "transport correlation: {what} must be f32"
-            )))
-        }
-    };
-    match l.contiguous_offsets() {
-        Some((a, b)) => Ok(&data[a..b]),
-        None => Err(candle_core::Error::Msg(format!(
-            "transport correlation: {what} must be contiguous"
-        ))),
-    }
-}
-
 fn dims<const K: usize>(l: &Layout) -> candle_core::Result<[usize; K]> {
     l.shape()
         .dims()
@@ -243,7 +228,10 @@ impl CustomOp2 for FftCorrelation {
     ) -> candle_core::Result<(CpuStorage, Shape)> {
         let [n, c, hk, wk] = dims::<4>(l1)?;
         let [_, r, _, kh, kw] = dims::<5>(l2)?;
-        let (key, ker) = (f32_slice(s1, l1, "key")?, f32_slice(s2, l2, "kernels")?);
+        let (key, ker) = (
+            contiguous_f32(s1, l1, "transport correlation", "key")?,
+            contiguous_f32(s2, l2, "transport correlation", "kernels")?,
+        );
         let (ho, wo) = (hk - kh + 1, wk - kw + 1);
         let plan = Plan::new(hk, wk);
         let mut out = vec![0f32; n * r * ho * wo];
@@ -308,8 +296,8 @@ impl CustomOp2 for KeyGradient {
         let [n, r, ho, wo] = dims::<4>(l1)?;
         let [_, _, c, kh, kw] = dims::<5>(l2)?;
         let (g, ker) = (
-            f32_slice(s1, l1, "gradient")?,
-            f32_slice(s2, l2, "kernels")?,
+            contiguous_f32(s1, l1, "transport correlation", "gradient")?,
+            contiguous_f32(s2, l2, "transport correlation", "kernels")?,
         );
         let (hk, wk) = (self.hk, self.wk);
         let plan = Plan::new(hk, wk);
@@ -357,7 +345,10 @@ impl CustomOp2 for KernelGradient {
     ) -> candle_core::Result<(CpuStorage, Shape)> {
         let [n, c, hk, wk] = dims::<4>(l1)?;
         let [_, r, ho, wo] = dims::<4>(l2)?;
-        let (key, g) = (f32_slice(s1, l1, "key")?, f32_slice(s2, l2, "gradient")?);
+        let (key, g) = (
+            contiguous_f32(s1, l1, "transport correlation", "key")?,
+            contiguous_f32(s2, l2, "transport correlation", "gradient")?,
+        );
         let (kh, kw) = (self.kh, self.kw);
         let plan = Plan::new(hk, wk);
         let mut out = vec![0f32; n * r * c * kh * kw];

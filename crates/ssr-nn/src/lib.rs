@@ -40,6 +40,7 @@
 
 pub mod conv;
 pub mod correlation;
+mod cpu_slice;
 pub mod linear;
 pub mod macs;
 pub mod peak;

@@ -14,6 +14,8 @@ use rayon::prelude::*;
 
 use ssr_core::Result;
 
+use crate::cpu_slice::contiguous_f32;
+
 /// Below this many values a pass runs on the calling thread: handing a
 /// small map to the pool costs more than it saves.
 const PARALLEL_VALUES: usize = 1 << 16;
@@ -38,15 +40,6 @@ pub fn relu(x: &Tensor) -> Result<Tensor> {
         Ok(x.contiguous()?.apply_op1(Relu)?)
     } else {
         Ok(x.relu()?)
-    }
-}
-
-fn contiguous<'a>(s: &'a CpuStorage, l: &Layout, what: &str) -> candle_core::Result<&'a [f32]> {
-    match (s, l.contiguous_offsets()) {
-        (CpuStorage::F32(v), Some((a, b))) => Ok(&v[a..b]),
-        _ => Err(candle_core::Error::Msg(format!(
-            "relu: the {what} must be a contiguous f32 tensor"
-        ))),
     }
 }
 
@@ -77,7 +70,7 @@ impl CustomOp1 for Relu {
     }
 
     fn cpu_fwd(&self, s: &CpuStorage, l: &Layout) -> candle_core::Result<(CpuStorage, Shape)> {
-        let x = contiguous(s, l, "input")?;
+        let x = contiguous_f32(s, l, "relu", "input")?;
         let out = if x.len() < PARALLEL_VALUES {
             x.iter().map(|&v| v.max(0.0)).collect()
         } else {
@@ -119,8 +112,8 @@ impl CustomOp2 for ReluGrad {
         s2: &CpuStorage,
         l2: &Layout,
     ) -> candle_core::Result<(CpuStorage, Shape)> {
-        let grad = contiguous(s1, l1, "gradient")?;
-        let out = contiguous(s2, l2, "output")?;
+        let grad = contiguous_f32(s1, l1, "relu", "gradient")?;
+        let out = contiguous_f32(s2, l2, "relu", "output")?;
         if grad.len() != out.len() {
             return Err(candle_core::Error::Msg(format!(
                 "relu backward: {} gradient values for {} outputs",
