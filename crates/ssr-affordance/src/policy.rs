@@ -51,13 +51,23 @@ impl<M: AffordanceModel> AffordancePolicy<M> {
         }
     }
 
+    /// The whole decision (heatmaps, cells, poses) for `observation` given
+    /// its attention map.
+    pub fn decide_with(
+        &self,
+        observation: &Observation,
+        attention: Option<&AttentionMap>,
+    ) -> Result<AffordanceDecision> {
+        decide(&self.model, &denoised(observation), attention)
+    }
+
     /// The action for `observation` given its attention map.
     pub fn act_with(
         &self,
         observation: &Observation,
         attention: Option<&AttentionMap>,
     ) -> Result<Action> {
-        Ok(decide(&self.model, &denoised(observation), attention)?.action)
+        Ok(self.decide_with(observation, attention)?.action)
     }
 }
 

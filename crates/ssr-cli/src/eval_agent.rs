@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use clap::Args;
-use ssr_affordance::{denoised, AffordancePolicy, TrainedAffordance};
+use ssr_affordance::{AffordancePolicy, TrainedAffordance};
 use ssr_core::{select_device, Action, HeightmapGrid, Observation, Policy, Role, View};
 use ssr_pipeline::{CascadePolicy, ObjectSource, OracleDetector, SegmentingDetector};
 use ssr_reasoner::{TrainedReasoner, DEFAULT_WEIGHTS_DIR};
@@ -86,11 +86,7 @@ struct Affording {
 impl Policy for Affording {
     fn act(&mut self, observation: &Observation) -> ssr_core::Result<Action> {
         let attention = self.policy.attention_map(observation)?;
-        let d = ssr_affordance::decide(
-            &self.policy.model,
-            &denoised(observation),
-            attention.as_ref(),
-        )?;
+        let d = self.policy.decide_with(observation, attention.as_ref())?;
         let action = d.action;
         self.slot
             .keep(observation, Decision::Affordance(d, attention));

@@ -232,7 +232,8 @@ pub fn run(args: &TableArgs) -> anyhow::Result<()> {
             unseen_by_color: unseen.by_color,
         });
     }
-    let markdown = render(&cells, args.episodes, args.view);
+    let summaries = summarize(&cells);
+    let markdown = render(&cells, &summaries, args.episodes, args.view);
     print!("{markdown}");
     let paper: BTreeMap<&str, BTreeMap<usize, Rates>> = PAPER
         .iter()
@@ -243,12 +244,12 @@ pub fn run(args: &TableArgs) -> anyhow::Result<()> {
         "view": args.view.name(),
         "metric": "success_at_0.10",
         "cells": cells,
-        "summary": summarize(&cells),
+        "summary": summaries,
         "paper": paper,
     });
     let (md, json) = write_report(&args.out, &markdown, &serde_json::to_string_pretty(&value)?)?;
     let png = args.out.with_extension("png");
-    write_rgb_png(&png, &plot(&summarize(&cells), args.view))?;
+    write_rgb_png(&png, &plot(&summaries, args.view))?;
     println!(
         "\nwritten: {}, {} and {}",
         md.display(),
@@ -290,7 +291,7 @@ fn plot(summaries: &[Summary], view: View) -> ssr_core::RgbImage {
         let color = series[..ours]
             .iter()
             .find(|x| x.label.starts_with(&format!("{} (", agent.name())))
-            .map_or(PALETTE[(ours + series.len()) % PALETTE.len()], |x| x.color);
+            .map_or(PALETTE[series.len() % PALETTE.len()], |x| x.color);
         let reported: Vec<(usize, (f64, f64))> =
             row.iter().filter_map(|&(n, v)| v.map(|v| (n, v))).collect();
         series.push(Series {
@@ -400,8 +401,9 @@ fn entry(s: &Summary) -> String {
     )
 }
 
-fn render(cells: &[Cell], episodes: u64, view: View) -> String {
-    let summaries = summarize(cells);
+/// The table of `summaries` (the cells' entries), then the per-colour
+/// tables of every cell.
+fn render(cells: &[Cell], summaries: &[Summary], episodes: u64, view: View) -> String {
     let mut sizes: Vec<usize> = vec![100, 1000, 10_000, 100_000];
     sizes.extend(cells.iter().map(|c| c.size));
     sizes.sort_unstable();
@@ -527,7 +529,7 @@ mod tests {
         assert_eq!((s[0].seen.min, s[0].seen.max), (0.80, 0.90));
         assert_eq!((s[0].unseen.min, s[0].unseen.max), (0.40, 0.60));
         assert_eq!(s[1].seen, Spread::of(&[0.97]).unwrap());
-        let table = render(&cells, 100, View::Cameras);
+        let table = render(&cells, &s, 100, View::Cameras);
         let row = table
             .lines()
             .find(|l| l.starts_with("| ssr-detector |"))

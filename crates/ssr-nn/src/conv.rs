@@ -270,9 +270,7 @@ impl Im2Col {
             }
         }
     }
-}
 
-impl Im2Col {
     /// The column matrix, `ho` rows of output cells at a time, built on
     /// the thread pool or (small maps, a single decision's) on this thread
     /// appending in order, with no zero fill and no hand-off to the pool.

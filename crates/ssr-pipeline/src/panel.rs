@@ -30,7 +30,7 @@ const BAR: usize = 12;
 /// Height of the caption strip (two lines).
 const CAPTION: usize = 2 * GLYPH + 12;
 /// Half the length of a cross's arm, heightmap cells.
-const ARM: i64 = 6;
+const ARM: usize = 6;
 /// Length of the placed block's yaw line, heightmap cells.
 const YAW_LINE: f64 = 14.0;
 /// Panel background.
@@ -184,34 +184,29 @@ fn outline(mask: &Mask) -> Vec<Pixel> {
     out
 }
 
-/// Sets the panel pixel at heightmap-cell offset `(r, c)` (fractional,
-/// in cells) of a scaled tile, with a one-pixel thickness on each side.
-fn plot(tile: &mut RgbImage, r: f64, c: f64, color: Rgb) {
-    let (pr, pc) = ((r * SCALE as f64).round(), (c * SCALE as f64).round());
-    for (dr, dc) in [(0, 0), (1, 0), (0, 1), (-1, 0), (0, -1)] {
-        raster::put(tile, pr as i64 + dr, pc as i64 + dc, color);
-    }
+/// The panel pixel at the centre of heightmap cell `at` of a scaled tile,
+/// as fractional `(row, col)`.
+fn centre(at: Pixel) -> (f64, f64) {
+    let px = |i: usize| ((i as f64 + 0.5) * SCALE as f64).round();
+    (px(at.row), px(at.col))
 }
 
-/// A cross centred on `at` (a heightmap cell) of a scaled tile.
+/// A cross centred on `at` (a heightmap cell) of a scaled tile, arms
+/// `ARM` cells long, three pixels wide.
 fn cross(tile: &mut RgbImage, at: Pixel, color: Rgb) {
-    let (r, c) = (at.row as f64 + 0.5, at.col as f64 + 0.5);
-    for d in -ARM * 4..=ARM * 4 {
-        let d = d as f64 / 4.0;
-        plot(tile, r + d, c, color);
-        plot(tile, r, c + d, color);
-    }
+    let (r, c) = centre(at);
+    let arm = (ARM * SCALE) as f64;
+    raster::line(tile, (r - arm, c), (r + arm, c), color, 3);
+    raster::line(tile, (r, c - arm), (r, c + arm), color, 3);
 }
 
 /// A line from `at` along yaw `yaw_rad` about world +z (world x is the
-/// column, world y the row).
+/// column, world y the row), `YAW_LINE` cells long.
 fn yaw_line(tile: &mut RgbImage, at: Pixel, yaw_rad: f64, color: Rgb) {
-    let (r, c) = (at.row as f64 + 0.5, at.col as f64 + 0.5);
-    let (dr, dc) = (yaw_rad.sin(), yaw_rad.cos());
-    for k in 0..=(YAW_LINE * 4.0) as usize {
-        let d = k as f64 / 4.0;
-        plot(tile, r + dr * d, c + dc * d, color);
-    }
+    let (r, c) = centre(at);
+    let len = YAW_LINE * SCALE as f64;
+    let end = (r + yaw_rad.sin() * len, c + yaw_rad.cos() * len);
+    raster::line(tile, (r, c), end, color, 3);
 }
 
 /// `img` drawn `SCALE` times larger (each cell a square of pixels).
@@ -265,14 +260,12 @@ fn heat_max(heat: &Grid<f32>) -> f32 {
 fn color_bar(panel: &mut RgbImage, row: usize, left: usize, width: usize, max: f32) {
     for c in 0..width {
         let v = viridis(c as f32 / (width - 1).max(1) as f32);
-        for r in row..row + BAR {
-            panel[(r, left + c)] = v;
-        }
+        raster::fill_rect(panel, row, left + c, BAR, 1, v);
     }
     let bottom = format!("{:.1e} (log)", max / 10f32.powf(DECADES));
     text(panel, row + BAR + 4, left, &bottom, TEXT);
     let top = format!("{max:.1e}");
-    let col = (left + width).saturating_sub(GLYPH * top.chars().count());
+    let col = (left + width).saturating_sub(raster::text_width(&top, FONT));
     text(panel, row + BAR + 4, col, &top, TEXT);
 }
 
@@ -357,7 +350,7 @@ pub fn explanation_panel(inputs: &PanelInputs) -> RgbImage {
     if let Some(scores) = inputs.scores {
         for (o, s) in inputs.objects.iter().zip(scores) {
             let s = format!("{s:.2}");
-            let half = GLYPH * s.chars().count() / 2;
+            let half = raster::text_width(&s, FONT) / 2;
             let col = (left_of(1) + o.center.col * SCALE)
                 .saturating_sub(half)
                 .clamp(left_of(1), left_of(2).saturating_sub(2 * half + GAP));
@@ -472,7 +465,7 @@ mod tests {
             probs: probs.clone(),
         };
         let place = PlaceHeatmap::new(vec![probs]).unwrap();
-        let beyond_arm = (ARM as usize + 4) * SCALE;
+        let beyond_arm = (ARM + 4) * SCALE;
         let along = |yaw: f64, dr: i64, dc: i64| {
             let panel = explanation_panel(&PanelInputs {
                 place_yaw_rad: yaw,
