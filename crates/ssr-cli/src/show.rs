@@ -22,8 +22,8 @@ pub struct ShowArgs {
     out: PathBuf,
     /// Render with these visual perturbations (comma-separated:
     /// depth-noise, missing-depth, color-noise, lighting, object-colors,
-    /// table-color, camera-pose, shadows, floor, arm), seeded by the
-    /// scene's seed.
+    /// table-color, camera-pose, shadows, floor, arm, light-direction),
+    /// seeded by the scene's seed.
     #[arg(long, value_delimiter = ',')]
     perturb: Vec<Perturbation>,
 }

@@ -52,7 +52,8 @@ pub use randomize::{
     Perturbation,
 };
 pub use render::{
-    fuse_object_ids, render_camera, render_cameras, render_topdown, CameraView, TopDown,
+    fuse_object_ids, render_camera, render_camera_lit, render_cameras, render_cameras_lit,
+    render_topdown, CameraView, Light, TopDown,
 };
 pub use rng::SimRng;
 pub use scene::{Direction, InstructionSlots, Paraphrase, Scene, UNAMBIGUITY_MARGIN_M};

@@ -13,15 +13,15 @@
 //! | `object-colors` | each object's colour scaled per channel by up to +-10%, the same in every view |
 //! | `table-color` | the table recoloured (grey to beige) with a fine texture |
 //! | `camera-pose` | each camera moved by up to 3 mm and turned by up to 0.5 degree, fused with the nominal calibration |
-//! | `shadows` | cast shadows of the renderer's light on the table and inside the bowls (bowl walls on their bottoms) |
+//! | `shadows` | cast shadows of the scene's light on the table and inside the bowls (bowl walls on their bottoms) |
 //! | `floor` | a checkered floor 1 mm below the table top, so that every pixel looking down has depth (Ravens' ground plane) |
 //! | `arm` | a robot arm parked above the workspace at a seeded pose: it hides parts of the table from a camera and casts its shadow |
+//! | `light-direction` | the scene's one light moved to a seeded direction, 35 to 75 degrees above the table from any side: every face is shaded under it, and shadows (`shadows`, `arm`) fall away from it |
 //!
 //! Domain randomisation for training ([`random_perturbations`]) draws from
-//! [`Perturbation::RANDOMIZED`]. `shadows`, `floor` and `arm` stay out of
-//! it, to measure perturbations never trained on.
-//!
-//! Not modelled: another light direction.
+//! [`Perturbation::RANDOMIZED`]. `shadows`, `floor`, `arm` and
+//! `light-direction` stay out of it, to measure perturbations never
+//! trained on.
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use ssr_core::{Error, HeightmapGrid, Result, Rgb};
@@ -29,7 +29,7 @@ use ssr_geometry::{fuse_heightmap, Camera, RgbdFrame};
 
 use crate::objects::TableObject;
 use crate::render::{
-    darken_shadowed, fuse_object_ids, in_shadow, render_cameras, CameraView, TopDown,
+    darken_shadowed, fuse_object_ids, in_shadow, render_cameras_lit, CameraView, Light, TopDown,
 };
 use crate::rng::SimRng;
 use crate::surroundings::{add_floor, Arm};
@@ -57,11 +57,13 @@ pub enum Perturbation {
     Floor,
     /// A robot arm above the workspace, occluding and casting a shadow.
     Arm,
+    /// The scene's light from another direction.
+    LightDirection,
 }
 
 impl Perturbation {
     /// Every perturbation.
-    pub const ALL: [Perturbation; 10] = [
+    pub const ALL: [Perturbation; 11] = [
         Perturbation::DepthNoise,
         Perturbation::MissingDepth,
         Perturbation::ColorNoise,
@@ -72,11 +74,12 @@ impl Perturbation {
         Perturbation::Shadows,
         Perturbation::Floor,
         Perturbation::Arm,
+        Perturbation::LightDirection,
     ];
 
     /// The perturbations that domain randomisation trains with (all but
-    /// [`Perturbation::Shadows`], [`Perturbation::Floor`] and
-    /// [`Perturbation::Arm`]).
+    /// [`Perturbation::Shadows`], [`Perturbation::Floor`],
+    /// [`Perturbation::Arm`] and [`Perturbation::LightDirection`]).
     pub const RANDOMIZED: [Perturbation; 7] = [
         Perturbation::DepthNoise,
         Perturbation::MissingDepth,
@@ -119,6 +122,7 @@ impl Perturbation {
             Perturbation::Shadows => "shadows",
             Perturbation::Floor => "floor",
             Perturbation::Arm => "arm",
+            Perturbation::LightDirection => "light-direction",
         }
     }
 
@@ -194,7 +198,13 @@ pub fn render_cameras_perturbed(
     } else {
         nominal.to_vec()
     };
-    let mut views = render_cameras(objects, &taken_from);
+    // One light for every camera.
+    let light = if has(Perturbation::LightDirection) {
+        random_light(&mut Perturbation::LightDirection.rng(seed, 0))?
+    } else {
+        Light::default()
+    };
+    let mut views = render_cameras_lit(objects, &taken_from, &light);
     // A fixed order, whatever order the caller listed them in.
     let mut ordered: Vec<Perturbation> = perturbations.to_vec();
     ordered.sort();
@@ -206,14 +216,19 @@ pub fn render_cameras_perturbed(
         // surface before the sensor sees it.
         if has(Perturbation::Floor) {
             // One floor texture for every camera.
-            add_floor(view, &taken_from[i], &mut Perturbation::Floor.rng(seed, 0));
+            add_floor(
+                view,
+                &taken_from[i],
+                &light,
+                &mut Perturbation::Floor.rng(seed, 0),
+            );
         }
         if let Some(arm) = &arm {
-            arm.draw(view, &taken_from[i]);
-            arm.cast_shadow(view, &taken_from[i]);
+            arm.draw(view, &taken_from[i], &light);
+            arm.cast_shadow(view, &taken_from[i], &light);
         }
         if has(Perturbation::Shadows) {
-            shadows(view, &taken_from[i], objects);
+            shadows(view, &taken_from[i], objects, &light);
         }
         for &p in &ordered {
             let mut rng = p.rng(seed, i as u64);
@@ -223,7 +238,8 @@ pub fn render_cameras_perturbed(
                 Perturbation::CameraPose
                 | Perturbation::Shadows
                 | Perturbation::Floor
-                | Perturbation::Arm => {}
+                | Perturbation::Arm
+                | Perturbation::LightDirection => {}
                 _ => {
                     let ids = view.segmentation.as_slice();
                     let depth = view.frame.depth.as_slice();
@@ -263,7 +279,8 @@ pub fn render_perturbed(
 /// camera had taken it: what trains a model that reads top-down patches to
 /// the colours a real rig shows. Seeded like the camera path; the table is
 /// every cell without an object. A perturbation of the geometry (depth,
-/// pose, shadows) needs the cameras and is refused, by name.
+/// pose, shadows) or of the shading (the light's direction, which needs
+/// the surfaces' normals) needs the cameras and is refused, by name.
 pub fn perturb_topdown_colors(
     topdown: &mut TopDown,
     perturbations: &[Perturbation],
@@ -273,7 +290,7 @@ pub fn perturb_topdown_colors(
         return Err(Error::invalid_argument(
             "top-down perturbation",
             format!(
-                "`{}` changes what the cameras measure, not the colours; only {} apply to a top-down render",
+                "`{}` needs the cameras (it changes what they measure or how surfaces are shaded), not just the colours; only {} apply to a top-down render",
                 p.name(),
                 Perturbation::PHOTOMETRIC.map(Perturbation::name).join(", ")
             ),
@@ -315,10 +332,20 @@ fn jitter_pose(camera: &Camera, rng: &mut SimRng) -> Result<Camera> {
 }
 
 /// Darkens the surface points near the table (the table, bowl bottoms)
-/// that an object hides from the light to the ambient share of their
+/// that an object hides from `light` to the ambient share of their
 /// shading.
-fn shadows(view: &mut CameraView, camera: &Camera, objects: &[TableObject]) {
-    darken_shadowed(view, camera, |p| p.z < 0.01 && in_shadow(objects, p));
+fn shadows(view: &mut CameraView, camera: &Camera, objects: &[TableObject], light: &Light) {
+    darken_shadowed(view, camera, light, |p| {
+        p.z < 0.01 && in_shadow(objects, p, light)
+    });
+}
+
+/// A light 35 to 75 degrees above the table, from any side (the renderer's
+/// fixed light is at 69 degrees).
+fn random_light(rng: &mut SimRng) -> Result<Light> {
+    let elevation = rng.uniform(35.0, 75.0).to_radians();
+    let azimuth = rng.uniform(0.0, 360.0).to_radians();
+    Light::from_angles(elevation, azimuth)
 }
 
 /// Applies photometric perturbation `p` to `colors` (object ids `ids`,
@@ -343,7 +370,8 @@ fn recolor(
         | Perturbation::CameraPose
         | Perturbation::Shadows
         | Perturbation::Floor
-        | Perturbation::Arm => {}
+        | Perturbation::Arm
+        | Perturbation::LightDirection => {}
     }
 }
 
@@ -434,6 +462,51 @@ mod tests {
     use ssr_core::View;
 
     #[test]
+    fn the_light_direction_reshades_without_moving_anything() {
+        let scene = Scene::sample(ColorSplit::Seen, 4).unwrap();
+        let (plain, _) = render_cameras_perturbed(&scene.objects, &[], 3).unwrap();
+        let (lit, _) =
+            render_cameras_perturbed(&scene.objects, &[Perturbation::LightDirection], 3).unwrap();
+        let light = random_light(&mut Perturbation::LightDirection.rng(3, 0)).unwrap();
+        assert!(light != Light::default());
+        let table = light.shade(crate::render::TABLE_RGB, &Vector3::z());
+        for (p, l) in plain.iter().zip(&lit) {
+            assert!(p.frame.depth == l.frame.depth);
+            assert!(p.segmentation == l.segmentation);
+            // Every table pixel has the new light's shade of the table.
+            let depth = l.frame.depth.as_slice();
+            for (i, (&id, c)) in l
+                .segmentation
+                .as_slice()
+                .iter()
+                .zip(l.frame.color.as_slice())
+                .enumerate()
+            {
+                if id == 0 && depth[i] > 0.0 {
+                    assert_eq!(*c, table, "table pixel {i}");
+                }
+            }
+        }
+        // Its shadows differ from the fixed light's.
+        let shadows = |extra: &[Perturbation]| {
+            let mut ps = vec![Perturbation::Shadows];
+            ps.extend_from_slice(extra);
+            render_cameras_perturbed(&scene.objects, &ps, 3).unwrap().0
+        };
+        let (fixed, moved) = (shadows(&[]), shadows(&[Perturbation::LightDirection]));
+        let darkened = |views: &[CameraView], reference: &[CameraView]| -> Vec<usize> {
+            let (v, r) = (&views[0].frame.color, &reference[0].frame.color);
+            (0..v.as_slice().len())
+                .filter(|&i| v.as_slice()[i] != r.as_slice()[i])
+                .collect()
+        };
+        let fixed_dark = darkened(&fixed, &plain);
+        let moved_dark = darkened(&moved, &lit);
+        assert!(!fixed_dark.is_empty() && !moved_dark.is_empty());
+        assert!(fixed_dark != moved_dark, "the shadows move with the light");
+    }
+
+    #[test]
     fn no_perturbation_renders_the_camera_view_and_each_is_seeded() {
         let scene = Scene::sample(ColorSplit::Seen, 2).unwrap();
         let grid = HeightmapGrid::ravens();
@@ -520,6 +593,7 @@ mod tests {
             Perturbation::Shadows,
             Perturbation::Floor,
             Perturbation::Arm,
+            Perturbation::LightDirection,
         ] {
             let mut t = plain.clone();
             let err = perturb_topdown_colors(&mut t, &[Perturbation::Lighting, p], 5)

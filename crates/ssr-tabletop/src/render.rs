@@ -9,7 +9,9 @@
 //!   like any real rig.
 //!
 //! Both shade with the same model: ambient plus Lambertian diffuse under one
-//! fixed light, so the faces of a block differ as in a real image.
+//! directional [`Light`], so the faces of a block differ as in a real
+//! image. The top-down path and [`render_camera`] use the fixed
+//! [`Light::default`]; [`render_camera_lit`] takes another one.
 
 use nalgebra::{Point3, Vector3};
 use ssr_core::{Grid, Heightmap, HeightmapGrid, ObjectKind, Pixel, Rgb};
@@ -37,12 +39,78 @@ pub fn light_direction() -> Vector3<f64> {
     Vector3::new(0.3 / NORM, -0.25 / NORM, 1.0 / NORM)
 }
 
-/// `base` lit on a surface with unit `normal`.
+/// `base` lit on a surface with unit `normal` by [`Light::default`].
 pub fn shade(base: Rgb, normal: &Vector3<f64>) -> Rgb {
-    let f = AMBIENT + DIFFUSE * normal.dot(&light_direction()).max(0.0);
-    // `+ 0.5` then a saturating cast rounds these non-negative values
-    // without a libm call (this runs per cell).
-    base.map(|c| (f64::from(c) * f + 0.5).min(255.0) as u8)
+    Light::default().shade(base, normal)
+}
+
+/// A directional light: where it comes from. The shading is ambient plus
+/// Lambertian diffuse ([`AMBIENT`], [`DIFFUSE`]); cast shadows keep the
+/// ambient share.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Light {
+    direction: Vector3<f64>,
+}
+
+impl Default for Light {
+    /// The renderer's fixed light, [`light_direction`].
+    fn default() -> Self {
+        Self {
+            direction: light_direction(),
+        }
+    }
+}
+
+impl Light {
+    /// A light from `towards` (any length; normalised here), which must
+    /// come from above the table (positive z).
+    pub fn from_direction(towards: Vector3<f64>) -> ssr_core::Result<Self> {
+        let norm = towards.norm();
+        if !norm.is_finite() || norm == 0.0 || towards.z <= 0.0 {
+            return Err(ssr_core::Error::invalid_argument(
+                "light direction",
+                format!(
+                    "({}, {}, {}) must be finite and point up (z > 0): the light shines onto the table from above",
+                    towards.x, towards.y, towards.z
+                ),
+            ));
+        }
+        Ok(Self {
+            direction: towards / norm,
+        })
+    }
+
+    /// A light at `elevation_rad` above the table plane (0 < elevation <=
+    /// pi/2) and `azimuth_rad` anticlockwise from +x.
+    pub fn from_angles(elevation_rad: f64, azimuth_rad: f64) -> ssr_core::Result<Self> {
+        let (sin_e, cos_e) = elevation_rad.sin_cos();
+        let (sin_a, cos_a) = azimuth_rad.sin_cos();
+        Self::from_direction(Vector3::new(cos_e * cos_a, cos_e * sin_a, sin_e))
+    }
+
+    /// The unit direction towards the light.
+    pub fn direction(&self) -> Vector3<f64> {
+        self.direction
+    }
+
+    /// The light's elevation above the table plane, in radians.
+    pub fn elevation_rad(&self) -> f64 {
+        self.direction.z.asin()
+    }
+
+    /// `base` lit on a surface with unit `normal`.
+    pub fn shade(&self, base: Rgb, normal: &Vector3<f64>) -> Rgb {
+        let f = AMBIENT + DIFFUSE * normal.dot(&self.direction).max(0.0);
+        // `+ 0.5` then a saturating cast rounds these non-negative values
+        // without a libm call (this runs per cell).
+        base.map(|c| (f64::from(c) * f + 0.5).min(255.0) as u8)
+    }
+
+    /// What a cast shadow leaves of a lit horizontal surface's colour: its
+    /// ambient share.
+    pub fn shadow_factor(&self) -> f64 {
+        AMBIENT / (AMBIENT + DIFFUSE * self.direction.z)
+    }
 }
 
 /// A top-down render: the heightmap and which object is at each cell.
@@ -214,11 +282,17 @@ pub struct CameraView {
     pub segmentation: Grid<u8>,
 }
 
-/// Ray-casts the table and the objects into `camera`.
+/// Ray-casts the table and the objects into `camera`, lit by
+/// [`Light::default`].
 ///
 /// Each object is only tested on the pixels inside its projected bounding
 /// box, which keeps a 640 x 480 view at a few milliseconds.
 pub fn render_camera(objects: &[TableObject], camera: &Camera) -> CameraView {
+    render_camera_lit(objects, camera, &Light::default())
+}
+
+/// [`render_camera`] under `light`.
+pub fn render_camera_lit(objects: &[TableObject], camera: &Camera, light: &Light) -> CameraView {
     let (rows, cols) = camera.image_size();
     let rays = PixelRays::new(camera);
     let origin = camera.position();
@@ -226,7 +300,7 @@ pub fn render_camera(objects: &[TableObject], camera: &Camera) -> CameraView {
     let mut depth = Grid::new(rows, cols, f32::INFINITY);
     let mut color = Grid::new(rows, cols, [0u8; 3]);
     let mut seg = Grid::new(rows, cols, 0u8);
-    let table = shade(TABLE_RGB, &Vector3::z());
+    let table = light.shade(TABLE_RGB, &Vector3::z());
     let [[x0, x1], [y0, y1]] = TABLE_EXTENT;
     for row in 0..rows {
         for col in 0..cols {
@@ -255,7 +329,7 @@ pub fn render_camera(objects: &[TableObject], camera: &Camera) -> CameraView {
                 if let Some((t, n)) = hit {
                     if (near..=far).contains(&t) && (t as f32) < depth[(row, col)] {
                         depth[(row, col)] = t as f32;
-                        color[(row, col)] = shade(o.color.rgb(), &n);
+                        color[(row, col)] = light.shade(o.color.rgb(), &n);
                         seg[(row, col)] = o.id as u8;
                     }
                 }
@@ -271,7 +345,19 @@ pub fn render_camera(objects: &[TableObject], camera: &Camera) -> CameraView {
 
 /// Renders every camera of a rig.
 pub fn render_cameras(objects: &[TableObject], cameras: &[Camera]) -> Vec<CameraView> {
-    cameras.iter().map(|c| render_camera(objects, c)).collect()
+    render_cameras_lit(objects, cameras, &Light::default())
+}
+
+/// [`render_cameras`] under `light`.
+pub fn render_cameras_lit(
+    objects: &[TableObject],
+    cameras: &[Camera],
+    light: &Light,
+) -> Vec<CameraView> {
+    cameras
+        .iter()
+        .map(|c| render_camera_lit(objects, c, light))
+        .collect()
 }
 
 /// Fuses per-camera segmentations into an object id per heightmap cell:
@@ -416,10 +502,10 @@ fn intersect_bowl(
     best
 }
 
-/// Whether an object blocks the light from the surface point `p`: a cast
+/// Whether an object blocks `light` from the surface point `p`: a cast
 /// shadow (on the table, or from a bowl's wall onto its bottom).
-pub(crate) fn in_shadow(objects: &[TableObject], p: &Point3<f64>) -> bool {
-    let l = light_direction();
+pub(crate) fn in_shadow(objects: &[TableObject], p: &Point3<f64>, light: &Light) -> bool {
+    let l = light.direction();
     let origin = p + l * 1e-4;
     // How far sideways the light ray travels while rising past the
     // tallest object (the 0.04 m block): farther objects cannot block it.
@@ -438,14 +524,15 @@ pub(crate) fn in_shadow(objects: &[TableObject], p: &Point3<f64>) -> bool {
 }
 
 /// Darkens every observed point of `view` for which `shadowed` holds to
-/// the ambient share of a lit table's shading: a point the light cannot
-/// reach keeps only its ambient light.
+/// the ambient share of a table's shading under `light`: a point the light
+/// cannot reach keeps only its ambient light.
 pub(crate) fn darken_shadowed(
     view: &mut CameraView,
     camera: &Camera,
+    light: &Light,
     shadowed: impl Fn(&Point3<f64>) -> bool,
 ) {
-    let factor = AMBIENT / (AMBIENT + DIFFUSE * light_direction().z);
+    let factor = light.shadow_factor();
     let cols = view.frame.depth.cols();
     let depth = view.frame.depth.as_slice();
     for (i, px) in view.frame.color.as_mut_slice().iter_mut().enumerate() {
@@ -492,6 +579,70 @@ mod tests {
             color: Color::Green,
             position: Point3::new(0.5, 0.0, 0.0),
             yaw_rad: 0.0,
+        }
+    }
+
+    #[test]
+    fn a_light_shades_by_its_direction_and_is_checked() {
+        // The default light is the fixed one, face for face.
+        let d = Light::default();
+        for n in [Vector3::z(), Vector3::x(), Vector3::new(-0.6, 0.0, 0.8)] {
+            assert_eq!(d.shade([200, 100, 50], &n), shade([200, 100, 50], &n));
+        }
+        // A light straight above lights a flat top fully, a side not at all.
+        let above = Light::from_angles(std::f64::consts::FRAC_PI_2, 0.0).unwrap();
+        assert_eq!(above.shade([100, 100, 100], &Vector3::z()), [100; 3]);
+        assert_eq!(above.shade([100, 100, 100], &Vector3::x()), [55; 3]);
+        // Elevation and normalisation.
+        let low = Light::from_angles(30f64.to_radians(), 1.0).unwrap();
+        assert!((low.elevation_rad() - 30f64.to_radians()).abs() < 1e-12);
+        assert!((low.direction().norm() - 1.0).abs() < 1e-12);
+        let scaled = Light::from_direction(Vector3::new(0.0, 3.0, 4.0)).unwrap();
+        assert!((scaled.direction() - Vector3::new(0.0, 0.6, 0.8)).norm() < 1e-12);
+        // A lower light leaves more of a shadow's darkness to the ambient.
+        assert!(low.shadow_factor() > above.shadow_factor());
+        for bad in [
+            Vector3::new(1.0, 0.0, 0.0),
+            Vector3::new(0.0, 0.0, -1.0),
+            Vector3::zeros(),
+            Vector3::new(f64::NAN, 0.0, 1.0),
+        ] {
+            let err = Light::from_direction(bad).unwrap_err().to_string();
+            assert!(err.contains("light direction"), "{err}");
+        }
+    }
+
+    #[test]
+    fn a_block_casts_its_shadow_away_from_the_light() {
+        let block = TableObject {
+            id: 1,
+            kind: ObjectKind::Block,
+            color: Color::Red,
+            position: Point3::new(0.5, 0.0, BLOCK_SIZE_M / 2.0),
+            yaw_rad: 0.0,
+        };
+        // 45 degrees up: the shadow is as long as the block is tall.
+        for azimuth in [0.0, 90.0, 200.0] {
+            let light = Light::from_angles(45f64.to_radians(), f64::to_radians(azimuth)).unwrap();
+            let towards = light.direction();
+            let (ux, uy) = (towards.x, towards.y);
+            let norm = ux.hypot(uy);
+            let at = |dist: f64| Point3::new(0.5 + dist * ux / norm, dist * uy / norm, 0.0);
+            let objects = [block];
+            // Behind the block, seen from the light: in shadow.
+            assert!(
+                in_shadow(&objects, &at(-0.035), &light),
+                "azimuth {azimuth}"
+            );
+            // On the light's side, and beyond the shadow's end: lit.
+            assert!(
+                !in_shadow(&objects, &at(0.035), &light),
+                "azimuth {azimuth}"
+            );
+            assert!(
+                !in_shadow(&objects, &at(-0.075), &light),
+                "azimuth {azimuth}"
+            );
         }
     }
 

@@ -9,7 +9,7 @@ use ssr_core::Rgb;
 use ssr_geometry::synthetic::SceneBox;
 use ssr_geometry::{Camera, PixelRays};
 
-use crate::render::{darken_shadowed, light_direction, shade, CameraView};
+use crate::render::{darken_shadowed, CameraView, Light};
 use crate::rng::SimRng;
 
 /// Height of the floor: Ravens' ground plane sits 1 mm below the table top.
@@ -23,15 +23,15 @@ pub const ARM_RGB: Rgb = [190, 192, 196];
 
 /// Gives every pixel without a reading the floor: a plane at [`FLOOR_Z_M`]
 /// with a checker texture of two seeded greys, as Ravens' ground plane
-/// gives depth over the whole image. Pixels already showing the table or
-/// an object keep what they show.
-pub(crate) fn add_floor(view: &mut CameraView, camera: &Camera, rng: &mut SimRng) {
-    let light = [0; 3].map(|_| rng.uniform(150.0, 215.0));
-    let dark = light.map(|c| c * rng.uniform(0.55, 0.8));
+/// gives depth over the whole image, lit by `light`. Pixels already
+/// showing the table or an object keep what they show.
+pub(crate) fn add_floor(view: &mut CameraView, camera: &Camera, light: &Light, rng: &mut SimRng) {
+    let bright = [0; 3].map(|_| rng.uniform(150.0, 215.0));
+    let dark = bright.map(|c| c * rng.uniform(0.55, 0.8));
     let to_rgb = |c: [f64; 3]| c.map(|v| v.round().clamp(0.0, 255.0) as u8);
-    let (light, dark) = (
-        shade(to_rgb(light), &Vector3::z()),
-        shade(to_rgb(dark), &Vector3::z()),
+    let (bright, dark) = (
+        light.shade(to_rgb(bright), &Vector3::z()),
+        light.shade(to_rgb(dark), &Vector3::z()),
     );
     let (rows, cols) = camera.image_size();
     let rays = PixelRays::new(camera);
@@ -54,7 +54,7 @@ pub(crate) fn add_floor(view: &mut CameraView, camera: &Camera, rng: &mut SimRng
             let square = (p.x / FLOOR_CHECKER_M).floor() + (p.y / FLOOR_CHECKER_M).floor();
             view.frame.depth[(row, col)] = t as f32;
             view.frame.color[(row, col)] = if square.rem_euclid(2.0) < 1.0 {
-                light
+                bright
             } else {
                 dark
             };
@@ -118,9 +118,9 @@ impl Arm {
             .min_by(|a, b| a.0.total_cmp(&b.0))
     }
 
-    /// Draws the arm into `view` where it is nearer than what the view
-    /// shows (segmentation 0: it is not an object).
-    pub(crate) fn draw(&self, view: &mut CameraView, camera: &Camera) {
+    /// Draws the arm, lit by `light`, into `view` where it is nearer than
+    /// what the view shows (segmentation 0: it is not an object).
+    pub(crate) fn draw(&self, view: &mut CameraView, camera: &Camera, light: &Light) {
         let (rows, cols) = camera.image_size();
         let rays = PixelRays::new(camera);
         let origin = camera.position();
@@ -134,19 +134,19 @@ impl Arm {
                 let d = view.frame.depth[(row, col)];
                 if (near..=far).contains(&t) && (d <= 0.0 || (t as f32) < d) {
                     view.frame.depth[(row, col)] = t as f32;
-                    view.frame.color[(row, col)] = shade(ARM_RGB, &normal);
+                    view.frame.color[(row, col)] = light.shade(ARM_RGB, &normal);
                     view.segmentation[(row, col)] = 0;
                 }
             }
         }
     }
 
-    /// Darkens what the arm hides from the light (the table, the objects,
+    /// Darkens what the arm hides from `light` (the table, the objects,
     /// the floor) to the ambient share of a lit table's shading.
-    pub(crate) fn cast_shadow(&self, view: &mut CameraView, camera: &Camera) {
-        let l = light_direction();
+    pub(crate) fn cast_shadow(&self, view: &mut CameraView, camera: &Camera, light: &Light) {
+        let l = light.direction();
         // The arm's own surfaces are above every scene surface.
-        darken_shadowed(view, camera, |p| {
+        darken_shadowed(view, camera, light, |p| {
             p.z <= 0.25 && self.intersect(&(p + l * 1e-4), &l).is_some()
         });
     }
@@ -164,7 +164,12 @@ mod tests {
         let camera = Camera::ravens_rig()[0];
         let plain = render_camera(&scene.objects, &camera);
         let mut floored = plain.clone();
-        add_floor(&mut floored, &camera, &mut SimRng::new(3));
+        add_floor(
+            &mut floored,
+            &camera,
+            &Light::default(),
+            &mut SimRng::new(3),
+        );
         let before = plain.frame.depth.as_slice();
         let after = floored.frame.depth.as_slice();
         let empty_before = before.iter().filter(|&&d| d <= 0.0).count();
@@ -204,14 +209,14 @@ mod tests {
         let camera = Camera::ravens_rig()[0];
         let plain = render_camera(&scene.objects, &camera);
         let mut drawn = plain.clone();
-        arm.draw(&mut drawn, &camera);
+        arm.draw(&mut drawn, &camera, &Light::default());
         let count = |before: &[f32], after: &[f32]| {
             before.iter().zip(after).filter(|(a, b)| a != b).count()
         };
         let changed = count(plain.frame.depth.as_slice(), drawn.frame.depth.as_slice());
         assert!(changed > 1000, "the arm covers {changed} pixels");
         let mut shadowed = plain.clone();
-        arm.cast_shadow(&mut shadowed, &camera);
+        arm.cast_shadow(&mut shadowed, &camera, &Light::default());
         let darker = plain
             .frame
             .color
