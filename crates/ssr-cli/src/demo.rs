@@ -64,6 +64,10 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
     );
     println!("instruction: {}", observation.instruction);
     println!("read as:     {}", d.affordance.instruction.canonical()?);
+    let unknown = &d.affordance.instruction.unknown_words;
+    if !unknown.is_empty() {
+        println!("unknown words (ignored): {}", unknown.join(", "));
+    }
     println!(
         "detected {} objects; selected {} as the referenced block and bowl",
         d.objects.len(),
