@@ -108,6 +108,11 @@ pub struct CascadeWeights {
     /// CLIP's files, for weights that read CLIP.
     #[command(flatten)]
     pub clip: crate::clip_files::ClipArgs,
+    /// How much of the light's change, measured on the open table, to undo
+    /// in the object patches before the reasoner reads them (0: none, 1:
+    /// all; see `ssr_pipeline::Exposure`).
+    #[arg(long, default_value_t = ssr_pipeline::Exposure::default().strength)]
+    pub exposure_strength: f32,
 }
 
 /// The ssr-detector cascade from an affordance folder (default: the
@@ -127,7 +132,20 @@ pub fn ssr_detector(
          `ssr train affordance --out DIR`, then pass --weights DIR)",
     )?;
     let clip = folders.clip.optional()?;
-    let policy = TrainedCascade::from_dirs_with_clip(reasoner, &found, clip.as_ref(), device)
+    let mut policy = TrainedCascade::from_dirs_with_clip(reasoner, &found, clip.as_ref(), device)
         .context("cannot load the ssr-detector cascade")?;
+    policy.exposure = Some(exposure(folders.exposure_strength)?);
     Ok((policy, found))
+}
+
+/// The default [`ssr_pipeline::Exposure`] at `strength`, checked.
+pub fn exposure(strength: f32) -> anyhow::Result<ssr_pipeline::Exposure> {
+    anyhow::ensure!(
+        (0.0..=1.0).contains(&strength),
+        "--exposure-strength must lie in 0..=1, found {strength}"
+    );
+    Ok(ssr_pipeline::Exposure {
+        strength,
+        ..Default::default()
+    })
 }

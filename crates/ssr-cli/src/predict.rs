@@ -46,6 +46,10 @@ pub struct PredictArgs {
     /// CLIP's files, for weights that read CLIP.
     #[command(flatten)]
     clip: crate::clip_files::ClipArgs,
+    /// How much of the light's change, measured on the open table, to undo
+    /// in the object patches (ssr-detector; 0: none, 1: all).
+    #[arg(long, default_value_t = ssr_pipeline::Exposure::default().strength)]
+    exposure_strength: f32,
 }
 
 fn pose_json(p: &Pose) -> serde_json::Value {
@@ -72,12 +76,13 @@ pub fn run(args: &PredictArgs) -> anyhow::Result<()> {
         ground_truth: None,
     };
     let hm = &observation.heightmap;
-    let (affordance, objects_json, margin, panel) = if args.agent == Agent::SsrDetector {
+    let (affordance, objects_json, margin, gain, panel) = if args.agent == Agent::SsrDetector {
         let (policy, _) = ssr_detector(
             &CascadeWeights {
                 weights: args.weights.clone(),
                 reasoner_weights: args.reasoner_weights.clone(),
                 clip: args.clip.clone(),
+                exposure_strength: args.exposure_strength,
             },
             &device,
         )?;
@@ -100,7 +105,13 @@ pub fn run(args: &PredictArgs) -> anyhow::Result<()> {
             explanation_panel(&PanelInputs::from_cascade(&observation.instruction, hm, &d))
         });
         let margin = d.relevance_margin();
-        (d.affordance, objects, Some(margin), panel)
+        (
+            d.affordance,
+            objects,
+            Some(margin),
+            Some(d.exposure_gain),
+            panel,
+        )
     } else {
         let clip = args.clip.optional()?;
         let (model, _) =
@@ -113,7 +124,7 @@ pub fn run(args: &PredictArgs) -> anyhow::Result<()> {
                 &d,
             ))
         });
-        (d, Vec::new(), None, panel)
+        (d, Vec::new(), None, None, panel)
     };
     if let (Some(path), Some(panel)) = (&args.png, &panel) {
         write_rgb_png(path, panel)?;
@@ -135,6 +146,7 @@ pub fn run(args: &PredictArgs) -> anyhow::Result<()> {
             "pick": pose_json(&action.pick),
             "place": pose_json(&action.place),
             "confidence": confidence,
+            "exposure_gain": gain,
             "objects": objects_json,
         });
         println!("{}", serde_json::to_string(&value)?);
@@ -162,6 +174,9 @@ pub fn run(args: &PredictArgs) -> anyhow::Result<()> {
             action.place.yaw_rad
         );
         println!("confidence:  {confidence}");
+        if let Some(gain) = gain {
+            println!("exposure gain on the patches: {gain:.3}");
+        }
         for o in &objects_json {
             println!("  object {o}");
         }

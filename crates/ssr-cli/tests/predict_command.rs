@@ -54,6 +54,8 @@ fn predict_exits_non_zero_on_a_refusal_and_reports_confidence_otherwise() {
             "{key}: {value}"
         );
     }
+    // Our own render: the open table is at its reference brightness.
+    assert_eq!(value["exposure_gain"].as_f64(), Some(1.0), "{value}");
 }
 
 /// The same episode and weights give the same decision, to the bit, run

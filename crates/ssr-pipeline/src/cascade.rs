@@ -12,6 +12,7 @@ use ssr_core::{
 use ssr_fusion::{fuse, Selection};
 
 use crate::detect::ObjectSource;
+use crate::exposure::Exposure;
 
 /// Everything one decision of the cascade produced, for explanations.
 #[derive(Debug, Clone)]
@@ -24,6 +25,9 @@ pub struct CascadeDecision {
     pub attention: AttentionMap,
     /// The affordance stage's heatmaps, cells and poses.
     pub affordance: AffordanceDecision,
+    /// The gain the patches were scaled by before the reasoner read them
+    /// ([`Exposure`]; 1 without compensation).
+    pub exposure_gain: f32,
 }
 
 impl CascadeDecision {
@@ -114,23 +118,34 @@ pub struct CascadePolicy<D, R, A> {
     pub affordance: A,
     /// How scores become a selection (the paper: above the mean).
     pub selection: Selection,
+    /// Exposure compensation of the detected patches before the reasoner
+    /// reads them (`None`: the patches as detected).
+    pub exposure: Option<Exposure>,
 }
 
 impl<D, R, A> CascadePolicy<D, R, A> {
     /// The cascade of these stages with the paper's selection rule
-    /// ([`Selection::AboveMean`]); set `selection` for another.
+    /// ([`Selection::AboveMean`]) and no exposure compensation; set
+    /// `selection` or `exposure` for another. (The cascade of trained
+    /// checkpoints, [`CascadePolicy::from_trained`], compensates for the
+    /// task simulator's table.)
     pub fn new(detector: D, reasoner: R, affordance: A) -> Self {
         Self {
             detector,
             reasoner,
             affordance,
             selection: Selection::AboveMean,
+            exposure: None,
         }
     }
 }
 
 impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
     /// One decision with everything it went through.
+    ///
+    /// With [`CascadePolicy::exposure`] set, the detected patches are
+    /// scaled by its gain first; the affordance model reads the heightmap
+    /// as observed.
     ///
     /// Refuses ([`ssr_core::Error::Refused`]) instead of acting blindly: an
     /// instruction that names nothing known or lacks a pick or a reference,
@@ -143,8 +158,11 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
         require_objects(&observation.heightmap)?;
         let observation = denoised(observation);
         let hm = &observation.heightmap;
-        let objects = self.detector.objects(&observation)?;
+        let mut objects = self.detector.objects(&observation)?;
         require_detections(hm, &objects)?;
+        let exposure_gain = self
+            .exposure
+            .map_or(1.0, |exposure| exposure.apply(hm, &mut objects));
         require_referents(&instruction.0, &objects)?;
         let relevance = self
             .reasoner
@@ -156,6 +174,7 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
             relevance,
             attention,
             affordance,
+            exposure_gain,
         })
     }
 }

@@ -8,6 +8,8 @@
 //! - [`CascadePolicy`]: detector, reasoner, fusion and affordance model as
 //!   one [`ssr_core::Policy`] (the `ssr-all-mask` and `ssr-detector`
 //!   agents);
+//! - [`Exposure`]: the patches' exposure compensated from the open table's
+//!   brightness before the reasoner reads them;
 //! - [`TrainedCascade`]: that cascade with trained stages in one call
 //!   ([`TrainedCascade::shipped`], [`TrainedCascade::from_dirs`]);
 //! - [`explanation_panel`]: one PNG-ready image of a decision (the
@@ -47,11 +49,13 @@
 
 pub mod cascade;
 pub mod detect;
+pub mod exposure;
 pub mod panel;
 pub mod raster;
 pub mod shipped;
 
 pub use cascade::{CascadeDecision, CascadePolicy};
 pub use detect::{ObjectSource, OracleDetector, SegmentConfig, SegmentingDetector};
+pub use exposure::{Exposure, TABLE_BRIGHTNESS};
 pub use panel::{explanation_panel, viridis, PanelInputs};
 pub use shipped::TrainedCascade;

@@ -12,6 +12,7 @@ use ssr_reasoner::{TrainedReasoner, DEFAULT_WEIGHTS_DIR};
 
 use crate::cascade::CascadePolicy;
 use crate::detect::{ObjectSource, SegmentingDetector};
+use crate::exposure::Exposure;
 
 /// The paper's `ssr-detector` agent with trained stages.
 pub type TrainedCascade = CascadePolicy<SegmentingDetector, TrainedReasoner, TrainedAffordance>;
@@ -19,7 +20,9 @@ pub type TrainedCascade = CascadePolicy<SegmentingDetector, TrainedReasoner, Tra
 impl<D: ObjectSource> CascadePolicy<D, TrainedReasoner, TrainedAffordance> {
     /// The cascade of `detector` (any [`ObjectSource`]: a detector, or
     /// [`crate::OracleDetector`] for the paper's "all mask" agent) and two
-    /// loaded checkpoints, with the paper's above-the-mean selection. Fails
+    /// loaded checkpoints, with the paper's above-the-mean selection and
+    /// exposure compensation for the task simulator's table (every reasoner
+    /// `ssr train reasoner` makes learns from its renders). Fails
     /// when the affordance network was not trained with the attention map
     /// the cascade gives it.
     pub fn from_trained(
@@ -38,7 +41,10 @@ impl<D: ObjectSource> CascadePolicy<D, TrainedReasoner, TrainedAffordance> {
                 ),
             });
         }
-        Ok(Self::new(detector, reasoner, affordance))
+        Ok(Self {
+            exposure: Some(Exposure::default()),
+            ..Self::new(detector, reasoner, affordance)
+        })
     }
 }
 
