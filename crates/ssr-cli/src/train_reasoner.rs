@@ -8,11 +8,12 @@ use crate::schedule_args::ScheduleArgs;
 use anyhow::Context;
 use clap::{Args, ValueEnum};
 use ssr_core::{select_device, Role};
+use ssr_reasoner::data::{CameraExamples, ExampleSource, Interleaved};
 use ssr_reasoner::{
     EncoderSpec, LossKind, ProceduralExamples, ReasonerConfig, ReasonerTrainer, Run, StepStats,
     TrainConfig, DEFAULT_WEIGHTS_DIR,
 };
-use ssr_tabletop::{ColorSplit, Partition, ProceduralDataset, SeedRange};
+use ssr_tabletop::{ColorSplit, Partition, Perturbation, ProceduralDataset, SeedRange};
 
 use crate::clip_files::ClipArgs;
 
@@ -95,6 +96,12 @@ pub struct TrainReasonerArgs {
     /// perturbations (lighting, sensor noise, object colours, table colour).
     #[arg(long)]
     randomize: bool,
+    /// Also train on the first N scenes seen through the three fused
+    /// cameras, each with a seeded draw of every visual perturbation (each
+    /// with probability 0.35), one for one with the top-down examples.
+    /// Each is rendered once and kept in memory (about 0.4 MB per scene).
+    #[arg(long, default_value_t = 0, value_name = "N")]
+    camera_scenes: usize,
     /// Also train on the instruction's paraphrases (wording drawn per example).
     #[arg(long)]
     paraphrase: bool,
@@ -163,6 +170,7 @@ impl TrainReasonerArgs {
             augment: !self.no_augment,
             paraphrase: self.paraphrase,
             randomize_colors: self.randomize,
+            camera_scenes: self.camera_scenes,
             validation_scenes: self.validation_scenes,
             init_from: self.init_from.clone(),
             schedule: self
@@ -173,8 +181,8 @@ impl TrainReasonerArgs {
     }
 }
 
-fn train_source(config: &TrainConfig) -> anyhow::Result<ProceduralExamples> {
-    Ok(ProceduralExamples {
+fn train_source(config: &TrainConfig) -> anyhow::Result<Box<dyn ExampleSource>> {
+    let topdown = ProceduralExamples {
         dataset: ProceduralDataset::new(
             ColorSplit::Seen,
             SeedRange::new(Partition::Train, 0, config.scenes as u64)?,
@@ -182,7 +190,22 @@ fn train_source(config: &TrainConfig) -> anyhow::Result<ProceduralExamples> {
         augment_directions: config.augment,
         paraphrase: config.paraphrase,
         randomize_colors: config.randomize_colors,
-    })
+    };
+    if config.camera_scenes == 0 {
+        return Ok(Box::new(topdown));
+    }
+    let cameras = ProceduralExamples {
+        dataset: ProceduralDataset::new(
+            ColorSplit::Seen,
+            SeedRange::new(Partition::Train, 0, config.camera_scenes as u64)?,
+        ),
+        randomize_colors: false,
+        ..topdown
+    };
+    Ok(Box::new(Interleaved::new(vec![
+        Box::new(topdown),
+        Box::new(CameraExamples::new(cameras, &Perturbation::ALL)),
+    ])?))
 }
 
 fn role_summary(exact: &std::collections::BTreeMap<Role, f64>) -> String {
@@ -226,7 +249,7 @@ pub fn run(args: &TrainReasonerArgs) -> anyhow::Result<()> {
         SeedRange::new(Partition::Validation, 0, config.validation_scenes as u64)?,
     ));
     println!(
-        "training the reasoner ({} encoders) on {} scenes{}: {} steps of {} from step {}, checkpoints in {}",
+        "training the reasoner ({} encoders) on {} scenes{}{}: {} steps of {} from step {}, checkpoints in {}",
         trainer.encoders().spec().family(),
         config.scenes,
         match (config.augment, config.randomize_colors) {
@@ -234,6 +257,10 @@ pub fn run(args: &TrainReasonerArgs) -> anyhow::Result<()> {
             (true, false) => " with augmentation",
             (false, true) => " with colour randomisation",
             (false, false) => "",
+        },
+        match config.camera_scenes {
+            0 => String::new(),
+            n => format!(", and {n} domain-randomised scenes through the cameras"),
         },
         config.schedule.steps,
         config.schedule.batch_size,
@@ -253,6 +280,6 @@ pub fn run(args: &TrainReasonerArgs) -> anyhow::Result<()> {
         validation: "validation exact",
     };
     let validation = (config.validation_scenes > 0).then_some(&validation as _);
-    fit_with_bar(&mut trainer, &train, validation, &args.out, &show)?;
+    fit_with_bar(&mut trainer, train.as_ref(), validation, &args.out, &show)?;
     Ok(())
 }

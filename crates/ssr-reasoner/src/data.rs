@@ -45,8 +45,9 @@ impl ReasonerExample {
     }
 }
 
-/// A numbered collection of examples (a dataset).
-pub trait ExampleSource {
+/// A numbered collection of examples (a dataset). `Sync`, so that a
+/// training batch's examples are built in parallel.
+pub trait ExampleSource: Sync {
     /// Number of distinct examples.
     fn len(&self) -> usize;
 
@@ -59,6 +60,57 @@ pub trait ExampleSource {
     /// source augments (the same `(index, variant)` gives the same example);
     /// sources that do not augment ignore it.
     fn example(&self, index: usize, variant: u64) -> Result<ReasonerExample>;
+}
+
+/// Several sources as one, taken in turn: index `i` is example
+/// `(i / k) % len_j` of source `j = i % k` (of `k`), so each source gives
+/// an equal share of any long run of indices, and a shorter source cycles.
+/// Its length is `k` times the longest source's.
+///
+/// ```
+/// use ssr_reasoner::data::{ExampleSource, Interleaved, ReasonerExample};
+///
+/// struct Named(&'static str, usize);
+/// impl ExampleSource for Named {
+///     fn len(&self) -> usize { self.1 }
+///     fn example(&self, index: usize, _: u64) -> ssr_core::Result<ReasonerExample> {
+///         Ok(ReasonerExample { instruction: format!("{} {index}", self.0), objects: vec![] })
+///     }
+/// }
+/// let both = Interleaved::new(vec![Box::new(Named("a", 3)), Box::new(Named("b", 1))])?;
+/// assert_eq!(both.len(), 6);
+/// let read: Vec<String> = (0..6).map(|i| both.example(i, 0).unwrap().instruction).collect();
+/// assert_eq!(read, ["a 0", "b 0", "a 1", "b 0", "a 2", "b 0"]);
+/// # Ok::<(), ssr_core::Error>(())
+/// ```
+pub struct Interleaved {
+    sources: Vec<Box<dyn ExampleSource>>,
+}
+
+impl Interleaved {
+    /// The sources in turn; fails when there is none or one is empty.
+    pub fn new(sources: Vec<Box<dyn ExampleSource>>) -> Result<Self> {
+        if sources.is_empty() || sources.iter().any(|s| s.is_empty()) {
+            return Err(Error::invalid_argument(
+                "sources",
+                "interleaving needs at least one source, and no empty one",
+            ));
+        }
+        Ok(Self { sources })
+    }
+}
+
+impl ExampleSource for Interleaved {
+    fn len(&self) -> usize {
+        let longest = self.sources.iter().map(|s| s.len()).max().unwrap_or(0);
+        self.sources.len() * longest
+    }
+
+    fn example(&self, index: usize, variant: u64) -> Result<ReasonerExample> {
+        let k = self.sources.len();
+        let source = &self.sources[index % k];
+        source.example((index / k) % source.len(), variant)
+    }
 }
 
 /// Encodes `examples` into one batch padded to the longest instruction and
@@ -172,15 +224,18 @@ pub fn label_batch(
 }
 
 #[cfg(feature = "tabletop")]
-pub use procedural::ProceduralExamples;
+pub use procedural::{CameraExamples, ProceduralExamples};
 
 #[cfg(feature = "tabletop")]
 mod procedural {
+    use std::sync::OnceLock;
+
     use ssr_core::Result;
     use ssr_nn::train::splitmix64;
     use ssr_tabletop::{
-        ground_truth_objects, perturb_topdown_colors, random_perturbations, render_topdown,
-        Paraphrase, Perturbation, ProceduralDataset, Scene,
+        draw_perturbations, ground_truth_objects, perturb_topdown_colors, random_perturbations,
+        render_perturbed, render_topdown, Paraphrase, Perturbation, ProceduralDataset, Scene,
+        TopDown,
     };
 
     use super::{ExampleSource, ReasonerExample};
@@ -226,7 +281,7 @@ mod procedural {
         }
 
         fn example(&self, index: usize, variant: u64) -> Result<ReasonerExample> {
-            let mut scene = Scene::sample(self.dataset.split, self.dataset.seed(index)?)?;
+            let scene = Scene::sample(self.dataset.split, self.dataset.seed(index)?)?;
             // Directions change labels, not the table: render once.
             let mut topdown = render_topdown(&scene.objects, &self.dataset.grid);
             if self.randomize_colors {
@@ -238,6 +293,19 @@ mod procedural {
                     .collect();
                 perturb_topdown_colors(&mut topdown, &colors, seed)?;
             }
+            self.labelled(scene, &topdown, variant)
+        }
+    }
+
+    impl ProceduralExamples {
+        /// `scene` seen as `render`, with the direction rewrite and the
+        /// wording that `variant` picks.
+        fn labelled(
+            &self,
+            mut scene: Scene,
+            render: &TopDown,
+            variant: u64,
+        ) -> Result<ReasonerExample> {
             if self.augment_directions {
                 let mut rewrites = scene.direction_rewrites();
                 if !rewrites.is_empty() {
@@ -253,8 +321,90 @@ mod procedural {
             };
             Ok(ReasonerExample {
                 instruction: scene.slots.render(wording),
-                objects: ground_truth_objects(&scene, &topdown)?,
+                objects: ground_truth_objects(&scene, render)?,
             })
+        }
+    }
+
+    /// The scenes of [`ProceduralExamples`] seen through the three fused
+    /// cameras instead of the top-down render, so that the patch encoder
+    /// learns from what a deployed cascade reads: blurred edges, averaged
+    /// colours, occlusions, and with `perturbations`, a real rig's light,
+    /// shadows, noise and surroundings.
+    ///
+    /// Each scene is rendered once, with its own seeded draw of the
+    /// perturbations (each of `perturbations` with
+    /// [`ssr_tabletop::randomize::PERTURBATION_PROBABILITY`]), and kept: a camera
+    /// render takes about 20-100 ms, a training step reads 32 of them, and
+    /// the direction rewrites and wordings of later variants reuse it. The
+    /// cache holds one render per scene (about 0.4 MB each); its
+    /// `randomize_colors` is not applied.
+    ///
+    /// ```
+    /// use ssr_reasoner::{CameraExamples, ExampleSource, ProceduralExamples};
+    /// use ssr_tabletop::{ColorSplit, Partition, Perturbation, ProceduralDataset, SeedRange};
+    ///
+    /// let dataset =
+    ///     ProceduralDataset::new(ColorSplit::Seen, SeedRange::new(Partition::Train, 0, 4)?);
+    /// let source = CameraExamples::new(ProceduralExamples::plain(dataset), &Perturbation::ALL);
+    /// let a = source.example(2, 0)?;
+    /// assert_eq!(a.objects.len(), source.example(2, 1)?.objects.len());
+    /// assert!(a.objects.iter().any(|o| o.label.as_ref().is_some_and(|l| !l.roles.is_empty())));
+    /// # Ok::<(), ssr_core::Error>(())
+    /// ```
+    #[derive(Debug)]
+    pub struct CameraExamples {
+        /// The scenes, augmentation and wordings.
+        pub examples: ProceduralExamples,
+        /// The perturbations each scene's draw picks from.
+        pub perturbations: Vec<Perturbation>,
+        renders: Vec<OnceLock<TopDown>>,
+    }
+
+    impl CameraExamples {
+        /// `examples`' scenes through the cameras, each with a seeded draw
+        /// of `perturbations` (none: the cameras as they are).
+        pub fn new(examples: ProceduralExamples, perturbations: &[Perturbation]) -> Self {
+            Self {
+                renders: (0..examples.dataset.len())
+                    .map(|_| OnceLock::new())
+                    .collect(),
+                examples,
+                perturbations: perturbations.to_vec(),
+            }
+        }
+
+        /// Scene `index`'s perturbations (a pure function of its seed).
+        pub fn perturbations_of(&self, index: usize) -> Result<Vec<Perturbation>> {
+            let seed = self.examples.dataset.seed(index)?;
+            Ok(draw_perturbations(
+                &self.perturbations,
+                splitmix64(seed ^ 0x0CA3_E2A5),
+            ))
+        }
+    }
+
+    impl ExampleSource for CameraExamples {
+        fn len(&self) -> usize {
+            self.examples.len()
+        }
+
+        fn example(&self, index: usize, variant: u64) -> Result<ReasonerExample> {
+            let dataset = &self.examples.dataset;
+            let seed = dataset.seed(index)?;
+            let scene = Scene::sample(dataset.split, seed)?;
+            let slot = &self.renders[index];
+            let render = match slot.get() {
+                Some(render) => render,
+                None => {
+                    let perturbations = self.perturbations_of(index)?;
+                    let render =
+                        render_perturbed(&scene.objects, &dataset.grid, &perturbations, seed)?;
+                    // Another thread may have set it meanwhile: the same render.
+                    slot.get_or_init(|| render)
+                }
+            };
+            self.examples.labelled(scene, render, variant)
         }
     }
 }

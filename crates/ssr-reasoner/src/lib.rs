@@ -47,9 +47,9 @@ pub mod train_config;
 pub use checkpoint::CheckpointMeta;
 pub use checkpoint::{ReasonerMeta, TrainedReasoner, DEFAULT_WEIGHTS_DIR};
 pub use config::{LossKind, ReasonerConfig};
-#[cfg(feature = "tabletop")]
-pub use data::ProceduralExamples;
 pub use data::{encode_batch, label_batch, ExampleSource, ReasonerExample};
+#[cfg(feature = "tabletop")]
+pub use data::{CameraExamples, ProceduralExamples};
 pub use encoders::{EncoderSpec, Encoders};
 pub use metrics::{evaluate, ReasonerMetrics, RoleCounts};
 pub use model::{loss, masked_softmax, ReasonerBatch, ReasonerModel};

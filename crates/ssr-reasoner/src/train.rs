@@ -14,6 +14,7 @@ use std::path::Path;
 
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{ParamsAdamW, VarMap};
+use rayon::prelude::*;
 use ssr_clip::ClipFiles;
 use ssr_core::io::{replace_dir_atomic, resolve_replaced_dir};
 use ssr_core::{Error, Relevance, Result, Role};
@@ -280,8 +281,9 @@ impl<'a> Run<dyn ExampleSource + 'a> for ReasonerTrainer {
 
     fn train_next(&mut self, train: &(dyn ExampleSource + 'a)) -> Result<StepStats> {
         let plan = self.run.next_batch_plan(train.len(), "training examples")?;
+        // On the thread pool: a camera-view source renders on first use.
         let examples = plan
-            .iter()
+            .par_iter()
             .map(|&(i, v)| train.example(i, v))
             .collect::<Result<Vec<_>>>()?;
         self.train_step(&examples)

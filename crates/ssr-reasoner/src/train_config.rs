@@ -20,6 +20,13 @@ pub struct TrainConfig {
     /// rig ([`ProceduralExamples::randomize_colors`](crate::data::ProceduralExamples)).
     #[serde(default)]
     pub randomize_colors: bool,
+    /// Also train on the first `camera_scenes` scenes seen through the
+    /// three fused cameras, each with a seeded draw of every visual
+    /// perturbation ([`CameraExamples`](crate::data::CameraExamples)),
+    /// interleaved one for one with the top-down examples
+    /// ([`Interleaved`](crate::data::Interleaved)). 0: top-down only.
+    #[serde(default)]
+    pub camera_scenes: usize,
     /// Validation scenes (procedural validation seeds `0..n`).
     pub validation_scenes: usize,
     /// Start from the weights of this reasoner checkpoint folder (same
@@ -43,6 +50,7 @@ impl TrainConfig {
             augment: true,
             paraphrase: false,
             randomize_colors: false,
+            camera_scenes: 0,
             validation_scenes: 200,
             init_from: None,
             schedule: Schedule {

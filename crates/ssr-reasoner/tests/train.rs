@@ -12,11 +12,11 @@ use ssr_clip::LightConfig;
 use ssr_core::{Reasoner, Role};
 use ssr_fusion::Selection;
 use ssr_reasoner::{
-    encode_batch, evaluate, label_batch, score_examples, EncoderSpec, ExampleSource,
-    ProceduralExamples, ReasonerConfig, ReasonerTrainer, Run, Schedule, TrainConfig, TrainEvent,
-    TrainedReasoner,
+    encode_batch, evaluate, label_batch, score_examples, CameraExamples, EncoderSpec,
+    ExampleSource, ProceduralExamples, ReasonerConfig, ReasonerTrainer, Run, Schedule, TrainConfig,
+    TrainEvent, TrainedReasoner,
 };
-use ssr_tabletop::{ColorSplit, Partition, ProceduralDataset, SeedRange};
+use ssr_tabletop::{ColorSplit, Partition, Perturbation, ProceduralDataset, SeedRange};
 
 fn tiny_encoders() -> EncoderSpec {
     EncoderSpec::Light {
@@ -39,6 +39,7 @@ fn config(steps: u64) -> TrainConfig {
         augment: false,
         paraphrase: false,
         randomize_colors: false,
+        camera_scenes: 0,
         validation_scenes: 4,
         init_from: None,
         schedule: Schedule {
@@ -371,4 +372,54 @@ fn colour_randomisation_changes_patches_never_labels_and_is_seeded() {
     }
     // About one draw in six is clean; the rest recolour every patch.
     assert!(changed > 0, "no patch was recoloured");
+}
+
+#[test]
+fn camera_examples_keep_the_labels_render_once_and_are_seeded() {
+    let plain = scenes(Partition::Train, 6, true);
+    let cameras = CameraExamples::new(plain, &Perturbation::ALL);
+    let clean = CameraExamples::new(plain, &[]);
+    let mut perturbed = 0;
+    for index in 0..6 {
+        let drawn = cameras.perturbations_of(index).unwrap();
+        assert!(drawn.iter().all(|p| Perturbation::ALL.contains(p)));
+        assert_eq!(drawn, cameras.perturbations_of(index).unwrap(), "seeded");
+        assert!(clean.perturbations_of(index).unwrap().is_empty());
+        perturbed += usize::from(!drawn.is_empty());
+        for variant in [0u64, 5, 1 << 33] {
+            let top = plain.example(index, variant).unwrap();
+            let seen = cameras.example(index, variant).unwrap();
+            // The second call reads the kept render: the same example.
+            assert_eq!(seen, cameras.example(index, variant).unwrap());
+            // The same instruction and labels as the top-down example; the
+            // patches are the cameras'.
+            assert_eq!(top.instruction, seen.instruction);
+            let labels = |e: &ssr_reasoner::ReasonerExample| {
+                let mut l: Vec<_> = e.objects.iter().map(|o| o.label.clone()).collect();
+                l.sort_by_key(|l| format!("{l:?}"));
+                l
+            };
+            assert_eq!(labels(&top), labels(&seen));
+            assert_ne!(
+                top.objects.iter().map(|o| &o.patch).collect::<Vec<_>>(),
+                seen.objects.iter().map(|o| &o.patch).collect::<Vec<_>>()
+            );
+        }
+    }
+    assert!(perturbed > 0, "no scene drew a perturbation");
+}
+
+#[test]
+fn interleaving_refuses_no_source_and_an_empty_one() {
+    let err = ssr_reasoner::data::Interleaved::new(vec![]).err().unwrap();
+    assert!(err.to_string().contains("sources"), "{err}");
+    let empty = ProceduralExamples::plain(ProceduralDataset::new(
+        ColorSplit::Seen,
+        SeedRange::new(Partition::Train, 0, 0).unwrap(),
+    ));
+    let one = scenes(Partition::Train, 2, false);
+    let err = ssr_reasoner::data::Interleaved::new(vec![Box::new(one), Box::new(empty)])
+        .err()
+        .unwrap();
+    assert!(err.to_string().contains("empty"), "{err}");
 }

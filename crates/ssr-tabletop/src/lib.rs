@@ -48,8 +48,8 @@ pub use labels::ground_truth_objects;
 pub use objects::{surface_at, BowlShape, TableObject, BLOCK_SIZE_M, BOWL};
 pub use palette::{Color, ColorSplit};
 pub use randomize::{
-    perturb_topdown_colors, random_perturbations, render_cameras_perturbed, render_perturbed,
-    Perturbation,
+    draw_perturbations, perturb_topdown_colors, random_perturbations, render_cameras_perturbed,
+    render_perturbed, Perturbation,
 };
 pub use render::{
     fuse_object_ids, render_camera, render_camera_lit, render_cameras, render_cameras_lit,

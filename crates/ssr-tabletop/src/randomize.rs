@@ -161,9 +161,25 @@ pub const PERTURBATION_PROBABILITY: f64 = 0.35;
 /// perturbation drawn with [`PERTURBATION_PROBABILITY`] (about 5% of the
 /// draws are clean).
 pub fn random_perturbations(seed: u64) -> Vec<Perturbation> {
+    draw_perturbations(&Perturbation::RANDOMIZED, seed)
+}
+
+/// A seeded subset of `candidates`, each drawn with
+/// [`PERTURBATION_PROBABILITY`] in the order given (so
+/// [`random_perturbations`] is this over [`Perturbation::RANDOMIZED`]).
+///
+/// ```
+/// use ssr_tabletop::{draw_perturbations, random_perturbations, Perturbation};
+///
+/// assert_eq!(draw_perturbations(&Perturbation::RANDOMIZED, 9), random_perturbations(9));
+/// let all = draw_perturbations(&Perturbation::ALL, 9);
+/// assert!(all.iter().all(|p| Perturbation::ALL.contains(p)));
+/// ```
+pub fn draw_perturbations(candidates: &[Perturbation], seed: u64) -> Vec<Perturbation> {
     let mut rng = SimRng::new(seed ^ 0xA076_1D64_78BD_642F);
-    Perturbation::RANDOMIZED
-        .into_iter()
+    candidates
+        .iter()
+        .copied()
         .filter(|_| rng.unit() < PERTURBATION_PROBABILITY)
         .collect()
 }
