@@ -26,7 +26,7 @@ use ssr::core::{HeightmapGrid, Observation, Pixel};
 use ssr::fusion::Selection;
 use ssr::geometry::{fuse_heightmap, Camera};
 use ssr::nn::{macs, peak, threads};
-use ssr::pipeline::{CascadePolicy, SegmentConfig, SegmentingDetector};
+use ssr::pipeline::{CascadePolicy, Exposure, SegmentConfig, SegmentingDetector};
 use ssr::reasoner::TrainedReasoner;
 use ssr::tabletop::{render_cameras, ColorSplit, Partition, ProceduralDataset, Scene, SeedRange};
 
@@ -73,6 +73,7 @@ fn bench_pipeline(c: &mut Criterion) {
         reasoner: TrainedReasoner::load(&reasoner_dir, None, &Device::Cpu).expect("reasoner"),
         affordance: compact_affordance(),
         selection: Selection::AboveMean,
+        exposure: Some(Exposure::default()),
     };
     // The detector does no multiply-accumulates: no throughput.
     group.bench_function("cpu_segmenting_detector_320x160", |b| {

@@ -12,7 +12,7 @@ use ssr::affordance::{AffordanceConfig, AffordanceMeta, AffordanceNet, TrainedAf
 use ssr::core::{HeightmapGrid, Observation};
 use ssr::fusion::Selection;
 use ssr::geometry::{Camera, Episode};
-use ssr::pipeline::{CascadePolicy, OracleDetector, SegmentingDetector};
+use ssr::pipeline::{CascadePolicy, Exposure, OracleDetector, SegmentingDetector};
 use ssr::reasoner::TrainedReasoner;
 use ssr::tabletop::{ground_truth_objects, render_topdown, scene_episode, ColorSplit, Scene};
 
@@ -50,6 +50,7 @@ fn the_cascade_runs_on_an_episode_read_back_from_disk() {
         reasoner: reasoner(),
         affordance: untrained_affordance(),
         selection: Selection::AboveMean,
+        exposure: Some(Exposure::default()),
     };
     let d = policy.decide(&observation).unwrap();
     assert_eq!(d.objects.len(), 12);
@@ -93,6 +94,7 @@ fn the_oracle_detector_reads_ground_truth_and_refuses_without_it() {
         reasoner: reasoner(),
         affordance: untrained_affordance(),
         selection: Selection::AboveMean,
+        exposure: Some(Exposure::default()),
     };
     let d = policy.decide(&observation).unwrap();
     let mut selected = d.attention.selected.clone();

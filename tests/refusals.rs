@@ -10,7 +10,7 @@ use ssr::affordance::TrainedAffordance;
 use ssr::core::View;
 use ssr::core::{Error, HeightmapGrid, Observation, Refusal};
 use ssr::fusion::Selection;
-use ssr::pipeline::{CascadePolicy, OracleDetector, SegmentingDetector};
+use ssr::pipeline::{CascadePolicy, Exposure, OracleDetector, SegmentingDetector};
 use ssr::reasoner::TrainedReasoner;
 use ssr::tabletop::{render_view, ColorSplit, Paraphrase, Scene};
 
@@ -22,6 +22,7 @@ fn shipped() -> CascadePolicy<SegmentingDetector, TrainedReasoner, TrainedAfford
         affordance: TrainedAffordance::load(&root.join("cliport-oracle"), None, &Device::Cpu)
             .unwrap(),
         selection: Selection::AboveMean,
+        exposure: Some(Exposure::default()),
     }
 }
 

@@ -1,29 +1,57 @@
 //! `ssr demo`, run from outside the repository with a typed instruction:
-//! the shipped weights are found from the executable, and the words it
-//! could not read are named rather than dropped in silence.
+//! the shipped weights are found from the executable, the words it could
+//! not read are named rather than dropped in silence, and an object named
+//! by an unknown colour is refused.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly by design
 
 use std::process::Command;
 
+fn demo(elsewhere: &std::path::Path, instruction: &str) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_ssr"))
+        .current_dir(elsewhere)
+        .args([
+            "demo",
+            "--cpu",
+            "--scene",
+            "11",
+            "--instruction",
+            instruction,
+        ])
+        .output()
+        .unwrap()
+}
+
 #[test]
 fn demo_runs_from_another_directory_and_names_the_words_it_ignored() {
     let elsewhere = tempfile::tempdir().unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_ssr"))
-        .current_dir(elsewhere.path())
-        .args(["demo", "--cpu", "--scene", "11", "--instruction"])
-        .arg("Please move the mauve block between the bowls")
-        .output()
-        .unwrap();
+    let out = demo(
+        elsewhere.path(),
+        "Please move the green cube zorp midway between the cyan bowl on the right and the right blue block",
+    );
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         out.status.success(),
         "{stdout}{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    assert!(
-        stdout.contains("unknown words (ignored): mauve"),
-        "{stdout}"
-    );
+    let ignored = stdout
+        .lines()
+        .find(|l| l.starts_with("unknown words (ignored): "))
+        .unwrap_or_else(|| panic!("{stdout}"));
+    assert!(ignored.contains("zorp"), "{ignored}");
     assert!(elsewhere.path().join("target/demo/panel.png").is_file());
+
+    // A colour the lexicon lacks leaves the block unnamed: refused, and
+    // the refusal names the word.
+    let out = demo(
+        elsewhere.path(),
+        "Please move the mauve block between the bowls",
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("refused") && stderr.contains("mauve"),
+        "{stderr}"
+    );
 }

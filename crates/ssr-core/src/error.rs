@@ -121,6 +121,22 @@ pub enum Refusal {
         /// The missing part (e.g. "object to pick").
         missing: String,
     },
+    /// An object the instruction names has no known colour word, and on
+    /// this table colour is what tells objects apart (`the mauve block`,
+    /// `the bowls`).
+    #[error(
+        "the instruction `{text}` names `{phrase}` without a known colour; objects are told apart by colour (unknown words: {})",
+        if unknown.is_empty() { "none".to_string() } else { unknown.join(", ") }
+    )]
+    Uncoloured {
+        /// The instruction as given.
+        text: String,
+        /// The phrase without a colour, canonical wording.
+        phrase: String,
+        /// The instruction's words outside the lexicon (a colour word the
+        /// lexicon lacks is one of them).
+        unknown: Vec<String>,
+    },
     /// The detector found no object on the table.
     #[error("no object was detected on the table ({observed_cells} of {cells} heightmap cells hold a surface)")]
     NoObjects {

@@ -415,13 +415,31 @@ impl ParsedInstruction {
     /// block references before bowl references (each group in the order
     /// named). The pick's direction is not part of the template and is
     /// left out. Fails with [`Refusal::Incomplete`] when there is no object
-    /// to pick or no reference.
+    /// to pick or fewer than two references (the block goes midway between
+    /// two objects), and with [`Refusal::Uncoloured`] when the pick or a
+    /// reference has no known colour word.
     pub fn canonical(&self) -> Result<String> {
         let Some(pick) = &self.pick else {
             return Err(self.incomplete("object to pick"));
         };
         if self.references.is_empty() {
             return Err(self.incomplete("object to place relative to"));
+        }
+        if let Some(uncoloured) = std::iter::once(pick)
+            .chain(&self.references)
+            .find(|p| p.color.is_none())
+        {
+            return Err(Refusal::Uncoloured {
+                text: self.text.clone(),
+                phrase: uncoloured.render(),
+                unknown: self.unknown_words.clone(),
+            }
+            .into());
+        }
+        if self.references.len() == 1 {
+            return Err(self.incomplete(
+                "second object to place relative to (the block goes midway between two)",
+            ));
         }
         let pick = NounPhrase {
             direction: None,
@@ -580,6 +598,44 @@ mod tests {
             p.canonical(),
             Err(Error::Refused(Refusal::Incomplete { .. }))
         ));
+    }
+
+    #[test]
+    fn one_reference_or_a_phrase_without_colour_is_refused() {
+        let canonical = |s: &str| ParsedInstruction::parse(s).unwrap().canonical();
+        match canonical("put the red block next to the blue bowl") {
+            Err(Error::Refused(Refusal::Incomplete { missing, .. })) => {
+                assert!(missing.contains("second"), "{missing}");
+            }
+            other => panic!("{other:?}"),
+        }
+        match canonical("put the red block between the bowls") {
+            Err(Error::Refused(Refusal::Uncoloured { phrase, .. })) => assert_eq!(phrase, "bowl"),
+            other => panic!("{other:?}"),
+        }
+        match canonical("put the mauve block between the red bowl and the blue block") {
+            Err(Error::Refused(Refusal::Uncoloured {
+                phrase, unknown, ..
+            })) => {
+                assert_eq!(phrase, "block");
+                assert_eq!(unknown, ["mauve"]);
+            }
+            other => panic!("{other:?}"),
+        }
+        match canonical("put the red block between the bowl and the blue block") {
+            Err(Error::Refused(Refusal::Uncoloured { phrase, .. })) => assert_eq!(phrase, "bowl"),
+            other => panic!("{other:?}"),
+        }
+        // An unknown word beside a colour is only reported.
+        assert_eq!(
+            canonical("put the big red block between the blue bowl and the green block").unwrap(),
+            "pick the red block in the middle of green block and blue bowl"
+        );
+        // A colour with no noun is a phrase with a colour.
+        assert_eq!(
+            canonical("put the red block between the blue and the green bowl").unwrap(),
+            "pick the red block in the middle of green bowl and blue"
+        );
     }
 
     #[test]
