@@ -6,24 +6,19 @@
 use std::path::Path;
 
 use candle_core::Device;
-use ssr::affordance::TrainedAffordance;
 use ssr::core::View;
 use ssr::core::{Error, HeightmapGrid, Observation, Refusal};
-use ssr::fusion::Selection;
-use ssr::pipeline::{CascadePolicy, Exposure, OracleDetector, SegmentingDetector};
-use ssr::reasoner::TrainedReasoner;
+use ssr::pipeline::{CascadePolicy, OracleDetector, TrainedCascade};
 use ssr::tabletop::{render_view, ColorSplit, Paraphrase, Scene};
 
-fn shipped() -> CascadePolicy<SegmentingDetector, TrainedReasoner, TrainedAffordance> {
+fn shipped() -> TrainedCascade {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("weights");
-    CascadePolicy {
-        detector: SegmentingDetector::default(),
-        reasoner: TrainedReasoner::load(&root.join("reasoner"), None, &Device::Cpu).unwrap(),
-        affordance: TrainedAffordance::load(&root.join("cliport-oracle"), None, &Device::Cpu)
-            .unwrap(),
-        selection: Selection::AboveMean,
-        exposure: Some(Exposure::default()),
-    }
+    TrainedCascade::from_dirs(
+        &root.join("reasoner"),
+        &root.join("cliport-oracle"),
+        &Device::Cpu,
+    )
+    .unwrap()
 }
 
 fn observation(scene: &Scene, instruction: String) -> Observation {

@@ -139,7 +139,7 @@ pub fn ssr_detector(
 }
 
 /// The default [`ssr_pipeline::Exposure`] at `strength`, checked.
-pub fn exposure(strength: f32) -> anyhow::Result<ssr_pipeline::Exposure> {
+fn exposure(strength: f32) -> anyhow::Result<ssr_pipeline::Exposure> {
     anyhow::ensure!(
         (0.0..=1.0).contains(&strength),
         "--exposure-strength must lie in 0..=1, found {strength}"

@@ -12,9 +12,10 @@
 //! (gain 1 when the table changed, full gain when the light did).
 //!
 //! On 100 seen test episodes through the cameras, with every visual
-//! perturbation at once, exact selection rose from 0.76 to 0.84 at
-//! strength 0.5 (0.82 at full strength, which cost the unseen split 0.15
-//! under a recoloured table); see the README's robustness table.
+//! perturbation at once and the reasoner trained on top-down renders
+//! only, exact selection rose from 0.76 to 0.83 at strength 0.5 (0.82 at
+//! full strength, which cost the unseen split 0.15 under a recoloured
+//! table); see the README's robustness table.
 
 use serde::{Deserialize, Serialize};
 use ssr_core::{Heightmap, SceneObject};
@@ -72,20 +73,30 @@ impl Exposure {
     /// observed cells (not black) below [`Exposure::max_table_height_m`].
     /// `None` when no cell is open table.
     pub fn table_brightness(&self, heightmap: &Heightmap) -> Option<f32> {
-        let mut table: Vec<u16> = heightmap
+        // A histogram of the 766 possible sums: one pass and no allocation
+        // on the decision path.
+        let mut counts = [0u32; 766];
+        let mut total = 0u32;
+        for (&h, c) in heightmap
             .height()
             .as_slice()
             .iter()
             .zip(heightmap.color().as_slice())
-            .filter(|(&h, &c)| h < self.max_table_height_m && c != [0, 0, 0])
-            .map(|(_, c)| c.iter().map(|&v| u16::from(v)).sum())
-            .collect();
-        if table.is_empty() {
-            return None;
+        {
+            if h < self.max_table_height_m && *c != [0, 0, 0] {
+                counts[c.iter().map(|&v| usize::from(v)).sum::<usize>()] += 1;
+                total += 1;
+            }
         }
-        let mid = table.len() / 2;
-        let (_, median, _) = table.select_nth_unstable(mid);
-        Some(f32::from(*median))
+        // The element at index total / 2 of the sorted sums.
+        let mut seen = 0u32;
+        for (sum, &n) in counts.iter().enumerate() {
+            seen += n;
+            if seen > total / 2 {
+                return Some(sum as f32);
+            }
+        }
+        None
     }
 
     /// The gain for `heightmap`'s patches: `(reference / table) ^
