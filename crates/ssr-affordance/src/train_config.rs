@@ -33,9 +33,15 @@ pub struct TrainConfig {
     #[serde(default)]
     pub view: View,
     /// Domain randomisation of the procedural camera views
-    /// ([`ssr_tabletop::random_perturbations`]); needs `view` cameras.
+    /// (`ssr_tabletop::random_perturbations`); needs `view` cameras.
     #[serde(default)]
     pub randomize: bool,
+    /// Randomise over every visual perturbation, shadows, floor, arm and
+    /// light direction included (the default draws from the seven of
+    /// `ssr_tabletop::Perturbation::RANDOMIZED`); needs `randomize`.
+    /// Checkpoints saved before the field existed drew the seven.
+    #[serde(default)]
+    pub randomize_all: bool,
     /// CLIPort's SE(2) augmentation, or none.
     pub augment: Option<Se2Augment>,
     /// Validation demonstrations (procedural validation seeds `0..n`).
@@ -58,9 +64,25 @@ impl TrainConfig {
             init_from: None,
             view: View::TopDown,
             randomize: false,
+            randomize_all: false,
             augment: Some(Se2Augment::cliport()),
             validation_demos: 64,
             schedule: Schedule::default(),
+        }
+    }
+}
+
+#[cfg(feature = "tabletop")]
+impl TrainConfig {
+    /// The perturbations the procedural camera views are randomised over:
+    /// none, [`ssr_tabletop::Perturbation::RANDOMIZED`] or, with
+    /// `randomize_all`, [`ssr_tabletop::Perturbation::ALL`].
+    pub fn randomization(&self) -> &'static [ssr_tabletop::Perturbation] {
+        use ssr_tabletop::Perturbation;
+        match (self.randomize, self.randomize_all) {
+            (false, _) => &[],
+            (true, false) => &Perturbation::RANDOMIZED,
+            (true, true) => &Perturbation::ALL,
         }
     }
 }
@@ -82,6 +104,12 @@ impl Recipe for TrainConfig {
             return Err(Error::invalid_argument(
                 "randomize",
                 "domain randomisation perturbs the camera path: train with view `cameras`",
+            ));
+        }
+        if self.randomize_all && !self.randomize {
+            return Err(Error::invalid_argument(
+                "randomize_all",
+                "widens domain randomisation: set `randomize` too",
             ));
         }
         self.schedule.validate()

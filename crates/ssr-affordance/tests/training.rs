@@ -452,3 +452,35 @@ fn domain_randomisation_needs_the_camera_view() {
     };
     cameras.validate().unwrap();
 }
+
+#[test]
+fn randomising_over_every_perturbation_widens_the_default_set() {
+    use ssr_tabletop::Perturbation;
+    let seven = TrainConfig {
+        view: ssr_core::View::Cameras,
+        randomize: true,
+        ..tiny_run(1)
+    };
+    assert_eq!(seven.randomization(), &Perturbation::RANDOMIZED);
+    let all = TrainConfig {
+        randomize_all: true,
+        ..seven.clone()
+    };
+    all.validate().unwrap();
+    assert_eq!(all.randomization(), &Perturbation::ALL);
+    let off = TrainConfig {
+        randomize: false,
+        ..all.clone()
+    };
+    assert!(off.randomization().is_empty());
+    let err = off.validate().unwrap_err().to_string();
+    assert!(
+        err.contains("randomize_all") && err.contains("randomize"),
+        "{err}"
+    );
+    // A recipe saved before the field existed reads as the seven.
+    let mut json = serde_json::to_value(&seven).unwrap();
+    json.as_object_mut().unwrap().remove("randomize_all");
+    let read: TrainConfig = serde_json::from_value(json).unwrap();
+    assert_eq!(read, seven);
+}

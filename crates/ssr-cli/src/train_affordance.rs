@@ -95,6 +95,10 @@ pub struct TrainAffordanceArgs {
     /// Needs `--view cameras`.
     #[arg(long)]
     randomize: bool,
+    /// Domain randomisation over every perturbation, shadows, floor, arm
+    /// and light direction included (implies `--randomize`).
+    #[arg(long)]
+    randomize_all: bool,
     /// Standard deviation of the augmentation's rotation, degrees.
     #[arg(long, default_value_t = 60.0)]
     rotation_sigma: f64,
@@ -144,7 +148,8 @@ impl TrainAffordanceArgs {
             init_from: self.init_from.clone(),
             attention: self.attention(),
             view: self.view,
-            randomize: self.randomize,
+            randomize: self.randomize || self.randomize_all,
+            randomize_all: self.randomize_all,
             augment: (!self.no_augment).then_some(Se2Augment {
                 rotation_sigma_deg: self.rotation_sigma,
                 ..Se2Augment::cliport()
@@ -193,7 +198,7 @@ pub fn run(args: &TrainAffordanceArgs) -> anyhow::Result<()> {
                 SeedRange::new(partition, 0, n as u64)?,
             )
             .with_view(config.view)
-            .with_randomization(config.randomize),
+            .with_randomization_over(config.randomization()),
             attention: config.attention,
         })
     };
@@ -207,7 +212,10 @@ pub fn run(args: &TrainAffordanceArgs) -> anyhow::Result<()> {
     match (&config.demos_dir, config.view) {
         (Some(dir), _) => source += &format!(" from {}", dir.display()),
         (None, View::Cameras) if config.randomize => {
-            source += " seen by the fused cameras, domain-randomised"
+            source += &format!(
+                " seen by the fused cameras, domain-randomised over {} perturbations",
+                config.randomization().len()
+            )
         }
         (None, View::Cameras) => source += " seen by the fused cameras",
         (None, View::TopDown) => {}

@@ -14,7 +14,7 @@ use ssr_core::{Action, Error, HeightmapGrid, Result};
 
 use crate::executor::oracle_action;
 use crate::palette::ColorSplit;
-use crate::randomize::{random_perturbations, render_perturbed};
+use crate::randomize::{draw_perturbations, render_perturbed, Perturbation};
 use crate::render::TopDown;
 use crate::scene::Scene;
 use crate::view::render_view;
@@ -146,9 +146,10 @@ pub struct ProceduralDataset {
     /// How each scene is observed (the top-down render unless set).
     pub view: View,
     /// Domain randomisation of the camera view: each scene is rendered
-    /// under [`random_perturbations`] of its seed (off unless set; the
-    /// fixed test sets never use it).
-    pub randomize: bool,
+    /// under a seeded draw from these perturbations
+    /// ([`draw_perturbations`] of its seed). Empty (the default) is off;
+    /// the fixed test sets never use it.
+    pub randomization: &'static [Perturbation],
 }
 
 impl ProceduralDataset {
@@ -159,7 +160,7 @@ impl ProceduralDataset {
             seeds,
             grid: HeightmapGrid::ravens(),
             view: View::TopDown,
-            randomize: false,
+            randomization: &[],
         }
     }
 
@@ -168,12 +169,35 @@ impl ProceduralDataset {
         Self { view, ..self }
     }
 
-    /// The same scenes rendered with domain randomisation (`on`), which
-    /// perturbs the camera path: [`ProceduralDataset::get`] refuses it with
-    /// the top-down view.
+    /// The same scenes rendered with domain randomisation (`on`) over the
+    /// perturbations training draws from by default,
+    /// [`Perturbation::RANDOMIZED`] (each scene then renders under
+    /// [`random_perturbations`](crate::random_perturbations) of its seed).
+    /// It perturbs the camera path: [`ProceduralDataset::get`] refuses it
+    /// with the top-down view.
     pub fn with_randomization(self, on: bool) -> Self {
+        let candidates: &'static [Perturbation] = if on { &Perturbation::RANDOMIZED } else { &[] };
+        self.with_randomization_over(candidates)
+    }
+
+    /// The same scenes rendered with domain randomisation drawn from
+    /// `candidates` (for example [`Perturbation::ALL`]); empty turns it
+    /// off.
+    ///
+    /// ```
+    /// use ssr_core::View;
+    /// use ssr_tabletop::{ColorSplit, Partition, Perturbation, ProceduralDataset, SeedRange};
+    ///
+    /// let seeds = SeedRange::new(Partition::Train, 0, 4)?;
+    /// let data = ProceduralDataset::new(ColorSplit::Seen, seeds)
+    ///     .with_view(View::Cameras)
+    ///     .with_randomization_over(&Perturbation::ALL);
+    /// assert_eq!(data.randomization.len(), 11);
+    /// # Ok::<(), ssr_core::Error>(())
+    /// ```
+    pub fn with_randomization_over(self, candidates: &'static [Perturbation]) -> Self {
         Self {
-            randomize: on,
+            randomization: candidates,
             ..self
         }
     }
@@ -204,15 +228,15 @@ impl ProceduralDataset {
     pub fn get(&self, index: usize) -> Result<Sample> {
         let seed = self.seed(index)?;
         let scene = Scene::sample(self.split, seed)?;
-        let topdown = match (self.randomize, self.view) {
-            (false, view) => render_view(&scene.objects, &self.grid, view)?,
-            (true, View::Cameras) => render_perturbed(
+        let topdown = match (self.randomization.is_empty(), self.view) {
+            (true, view) => render_view(&scene.objects, &self.grid, view)?,
+            (false, View::Cameras) => render_perturbed(
                 &scene.objects,
                 &self.grid,
-                &random_perturbations(seed),
+                &draw_perturbations(self.randomization, seed),
                 seed,
             )?,
-            (true, View::TopDown) => {
+            (false, View::TopDown) => {
                 return Err(Error::invalid_argument(
                     "dataset randomisation",
                     "domain randomisation perturbs the camera path: observe through the \

@@ -19,9 +19,11 @@
 //! | `light-direction` | the scene's one light moved to a seeded direction, 35 to 75 degrees above the table from any side: every face is shaded under it, and shadows (`shadows`, `arm`) fall away from it |
 //!
 //! Domain randomisation for training ([`random_perturbations`]) draws from
-//! [`Perturbation::RANDOMIZED`]. `shadows`, `floor`, `arm` and
-//! `light-direction` stay out of it, to measure perturbations never
-//! trained on.
+//! [`Perturbation::RANDOMIZED`] by default. `shadows`, `floor`, `arm` and
+//! `light-direction` stay out of that set, to measure perturbations never
+//! trained on; [`draw_perturbations`] over [`Perturbation::ALL`] (what
+//! `ProceduralDataset::with_randomization_over` and the CLI's
+//! `--randomize-all` use) trains with every one.
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use ssr_core::{Error, HeightmapGrid, Result, Rgb};

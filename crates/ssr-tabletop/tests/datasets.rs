@@ -176,3 +176,40 @@ fn randomised_camera_datasets_are_seeded_and_need_the_cameras() {
         .unwrap_err();
     assert!(err.to_string().contains("cameras"), "{err}");
 }
+
+/// Randomisation over a wider set renders each scene under its seed's draw
+/// from that set, and the default set is the seven of
+/// `Perturbation::RANDOMIZED`.
+#[test]
+fn randomisation_draws_from_the_set_it_is_given() {
+    use ssr_core::View;
+    use ssr_tabletop::{draw_perturbations, render_perturbed, Perturbation};
+    let seeds = SeedRange::new(Partition::Train, 0, 40).unwrap();
+    let plain = ProceduralDataset::new(ColorSplit::Seen, seeds).with_view(View::Cameras);
+    assert_eq!(
+        plain.with_randomization(true).randomization,
+        &Perturbation::RANDOMIZED
+    );
+    assert!(plain.with_randomization(false).randomization.is_empty());
+    let all = plain.with_randomization_over(&Perturbation::ALL);
+    // The first scene whose draw holds a perturbation the default set
+    // leaves out.
+    let index = (0..all.len())
+        .find(|&i| {
+            draw_perturbations(&Perturbation::ALL, all.seed(i).unwrap())
+                .iter()
+                .any(|p| !p.is_randomized())
+        })
+        .expect("a draw over all eleven holds a held-out perturbation within 40 scenes");
+    let seed = all.seed(index).unwrap();
+    let sample = all.get(index).unwrap();
+    let expected = render_perturbed(
+        &sample.scene.objects,
+        &all.grid,
+        &draw_perturbations(&Perturbation::ALL, seed),
+        seed,
+    )
+    .unwrap();
+    assert_eq!(sample.topdown, expected);
+    assert_ne!(sample.topdown, plain.get(index).unwrap().topdown);
+}
