@@ -77,7 +77,13 @@ impl Tally {
 /// Runs the command.
 pub fn run(args: &RobustnessArgs) -> anyhow::Result<()> {
     let device = select_device(args.cpu)?;
-    let (policy, _) = ssr_detector(&args.cascade, &device)?;
+    let (policy, affordance_dir) = ssr_detector(&args.cascade, &device)?;
+    // What the affordance network's recorded recipe randomised over: the
+    // report marks each perturbation as trained with or held out.
+    let trained: &[Perturbation] = ssr_affordance::AffordanceMeta::read(&affordance_dir)?
+        .run
+        .training
+        .map_or(&[], |t| t.randomization());
     let grid = HeightmapGrid::ravens();
     let seeds = SeedRange::new(Partition::Test, 0, args.episodes)?;
     let mut visual_rows: Vec<(String, Vec<Perturbation>)> = vec![("none".into(), vec![])];
@@ -86,8 +92,8 @@ pub fn run(args: &RobustnessArgs) -> anyhow::Result<()> {
             .iter()
             .map(|p| (p.name().to_string(), vec![*p])),
     );
-    // Those that domain randomisation trains with, together; then every
-    // one, the held-out ones included.
+    // The seven that domain randomisation draws by default, together; then
+    // every one, the four it holds out included.
     visual_rows.push(("randomized".into(), Perturbation::RANDOMIZED.to_vec()));
     visual_rows.push(("all".into(), Perturbation::ALL.to_vec()));
 
@@ -164,12 +170,13 @@ pub fn run(args: &RobustnessArgs) -> anyhow::Result<()> {
         "split": args.split.name(),
         "view": "cameras",
         "episodes": args.episodes,
+        "affordance_randomization": trained.iter().map(|p| p.name()).collect::<Vec<_>>(),
         "wording": families,
         "visual": visual_json,
     });
     let json_text = serde_json::to_string(&value)?;
     let example = Scene::sample(args.split, seeds.seeds().start)?;
-    let markdown = render(args, &example, &wording, &visual_rows, &visual);
+    let markdown = render(args, &example, &wording, &visual_rows, &visual, trained);
     if args.json {
         println!("{json_text}");
     } else {
@@ -183,13 +190,15 @@ pub fn run(args: &RobustnessArgs) -> anyhow::Result<()> {
 }
 
 /// The report's two Markdown tables: per wording family, then per visual
-/// perturbation (whether domain randomisation trains with it).
+/// perturbation (whether the affordance network's domain randomisation,
+/// `trained`, drew it).
 fn render(
     args: &RobustnessArgs,
     example: &Scene,
     wording: &[Tally],
     visual_rows: &[(String, Vec<Perturbation>)],
     visual: &[Tally],
+    trained: &[Perturbation],
 ) -> String {
     let mut out = format!(
         "ssr-detector on {} {} test episodes through the fused cameras\n\n",
@@ -210,12 +219,12 @@ fn render(
             t.errors
         );
     }
-    out += "\n| visual perturbation (paper wording) | in the randomised training | success at 0.10 m | relevance exact | all objects found | refused | errors |\n";
+    out += "\n| visual perturbation (paper wording) | in the affordance network's randomised training | success at 0.10 m | relevance exact | all objects found | refused | errors |\n";
     out += "|---|---|---|---|---|---|---|\n";
     for ((name, perturbations), t) in visual_rows.iter().zip(visual) {
         let trained = match perturbations.as_slice() {
             [] => "-".to_string(),
-            [p] => if p.is_randomized() {
+            [p] => if trained.contains(p) {
                 "yes"
             } else {
                 "no (held out)"
@@ -223,7 +232,7 @@ fn render(
             .to_string(),
             all => format!(
                 "{} of {}",
-                all.iter().filter(|p| p.is_randomized()).count(),
+                all.iter().filter(|p| trained.contains(p)).count(),
                 all.len()
             ),
         };
