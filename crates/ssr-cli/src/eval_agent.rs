@@ -8,7 +8,10 @@ use ssr_affordance::{AffordancePolicy, TrainedAffordance};
 use ssr_core::{select_device, Action, HeightmapGrid, Observation, Policy, Role, View};
 use ssr_pipeline::{CascadePolicy, ObjectSource, OracleDetector, SegmentingDetector};
 use ssr_reasoner::{TrainedReasoner, DEFAULT_WEIGHTS_DIR};
-use ssr_tabletop::{run_episodes, ColorSplit, EpisodeReport, Partition, SeedRange};
+use ssr_tabletop::{
+    parse_perturbations, run_episodes, run_perturbed_episodes, ColorSplit, EpisodeReport,
+    Partition, Perturbation, SeedRange,
+};
 
 use crate::agents::{load_affordance, load_reasoner, Agent};
 use crate::by_color::ByColor;
@@ -30,6 +33,14 @@ pub struct EvalArgs {
     /// the Ravens rig's three cameras fused.
     #[arg(long, default_value = "topdown")]
     view: View,
+    /// Observe through the fused cameras under these visual perturbations,
+    /// each scene's drawn from its seed as `ssr robustness` draws them:
+    /// names separated by commas (depth-noise, missing-depth, color-noise,
+    /// lighting, object-colors, table-color, camera-pose, shadows, floor,
+    /// arm, light-direction), `randomized` (the seven that training draws
+    /// by default) or `all`. Needs `--view cameras`.
+    #[arg(long, value_name = "LIST", value_parser = perturbation_list)]
+    perturb: Option<Perturbations>,
     /// Checkpoint folder of the affordance network (default:
     /// weights/cliport for cliport, weights/cliport-oracle otherwise).
     #[arg(long)]
@@ -51,6 +62,40 @@ pub struct EvalArgs {
     /// CLIP's files, for weights that read CLIP.
     #[command(flatten)]
     clip: crate::clip_files::ClipArgs,
+}
+
+/// A set of visual perturbations from the command line.
+#[derive(Debug, Clone)]
+pub struct Perturbations(pub Vec<Perturbation>);
+
+fn perturbation_list(text: &str) -> Result<Perturbations, String> {
+    parse_perturbations(text)
+        .map(Perturbations)
+        .map_err(|e| e.to_string())
+}
+
+/// How the test scenes are observed: through a view, or through the
+/// fused cameras under perturbations.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Observing {
+    /// The plain render of a view.
+    View(View),
+    /// The fused cameras under these perturbations (none: the plain
+    /// camera view).
+    Perturbed(Vec<Perturbation>),
+}
+
+impl Observing {
+    /// From `--view` and `--perturb`; perturbations need the cameras.
+    pub fn new(view: View, perturb: Option<&Perturbations>) -> anyhow::Result<Self> {
+        match (view, perturb) {
+            (view, None) => Ok(Self::View(view)),
+            (View::Cameras, Some(p)) => Ok(Self::Perturbed(p.0.clone())),
+            (View::TopDown, Some(_)) => {
+                anyhow::bail!("--perturb perturbs the camera path: add --view cameras")
+            }
+        }
+    }
 }
 
 /// A cascade that also counts how often its selection was exactly the
@@ -132,7 +177,7 @@ pub fn evaluate_agent(
     clip: Option<&ssr_clip::ClipFiles>,
     split: ColorSplit,
     episodes: u64,
-    view: View,
+    observing: &Observing,
     device: &candle_core::Device,
     panels: Option<&Path>,
 ) -> anyhow::Result<AgentResult> {
@@ -146,14 +191,18 @@ pub fn evaluate_agent(
     let mut failures = panels.map(|dir| FailurePanels::new(dir, slot.clone()));
     let mut panel_error = None;
     let mut run = |policy: &mut dyn Policy| -> anyhow::Result<EpisodeReport> {
-        let report = run_episodes(policy, split, seeds, view, &mut |e| {
+        let mut each = |e: &ssr_tabletop::EpisodeOutcome| {
             if let Err(err) = by_color.add(e) {
                 tally_error.get_or_insert(err);
             }
             if let Some(Err(err)) = failures.as_mut().map(|f| f.record(e)) {
                 panel_error.get_or_insert(err);
             }
-        })?;
+        };
+        let report = match observing {
+            Observing::View(view) => run_episodes(policy, split, seeds, *view, &mut each)?,
+            Observing::Perturbed(p) => run_perturbed_episodes(policy, split, seeds, p, &mut each)?,
+        };
         Ok(report)
     };
     let cascade = |policy: &mut dyn CountingPolicy,
@@ -233,6 +282,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     let (model, weights) =
         load_affordance(args.agent, args.weights.as_deref(), clip.as_ref(), &device)?;
     let steps = model.meta.run.step;
+    let observing = Observing::new(args.view, args.perturb.as_ref())?;
     let AgentResult {
         report,
         relevance_exact: relevance,
@@ -245,7 +295,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         clip.as_ref(),
         args.split,
         args.episodes,
-        args.view,
+        &observing,
         &device,
         args.panels.as_deref(),
     )?;
@@ -255,6 +305,10 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
             map.insert("agent".into(), args.agent.name().into());
             map.insert("split".into(), args.split.name().into());
             map.insert("view".into(), args.view.name().into());
+            if let Observing::Perturbed(p) = &observing {
+                let names: Vec<&str> = p.iter().map(|p| p.name()).collect();
+                map.insert("perturbations".into(), names.into());
+            }
             map.insert("weights".into(), weights.display().to_string().into());
             map.insert("trained_steps".into(), steps.into());
             if let Some(r) = relevance {
@@ -269,9 +323,17 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
             args.agent.name(),
             report.episodes,
             args.split.name(),
-            match args.view {
-                View::TopDown => "top-down",
-                View::Cameras => "by the fused cameras",
+            match &observing {
+                Observing::View(View::TopDown) => "top-down".to_string(),
+                Observing::View(View::Cameras) => "by the fused cameras".to_string(),
+                Observing::Perturbed(p) => format!(
+                    "by the fused cameras under {}",
+                    if p.is_empty() {
+                        "no perturbation".to_string()
+                    } else {
+                        p.iter().map(|p| p.name()).collect::<Vec<_>>().join(", ")
+                    }
+                ),
             },
             weights.display(),
             steps

@@ -6,8 +6,7 @@ use clap::Args;
 use serde_json::json;
 use ssr_core::{select_device, HeightmapGrid, Observation, Role};
 use ssr_tabletop::{
-    execute, ground_truth_objects, render_perturbed, ColorSplit, Paraphrase, Partition,
-    Perturbation, Scene, SeedRange,
+    execute, observe_perturbed, ColorSplit, Paraphrase, Partition, Perturbation, Scene, SeedRange,
 };
 
 use crate::agents::{ssr_detector, Agent, CascadeWeights};
@@ -127,16 +126,13 @@ pub fn run(args: &RobustnessArgs) -> anyhow::Result<()> {
     };
     for (k, seed) in seeds.seeds().enumerate() {
         let scene = Scene::sample(args.split, seed)?;
-        // The perturbation seed is the scene's, so every row of one scene
-        // draws the same noise for the same perturbation.
+        // The perturbation seed is the scene's (`observe_perturbed`), so
+        // every row of one scene draws the same noise for the same
+        // perturbation.
         for ((_, perturbations), tally) in visual_rows.iter().zip(&mut visual) {
-            let seen = render_perturbed(&scene.objects, &grid, perturbations, seed)?;
-            let truth = ground_truth_objects(&scene, &seen)?;
-            let observation = Observation {
-                instruction: scene.instruction(),
-                heightmap: seen.heightmap,
-                ground_truth: None,
-            };
+            // The detector cascade sees no ground truth; the tally does.
+            let mut observation = observe_perturbed(&scene, &grid, perturbations)?;
+            let truth = observation.ground_truth.take().unwrap_or_default();
             decide(&scene, &observation, &truth, tally)?;
             if perturbations.is_empty() {
                 for (family, tally) in Paraphrase::ALL.iter().zip(&mut wording) {

@@ -15,7 +15,7 @@ use ssr_tabletop::{ColorSplit, EpisodeReport};
 
 use crate::agents::Agent;
 use crate::by_color::ByColor;
-use crate::eval_agent::{evaluate_agent, AgentResult};
+use crate::eval_agent::{evaluate_agent, AgentResult, Observing};
 use crate::report_files::write_report;
 use crate::size_plot::{size_plot, Point, Series, PALETTE};
 
@@ -206,7 +206,7 @@ pub fn run(args: &TableArgs) -> anyhow::Result<()> {
                 clip.as_ref(),
                 split,
                 args.episodes,
-                args.view,
+                &Observing::View(args.view),
                 &device,
                 None,
             )

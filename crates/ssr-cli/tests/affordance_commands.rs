@@ -186,6 +186,7 @@ fn train_resume_and_evaluate_both_agents() {
         "none",
         "--view",
         "cameras",
+        "--randomize-all",
         "--demos",
         "2",
         "--steps",
@@ -197,10 +198,55 @@ fn train_resume_and_evaluate_both_agents() {
         "--out",
         plain_s,
     ]));
-    assert!(trained.contains("seen by the fused cameras"), "{trained}");
+    assert!(
+        trained.contains("seen by the fused cameras, domain-randomised over 11 perturbations"),
+        "{trained}"
+    );
     let meta: serde_json::Value =
         serde_json::from_slice(&std::fs::read(plain.join("affordance.json")).unwrap()).unwrap();
     assert_eq!(meta["training"]["view"], "cameras");
+    assert_eq!(meta["training"]["randomize"], true);
+    assert_eq!(meta["training"]["randomize_all"], true);
+
+    // Evaluated under perturbations of the cameras: the JSON names them,
+    // and the top-down view refuses them.
+    let json = ok(&ssr(&[
+        "eval",
+        "--agent",
+        "cliport",
+        "--episodes",
+        "1",
+        "--weights",
+        plain_s,
+        "--view",
+        "cameras",
+        "--perturb",
+        "arm, light-direction",
+        "--json",
+    ]));
+    let v: serde_json::Value = serde_json::from_str(json.trim()).unwrap();
+    assert_eq!(
+        v["perturbations"],
+        serde_json::json!(["arm", "light-direction"])
+    );
+    assert_eq!(v["episodes"], 1);
+    let topdown = ssr(&[
+        "eval",
+        "--agent",
+        "cliport",
+        "--episodes",
+        "1",
+        "--weights",
+        plain_s,
+        "--perturb",
+        "all",
+    ]);
+    assert!(!topdown.status.success());
+    assert!(
+        String::from_utf8_lossy(&topdown.stderr).contains("--view cameras"),
+        "{}",
+        String::from_utf8_lossy(&topdown.stderr)
+    );
     let table = ok(&ssr(&[
         "eval",
         "--agent",

@@ -10,6 +10,7 @@ use crate::dataset::SeedRange;
 use crate::executor::{execute, Outcome};
 use crate::labels::ground_truth_objects;
 use crate::palette::ColorSplit;
+use crate::randomize::{render_perturbed, Perturbation};
 use crate::scene::Scene;
 use crate::view::render_view;
 use ssr_core::View;
@@ -55,6 +56,38 @@ pub fn observe(scene: &Scene, grid: &HeightmapGrid, view: View) -> Result<Observ
     })
 }
 
+/// The observation of `scene` through the three fused cameras under
+/// `perturbations`, seeded by the scene's seed (as `ssr robustness` and
+/// [`render_perturbed`] draw them); the ground-truth objects are what the
+/// perturbed views show of each object. No perturbation gives
+/// [`observe`] through [`View::Cameras`].
+///
+/// ```
+/// use ssr_core::{HeightmapGrid, View};
+/// use ssr_tabletop::{observe, observe_perturbed, ColorSplit, Perturbation, Scene};
+///
+/// let scene = Scene::sample(ColorSplit::Seen, 3)?;
+/// let grid = HeightmapGrid::ravens();
+/// let clean = observe(&scene, &grid, View::Cameras)?;
+/// assert_eq!(observe_perturbed(&scene, &grid, &[])?.heightmap, clean.heightmap);
+/// let dim = observe_perturbed(&scene, &grid, &[Perturbation::LightDirection])?;
+/// assert_ne!(dim.heightmap, clean.heightmap);
+/// # Ok::<(), ssr_core::Error>(())
+/// ```
+pub fn observe_perturbed(
+    scene: &Scene,
+    grid: &HeightmapGrid,
+    perturbations: &[Perturbation],
+) -> Result<Observation> {
+    let seen = render_perturbed(&scene.objects, grid, perturbations, scene.seed)?;
+    let objects = ground_truth_objects(scene, &seen)?;
+    Ok(Observation {
+        instruction: scene.instruction(),
+        heightmap: seen.heightmap,
+        ground_truth: Some(objects),
+    })
+}
+
 /// Runs `policy` once on each scene of `seeds` (colours of `split`),
 /// observed through `view`, calling `each` after every episode.
 pub fn run_episodes(
@@ -65,11 +98,49 @@ pub fn run_episodes(
     each: &mut dyn FnMut(&EpisodeOutcome),
 ) -> Result<EpisodeReport> {
     let grid = HeightmapGrid::ravens();
+    run_observed(
+        policy,
+        split,
+        seeds,
+        &|scene| observe(scene, &grid, view),
+        each,
+    )
+}
+
+/// Runs `policy` once on each scene of `seeds` (colours of `split`),
+/// observed through the fused cameras under `perturbations`
+/// ([`observe_perturbed`]), calling `each` after every episode. With no
+/// perturbation this is [`run_episodes`] through [`View::Cameras`].
+pub fn run_perturbed_episodes(
+    policy: &mut dyn Policy,
+    split: ColorSplit,
+    seeds: SeedRange,
+    perturbations: &[Perturbation],
+    each: &mut dyn FnMut(&EpisodeOutcome),
+) -> Result<EpisodeReport> {
+    let grid = HeightmapGrid::ravens();
+    run_observed(
+        policy,
+        split,
+        seeds,
+        &|scene| observe_perturbed(scene, &grid, perturbations),
+        each,
+    )
+}
+
+/// The loop of both runs: observe, decide (timed), execute, tally.
+fn run_observed(
+    policy: &mut dyn Policy,
+    split: ColorSplit,
+    seeds: SeedRange,
+    observe: &dyn Fn(&Scene) -> Result<Observation>,
+    each: &mut dyn FnMut(&EpisodeOutcome),
+) -> Result<EpisodeReport> {
     let (mut s010, mut s005, mut picks, mut ms) = (0usize, 0usize, 0usize, 0.0f64);
     let n = seeds.len as usize;
     for seed in seeds.seeds() {
         let scene = Scene::sample(split, seed)?;
-        let observation = observe(&scene, &grid, view)?;
+        let observation = observe(&scene)?;
         let clock = Instant::now();
         let action = policy.act(&observation)?;
         let decision_ms = clock.elapsed().as_secs_f64() * 1e3;
@@ -117,6 +188,62 @@ mod tests {
             self.next += 1;
             oracle_action(&Scene::sample(self.split, seed)?)
         }
+    }
+
+    /// Keeps every heightmap it is shown and acts as a fixed corner.
+    #[derive(Default)]
+    struct Recording(Vec<ssr_core::Heightmap>);
+
+    impl Policy for Recording {
+        fn act(&mut self, observation: &Observation) -> Result<Action> {
+            self.0.push(observation.heightmap.clone());
+            let p = ssr_core::Pose {
+                position: nalgebra::Point3::new(0.251, -0.499, 0.0),
+                yaw_rad: 0.0,
+            };
+            Ok(Action { pick: p, place: p })
+        }
+    }
+
+    #[test]
+    fn perturbed_episodes_observe_each_scene_under_its_own_seed() {
+        let seeds = SeedRange::new(Partition::Test, 0, 2).unwrap();
+        let run = |perturbations: &[Perturbation]| {
+            let mut policy = Recording::default();
+            run_perturbed_episodes(
+                &mut policy,
+                ColorSplit::Seen,
+                seeds,
+                perturbations,
+                &mut |_| {},
+            )
+            .unwrap();
+            policy.0
+        };
+        let mut cameras = Recording::default();
+        run_episodes(
+            &mut cameras,
+            ColorSplit::Seen,
+            seeds,
+            View::Cameras,
+            &mut |_| {},
+        )
+        .unwrap();
+        assert_eq!(
+            run(&[]),
+            cameras.0,
+            "no perturbation is the plain camera view"
+        );
+        let arm = run(&[Perturbation::Arm]);
+        let grid = HeightmapGrid::ravens();
+        for (seed, seen) in seeds.seeds().zip(&arm) {
+            let scene = Scene::sample(ColorSplit::Seen, seed).unwrap();
+            let expected = render_perturbed(&scene.objects, &grid, &[Perturbation::Arm], seed)
+                .unwrap()
+                .heightmap;
+            assert_eq!(seen, &expected, "scene {seed}");
+        }
+        assert_ne!(arm, cameras.0);
     }
 
     #[test]

@@ -42,14 +42,16 @@ pub mod view;
 
 pub use dataset::{Partition, ProceduralDataset, Sample, SeedRange, TEST_EPISODES};
 pub use disk::{scene_episode, write_episodes, Shard, WriteSummary};
-pub use evaluate::{observe, run_episodes, EpisodeOutcome, EpisodeReport};
+pub use evaluate::{
+    observe, observe_perturbed, run_episodes, run_perturbed_episodes, EpisodeOutcome, EpisodeReport,
+};
 pub use executor::{execute, oracle_action, Outcome, SUCCESS_RADII_M};
 pub use labels::ground_truth_objects;
 pub use objects::{surface_at, BowlShape, TableObject, BLOCK_SIZE_M, BOWL};
 pub use palette::{Color, ColorSplit};
 pub use randomize::{
-    draw_perturbations, perturb_topdown_colors, random_perturbations, render_cameras_perturbed,
-    render_perturbed, Perturbation,
+    draw_perturbations, parse_perturbations, perturb_topdown_colors, random_perturbations,
+    render_cameras_perturbed, render_perturbed, Perturbation,
 };
 pub use render::{
     fuse_object_ids, render_camera, render_camera_lit, render_cameras, render_cameras_lit,

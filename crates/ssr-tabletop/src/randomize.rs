@@ -156,6 +156,41 @@ impl std::str::FromStr for Perturbation {
     }
 }
 
+/// Reads a set of perturbations as a person types it: names separated by
+/// commas (`arm,light-direction`), `all` for [`Perturbation::ALL`],
+/// `randomized` for [`Perturbation::RANDOMIZED`], or `none`. The error
+/// names the unknown word and lists the known ones.
+///
+/// ```
+/// use ssr_tabletop::{parse_perturbations, Perturbation};
+///
+/// assert_eq!(parse_perturbations("all")?, Perturbation::ALL.to_vec());
+/// assert_eq!(
+///     parse_perturbations(" arm, shadows ")?,
+///     vec![Perturbation::Arm, Perturbation::Shadows]
+/// );
+/// assert!(parse_perturbations("none")?.is_empty());
+/// assert!(parse_perturbations("arm,fog").unwrap_err().to_string().contains("fog"));
+/// # Ok::<(), ssr_core::Error>(())
+/// ```
+pub fn parse_perturbations(text: &str) -> Result<Vec<Perturbation>> {
+    match text.trim() {
+        "all" => Ok(Perturbation::ALL.to_vec()),
+        "randomized" => Ok(Perturbation::RANDOMIZED.to_vec()),
+        "none" | "" => Ok(Vec::new()),
+        list => {
+            let mut set: Vec<Perturbation> = Vec::new();
+            for name in list.split(',').map(str::trim) {
+                let p: Perturbation = name.parse()?;
+                if !set.contains(&p) {
+                    set.push(p);
+                }
+            }
+            Ok(set)
+        }
+    }
+}
+
 /// Probability with which [`random_perturbations`] applies each perturbation.
 pub const PERTURBATION_PROBABILITY: f64 = 0.35;
 
