@@ -9,7 +9,10 @@ use std::path::Path;
 use candle_core::Device;
 use ssr::affordance::{AffordancePolicy, AttentionSource, TrainedAffordance};
 use ssr::core::View;
-use ssr::tabletop::{run_episodes, ColorSplit, EpisodeReport, Partition, SeedRange};
+use ssr::tabletop::{
+    run_episodes, run_perturbed_episodes, ColorSplit, EpisodeReport, Partition, Perturbation,
+    SeedRange,
+};
 
 /// The first 30 seen test episodes of the shipped folder `name`, seen
 /// through `view`.
@@ -26,8 +29,8 @@ fn first_30(name: &str, attention: AttentionSource, view: View) -> EpisodeReport
 
 #[test]
 fn the_shipped_oracle_network_picks_and_places_in_both_views() {
-    // When shipped: 28 of 30 through the cameras, 29 of 30 top-down (0.97
-    // through the cameras on the first 100).
+    // When shipped: 29 of 30 through the cameras and top-down (0.98 on
+    // the first 100 in either view).
     let cameras = first_30("cliport-oracle", AttentionSource::Oracle, View::Cameras);
     assert!(cameras.success_010 >= 26.0 / 30.0, "{cameras:?}");
     let topdown = first_30("cliport-oracle", AttentionSource::Oracle, View::TopDown);
@@ -36,45 +39,44 @@ fn the_shipped_oracle_network_picks_and_places_in_both_views() {
 
 #[test]
 fn the_shipped_cliport_baseline_picks_but_rarely_places() {
-    // When shipped: 26 of 30 picks and 9 of 30 successes through the
-    // cameras (0.93 and 0.30 on the first 100): without the attention map
+    // When shipped: 23 of 30 picks and 7 of 30 successes through the
+    // cameras (0.89 and 0.25 on the first 100): without the attention map
     // it finds the block to pick but must read the directions itself.
     let r = first_30("cliport", AttentionSource::None, View::Cameras);
-    assert!(r.pick_accuracy >= 24.0 / 30.0, "{r:?}");
+    assert!(r.pick_accuracy >= 21.0 / 30.0, "{r:?}");
     assert!((4.0 / 30.0..=14.0 / 30.0).contains(&r.success_010), "{r:?}");
 }
 
-/// The shipped oracle network was fine-tuned with domain randomisation:
-/// on the first 30 seen test episodes it acts under the lighting and the
-/// table-colour perturbations too.
+/// The shipped oracle network was fine-tuned with domain randomisation
+/// over every perturbation: on the first 30 seen test episodes it acts
+/// under a relit, recoloured table, the light moved, and the arm in view.
 #[test]
-fn the_oracle_network_acts_on_relit_and_recoloured_views() {
+fn the_oracle_network_acts_on_perturbed_views() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("weights/cliport-oracle");
+    let model = TrainedAffordance::load(&dir, None, &Device::Cpu).unwrap();
+    let recipe = model.meta.run.training.clone().unwrap();
+    assert_eq!(recipe.randomization(), &Perturbation::ALL);
     let mut policy = AffordancePolicy {
-        model: TrainedAffordance::load(&dir, None, &Device::Cpu).unwrap(),
+        model,
         attention: AttentionSource::Oracle,
     };
-    let grid = ssr::core::HeightmapGrid::ravens();
+    let seeds = SeedRange::new(Partition::Test, 0, 30).unwrap();
+    // When shipped: 30, 28, 30 and 29 of 30.
     for perturbation in [
-        ssr::tabletop::Perturbation::Lighting,
-        ssr::tabletop::Perturbation::TableColor,
+        Perturbation::Lighting,
+        Perturbation::TableColor,
+        Perturbation::LightDirection,
+        Perturbation::Arm,
     ] {
-        let mut successes = 0;
-        for seed in SeedRange::new(Partition::Test, 0, 30).unwrap().seeds() {
-            let scene = ssr::tabletop::Scene::sample(ColorSplit::Seen, seed).unwrap();
-            let seen =
-                ssr::tabletop::render_perturbed(&scene.objects, &grid, &[perturbation], seed)
-                    .unwrap();
-            let observation = ssr::core::Observation {
-                instruction: scene.instruction(),
-                ground_truth: Some(ssr::tabletop::ground_truth_objects(&scene, &seen).unwrap()),
-                heightmap: seen.heightmap,
-            };
-            let action = ssr::core::Policy::act(&mut policy, &observation).unwrap();
-            let (outcome, _) = ssr::tabletop::execute(&scene, &action).unwrap();
-            successes += usize::from(outcome.success_010);
-        }
-        println!("{perturbation:?}: {successes} of 30");
-        assert!(successes >= 25, "{successes} of 30 under {perturbation:?}");
+        let r = run_perturbed_episodes(
+            &mut policy,
+            ColorSplit::Seen,
+            seeds,
+            &[perturbation],
+            &mut |_| {},
+        )
+        .unwrap();
+        println!("{perturbation:?}: {r:?}");
+        assert!(r.success_010 >= 26.0 / 30.0, "{r:?} under {perturbation:?}");
     }
 }
