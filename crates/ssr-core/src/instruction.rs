@@ -337,7 +337,12 @@ impl ParsedInstruction {
         for (i, word) in words.iter().enumerate() {
             let Some((w, class)) = *word else {
                 close_colour_only(&mut pending, &mut phrases, in_scope);
-                in_scope = false;
+                // A comma or bracket inside the list of references
+                // (`between the red bowl, the blue block`, `the red bowl
+                // (left) and ...`) continues it: one reference named so
+                // far, and the next stretch describes objects only.
+                let scoped = phrases.iter().filter(|(_, s)| *s).count();
+                in_scope = in_scope && scoped == 1 && describes_objects_next(&words[i + 1..]);
                 continue;
             };
             match class {
@@ -486,6 +491,24 @@ fn modifies_what_follows(rest: &[Option<(&str, WordClass)>]) -> bool {
     false
 }
 
+/// Whether the words after a boundary, up to the next one, describe
+/// objects only: a colour, a noun or a direction, and no verb or relation
+/// word (`, the blue block`, `(left)`; not `, then pick ...`).
+fn describes_objects_next(rest: &[Option<(&str, WordClass)>]) -> bool {
+    let mut describes = false;
+    for word in rest {
+        match word {
+            None => break,
+            Some((_, WordClass::Verb | WordClass::Relation)) => return false,
+            Some((_, WordClass::Color | WordClass::Noun(_) | WordClass::Direction)) => {
+                describes = true
+            }
+            Some(_) => {}
+        }
+    }
+    describes
+}
+
 /// The text a learned stage reads: the canonical wording when `text`
 /// parses into a pick and references, otherwise its normalised words
 /// joined by single spaces. Never fails: refusing is the policy's call
@@ -551,6 +574,9 @@ mod tests {
             "  PICK   the Blue block ,in the middle of  front RED block and right Gray bowl ",
             "move the blue block so that it sits midway between the right gray bowl and the red block at the front",
             "set the blue block equidistant from the front red block and the right gray bowl",
+            "move blue block between right gray bowl, front red block",
+            "put the blue block between the front red block; the right gray bowl",
+            "place the blue block in between the red block (front) and the gray bowl (right)",
         ] {
             let p = ParsedInstruction::parse(text).unwrap();
             assert_eq!(p.canonical().unwrap(), CANON, "{text} -> {p:?}");
@@ -604,6 +630,13 @@ mod tests {
     fn one_reference_or_a_phrase_without_colour_is_refused() {
         let canonical = |s: &str| ParsedInstruction::parse(s).unwrap().canonical();
         match canonical("put the red block next to the blue bowl") {
+            Err(Error::Refused(Refusal::Incomplete { missing, .. })) => {
+                assert!(missing.contains("second"), "{missing}");
+            }
+            other => panic!("{other:?}"),
+        }
+        // A comma followed by a new clause does not continue the list.
+        match canonical("put the red block between the blue bowl, then pick the green block") {
             Err(Error::Refused(Refusal::Incomplete { missing, .. })) => {
                 assert!(missing.contains("second"), "{missing}");
             }
