@@ -218,7 +218,7 @@ fn render(
     out += "\n| visual perturbation (paper wording) | in the affordance network's randomised training | success at 0.10 m | relevance exact | all objects found | refused | errors |\n";
     out += "|---|---|---|---|---|---|---|\n";
     for ((name, perturbations), t) in visual_rows.iter().zip(visual) {
-        let trained = match perturbations.as_slice() {
+        let mark = match perturbations.as_slice() {
             [] => "-".to_string(),
             [p] => if trained.contains(p) {
                 "yes"
@@ -233,7 +233,7 @@ fn render(
             ),
         };
         out += &format!(
-            "| {name} | {trained} | {:.2} | {:.2} | {:.2} | {} | {} |\n",
+            "| {name} | {mark} | {:.2} | {:.2} | {:.2} | {} | {} |\n",
             t.rate(),
             t.exact_rate(),
             t.found_rate(),

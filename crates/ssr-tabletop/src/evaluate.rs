@@ -11,6 +11,7 @@ use crate::executor::{execute, Outcome};
 use crate::labels::ground_truth_objects;
 use crate::palette::ColorSplit;
 use crate::randomize::{render_perturbed, Perturbation};
+use crate::render::TopDown;
 use crate::scene::Scene;
 use crate::view::render_view;
 use ssr_core::View;
@@ -47,7 +48,12 @@ pub struct EpisodeOutcome {
 /// instruction, the heightmap, and the ground-truth objects (for oracle
 /// stages; their masks are what the view shows of each object).
 pub fn observe(scene: &Scene, grid: &HeightmapGrid, view: View) -> Result<Observation> {
-    let seen = render_view(&scene.objects, grid, view)?;
+    observation_of(scene, render_view(&scene.objects, grid, view)?)
+}
+
+/// The observation of `scene` from a render of it: its instruction, the
+/// render's heightmap, and the ground-truth objects the render shows.
+fn observation_of(scene: &Scene, seen: TopDown) -> Result<Observation> {
     let objects = ground_truth_objects(scene, &seen)?;
     Ok(Observation {
         instruction: scene.instruction(),
@@ -79,13 +85,10 @@ pub fn observe_perturbed(
     grid: &HeightmapGrid,
     perturbations: &[Perturbation],
 ) -> Result<Observation> {
-    let seen = render_perturbed(&scene.objects, grid, perturbations, scene.seed)?;
-    let objects = ground_truth_objects(scene, &seen)?;
-    Ok(Observation {
-        instruction: scene.instruction(),
-        heightmap: seen.heightmap,
-        ground_truth: Some(objects),
-    })
+    observation_of(
+        scene,
+        render_perturbed(&scene.objects, grid, perturbations, scene.seed)?,
+    )
 }
 
 /// Runs `policy` once on each scene of `seeds` (colours of `split`),
