@@ -5,7 +5,7 @@
 use candle_core::{Tensor, D};
 use candle_nn::{Conv2d, Conv2dConfig, Init, VarBuilder};
 use ssr_core::Result;
-use ssr_nn::conv::GemmConv2d;
+use ssr_nn::conv::{Epilogue, GemmConv2d};
 use ssr_nn::relu;
 
 /// A `k x k` convolution (padding `k / 2`) in spatial-major layout.
@@ -51,6 +51,29 @@ impl Conv {
     pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
         self.0.forward_spatial_major(x)
     }
+
+    /// `relu(conv(x))`, in one pass where the convolution allows it (see
+    /// [`GemmConv2d::forward_spatial_major_then`]).
+    ///
+    /// # Shapes
+    /// As [`Conv::forward`].
+    pub fn forward_relu(&self, x: &Tensor) -> Result<Tensor> {
+        self.forward_then(
+            x,
+            Epilogue {
+                residual: None,
+                relu: true,
+            },
+        )
+    }
+
+    /// `conv(x)` then `then`'s residual sum and ReLU.
+    ///
+    /// # Shapes
+    /// As [`Conv::forward`]; the residual has the output's shape.
+    pub fn forward_then(&self, x: &Tensor, then: Epilogue) -> Result<Tensor> {
+        self.0.forward_spatial_major_then(x, then)
+    }
 }
 
 /// CLIPort's residual bottleneck (`ConvBlock` with a projected shortcut,
@@ -93,14 +116,19 @@ impl ResBlock {
     /// # Shapes
     /// x: `(H, W, N, cin)`; output `(H / stride, W / stride, N, f3)`.
     pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        let y = relu(&self.reduce.forward(x)?)?;
-        let y = relu(&self.spatial.forward(&y)?)?;
-        let y = self.expand.forward(&y)?;
-        let y = match &self.shortcut {
-            Some(s) => (y + s.forward(x)?)?,
-            None => (y + x)?,
+        let y = self.reduce.forward_relu(x)?;
+        let y = self.spatial.forward_relu(&y)?;
+        let shortcut = match &self.shortcut {
+            Some(s) => s.forward(x)?,
+            None => x.clone(),
         };
-        Ok(if self.final_relu { relu(&y)? } else { y })
+        self.expand.forward_then(
+            &y,
+            Epilogue {
+                residual: Some(&shortcut),
+                relu: self.final_relu,
+            },
+        )
     }
 }
 

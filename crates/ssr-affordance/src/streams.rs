@@ -62,7 +62,7 @@ impl SpatialStream {
     /// x: `(H, W, N, in)`, sides multiples of the config's granularity;
     /// output `(H, W, N, out)` and the laterals, coarsest first.
     pub fn forward(&self, x: &Tensor) -> Result<(Tensor, Vec<Tensor>)> {
-        let mut x = relu(&self.stem.forward(x)?)?;
+        let mut x = self.stem.forward_relu(x)?;
         for s in &self.encoder {
             x = s.forward(&x)?;
         }
@@ -94,7 +94,7 @@ impl DoubleConv {
     }
 
     fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        relu(&self.1.forward(&relu(&self.0.forward(x)?)?)?)
+        self.1.forward_relu(&self.0.forward_relu(x)?)
     }
 }
 
@@ -137,7 +137,7 @@ impl ImageFeatures {
     fn forward(&self, rgb: &Tensor, frozen: bool) -> Result<Vec<Tensor>> {
         match self {
             Self::Conv { stem, stages } => {
-                let mut x = avg_pool2(&relu(&stem.forward(rgb)?)?)?;
+                let mut x = avg_pool2(&stem.forward_relu(rgb)?)?;
                 let mut features = Vec::with_capacity(stages.len());
                 for blocks in stages {
                     for b in blocks {

@@ -22,7 +22,9 @@ use rayon::prelude::*;
 
 use ssr_core::{Error, Result};
 
+use crate::conv_stride1::{self, Finish, Stride1};
 use crate::cpu_slice::contiguous_f32;
+use crate::rows::{self, RowWriter};
 
 /// Gather indices for one input geometry, kept because every batch of the
 /// same size reuses them.
@@ -44,6 +46,33 @@ pub struct GemmConv2d {
 impl Clone for GemmConv2d {
     fn clone(&self) -> Self {
         Self::new(self.conv.clone())
+    }
+}
+
+/// What follows a convolution in the same pass over its result:
+/// `relu(conv(x) + residual)`, each part when asked
+/// ([`GemmConv2d::forward_spatial_major_then`]).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Epilogue<'a> {
+    /// Added to the convolution's output (same shape), as a residual
+    /// block's shortcut is.
+    pub residual: Option<&'a Tensor>,
+    /// Whether a ReLU follows (after the residual).
+    pub relu: bool,
+}
+
+impl Epilogue<'_> {
+    /// The same, as separate ops on `out`.
+    fn apply(&self, out: Tensor) -> Result<Tensor> {
+        let out = match self.residual {
+            Some(r) => (out + r)?,
+            None => out,
+        };
+        if self.relu {
+            crate::relu(&out)
+        } else {
+            Ok(out)
+        }
     }
 }
 
@@ -76,6 +105,42 @@ impl GemmConv2d {
     /// # Shapes
     /// x: `(H, W, N, C_in)`; output `(H_out, W_out, N, C_out)`.
     pub fn forward_spatial_major(&self, x: &Tensor) -> Result<Tensor> {
+        self.forward_spatial_major_then(x, Epilogue::default())
+    }
+
+    /// `relu(conv(x) + residual)` in spatial-major layout, the residual sum
+    /// and the ReLU as `then` asks. On the CPU a stride-1 convolution
+    /// applies them as it lays out its result, and trains as one autograd
+    /// node (unless it has a bias that trains, which keeps them apart):
+    /// one pass and one gradient fewer per step than the separate ops.
+    ///
+    /// # Shapes
+    /// x: `(H, W, N, C_in)`; `then.residual` and the output
+    /// `(H_out, W_out, N, C_out)`.
+    ///
+    /// ```
+    /// use candle_core::{DType, Device, Module, Tensor};
+    /// use candle_nn::{Conv2d, Conv2dConfig};
+    /// use ssr_nn::conv::{Epilogue, GemmConv2d};
+    ///
+    /// # fn main() -> ssr_core::Result<()> {
+    /// let dev = Device::Cpu;
+    /// let weight = Tensor::randn(0f32, 1.0, (4, 3, 3, 3), &dev)?;
+    /// let cfg = Conv2dConfig { padding: 1, ..Default::default() };
+    /// let conv = GemmConv2d::new(Conv2d::new(weight, None, cfg));
+    /// let x = Tensor::randn(0f32, 1.0, (5, 6, 2, 3), &dev)?; // (H, W, N, C)
+    /// let residual = Tensor::randn(0f32, 1.0, (5, 6, 2, 4), &dev)?;
+    /// let fused = conv.forward_spatial_major_then(
+    ///     &x,
+    ///     Epilogue { residual: Some(&residual), relu: true },
+    /// )?;
+    /// let apart = (conv.forward_spatial_major(&x)? + &residual)?.relu()?;
+    /// let gap = (fused - apart)?.abs()?.max_all()?.to_scalar::<f32>()?;
+    /// assert!(gap < 1e-5);
+    /// # Ok(())
+    /// # }
+    /// ```
+    pub fn forward_spatial_major_then(&self, x: &Tensor, then: Epilogue) -> Result<Tensor> {
         let cfg = self.conv.config();
         if cfg.groups != 1 || cfg.dilation != 1 {
             return Err(Error::invalid_argument(
@@ -93,48 +158,103 @@ impl GemmConv2d {
             return Err(Error::shape_mismatch("convolution input channels", ci, c));
         }
         let (stride, padding) = (cfg.stride, cfg.padding);
-        if (kh, kw, stride, padding) == (1, 1, 1, 0) {
-            crate::macs::add((h * w * n * co * ci) as u64);
-            // A pointwise convolution is already a matrix product: no gather.
-            let kernel = weight.reshape((co, ci))?.t()?;
-            let out = x.reshape((h * w * n, c))?.matmul(&kernel)?;
-            return Ok(self.add_bias(out)?.reshape((h, w, n, co))?);
-        }
         let (ho, wo) = (
             out_side(h, kh, stride, padding)?,
             out_side(w, kw, stride, padding)?,
         );
+        if let Some(r) = then.residual {
+            if r.dims() != [ho, wo, n, co] {
+                return Err(Error::shape_mismatch(
+                    "convolution residual (H_out, W_out, N, C_out)",
+                    format!("{:?}", [ho, wo, n, co]),
+                    format!("{:?}", r.dims()),
+                ));
+            }
+        }
         crate::macs::add((ho * wo * n * co * kh * kw * ci) as u64);
-        let kernel = self.kernel()?;
         let cpu = x.device().is_cpu() && x.dtype() == DType::F32;
-        let out = if cpu && !x.track_op() && !kernel.track_op() {
-            // Inference: no graph, so no node to own a backward; the two
-            // steps without the fused op's copies of kernel and output.
-            x.contiguous()?
-                .apply_op1_no_bwd(&Im2Col {
-                    kh,
-                    kw,
-                    stride,
-                    padding,
-                })?
-                .matmul(&kernel.t()?)?
-        } else if cpu {
-            // im2col and the product as one op (see `Im2ColMatmul`).
-            x.contiguous()?.apply_op2(
-                &kernel,
-                Im2ColMatmul(Im2Col {
-                    kh,
-                    kw,
-                    stride,
-                    padding,
-                }),
-            )?
-        } else {
-            self.gather_columns(x, (kh, kw, stride, padding))?
-                .matmul(&kernel.t()?)?
+        let im2col = Im2Col {
+            kh,
+            kw,
+            stride,
+            padding,
         };
-        let out = self.add_bias(out)?;
-        Ok(out.reshape((ho, wo, n, co))?)
+        if let Some(g) = cpu.then(|| im2col.stride1((h, w, n, c), co)).flatten() {
+            return self.stride1(x, g, then);
+        }
+        let out = if (kh, kw, stride, padding) == (1, 1, 1, 0) {
+            // A pointwise convolution is already a matrix product: no gather.
+            let kernel = weight.reshape((co, ci))?.t()?;
+            x.reshape((h * w * n, c))?.matmul(&kernel)?
+        } else {
+            let kernel = self.kernel()?;
+            if cpu && !x.track_op() && !kernel.track_op() {
+                // Inference: no graph, so no node to own a backward; the
+                // two steps without the fused op's copies of kernel and
+                // output.
+                x.contiguous()?
+                    .apply_op1_no_bwd(&im2col)?
+                    .matmul(&kernel.t()?)?
+            } else if cpu {
+                // im2col and the product as one op (see `Im2ColMatmul`).
+                x.contiguous()?.apply_op2(&kernel, Im2ColMatmul(im2col))?
+            } else {
+                self.gather_columns(x, (kh, kw, stride, padding))?
+                    .matmul(&kernel.t()?)?
+            }
+        };
+        let out = self.add_bias(out)?.reshape((ho, wo, n, co))?;
+        then.apply(out)
+    }
+
+    /// The CPU's stride-1 convolution ([`conv_stride1`]), with as much of
+    /// the bias and `then` inside its one pass as autograd allows.
+    fn stride1(&self, x: &Tensor, g: Stride1, then: Epilogue) -> Result<Tensor> {
+        let kernel = self.kernel()?;
+        let bias = self.conv.bias();
+        let residual = then.residual.map(Tensor::contiguous).transpose()?;
+        let tracked = x.track_op()
+            || kernel.track_op()
+            || bias.is_some_and(Tensor::track_op)
+            || residual.as_ref().is_some_and(Tensor::track_op);
+        let x = x.contiguous()?;
+        let shape = (g.ho(), g.wo(), g.n, g.co);
+        if !tracked {
+            // Inference: the bias too is added as the result is laid out.
+            let op = Stride1Conv {
+                g,
+                bias: bias
+                    .map(|b| b.to_dtype(DType::F32)?.to_vec1::<f32>())
+                    .transpose()?,
+                relu: then.relu,
+            };
+            let out = match &residual {
+                Some(r) => x.apply_op3_no_bwd(&kernel, r, &op)?,
+                None => x.apply_op2_no_bwd(&kernel, &op)?,
+            };
+            return Ok(out.reshape(shape)?);
+        }
+        if bias.is_some() {
+            // A trained bias gets its gradient as a product (`add_bias`),
+            // so the epilogue follows as separate ops.
+            let op = Stride1Conv {
+                g,
+                bias: None,
+                relu: false,
+            };
+            let out = self.add_bias(x.apply_op2(&kernel, op)?)?;
+            return then.apply(out.reshape(shape)?);
+        }
+        let op = Stride1Conv {
+            g,
+            bias: None,
+            relu: then.relu,
+        };
+        let out = match residual {
+            Some(r) => x.apply_op3(&kernel, &r, op)?,
+            None => x.apply_op2(&kernel, op)?,
+        };
+        Ok(out.reshape(shape)?)
     }
 
     /// The weight as `(C_out, kh kw C_in)`, contiguous (the products read it
@@ -230,6 +350,24 @@ struct Im2Col {
 }
 
 impl Im2Col {
+    /// The geometry for [`conv_stride1`] of an `(H, W, N, C)` input and
+    /// `co` output channels, where that kernel implements it (stride 1,
+    /// padding under the kernel side).
+    fn stride1(&self, (h, w, n, c): (usize, usize, usize, usize), co: usize) -> Option<Stride1> {
+        let g = Stride1 {
+            h,
+            w,
+            n,
+            c,
+            co,
+            kh: self.kh,
+            kw: self.kw,
+            ph: self.padding,
+            pw: self.padding,
+        };
+        (self.stride == 1 && g.supported()).then_some(g)
+    }
+
     /// The input cell that output `o` reads at kernel offset `k`, if any.
     fn source(&self, o: usize, k: usize, side: usize) -> Option<usize> {
         let i = (o * self.stride + k).checked_sub(self.padding)?;
@@ -240,7 +378,7 @@ impl Im2Col {
     /// `(ox, n)` its window `(ky, kx, c)`, zeros where it hangs over the
     /// border. The offsets `kx` that fall inside read consecutive input
     /// cells, one run copied at once when the batch is a single sample.
-    fn write_row(&self, input: &Im2ColInput, oy: usize, out: &mut impl ColumnSink) {
+    fn write_row(&self, input: &Im2ColInput, oy: usize, out: &mut RowWriter) {
         let Im2ColInput { x, h, w, n, c, wo } = *input;
         for ox in 0..wo {
             for b in 0..n {
@@ -272,23 +410,11 @@ impl Im2Col {
     }
 
     /// The column matrix, `ho` rows of output cells at a time, built on
-    /// the thread pool or (small maps, a single decision's) on this thread
-    /// appending in order, with no zero fill and no hand-off to the pool.
+    /// the thread pool or (small maps, a single decision's) on this thread,
+    /// with no zero fill and no hand-off to the pool.
     fn columns(&self, input: &Im2ColInput, ho: usize, parallel: bool) -> Vec<f32> {
         let row = input.wo * input.n * self.kh * self.kw * input.c;
-        if parallel {
-            let mut out = vec![0f32; ho * row];
-            out.par_chunks_mut(row).enumerate().for_each(|(oy, dst)| {
-                self.write_row(input, oy, &mut PrezeroedRow { dst, at: 0 });
-            });
-            out
-        } else {
-            let mut out = Vec::with_capacity(ho * row);
-            for oy in 0..ho {
-                self.write_row(input, oy, &mut out);
-            }
-            out
-        }
+        rows::build(ho, row, parallel, |oy, out| self.write_row(input, oy, out))
     }
 }
 
@@ -305,41 +431,6 @@ struct Im2ColInput<'a> {
     n: usize,
     c: usize,
     wo: usize,
-}
-
-/// Where [`Im2Col::write_row`] writes, in order.
-trait ColumnSink {
-    /// `count` zeros (the window outside the map).
-    fn zeros(&mut self, count: usize);
-    /// Input values.
-    fn copy(&mut self, values: &[f32]);
-}
-
-impl ColumnSink for Vec<f32> {
-    fn zeros(&mut self, count: usize) {
-        self.resize(self.len() + count, 0.0);
-    }
-
-    fn copy(&mut self, values: &[f32]) {
-        self.extend_from_slice(values);
-    }
-}
-
-/// One row of a zero-filled matrix, written from its start.
-struct PrezeroedRow<'a> {
-    dst: &'a mut [f32],
-    at: usize,
-}
-
-impl ColumnSink for PrezeroedRow<'_> {
-    fn zeros(&mut self, count: usize) {
-        self.at += count;
-    }
-
-    fn copy(&mut self, values: &[f32]) {
-        self.dst[self.at..self.at + values.len()].copy_from_slice(values);
-        self.at += values.len();
-    }
 }
 
 fn dims4(l: &Layout) -> candle_core::Result<(usize, usize, usize, usize)> {
@@ -409,8 +500,8 @@ impl candle_core::CustomOp2 for Im2ColMatmul {
         s2: &CpuStorage,
         l2: &Layout,
     ) -> candle_core::Result<(CpuStorage, Shape)> {
-        let (cols, cols_shape) = self.0.cpu_fwd(s1, l1)?;
         let (co, k) = l2.shape().dims2()?;
+        let (cols, cols_shape) = self.0.cpu_fwd(s1, l1)?;
         let kernel = Tensor::from_slice(
             contiguous_f32(s2, l2, "im2col", "kernel")?,
             (co, k),
@@ -457,6 +548,183 @@ impl candle_core::CustomOp2 for Im2ColMatmul {
             None
         };
         Ok((grad_x, grad_kernel))
+    }
+}
+
+/// The thread count candle's own products use.
+fn threads() -> usize {
+    candle_core::utils::get_num_threads()
+}
+
+/// A stride-1 convolution of a spatial-major `(H, W, N, C)` input with a
+/// `(C_out, kh kw C)` kernel by [`conv_stride1`], then the bias (inference
+/// only), the residual (the third input, as `CustomOp3`) and the ReLU:
+/// `(Ho Wo N, C_out)`. Its backward masks the gradient by the ReLU's output
+/// and hands it to the residual as it is, and to the two gradient
+/// kernels.
+struct Stride1Conv {
+    g: Stride1,
+    bias: Option<Vec<f32>>,
+    relu: bool,
+}
+
+impl Stride1Conv {
+    fn run(
+        &self,
+        (s1, l1): (&CpuStorage, &Layout),
+        (s2, l2): (&CpuStorage, &Layout),
+        residual: Option<(&CpuStorage, &Layout)>,
+    ) -> candle_core::Result<(CpuStorage, Shape)> {
+        let g = &self.g;
+        let x = contiguous_f32(s1, l1, "convolution", "input")?;
+        let kernel = contiguous_f32(s2, l2, "convolution", "kernel")?;
+        let residual = residual
+            .map(|(s, l)| contiguous_f32(s, l, "convolution", "residual"))
+            .transpose()?;
+        let finish = Finish {
+            bias: self.bias.as_deref(),
+            residual,
+            relu: self.relu,
+        };
+        let out = conv_stride1::forward(x, kernel, finish, g, threads());
+        Ok((
+            CpuStorage::F32(out),
+            Shape::from((g.ho() * g.wo() * g.n, g.co)),
+        ))
+    }
+
+    /// The gradients of the input and the kernel from the output's
+    /// gradient, and the gradient the residual gets.
+    fn grads(
+        &self,
+        x: &Tensor,
+        kernel: &Tensor,
+        res: &Tensor,
+        grad: &Tensor,
+    ) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Tensor)> {
+        let grad = grad.contiguous()?;
+        let grad = if self.relu {
+            grad.apply_op2_no_bwd(res, &crate::relu::ReluGrad)?
+        } else {
+            grad
+        };
+        let grad_kernel = if kernel.track_op() {
+            Some(x.apply_op2_no_bwd(&grad, &Stride1KernelGrad(self.g))?)
+        } else {
+            None
+        };
+        let grad_x = if x.track_op() {
+            Some(grad.apply_op2_no_bwd(kernel, &Stride1InputGrad(self.g))?)
+        } else {
+            None
+        };
+        Ok((grad_x, grad_kernel, grad))
+    }
+}
+
+impl candle_core::CustomOp2 for Stride1Conv {
+    fn name(&self) -> &'static str {
+        "conv-stride1"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+    ) -> candle_core::Result<(CpuStorage, Shape)> {
+        self.run((s1, l1), (s2, l2), None)
+    }
+
+    fn bwd(
+        &self,
+        x: &Tensor,
+        kernel: &Tensor,
+        res: &Tensor,
+        grad: &Tensor,
+    ) -> candle_core::Result<(Option<Tensor>, Option<Tensor>)> {
+        let (grad_x, grad_kernel, _) = self.grads(x, kernel, res, grad)?;
+        Ok((grad_x, grad_kernel))
+    }
+}
+
+impl candle_core::CustomOp3 for Stride1Conv {
+    fn name(&self) -> &'static str {
+        "conv-stride1-residual"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+        s3: &CpuStorage,
+        l3: &Layout,
+    ) -> candle_core::Result<(CpuStorage, Shape)> {
+        self.run((s1, l1), (s2, l2), Some((s3, l3)))
+    }
+
+    fn bwd(
+        &self,
+        x: &Tensor,
+        kernel: &Tensor,
+        residual: &Tensor,
+        res: &Tensor,
+        grad: &Tensor,
+    ) -> candle_core::Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
+        let (grad_x, grad_kernel, grad) = self.grads(x, kernel, res, grad)?;
+        let grad_residual = residual.track_op().then(|| grad.reshape(residual.shape()));
+        Ok((grad_x, grad_kernel, grad_residual.transpose()?))
+    }
+}
+
+/// The kernel gradient `(C_out, kh kw C)` of a stride-1 convolution, from
+/// its input `(H, W, N, C)` and output gradient `(Ho Wo N, C_out)`.
+struct Stride1KernelGrad(Stride1);
+
+impl candle_core::CustomOp2 for Stride1KernelGrad {
+    fn name(&self) -> &'static str {
+        "conv-stride1-kernel-grad"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+    ) -> candle_core::Result<(CpuStorage, Shape)> {
+        let g = &self.0;
+        let x = contiguous_f32(s1, l1, "convolution backward", "input")?;
+        let grad = contiguous_f32(s2, l2, "convolution backward", "output gradient")?;
+        let out = conv_stride1::kernel_grad(x, grad, g, threads());
+        Ok((CpuStorage::F32(out), Shape::from((g.co, g.kh * g.kw * g.c))))
+    }
+}
+
+/// The input gradient `(H, W, N, C)` of a stride-1 convolution, from its
+/// output gradient `(Ho Wo N, C_out)` and kernel `(C_out, kh kw C)`.
+struct Stride1InputGrad(Stride1);
+
+impl candle_core::CustomOp2 for Stride1InputGrad {
+    fn name(&self) -> &'static str {
+        "conv-stride1-input-grad"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+    ) -> candle_core::Result<(CpuStorage, Shape)> {
+        let g = &self.0;
+        let grad = contiguous_f32(s1, l1, "convolution backward", "output gradient")?;
+        let kernel = contiguous_f32(s2, l2, "convolution backward", "kernel")?;
+        let out = conv_stride1::input_grad(grad, kernel, g, threads());
+        Ok((CpuStorage::F32(out), Shape::from((g.h, g.w, g.n, g.c))))
     }
 }
 
@@ -781,6 +1049,122 @@ mod tests {
             );
             assert!(max_diff(a, b) < 1e-5, "col2im {h}x{w} k {k} s {stride}");
         }
+    }
+
+    #[test]
+    fn the_epilogue_equals_the_separate_ops_in_value_and_gradient() {
+        let dev = Device::Cpu;
+        // (n, k, stride, bias): the fused stride-1 node, one sample and a
+        // batch; a trained bias (kept apart); a strided convolution.
+        for (n, k, stride, bias) in [
+            (1, 3, 1, false),
+            (2, 3, 1, false),
+            (2, 1, 1, false),
+            (1, 3, 1, true),
+            (2, 3, 2, false),
+        ] {
+            for relu in [false, true] {
+                let (h, w) = (7, 6);
+                let x = Var::from_vec(ramp(&[h, w, n, 3], 2.0), (h, w, n, 3), &dev).unwrap();
+                let wt = Var::from_vec(ramp(&[4, 3, k, k], 1.0), (4, 3, k, k), &dev).unwrap();
+                let b = Var::from_vec(vec![0.1f32, -0.2, 0.3, 0.0], 4, &dev).unwrap();
+                let cfg = Conv2dConfig {
+                    padding: k / 2,
+                    stride,
+                    ..Default::default()
+                };
+                let conv = GemmConv2d::new(Conv2d::new(
+                    wt.as_tensor().clone(),
+                    bias.then(|| b.as_tensor().clone()),
+                    cfg,
+                ));
+                let out = conv.forward_spatial_major(x.as_tensor()).unwrap();
+                let r = Var::from_vec(ramp(out.dims(), 3.0), out.dims(), &dev).unwrap();
+                let apart = (out + r.as_tensor()).unwrap();
+                let apart = if relu {
+                    crate::relu(&apart).unwrap()
+                } else {
+                    apart
+                };
+                let fused = conv
+                    .forward_spatial_major_then(
+                        x.as_tensor(),
+                        Epilogue {
+                            residual: Some(r.as_tensor()),
+                            relu,
+                        },
+                    )
+                    .unwrap();
+                assert!(max_diff(&apart, &fused) < 1e-5, "{n} {k} {stride} {relu}");
+                // Plain tensors: the inference path, bias inside the pass.
+                let frozen = GemmConv2d::new(Conv2d::new(
+                    wt.as_tensor().detach(),
+                    bias.then(|| b.as_tensor().detach()),
+                    cfg,
+                ));
+                let inferred = frozen
+                    .forward_spatial_major_then(
+                        &x.as_tensor().detach(),
+                        Epilogue {
+                            residual: Some(&r.as_tensor().detach()),
+                            relu,
+                        },
+                    )
+                    .unwrap();
+                assert!(!inferred.track_op());
+                assert!(
+                    max_diff(&apart, &inferred) < 1e-5,
+                    "inference {n} {k} {relu}"
+                );
+                let probe = Tensor::from_vec(ramp(fused.dims(), 5.0), fused.dims(), &dev).unwrap();
+                let ga = (apart * &probe)
+                    .unwrap()
+                    .sum_all()
+                    .unwrap()
+                    .backward()
+                    .unwrap();
+                let gf = (fused * &probe)
+                    .unwrap()
+                    .sum_all()
+                    .unwrap()
+                    .backward()
+                    .unwrap();
+                let mut vars = vec![&x, &wt, &r];
+                if bias {
+                    vars.push(&b);
+                }
+                for v in vars {
+                    let (a, f) = (
+                        ga.get(v.as_tensor()).unwrap(),
+                        gf.get(v.as_tensor()).unwrap(),
+                    );
+                    assert!(max_diff(a, f) < 1e-4, "gradient {n} {k} {stride} {relu}");
+                }
+            }
+        }
+        // A residual of another shape is refused, naming what it expected.
+        let wt = Tensor::zeros((4, 3, 3, 3), DType::F32, &dev).unwrap();
+        let cfg = Conv2dConfig {
+            padding: 1,
+            ..Default::default()
+        };
+        let conv = GemmConv2d::new(Conv2d::new(wt, None, cfg));
+        let x = Tensor::zeros((5, 5, 1, 3), DType::F32, &dev).unwrap();
+        let r = Tensor::zeros((5, 5, 1, 3), DType::F32, &dev).unwrap();
+        let err = conv
+            .forward_spatial_major_then(
+                &x,
+                Epilogue {
+                    residual: Some(&r),
+                    relu: false,
+                },
+            )
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("residual") && err.contains("[5, 5, 1, 4]"),
+            "{err}"
+        );
     }
 
     #[test]

@@ -39,12 +39,14 @@
 #![warn(missing_docs)]
 
 pub mod conv;
+mod conv_stride1;
 pub mod correlation;
 mod cpu_slice;
 pub mod linear;
 pub mod macs;
 pub mod peak;
 pub mod relu;
+mod rows;
 pub mod run;
 pub mod schedule;
 pub mod threads;

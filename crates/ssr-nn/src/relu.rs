@@ -45,20 +45,16 @@ pub fn relu(x: &Tensor) -> Result<Tensor> {
 
 /// `out[i] = f(a[i], b[i])`, on the pool for large inputs.
 fn zip_map(a: &[f32], b: &[f32], f: impl Fn(f32, f32) -> f32 + Sync) -> Vec<f32> {
-    let mut out = vec![0f32; a.len()];
-    let run = |(o, (a, b)): (&mut [f32], (&[f32], &[f32]))| {
-        for ((o, &a), &b) in o.iter_mut().zip(a).zip(b) {
-            *o = f(a, b);
-        }
-    };
+    // Collected straight into the result: no zero fill first.
     if a.len() < PARALLEL_VALUES {
-        run((&mut out, (a, b)));
+        a.iter().zip(b).map(|(&a, &b)| f(a, b)).collect()
     } else {
-        out.par_chunks_mut(CHUNK)
-            .zip(a.par_chunks(CHUNK).zip(b.par_chunks(CHUNK)))
-            .for_each(run);
+        a.par_iter()
+            .zip(b)
+            .with_min_len(CHUNK)
+            .map(|(&a, &b)| f(a, b))
+            .collect()
     }
-    out
 }
 
 /// The forward op; its backward is [`ReluGrad`].
@@ -74,15 +70,10 @@ impl CustomOp1 for Relu {
         let out = if x.len() < PARALLEL_VALUES {
             x.iter().map(|&v| v.max(0.0)).collect()
         } else {
-            let mut out = vec![0f32; x.len()];
-            out.par_chunks_mut(CHUNK)
-                .zip(x.par_chunks(CHUNK))
-                .for_each(|(o, x)| {
-                    for (o, &v) in o.iter_mut().zip(x) {
-                        *o = v.max(0.0);
-                    }
-                });
-            out
+            x.par_iter()
+                .with_min_len(CHUNK)
+                .map(|&v| v.max(0.0))
+                .collect()
         };
         Ok((CpuStorage::F32(out), l.shape().clone()))
     }
@@ -97,8 +88,9 @@ impl CustomOp1 for Relu {
     }
 }
 
-/// `grad` where the ReLU's output is positive, zero elsewhere.
-struct ReluGrad;
+/// `grad` where the ReLU's output is positive, zero elsewhere (also the
+/// backward of a convolution whose epilogue ends in a ReLU).
+pub(crate) struct ReluGrad;
 
 impl CustomOp2 for ReluGrad {
     fn name(&self) -> &'static str {
