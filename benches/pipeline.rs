@@ -30,6 +30,10 @@ use ssr::pipeline::{CascadePolicy, Exposure, SegmentConfig, SegmentingDetector};
 use ssr::reasoner::TrainedReasoner;
 use ssr::tabletop::{render_cameras, ColorSplit, Partition, ProceduralDataset, Scene, SeedRange};
 
+/// As in the `ssr` program: freed large tensors are kept for reuse.
+#[global_allocator]
+static ALLOCATOR: ssr::nn::alloc::CachingAllocator = ssr::nn::alloc::CachingAllocator::new(2 << 30);
+
 fn compact_affordance() -> TrainedAffordance {
     let varmap = VarMap::new();
     let vb = ssr::nn::train::seeded_var_builder(&varmap, 1, DType::F32, &Device::Cpu);

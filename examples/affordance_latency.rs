@@ -24,6 +24,10 @@
 //! SSR_TORCH_PYTHON=python3 cargo run --release --example affordance_latency -- cpu 5
 //! ```
 //!
+//! The program keeps freed large blocks for reuse, as `ssr` does
+//! ([`ssr::nn::alloc`]); `SSR_ALLOC_CACHE_MB=0` runs it without, to
+//! measure the difference.
+//!
 //! Prints the median of `runs` timings (default 3) of the pick forward,
 //! the place forward, the pick and place training steps (forward,
 //! backward, AdamW) at batch 1 (and batch 8 for the compact preset), the
@@ -404,10 +408,16 @@ fn preset(
     Ok(())
 }
 
+/// As in the `ssr` program: freed large tensors are kept for reuse
+/// (`SSR_ALLOC_CACHE_MB=0` measures without).
+#[global_allocator]
+static ALLOCATOR: ssr::nn::alloc::CachingAllocator = ssr::nn::alloc::CachingAllocator::new(2 << 30);
+
 fn main() -> Result<()> {
     // As the `ssr` program does: candle otherwise parses /proc/cpuinfo on
     // every matrix product.
     ssr::nn::threads::pin_thread_count();
+    ALLOCATOR.limit_from_env()?;
     let which = std::env::args().nth(1).unwrap_or_else(|| "both".into());
     let runs: usize = std::env::args()
         .nth(2)
@@ -462,6 +472,16 @@ fn main() -> Result<()> {
         "\nPeak measured again at the end: {:.1} GMAC/s (the fractions above use the first, {:.1})",
         peak::measured(runs)? / 1e9,
         peak / 1e9
+    );
+    let kept = ALLOCATOR.stats();
+    println!(
+        "Large allocations (1 MiB and more): {} served by kept blocks, {} fresh ({})",
+        kept.reused,
+        kept.fresh,
+        match std::env::var(ssr::nn::alloc::CachingAllocator::ENV) {
+            Ok(v) => format!("{}={v}", ssr::nn::alloc::CachingAllocator::ENV),
+            Err(_) => "up to 2 GiB kept".into(),
+        }
     );
     Ok(())
 }

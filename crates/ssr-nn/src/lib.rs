@@ -18,7 +18,9 @@
 //!   checkpoint loop, the progress a checkpoint records, and the checks
 //!   that let a saved run resume exactly;
 //! - [`threads`]: the CPU thread count fixed once per process (candle
-//!   otherwise reads `/proc/cpuinfo` on every matrix product).
+//!   otherwise reads `/proc/cpuinfo` on every matrix product);
+//! - [`alloc`]: a global allocator for programs that keeps freed large
+//!   blocks (paper-size tensors are otherwise fresh, page-faulted `mmap`s).
 //!
 //! `ssr-core` stays the vocabulary (heightmaps, objects, traits) that
 //! geometry users take without candle; everything here needs candle.
@@ -38,6 +40,7 @@
 
 #![warn(missing_docs)]
 
+pub mod alloc;
 pub mod conv;
 mod conv_stride1;
 pub mod correlation;
