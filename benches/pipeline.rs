@@ -30,9 +30,9 @@ use ssr::pipeline::{CascadePolicy, Exposure, SegmentConfig, SegmentingDetector};
 use ssr::reasoner::TrainedReasoner;
 use ssr::tabletop::{render_cameras, ColorSplit, Partition, ProceduralDataset, Scene, SeedRange};
 
-/// As in the `ssr` program: freed large tensors are kept for reuse.
+/// As in the `ssr` program: large tensors on transparent huge pages.
 #[global_allocator]
-static ALLOCATOR: ssr::nn::alloc::CachingAllocator = ssr::nn::alloc::CachingAllocator::new(2 << 30);
+static ALLOCATOR: ssr::nn::alloc::HugePageAlloc = ssr::nn::alloc::HugePageAlloc::new();
 
 fn compact_affordance() -> TrainedAffordance {
     let varmap = VarMap::new();

@@ -24,8 +24,8 @@
 //! SSR_TORCH_PYTHON=python3 cargo run --release --example affordance_latency -- cpu 5
 //! ```
 //!
-//! The program keeps freed large blocks for reuse, as `ssr` does
-//! ([`ssr::nn::alloc`]); `SSR_ALLOC_CACHE_MB=0` runs it without, to
+//! The program puts large tensors on transparent huge pages, as `ssr`
+//! does ([`ssr::nn::alloc`]); `SSR_HUGE_PAGES=0` runs it without, to
 //! measure the difference.
 //!
 //! Prints the median of `runs` timings (default 3) of the pick forward,
@@ -408,16 +408,16 @@ fn preset(
     Ok(())
 }
 
-/// As in the `ssr` program: freed large tensors are kept for reuse
-/// (`SSR_ALLOC_CACHE_MB=0` measures without).
+/// As in the `ssr` program: large tensors on transparent huge pages
+/// (`SSR_HUGE_PAGES=0` measures without).
 #[global_allocator]
-static ALLOCATOR: ssr::nn::alloc::CachingAllocator = ssr::nn::alloc::CachingAllocator::new(2 << 30);
+static ALLOCATOR: ssr::nn::alloc::HugePageAlloc = ssr::nn::alloc::HugePageAlloc::new();
 
 fn main() -> Result<()> {
     // As the `ssr` program does: candle otherwise parses /proc/cpuinfo on
     // every matrix product.
     ssr::nn::threads::pin_thread_count();
-    ALLOCATOR.limit_from_env()?;
+    ALLOCATOR.enable_from_env()?;
     let which = std::env::args().nth(1).unwrap_or_else(|| "both".into());
     let runs: usize = std::env::args()
         .nth(2)
@@ -473,14 +473,12 @@ fn main() -> Result<()> {
         peak::measured(runs)? / 1e9,
         peak / 1e9
     );
-    let kept = ALLOCATOR.stats();
     println!(
-        "Large allocations (1 MiB and more): {} served by kept blocks, {} fresh ({})",
-        kept.reused,
-        kept.fresh,
-        match std::env::var(ssr::nn::alloc::CachingAllocator::ENV) {
-            Ok(v) => format!("{}={v}", ssr::nn::alloc::CachingAllocator::ENV),
-            Err(_) => "up to 2 GiB kept".into(),
+        "Blocks of 4 MiB and more advised to use huge pages: {}{}",
+        ALLOCATOR.advised(),
+        match std::env::var(ssr::nn::alloc::HugePageAlloc::ENV) {
+            Ok(v) => format!(" ({}={v})", ssr::nn::alloc::HugePageAlloc::ENV),
+            Err(_) => String::new(),
         }
     );
     Ok(())

@@ -90,16 +90,16 @@ enum ExportCommand {
     Affordance(export::ExportAffordanceArgs),
 }
 
-/// Freed tensors of 1 MiB and more are kept for the next of their size
-/// (see `ssr_nn::alloc`): up to 2 GiB, or `SSR_ALLOC_CACHE_MB`.
+/// Large tensors on transparent huge pages (see `ssr_nn::alloc`;
+/// `SSR_HUGE_PAGES=0` turns it off).
 #[global_allocator]
-static ALLOCATOR: ssr_nn::alloc::CachingAllocator = ssr_nn::alloc::CachingAllocator::new(2 << 30);
+static ALLOCATOR: ssr_nn::alloc::HugePageAlloc = ssr_nn::alloc::HugePageAlloc::new();
 
 fn main() -> std::process::ExitCode {
     // Before any thread starts: candle would otherwise read /proc/cpuinfo
     // on every matrix product.
     ssr_nn::threads::pin_thread_count();
-    if let Err(e) = ALLOCATOR.limit_from_env() {
+    if let Err(e) = ALLOCATOR.enable_from_env() {
         eprintln!("error: {e}");
         return std::process::ExitCode::from(2);
     }

@@ -57,24 +57,24 @@ fn demo_runs_from_another_directory_and_names_the_words_it_ignored() {
 }
 
 #[test]
-fn an_unreadable_allocator_limit_is_refused_naming_the_variable() {
+fn an_unreadable_huge_page_switch_is_refused_naming_the_variable() {
     let elsewhere = tempfile::tempdir().unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_ssr"))
         .current_dir(elsewhere.path())
-        .env("SSR_ALLOC_CACHE_MB", "lots")
+        .env("SSR_HUGE_PAGES", "yes")
         .args(["demo", "--cpu", "--scene", "11"])
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(
-        stderr.contains("SSR_ALLOC_CACHE_MB") && stderr.contains("`lots`"),
+        stderr.contains("SSR_HUGE_PAGES") && stderr.contains("`yes`"),
         "{stderr}"
     );
-    // A number is taken, 0 included (nothing kept).
+    // 0 turns the advice off.
     let out = Command::new(env!("CARGO_BIN_EXE_ssr"))
         .current_dir(elsewhere.path())
-        .env("SSR_ALLOC_CACHE_MB", "0")
+        .env("SSR_HUGE_PAGES", "0")
         .args(["demo", "--cpu", "--scene", "11"])
         .output()
         .unwrap();

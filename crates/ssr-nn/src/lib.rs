@@ -19,8 +19,9 @@
 //!   that let a saved run resume exactly;
 //! - [`threads`]: the CPU thread count fixed once per process (candle
 //!   otherwise reads `/proc/cpuinfo` on every matrix product);
-//! - [`alloc`]: a global allocator for programs that keeps freed large
-//!   blocks (paper-size tensors are otherwise fresh, page-faulted `mmap`s).
+//! - [`alloc`]: a global allocator for programs that backs large tensors
+//!   with transparent huge pages (paper-size tensors are fresh `mmap`s,
+//!   otherwise faulted in 4 KiB at a time).
 //!
 //! `ssr-core` stays the vocabulary (heightmaps, objects, traits) that
 //! geometry users take without candle; everything here needs candle.
