@@ -25,12 +25,9 @@ rounds=${4:-5}
 runs=${5:-5}
 root=$(git rev-parse --show-toplevel)
 cd "$root"
-old_sha=$(git rev-parse --short "$old_rev")
-old_dir="$root/target/compare-$old_sha"
-
-if [ ! -d "$old_dir" ]; then
-  git worktree add --detach "$old_dir" "$old_sha" >/dev/null
-fi
+# shellcheck source=scripts/alternate_builds.sh
+. "$root/scripts/alternate_builds.sh"
+old_worktree "$old_rev"
 (cd "$old_dir" && cargo build --release -q --example affordance_latency)
 cargo build --release -q --example affordance_latency
 old_bin="$old_dir/target/release/examples/affordance_latency"
@@ -51,20 +48,6 @@ time_row() {
   echo "$t"
 }
 
-printf '%-6s %12s %12s %8s\n' round "old $old_sha" "new" "old/new"
-olds=()
-news=()
-for r in $(seq 1 "$rounds"); do
-  o=$(time_row "$old_bin")
-  n=$(time_row "$new_bin")
-  olds+=("$o")
-  news+=("$n")
-  awk -v r="$r" -v o="$o" -v n="$n" 'BEGIN { printf "%-6s %10.3f s %10.3f s %7.2fx\n", r, o, n, o / n }'
-done
-
-median() {
-  printf '%s\n' "$@" | sort -g | awk '{ v[NR] = $1 } END { print (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2 }'
-}
-mo=$(median "${olds[@]}")
-mn=$(median "${news[@]}")
-awk -v o="$mo" -v n="$mn" 'BEGIN { printf "%-6s %10.3f s %10.3f s %7.2fx\n", "median", o, n, o / n }'
+measure_old() { time_row "$old_bin"; }
+measure_new() { time_row "$new_bin"; }
+alternate "$rounds" "%10.3f s"

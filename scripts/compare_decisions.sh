@@ -18,12 +18,9 @@ rounds=${2:-12}
 decisions=${3:-30}
 root=$(git rev-parse --show-toplevel)
 cd "$root"
-old_sha=$(git rev-parse --short "$old_rev")
-old_dir="$root/target/compare-$old_sha"
-
-if [ ! -d "$old_dir" ]; then
-  git worktree add --detach "$old_dir" "$old_sha" >/dev/null
-fi
+# shellcheck source=scripts/alternate_builds.sh
+. "$root/scripts/alternate_builds.sh"
+old_worktree "$old_rev"
 (cd "$old_dir" && cargo build --release -q -p ssr-cli)
 cargo build --release -q -p ssr-cli
 old_bin="$old_dir/target/release/ssr"
@@ -39,20 +36,6 @@ soak() {
   (cd "$2" && "$1" soak --decisions "$decisions" --scenes 10 --warmup 3 --json | median_of)
 }
 
-printf '%-6s %12s %12s %8s\n' round "old $old_sha" "new" "old/new"
-olds=()
-news=()
-for r in $(seq 1 "$rounds"); do
-  o=$(soak "$old_bin" "$old_dir")
-  n=$(soak "$new_bin" "$root")
-  olds+=("$o")
-  news+=("$n")
-  awk -v r="$r" -v o="$o" -v n="$n" 'BEGIN { printf "%-6s %9.1f ms %9.1f ms %7.2fx\n", r, o, n, o / n }'
-done
-
-median() {
-  printf '%s\n' "$@" | sort -g | awk '{ v[NR] = $1 } END { print (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2 }'
-}
-mo=$(median "${olds[@]}")
-mn=$(median "${news[@]}")
-awk -v o="$mo" -v n="$mn" 'BEGIN { printf "%-6s %9.1f ms %9.1f ms %7.2fx\n", "median", o, n, o / n }'
+measure_old() { soak "$old_bin" "$old_dir"; }
+measure_new() { soak "$new_bin" "$root"; }
+alternate "$rounds" "%9.1f ms"

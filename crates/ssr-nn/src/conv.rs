@@ -609,12 +609,12 @@ impl Stride1Conv {
             grad
         };
         let grad_kernel = if kernel.track_op() {
-            Some(x.apply_op2_no_bwd(&grad, &Stride1KernelGrad(self.g))?)
+            Some(x.apply_op2_no_bwd(&grad, &Stride1Grad::Kernel(self.g))?)
         } else {
             None
         };
         let grad_x = if x.track_op() {
-            Some(grad.apply_op2_no_bwd(kernel, &Stride1InputGrad(self.g))?)
+            Some(grad.apply_op2_no_bwd(kernel, &Stride1Grad::Input(self.g))?)
         } else {
             None
         };
@@ -680,37 +680,21 @@ impl candle_core::CustomOp3 for Stride1Conv {
     }
 }
 
-/// The kernel gradient `(C_out, kh kw C)` of a stride-1 convolution, from
-/// its input `(H, W, N, C)` and output gradient `(Ho Wo N, C_out)`.
-struct Stride1KernelGrad(Stride1);
-
-impl candle_core::CustomOp2 for Stride1KernelGrad {
-    fn name(&self) -> &'static str {
-        "conv-stride1-kernel-grad"
-    }
-
-    fn cpu_fwd(
-        &self,
-        s1: &CpuStorage,
-        l1: &Layout,
-        s2: &CpuStorage,
-        l2: &Layout,
-    ) -> candle_core::Result<(CpuStorage, Shape)> {
-        let g = &self.0;
-        let x = contiguous_f32(s1, l1, "convolution backward", "input")?;
-        let grad = contiguous_f32(s2, l2, "convolution backward", "output gradient")?;
-        let out = conv_stride1::kernel_grad(x, grad, g, threads());
-        Ok((CpuStorage::F32(out), Shape::from((g.co, g.kh * g.kw * g.c))))
-    }
+/// One of a stride-1 convolution's two gradients as an op of two inputs:
+/// the kernel's `(C_out, kh kw C)` from the input `(H, W, N, C)` and the
+/// output gradient `(Ho Wo N, C_out)`, or the input's `(H, W, N, C)` from
+/// the output gradient and the kernel `(C_out, kh kw C)`.
+enum Stride1Grad {
+    Kernel(Stride1),
+    Input(Stride1),
 }
 
-/// The input gradient `(H, W, N, C)` of a stride-1 convolution, from its
-/// output gradient `(Ho Wo N, C_out)` and kernel `(C_out, kh kw C)`.
-struct Stride1InputGrad(Stride1);
-
-impl candle_core::CustomOp2 for Stride1InputGrad {
+impl candle_core::CustomOp2 for Stride1Grad {
     fn name(&self) -> &'static str {
-        "conv-stride1-input-grad"
+        match self {
+            Self::Kernel(_) => "conv-stride1-kernel-grad",
+            Self::Input(_) => "conv-stride1-input-grad",
+        }
     }
 
     fn cpu_fwd(
@@ -720,11 +704,23 @@ impl candle_core::CustomOp2 for Stride1InputGrad {
         s2: &CpuStorage,
         l2: &Layout,
     ) -> candle_core::Result<(CpuStorage, Shape)> {
-        let g = &self.0;
-        let grad = contiguous_f32(s1, l1, "convolution backward", "output gradient")?;
-        let kernel = contiguous_f32(s2, l2, "convolution backward", "kernel")?;
-        let out = conv_stride1::input_grad(grad, kernel, g, threads());
-        Ok((CpuStorage::F32(out), Shape::from((g.h, g.w, g.n, g.c))))
+        let (names, g) = match self {
+            Self::Kernel(g) => (["input", "output gradient"], g),
+            Self::Input(g) => (["output gradient", "kernel"], g),
+        };
+        let a = contiguous_f32(s1, l1, "convolution backward", names[0])?;
+        let b = contiguous_f32(s2, l2, "convolution backward", names[1])?;
+        let (out, shape) = match self {
+            Self::Kernel(_) => (
+                conv_stride1::kernel_grad(a, b, g, threads()),
+                Shape::from((g.co, g.kh * g.kw * g.c)),
+            ),
+            Self::Input(_) => (
+                conv_stride1::input_grad(a, b, g, threads()),
+                Shape::from((g.h, g.w, g.n, g.c)),
+            ),
+        };
+        Ok((CpuStorage::F32(out), shape))
     }
 }
 
