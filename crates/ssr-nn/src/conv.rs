@@ -11,8 +11,12 @@
 //! ([`GemmConv2d::forward_spatial_major`]); candle's `index_select` is
 //! slow when each index moves a single value. On the CPU the gather and
 //! the product are one autograd node whose backward recomputes the columns
-//! instead of keeping them, and runs col2im directly. The result equals
-//! `Tensor::conv2d` (tested, values and gradients).
+//! instead of keeping them, and runs col2im directly. A stride-1
+//! convolution on the CPU (every 1 x 1 and unstrided 3 x 3 layer) needs no
+//! column matrix at all: `conv_stride1` computes it and both gradients as
+//! a few strided products, and applies a residual sum and a ReLU
+//! ([`Epilogue`]) in the same pass. The result equals `Tensor::conv2d`
+//! (tested, values and gradients).
 
 use std::sync::{Mutex, OnceLock};
 
