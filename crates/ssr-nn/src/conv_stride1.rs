@@ -2,10 +2,10 @@
 //!
 //! im2col copies every input value `kh kw` times (9x for a 3 x 3 kernel)
 //! into a fresh matrix before the product reads it once. At the paper
-//! preset's sizes those matrices run to hundreds of megabytes, and a
-//! profile of its place forward spent more time in the kernel serving
-//! their page faults, and in the copies, than a third of the time it spent
-//! in the multiply kernel. With stride 1, kernel row `ky` of every output
+//! preset's sizes those matrices run to hundreds of megabytes: a profile
+//! of its place forward put 36% of its samples in the operating system
+//! serving their page faults and 7% in the copies, against 45% in the
+//! multiply kernel. With stride 1, kernel row `ky` of every output
 //! cell reads the input row `oy + ky`, so the convolution is `kh` products
 //! that accumulate into the output, each reading a `(rows, kw C)` matrix
 //! that is already (almost) in memory:
