@@ -45,6 +45,9 @@ pub struct GemmConv2d {
     /// change a plain tensor's values, so the copy cannot go stale. A
     /// variable (training) is rearranged on every call instead.
     frozen_kernel: OnceLock<Tensor>,
+    /// A plain-tensor bias's values, read once for the CPU's stride-1
+    /// inference path, which adds them as it lays out the result.
+    frozen_bias: OnceLock<Option<Vec<f32>>>,
 }
 
 impl Clone for GemmConv2d {
@@ -87,6 +90,7 @@ impl GemmConv2d {
             conv,
             indices: Mutex::new(None),
             frozen_kernel: OnceLock::new(),
+            frozen_bias: OnceLock::new(),
         }
     }
 
@@ -225,11 +229,18 @@ impl GemmConv2d {
         let shape = (g.ho(), g.wo(), g.n, g.co);
         if !tracked {
             // Inference: the bias too is added as the result is laid out.
+            let values = match self.frozen_bias.get() {
+                Some(v) => v,
+                None => {
+                    let v = bias
+                        .map(|b| b.to_dtype(DType::F32)?.to_vec1::<f32>())
+                        .transpose()?;
+                    self.frozen_bias.get_or_init(|| v)
+                }
+            };
             let op = Stride1Conv {
                 g,
-                bias: bias
-                    .map(|b| b.to_dtype(DType::F32)?.to_vec1::<f32>())
-                    .transpose()?,
+                bias: values.as_deref(),
                 relu: then.relu,
             };
             let out = match &residual {
@@ -566,13 +577,13 @@ fn threads() -> usize {
 /// `(Ho Wo N, C_out)`. Its backward masks the gradient by the ReLU's output
 /// and hands it to the residual as it is, and to the two gradient
 /// kernels.
-struct Stride1Conv {
+struct Stride1Conv<'a> {
     g: Stride1,
-    bias: Option<Vec<f32>>,
+    bias: Option<&'a [f32]>,
     relu: bool,
 }
 
-impl Stride1Conv {
+impl Stride1Conv<'_> {
     fn run(
         &self,
         (s1, l1): (&CpuStorage, &Layout),
@@ -586,7 +597,7 @@ impl Stride1Conv {
             .map(|(s, l)| contiguous_f32(s, l, "convolution", "residual"))
             .transpose()?;
         let finish = Finish {
-            bias: self.bias.as_deref(),
+            bias: self.bias,
             residual,
             relu: self.relu,
         };
@@ -626,7 +637,7 @@ impl Stride1Conv {
     }
 }
 
-impl candle_core::CustomOp2 for Stride1Conv {
+impl candle_core::CustomOp2 for Stride1Conv<'_> {
     fn name(&self) -> &'static str {
         "conv-stride1"
     }
@@ -653,7 +664,7 @@ impl candle_core::CustomOp2 for Stride1Conv {
     }
 }
 
-impl candle_core::CustomOp3 for Stride1Conv {
+impl candle_core::CustomOp3 for Stride1Conv<'_> {
     fn name(&self) -> &'static str {
         "conv-stride1-residual"
     }
