@@ -46,6 +46,7 @@ pub mod clip_backbone;
 pub mod config;
 
 pub mod data;
+pub mod demo_cache;
 pub(crate) mod input;
 pub mod metrics;
 pub mod model;
@@ -63,6 +64,7 @@ pub use config::{AffordanceConfig, EncoderStage, SemanticConfig, SpatialConfig};
 pub use data::{oracle_attention, AttentionSource, Demo, DemoSource, Se2Augment};
 #[cfg(feature = "tabletop")]
 pub use data::{DiskDemos, ProceduralDemos};
+pub use demo_cache::CachedDemos;
 pub use input::Planes;
 pub use metrics::{evaluate_demos, DemoMetrics};
 pub use model::{AffordanceNet, SentenceEncoder};

@@ -26,7 +26,7 @@ use crate::checkpoint::{
 };
 use crate::clip_backbone::backbone_for;
 use crate::config::AffordanceConfig;
-use crate::data::{AttentionSource, Demo, DemoSource};
+use crate::data::{AttentionSource, Demo, DemoSource, Se2Augment};
 use crate::metrics::{evaluate_demos, network_cell, DemoMetrics};
 use crate::model::AffordanceNet;
 pub use crate::train_config::TrainConfig;
@@ -55,6 +55,9 @@ pub struct AffordanceTrainer {
     varmap: VarMap,
     /// Tensors `init_from` could not provide (left at their seeded values).
     fresh_tensors: Vec<String>,
+    /// The batch of the step after the last one taken, read beside that
+    /// step, with the step it belongs to.
+    prefetched: Option<(u64, Result<Vec<Demo>>)>,
 }
 
 impl std::fmt::Debug for AffordanceTrainer {
@@ -120,6 +123,7 @@ impl AffordanceTrainer {
             net,
             varmap,
             fresh_tensors,
+            prefetched: None,
         })
     }
 
@@ -150,6 +154,7 @@ impl AffordanceTrainer {
             net,
             varmap,
             fresh_tensors: Vec::new(),
+            prefetched: None,
         })
     }
 
@@ -241,22 +246,38 @@ impl AffordanceTrainer {
         })
     }
 
-    /// The demonstrations of the batch at the current step, augmented, read
+    /// The demonstrations of the batch planned as `plan`, augmented, read
     /// or rendered in parallel (each is keyed on its index and variant, so
     /// the batch does not depend on the threads).
-    fn next_batch(&mut self, train: &dyn DemoSource) -> Result<Vec<Demo>> {
-        let plan = self
-            .run
-            .next_batch_plan(train.len(), "training demonstrations")?;
+    fn read_batch(
+        train: &dyn DemoSource,
+        plan: &[(usize, u64)],
+        augment: Option<Se2Augment>,
+    ) -> Result<Vec<Demo>> {
         plan.par_iter()
             .map(|&(i, variant)| {
                 let demo = train.demo(i)?;
-                match &self.run.config().augment {
+                match &augment {
                     Some(aug) => aug.apply(&demo, variant),
                     None => Ok(demo),
                 }
             })
             .collect()
+    }
+
+    /// The batch of the current step: the one read beside the previous
+    /// step when there is one, else read now.
+    fn current_batch(&mut self, train: &dyn DemoSource) -> Result<Vec<Demo>> {
+        let step = self.run.step();
+        match self.prefetched.take() {
+            Some((s, batch)) if s == step => batch,
+            _ => {
+                let plan = self
+                    .run
+                    .next_batch_plan(train.len(), "training demonstrations")?;
+                Self::read_batch(train, &plan, self.run.config().augment)
+            }
+        }
     }
 
     /// Offline metrics of the current network on demos `0..count`.
@@ -292,9 +313,21 @@ impl<'a> Run<dyn DemoSource + 'a> for AffordanceTrainer {
         &mut self.run
     }
 
+    /// Takes the step while the thread pool reads and augments the next
+    /// step's batch beside it: the step's serial stretches leave cores
+    /// idle, and the next batch fills them.
     fn train_next(&mut self, train: &(dyn DemoSource + 'a)) -> Result<StepStats> {
-        let demos = self.next_batch(train)?;
-        self.train_step(&demos)
+        let demos = self.current_batch(train)?;
+        let next = self.run.step() + 1;
+        let plan =
+            (next < self.run.schedule().steps).then(|| self.run.batch_plan(next, train.len()));
+        let augment = self.run.config().augment;
+        let (stats, prefetched) = rayon::join(
+            || self.train_step(&demos),
+            || plan.map(|plan| Self::read_batch(train, &plan, augment)),
+        );
+        self.prefetched = prefetched.map(|batch| (next, batch));
+        stats
     }
 
     fn validate(&self, validation: &(dyn DemoSource + 'a)) -> Result<DemoMetrics> {

@@ -8,7 +8,8 @@ use candle_core::{DType, Device};
 use candle_nn::{VarBuilder, VarMap};
 use ssr_affordance::{
     export_weights, AffordanceConfig, AffordanceNet, AffordanceTrainer, AttentionSource,
-    DemoSource, ProceduralDemos, Recipe, Run, Schedule, TrainConfig, TrainedAffordance,
+    CachedDemos, DemoSource, ProceduralDemos, Recipe, Run, Schedule, Se2Augment, TrainConfig,
+    TrainedAffordance,
 };
 use ssr_core::{AffordanceModel, Pixel};
 use ssr_tabletop::{ColorSplit, Partition, ProceduralDataset, SeedRange};
@@ -202,6 +203,51 @@ fn checkpoints_round_trip_and_resume_exactly() {
             .unwrap();
     let staged = pick.probs.as_slice().iter().copied().fold(0.0f32, f32::max) * 16.0;
     assert!((direct - staged).abs() < 1e-5, "{direct} vs {staged}");
+}
+
+/// The batch read beside each step is the one planned for the next step,
+/// and the kept renders of [`CachedDemos`] train the same network as fresh
+/// ones: three runs over two epochs, with augmentation, agree bit for bit.
+#[test]
+fn the_cache_and_the_batch_read_beside_the_step_change_nothing() {
+    let device = Device::Cpu;
+    let source = demos(4);
+    let config = TrainConfig {
+        augment: Some(Se2Augment::cliport()),
+        schedule: Schedule {
+            batch_size: 2,
+            ..tiny_run(4).schedule
+        },
+        ..tiny_run(4)
+    };
+    let fresh =
+        || AffordanceTrainer::new(AffordanceConfig::tiny(), config.clone(), None, &device).unwrap();
+    let mut plain = fresh();
+    plain.fit(&source, None, None, 4, &mut |_| {}).unwrap();
+    let cached_source = CachedDemos::new(source, 1 << 30);
+    let mut cached = fresh();
+    cached
+        .fit(&cached_source, None, None, 4, &mut |_| {})
+        .unwrap();
+    assert_eq!(cached_source.kept(), 4);
+    assert_same_weights(plain.varmap(), cached.varmap(), "differs with the cache");
+
+    // By hand: each step's batch read from its plan, nothing beside.
+    let mut by_hand = fresh();
+    for step in 0..4 {
+        let batch: Vec<_> = by_hand
+            .state()
+            .batch_plan(step, source.len())
+            .into_iter()
+            .map(|(i, variant)| {
+                Se2Augment::cliport()
+                    .apply(&source.demo(i).unwrap(), variant)
+                    .unwrap()
+            })
+            .collect();
+        by_hand.train_step(&batch).unwrap();
+    }
+    assert_same_weights(plain.varmap(), by_hand.varmap(), "differs from the plans");
 }
 
 #[test]

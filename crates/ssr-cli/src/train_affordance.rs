@@ -7,9 +7,11 @@ use crate::progress::{fit_with_bar, FitDisplay};
 use crate::schedule_args::ScheduleArgs;
 use anyhow::Context;
 use clap::{Args, ValueEnum};
+use ssr_affordance::demo_cache::demo_bytes;
 use ssr_affordance::{
-    AffordanceConfig, AffordanceTrainer, AttentionSource, DemoSource, DiskDemos, ProceduralDemos,
-    Run, Se2Augment, StepStats, TrainConfig, DEFAULT_CLIPORT_DIR, DEFAULT_ORACLE_DIR,
+    AffordanceConfig, AffordanceTrainer, AttentionSource, CachedDemos, DemoSource, DiskDemos,
+    ProceduralDemos, Run, Se2Augment, StepStats, TrainConfig, DEFAULT_CLIPORT_DIR,
+    DEFAULT_ORACLE_DIR,
 };
 use ssr_core::{select_device, View};
 use ssr_tabletop::{ColorSplit, Partition, ProceduralDataset, SeedRange};
@@ -105,6 +107,12 @@ pub struct TrainAffordanceArgs {
     /// Validation demonstrations (validation seeds, seen colours).
     #[arg(long, default_value_t = 64)]
     validation_demos: usize,
+    /// Memory for demonstrations kept after their first render, in MiB
+    /// (0: render every draw). A demonstration is a pure function of its
+    /// index, so the kept copies train exactly as fresh renders do; a
+    /// compact one takes about 0.5 MiB.
+    #[arg(long, default_value_t = 4096, value_name = "MIB")]
+    demo_cache_mib: usize,
     /// Checkpoint folder (default: weights/cliport-oracle or weights/cliport).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -202,11 +210,28 @@ pub fn run(args: &TrainAffordanceArgs) -> anyhow::Result<()> {
             attention: config.attention,
         })
     };
-    let train: Box<dyn DemoSource> = match &config.demos_dir {
-        Some(dir) => Box::new(DiskDemos::open(dir, config.attention, config.demos)?),
-        None => Box::new(demos(Partition::Train, config.demos)?),
+    // Validation is kept first, since every validation pass reads all of
+    // it; training keeps what is left of the budget.
+    let budget = args.demo_cache_mib.saturating_mul(1 << 20);
+    let validation = CachedDemos::new(
+        demos(Partition::Validation, config.validation_demos)?,
+        budget,
+    );
+    let validation_bytes = match validation.is_empty() {
+        true => 0,
+        false => demo_bytes(&validation.demo(0)?).saturating_mul(validation.len()),
     };
-    let validation = demos(Partition::Validation, config.validation_demos)?;
+    let budget = budget.saturating_sub(validation_bytes);
+    let train: Box<dyn DemoSource> = match &config.demos_dir {
+        Some(dir) => Box::new(CachedDemos::new(
+            DiskDemos::open(dir, config.attention, config.demos)?,
+            budget,
+        )),
+        None => Box::new(CachedDemos::new(
+            demos(Partition::Train, config.demos)?,
+            budget,
+        )),
+    };
     // Where the demonstrations come from and how the run starts.
     let mut source = String::new();
     match (&config.demos_dir, config.view) {
@@ -231,6 +256,12 @@ pub fn run(args: &TrainAffordanceArgs) -> anyhow::Result<()> {
     }
     if config.augment.is_some() {
         source += " with SE(2) augmentation";
+    }
+    if args.demo_cache_mib > 0 {
+        source += &format!(
+            ", each kept after its first render (up to {} MiB)",
+            args.demo_cache_mib
+        );
     }
     println!(
         "training the affordance network (attention {}) on {} demonstrations{source}: {} steps of {} from step {}, checkpoints in {}",

@@ -1,0 +1,95 @@
+#!/usr/bin/env bash
+# Retrains the three networks the cascade and its baselines ship with,
+# from scratch, and exports them the way `weights/` holds them:
+#
+#   OUT/weights/reasoner        the reasoner (colour lexicon), fine-tuned on
+#                               camera views under every perturbation
+#   OUT/weights/cliport-oracle  the oracle affordance network (lexicon)
+#   OUT/weights/cliport         the plain CLIPort baseline (light encoder)
+#
+#   scripts/retrain_shipped.sh [OUT]      (default OUT: runs/retrain)
+#
+# Two lanes run side by side, each on one core (RAYON_NUM_THREADS=1): the
+# reasoner and then the baseline in one, the oracle network in the other.
+# On two cores this beats one job on both, because a compact step gains
+# far less than 2x from its second core (0.55 s on one, 0.42 s on two, for
+# batch 8) and the reasoner's small steps gain nothing. Interrupted, the
+# script picks up where it stopped: each run whose checkpoint folder
+# exists resumes from it (checkpoints every 250 steps, replaced
+# atomically).
+#
+# Prints the wall time of each lane and of the whole retrain; each lane's
+# log is OUT/LANE.log. Then evaluate, for example:
+#   ssr eval --agent cliport-oracle --view cameras --episodes 100 --weights OUT/weights/cliport-oracle
+#   ssr eval --agent ssr-detector --view cameras --episodes 100 \
+#       --weights OUT/weights/cliport-oracle --reasoner-weights OUT/weights/reasoner
+set -euo pipefail
+
+cd "$(dirname "$0")/.."
+out=${1:-runs/retrain}
+mkdir -p "$out/weights"
+cargo build --release -p ssr-cli
+ssr=$PWD/target/release/ssr
+
+# train KIND DIR ARGS...: a fresh run into DIR, or its resumption when DIR
+# already holds a checkpoint (the run's recipe is read from it; --steps
+# only restates its total).
+train() {
+  local kind=$1 dir=$2
+  shift 2
+  local meta=$dir/$kind.json
+  if [ -e "$meta" ]; then
+    local steps
+    steps=$(printf '%s\n' "$@" | grep -A1 -x -- --steps | tail -n1)
+    "$ssr" train "$kind" --resume --steps "$steps" --out "$dir"
+  else
+    "$ssr" train "$kind" "$@" --out "$dir"
+  fi
+}
+
+# The reasoner: 3000 steps of top-down scenes, then 600 steps on 3000 of
+# them seen through the cameras under every perturbation (the first
+# steps render those scenes, once), fresh optimiser. Then the baseline.
+lane_a() {
+  train reasoner "$out/reasoner" --scenes 100000 --steps 3000 --seed 1
+  train reasoner "$out/reasoner-cameras" --init-from "$out/reasoner" --camera-scenes 3000 \
+    --steps 600 --lr 3e-4 --warmup 50 --seed 2
+  rm -rf "$out/weights/reasoner.tmp"
+  mkdir -p "$out/weights/reasoner.tmp"
+  cp "$out"/reasoner-cameras/{reasoner,light_encoders}.{json,safetensors} "$out/weights/reasoner.tmp/"
+  rm -rf "$out/weights/reasoner"
+  mv "$out/weights/reasoner.tmp" "$out/weights/reasoner"
+  train affordance "$out/cliport" --encoder light --attention none --view cameras \
+    --randomize-all --demos 1000 --steps 1500
+  "$ssr" export affordance --from "$out/cliport" --to "$out/weights/cliport" --dtype f16
+}
+
+# The oracle network: 3000 steps on the 1000 demonstrations seen through
+# the cameras under every perturbation; each is rendered once and kept.
+lane_b() {
+  train affordance "$out/cliport-oracle" --encoder lexicon --attention oracle --view cameras \
+    --randomize-all --demos 1000 --steps 3000
+  "$ssr" export affordance --from "$out/cliport-oracle" --to "$out/weights/cliport-oracle" --dtype f16
+}
+
+timed() {
+  local name=$1 start
+  start=$(date +%s)
+  if RAYON_NUM_THREADS=1 "$name" >"$out/$name.log" 2>&1; then
+    echo "$name: $(($(date +%s) - start)) s"
+  else
+    echo "$name failed after $(($(date +%s) - start)) s; see $out/$name.log" >&2
+    return 1
+  fi
+}
+
+start=$(date +%s)
+timed lane_a &
+a=$!
+timed lane_b &
+b=$!
+status=0
+wait "$a" || status=1
+wait "$b" || status=1
+echo "retrain: $(($(date +%s) - start)) s of wall time, weights in $out/weights"
+exit "$status"
