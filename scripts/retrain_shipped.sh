@@ -60,15 +60,15 @@ lane_a() {
   rm -rf "$out/weights/reasoner"
   mv "$out/weights/reasoner.tmp" "$out/weights/reasoner"
   train affordance "$out/cliport" --encoder light --attention none --view cameras \
-    --randomize-all --demos 1000 --steps 1500
+    --randomize-all --demos 1000 --steps 2500
   "$ssr" export affordance --from "$out/cliport" --to "$out/weights/cliport" --dtype f16
 }
 
-# The oracle network: 3000 steps on the 1000 demonstrations seen through
+# The oracle network: 4500 steps on the 1000 demonstrations seen through
 # the cameras under every perturbation; each is rendered once and kept.
 lane_b() {
   train affordance "$out/cliport-oracle" --encoder lexicon --attention oracle --view cameras \
-    --randomize-all --demos 1000 --steps 3000
+    --randomize-all --demos 1000 --steps 4500
   "$ssr" export affordance --from "$out/cliport-oracle" --to "$out/weights/cliport-oracle" --dtype f16
 }
 
