@@ -18,8 +18,10 @@
 # exists resumes from it (checkpoints every 250 steps, replaced
 # atomically).
 #
-# Prints the wall time of each lane and of the whole retrain; each lane's
-# log is OUT/LANE.log. Then evaluate, for example:
+# Prints the wall time of each lane and of the whole retrain (3024 s on a
+# 2-core AMD EPYC, Zen 3: see the README's "Retraining the shipped
+# networks in under an hour"); each lane's log is OUT/LANE.log. Then
+# evaluate, for example:
 #   ssr eval --agent cliport-oracle --view cameras --episodes 100 --weights OUT/weights/cliport-oracle
 #   ssr eval --agent ssr-detector --view cameras --episodes 100 \
 #       --weights OUT/weights/cliport-oracle --reasoner-weights OUT/weights/reasoner

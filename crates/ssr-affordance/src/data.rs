@@ -413,6 +413,7 @@ mod procedural {
 }
 
 #[cfg(test)]
+#[cfg(feature = "tabletop")]
 mod tests {
     use super::*;
     use ssr_tabletop::{ColorSplit, Partition, ProceduralDataset, SeedRange};

@@ -27,6 +27,7 @@ use crate::data::{Demo, DemoSource};
 /// both render it and the first to finish is kept.
 ///
 /// ```
+/// # #[cfg(feature = "tabletop")] {
 /// use ssr_affordance::{AttentionSource, CachedDemos, DemoSource, ProceduralDemos};
 /// use ssr_tabletop::{ColorSplit, Partition, ProceduralDataset, SeedRange};
 ///
@@ -40,6 +41,7 @@ use crate::data::{Demo, DemoSource};
 /// // The second read is the kept copy, equal to a fresh render.
 /// assert_eq!(cached.demo(2)?, first);
 /// assert_eq!(cached.demo(2)?, demos.demo(2)?);
+/// # }
 /// # Ok::<(), ssr_core::Error>(())
 /// ```
 #[derive(Debug)]
@@ -130,6 +132,7 @@ impl<S: DemoSource> DemoSource for CachedDemos<S> {
 }
 
 #[cfg(test)]
+#[cfg(feature = "tabletop")]
 mod tests {
     use super::*;
     use crate::data::{AttentionSource, ProceduralDemos};

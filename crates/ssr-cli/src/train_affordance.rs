@@ -217,9 +217,10 @@ pub fn run(args: &TrainAffordanceArgs) -> anyhow::Result<()> {
         demos(Partition::Validation, config.validation_demos)?,
         budget,
     );
-    let validation_bytes = match validation.is_empty() {
-        true => 0,
-        false => demo_bytes(&validation.demo(0)?).saturating_mul(validation.len()),
+    let validation_bytes = if validation.is_empty() {
+        0
+    } else {
+        demo_bytes(&validation.demo(0)?).saturating_mul(validation.len())
     };
     let budget = budget.saturating_sub(validation_bytes);
     let train: Box<dyn DemoSource> = match &config.demos_dir {
