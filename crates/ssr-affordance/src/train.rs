@@ -56,8 +56,25 @@ pub struct AffordanceTrainer {
     /// Tensors `init_from` could not provide (left at their seeded values).
     fresh_tensors: Vec<String>,
     /// The batch of the step after the last one taken, read beside that
-    /// step, with the step it belongs to.
-    prefetched: Option<(u64, Result<Vec<Demo>>)>,
+    /// step.
+    prefetched: Option<Prefetched>,
+}
+
+/// A batch read ahead, with what it was read for: the step, and the source
+/// (its address and length), so that a call with another source reads
+/// its own batch instead.
+struct Prefetched {
+    step: u64,
+    source: (usize, usize),
+    batch: Result<Vec<Demo>>,
+}
+
+/// What identifies a demonstration source between two calls.
+fn source_key(source: &dyn DemoSource) -> (usize, usize) {
+    (
+        (source as *const dyn DemoSource).cast::<()>() as usize,
+        source.len(),
+    )
 }
 
 impl std::fmt::Debug for AffordanceTrainer {
@@ -270,7 +287,7 @@ impl AffordanceTrainer {
     fn current_batch(&mut self, train: &dyn DemoSource) -> Result<Vec<Demo>> {
         let step = self.run.step();
         match self.prefetched.take() {
-            Some((s, batch)) if s == step => batch,
+            Some(p) if p.step == step && p.source == source_key(train) => p.batch,
             _ => {
                 let plan = self
                     .run
@@ -326,7 +343,11 @@ impl<'a> Run<dyn DemoSource + 'a> for AffordanceTrainer {
             || self.train_step(&demos),
             || plan.map(|plan| Self::read_batch(train, &plan, augment)),
         );
-        self.prefetched = prefetched.map(|batch| (next, batch));
+        self.prefetched = prefetched.map(|batch| Prefetched {
+            step: next,
+            source: source_key(train),
+            batch,
+        });
         stats
     }
 

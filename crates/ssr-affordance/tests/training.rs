@@ -250,6 +250,45 @@ fn the_cache_and_the_batch_read_beside_the_step_change_nothing() {
     assert_same_weights(plain.varmap(), by_hand.varmap(), "differs from the plans");
 }
 
+/// The batch read beside a step is for the source that step read from: a
+/// next step from another source reads that source's batch.
+#[test]
+fn a_step_from_another_source_reads_its_own_batch() {
+    let device = Device::Cpu;
+    let first = demos(4);
+    let other = ProceduralDemos {
+        dataset: ProceduralDataset::new(
+            ColorSplit::Seen,
+            SeedRange::new(Partition::Train, 4, 4).unwrap(),
+        ),
+        attention: AttentionSource::Oracle,
+    };
+    let config = TrainConfig {
+        schedule: Schedule {
+            batch_size: 2,
+            ..tiny_run(2).schedule
+        },
+        ..tiny_run(2)
+    };
+    let fresh =
+        || AffordanceTrainer::new(AffordanceConfig::tiny(), config.clone(), None, &device).unwrap();
+    let mut switched = fresh();
+    switched.train_next(&first as &dyn DemoSource).unwrap();
+    switched.train_next(&other as &dyn DemoSource).unwrap();
+
+    let mut by_hand = fresh();
+    for (step, source) in [(0, &first), (1, &other)] {
+        let batch: Vec<_> = by_hand
+            .state()
+            .batch_plan(step, source.len())
+            .into_iter()
+            .map(|(i, _)| source.demo(i).unwrap())
+            .collect();
+        by_hand.train_step(&batch).unwrap();
+    }
+    assert_same_weights(switched.varmap(), by_hand.varmap(), "read a stale batch");
+}
+
 #[test]
 fn exported_half_precision_weights_load_and_decide_alike() {
     let device = Device::Cpu;
