@@ -95,6 +95,18 @@ pub trait DemoSource: Sync {
     fn demo(&self, index: usize) -> Result<Demo>;
 }
 
+/// A boxed source reads as the source it holds, so that a source chosen at
+/// run time can be wrapped (in [`crate::CachedDemos`], for one).
+impl<T: DemoSource + ?Sized> DemoSource for Box<T> {
+    fn len(&self) -> usize {
+        (**self).len()
+    }
+
+    fn demo(&self, index: usize) -> Result<Demo> {
+        (**self).demo(index)
+    }
+}
+
 /// CLIPort's SE(2) augmentation: a rotation about the image centre with
 /// angle ~ N(0, sigma) and a shift ~ N(0, sigma) per axis, applied to the
 /// image and both label cells together, redrawn until both labels stay

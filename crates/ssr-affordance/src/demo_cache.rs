@@ -119,13 +119,10 @@ impl<S: DemoSource> DemoSource for CachedDemos<S> {
         }
         let demo = self.source.demo(index)?;
         let bytes = demo_bytes(&demo);
-        if self.reserve(bytes) {
-            if let Err(twin) = slot.set(demo.clone()) {
-                // Another thread kept the same render first: give the
-                // claim back.
-                self.used_bytes
-                    .fetch_sub(demo_bytes(&twin), Ordering::Relaxed);
-            }
+        // When another thread kept the same render first, the claim is
+        // given back.
+        if self.reserve(bytes) && slot.set(demo.clone()).is_err() {
+            self.used_bytes.fetch_sub(bytes, Ordering::Relaxed);
         }
         Ok(demo)
     }

@@ -205,6 +205,30 @@ fn checkpoints_round_trip_and_resume_exactly() {
     assert!((direct - staged).abs() < 1e-5, "{direct} vs {staged}");
 }
 
+/// Takes each step by hand: its batch read from its plan over the step's
+/// source, augmented when `augment` says so, nothing read beside it.
+fn train_by_hand(
+    trainer: &mut AffordanceTrainer,
+    steps: &[(u64, &dyn DemoSource)],
+    augment: Option<Se2Augment>,
+) {
+    for &(step, source) in steps {
+        let batch: Vec<_> = trainer
+            .state()
+            .batch_plan(step, source.len())
+            .into_iter()
+            .map(|(i, variant)| {
+                let demo = source.demo(i).unwrap();
+                match &augment {
+                    Some(aug) => aug.apply(&demo, variant).unwrap(),
+                    None => demo,
+                }
+            })
+            .collect();
+        trainer.train_step(&batch).unwrap();
+    }
+}
+
 /// The batch read beside each step is the one planned for the next step,
 /// and the kept renders of [`CachedDemos`] train the same network as fresh
 /// ones: three runs over two epochs, with augmentation, agree bit for bit.
@@ -232,21 +256,9 @@ fn the_cache_and_the_batch_read_beside_the_step_change_nothing() {
     assert_eq!(cached_source.kept(), 4);
     assert_same_weights(plain.varmap(), cached.varmap(), "differs with the cache");
 
-    // By hand: each step's batch read from its plan, nothing beside.
     let mut by_hand = fresh();
-    for step in 0..4 {
-        let batch: Vec<_> = by_hand
-            .state()
-            .batch_plan(step, source.len())
-            .into_iter()
-            .map(|(i, variant)| {
-                Se2Augment::cliport()
-                    .apply(&source.demo(i).unwrap(), variant)
-                    .unwrap()
-            })
-            .collect();
-        by_hand.train_step(&batch).unwrap();
-    }
+    let steps: Vec<(u64, &dyn DemoSource)> = (0..4).map(|step| (step, &source as _)).collect();
+    train_by_hand(&mut by_hand, &steps, Some(Se2Augment::cliport()));
     assert_same_weights(plain.varmap(), by_hand.varmap(), "differs from the plans");
 }
 
@@ -277,15 +289,7 @@ fn a_step_from_another_source_reads_its_own_batch() {
     switched.train_next(&other as &dyn DemoSource).unwrap();
 
     let mut by_hand = fresh();
-    for (step, source) in [(0, &first), (1, &other)] {
-        let batch: Vec<_> = by_hand
-            .state()
-            .batch_plan(step, source.len())
-            .into_iter()
-            .map(|(i, _)| source.demo(i).unwrap())
-            .collect();
-        by_hand.train_step(&batch).unwrap();
-    }
+    train_by_hand(&mut by_hand, &[(0, &first), (1, &other)], None);
     assert_same_weights(switched.varmap(), by_hand.varmap(), "read a stale batch");
 }
 

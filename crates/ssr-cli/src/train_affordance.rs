@@ -217,22 +217,16 @@ pub fn run(args: &TrainAffordanceArgs) -> anyhow::Result<()> {
         demos(Partition::Validation, config.validation_demos)?,
         budget,
     );
-    let validation_bytes = if validation.is_empty() {
+    let validation_bytes = if validation.is_empty() || budget == 0 {
         0
     } else {
         demo_bytes(&validation.demo(0)?).saturating_mul(validation.len())
     };
-    let budget = budget.saturating_sub(validation_bytes);
     let train: Box<dyn DemoSource> = match &config.demos_dir {
-        Some(dir) => Box::new(CachedDemos::new(
-            DiskDemos::open(dir, config.attention, config.demos)?,
-            budget,
-        )),
-        None => Box::new(CachedDemos::new(
-            demos(Partition::Train, config.demos)?,
-            budget,
-        )),
+        Some(dir) => Box::new(DiskDemos::open(dir, config.attention, config.demos)?),
+        None => Box::new(demos(Partition::Train, config.demos)?),
     };
+    let train = CachedDemos::new(train, budget.saturating_sub(validation_bytes));
     // Where the demonstrations come from and how the run starts.
     let mut source = String::new();
     match (&config.demos_dir, config.view) {
@@ -280,6 +274,12 @@ pub fn run(args: &TrainAffordanceArgs) -> anyhow::Result<()> {
         validation: "validation",
     };
     let validation = (config.validation_demos > 0).then_some(&validation as _);
-    fit_with_bar(&mut trainer, train.as_ref(), validation, &out, &show)?;
+    fit_with_bar(
+        &mut trainer,
+        &train as &dyn DemoSource,
+        validation,
+        &out,
+        &show,
+    )?;
     Ok(())
 }
