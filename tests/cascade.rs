@@ -51,6 +51,7 @@ fn the_cascade_runs_on_an_episode_read_back_from_disk() {
         affordance: untrained_affordance(),
         selection: Selection::AboveMean,
         exposure: Some(Exposure::default()),
+        min_confidence: 0.0,
     };
     let d = policy.decide(&observation).unwrap();
     assert_eq!(d.objects.len(), 12);
@@ -73,10 +74,35 @@ fn the_cascade_runs_on_an_episode_read_back_from_disk() {
             "selected object {id} at {c:?} is not a referenced one"
         );
     }
-    let bounds = grid.bounds();
-    for pose in [d.affordance.action.pick, d.affordance.action.place] {
-        assert!(bounds.contains_xy(&pose.position.xy()), "{pose:?}");
+    // The poses are the world points of the heatmaps' peaks, found here by
+    // a scan of the probabilities (a swapped row and column, or a pose
+    // from another cell, fails).
+    let probs = &d.affordance.pick.probs;
+    let (mut best, mut at) = (f32::MIN, (0, 0));
+    for r in 0..probs.rows() {
+        for c in 0..probs.cols() {
+            if probs[(r, c)] > best {
+                (best, at) = (probs[(r, c)], (r, c));
+            }
+        }
     }
+    let peak = grid.pixel_to_world(ssr::core::Pixel::new(at.0, at.1));
+    let pick = d.affordance.action.pick.position;
+    assert!(
+        (pick.x - peak.x).abs() < 1e-9 && (pick.y - peak.y).abs() < 1e-9,
+        "pick {pick:?} is not the pick heatmap's peak {peak:?}"
+    );
+    let (r, cell) = d.affordance.place_cell;
+    let place_probs = &d.affordance.place.probs[r];
+    let place_best = place_probs
+        .as_slice()
+        .iter()
+        .copied()
+        .fold(f32::MIN, f32::max);
+    assert_eq!(place_probs[(cell.row, cell.col)], place_best);
+    let place = grid.pixel_to_world(cell);
+    assert!((d.affordance.action.place.position.x - place.x).abs() < 1e-9);
+    assert!((d.affordance.action.place.position.y - place.y).abs() < 1e-9);
 }
 
 #[test]
@@ -95,6 +121,7 @@ fn the_oracle_detector_reads_ground_truth_and_refuses_without_it() {
         affordance: untrained_affordance(),
         selection: Selection::AboveMean,
         exposure: Some(Exposure::default()),
+        min_confidence: 0.0,
     };
     let d = policy.decide(&observation).unwrap();
     let mut selected = d.attention.selected.clone();

@@ -90,9 +90,25 @@ fn a_named_object_missing_from_labelled_detections_is_refused() {
         }
         other => panic!("a teal block on a table without one: {other:?}"),
     }
-    // Unlabelled detections say nothing of colour: the segmenting
-    // detector's cascade decides.
-    assert!(shipped().decide(&observation(&scene, teal.into())).is_ok());
+    // The segmenting detector measures kinds and colours: a reference
+    // that three of its detections match, with no direction, is refused.
+    let s = &scene.slots;
+    let vague = format!(
+        "put the {} block between the {} block and the {} {} bowl",
+        s.pick_color.name(),
+        s.block_color.name(),
+        s.bowl_direction.name(),
+        s.bowl_color.name()
+    );
+    match shipped().decide(&observation(&scene, vague.clone())) {
+        Err(Error::Refused(Refusal::Ambiguous {
+            phrase, matches, ..
+        })) => {
+            assert_eq!(phrase, format!("{} block", s.block_color.name()));
+            assert_eq!(matches, 3, "{vague}");
+        }
+        other => panic!("{vague}: {other:?}"),
+    }
 }
 
 #[test]
@@ -120,7 +136,22 @@ fn every_wording_family_selects_the_same_objects_and_poses() {
                 family.name()
             );
             assert!(d.relevance_margin() > 0.0, "{}", family.name());
-            assert!(d.affordance.pick_peak() > 0.0 && d.affordance.place_peak() > 0.0);
+            // A model that saw what it knows puts its mass on a block's top
+            // and a place: peaks far above a uniform spread over the cells.
+            let cells = d.affordance.pick.probs.as_slice().len();
+            let uniform = 1.0 / cells as f32;
+            assert!(
+                d.affordance.pick_peak() > 50.0 * uniform,
+                "{}",
+                family.name()
+            );
+            let rotations = d.affordance.place.probs.len() as f32;
+            assert!(
+                d.affordance.place_peak() > 50.0 * uniform / rotations,
+                "{}",
+                family.name()
+            );
+            assert_eq!(d.affordance.confidence(), paper.affordance.confidence());
         }
     }
 }

@@ -3,10 +3,12 @@
 
 use std::borrow::Cow;
 
+use ssr_core::color_lexicon;
+use ssr_core::instruction::{NounPhrase, COLOR_WORDS};
 use ssr_core::{
-    Action, AffordanceModel, AttentionMap, Error, Heightmap, ObjectLabel, Observation,
-    ParsedInstruction, PickHeatmap, Pixel, PlaceHeatmap, Policy, Pose, Refusal, Result,
-    SceneObject,
+    Action, AffordanceModel, AttentionMap, Error, Heightmap, HeightmapGrid, ObjectKind,
+    Observation, ParsedInstruction, PickHeatmap, Pixel, PlaceHeatmap, Policy, Pose, Refusal,
+    Result, SceneObject,
 };
 
 use crate::data::{oracle_attention, AttentionSource};
@@ -100,6 +102,13 @@ impl AffordanceDecision {
         let (r, cell) = self.place_cell;
         self.place.probs[r][(cell.row, cell.col)]
     }
+
+    /// The decision's confidence: the lower of the two peaks. A pick or a
+    /// place spread thin over the table (the model saw nothing it knows)
+    /// has a low peak.
+    pub fn confidence(&self) -> f32 {
+        self.pick_peak().min(self.place_peak())
+    }
 }
 
 /// The observation with a noisy sensor's table re-levelled and its spikes
@@ -135,46 +144,340 @@ pub fn require_detections<T>(heightmap: &Heightmap, detections: &[T]) -> Result<
     Ok(())
 }
 
-/// Refuses an instruction whose pick or reference names an object that
-/// none of `objects` is ([`Refusal::ReferentNotFound`]), when the detector
-/// reports what its objects are: every object carries a label (kind and
-/// colour). A phrase matches an object of its kind (when it names one) and
-/// its colour (when it names one); directions are left to the reasoner.
-/// Objects without labels say nothing of colour, so with any unlabelled
-/// object the check passes.
-pub fn require_referents(instruction: &ParsedInstruction, objects: &[SceneObject]) -> Result<()> {
-    let Some(labels) = objects
+/// How far (metres) the object a direction picks must lead the next one of
+/// its colour and kind along that direction's axis: below it the
+/// reference is ambiguous to a person ([`Refusal::Ambiguous`]). Half the
+/// task generator's 0.04 m, so that detection noise on a valid scene does
+/// not refuse it.
+pub const MIN_DIRECTION_LEAD_M: f64 = 0.02;
+
+/// What a detection is, as far as the detector or the ground truth says.
+struct Identity<'a> {
+    object: &'a SceneObject,
+    kind: ObjectKind,
+    /// The ground truth's colour name, when labelled.
+    label_color: Option<&'a str>,
+}
+
+/// Refuses an instruction whose pick or reference does not name exactly
+/// one detected object, when the objects say what they are (a ground-truth
+/// label, or a detector's measured [`ssr_core::Appearance`]):
+///
+/// - [`Refusal::ReferentNotFound`]: no object has the phrase's kind and
+///   colour;
+/// - [`Refusal::Ambiguous`]: several have, and the phrase names no
+///   direction, or its direction's extreme object leads the next by less
+///   than [`MIN_DIRECTION_LEAD_M`].
+///
+/// A label names its object's colour exactly. A measured colour is
+/// compared with the lexicon colour of the phrase's word
+/// ([`ssr_core::Appearance::color_distance`]; see [`NAMING_MARGIN`] and
+/// [`SAME_COLOR_SPREAD`]). An object that says nothing of what it is (a
+/// custom detector's) passes the check for every phrase.
+pub fn require_referents(
+    instruction: &ParsedInstruction,
+    objects: &[SceneObject],
+    grid: &HeightmapGrid,
+) -> Result<()> {
+    let Some(identities) = objects
         .iter()
-        .map(|o| o.label.as_ref())
+        .map(|o| match (&o.label, &o.appearance) {
+            (Some(l), _) => Some(Identity {
+                object: o,
+                kind: l.kind,
+                label_color: Some(l.color.as_str()),
+            }),
+            (None, Some(a)) => Some(Identity {
+                object: o,
+                kind: a.kind,
+                label_color: None,
+            }),
+            (None, None) => None,
+        })
         .collect::<Option<Vec<_>>>()
     else {
         return Ok(());
     };
-    let phrases = instruction.pick.iter().chain(&instruction.references);
-    for phrase in phrases {
-        let matches = |label: &&ObjectLabel| {
-            phrase.kind.is_none_or(|k| k == label.kind)
-                && phrase.color.as_ref().is_none_or(|c| *c == label.color)
-        };
-        if !labels.iter().any(matches) {
-            let mut found: Vec<String> = labels
-                .iter()
-                .map(|l| format!("{} {}", l.color, l.kind.noun()))
-                .collect();
-            found.sort();
-            found.dedup();
-            return Err(Refusal::ReferentNotFound {
-                phrase: phrase.render(),
-                detail: format!(
-                    "the {} detected objects are: {}",
-                    labels.len(),
-                    found.join(", ")
-                ),
+    let phrases: Vec<&NounPhrase> = instruction
+        .pick
+        .iter()
+        .chain(&instruction.references)
+        .collect();
+    let mut vocabulary: Vec<&str> = COLOR_WORDS.to_vec();
+    for c in phrases.iter().filter_map(|p| p.color.as_deref()) {
+        if !vocabulary.contains(&c) {
+            vocabulary.push(c);
+        }
+    }
+    let mut words: Vec<(&str, Option<ObjectKind>)> = Vec::new();
+    for p in &phrases {
+        if let Some(c) = p.color.as_deref() {
+            if !words.contains(&(c, p.kind)) {
+                words.push((c, p.kind));
             }
-            .into());
+        }
+    }
+    words.truncate(6);
+    let groups = ColorGroups::new(&identities, &words, &vocabulary);
+    for phrase in phrases {
+        let of_kind: Vec<&Identity> = identities
+            .iter()
+            .filter(|id| phrase.kind.is_none_or(|k| k == id.kind))
+            .collect();
+        let matches = match &phrase.color {
+            None => of_kind.clone(),
+            Some(color) => color_matches(color, phrase.kind, &of_kind, &groups),
+        };
+        match matches.len() {
+            0 => {
+                let mut found: Vec<String> = identities
+                    .iter()
+                    .map(|id| id.describe(&vocabulary))
+                    .collect();
+                found.sort();
+                found.dedup();
+                return Err(Refusal::ReferentNotFound {
+                    phrase: phrase.render(),
+                    detail: format!(
+                        "the {} detected objects are: {}",
+                        identities.len(),
+                        found.join(", ")
+                    ),
+                }
+                .into());
+            }
+            1 => {}
+            n => {
+                let Some(direction) = phrase.direction.as_deref() else {
+                    return Err(Refusal::Ambiguous {
+                        phrase: phrase.render(),
+                        matches: n,
+                        detail: "no direction chooses among them".to_string(),
+                    }
+                    .into());
+                };
+                let lead = direction_lead(direction, &matches, grid);
+                if lead < MIN_DIRECTION_LEAD_M {
+                    return Err(Refusal::Ambiguous {
+                        phrase: phrase.render(),
+                        matches: n,
+                        detail: format!(
+                            "the {direction}most leads the next by {lead:.3} m, under \
+                             {MIN_DIRECTION_LEAD_M} m"
+                        ),
+                    }
+                    .into());
+                }
+            }
         }
     }
     Ok(())
+}
+
+/// How much farther (in [`ssr_core::color_lexicon::naming_distance`]) the
+/// named colour may lie from an object than the object's own nearest
+/// colour word, for the object to still count as being of that colour. Nominal
+/// lexicon colours are a coarse model of how a colour renders (a dull
+/// blue lies nearer nominal gray than nominal blue), so the check is
+/// loose: 99.5% of the training colours' objects, through the cameras
+/// under every perturbation, lie within it of their own word.
+pub const NAMING_MARGIN: f32 = 60.0;
+
+/// Objects of one colour measure alike: those whose measured colours lie
+/// within this CIELAB distance of the best-named object's are taken as
+/// that colour together (the candidates a direction chooses among).
+pub const SAME_COLOR_SPREAD: f32 = 10.0;
+
+/// The objects of `candidates` that `color` names: labelled ones by their
+/// label; measured ones by the colour group `groups` assigned to it.
+fn color_matches<'a>(
+    color: &str,
+    kind: Option<ObjectKind>,
+    candidates: &[&'a Identity<'a>],
+    groups: &ColorGroups,
+) -> Vec<&'a Identity<'a>> {
+    let group = groups.assigned(color, kind);
+    candidates
+        .iter()
+        .filter(|id| match id.label_color {
+            Some(label) => label == color,
+            None => group.is_some_and(|g| groups.members[g].contains(&id.object.id)),
+        })
+        .copied()
+        .collect()
+}
+
+/// The measured objects grouped by colour, and the instruction's colour
+/// words assigned to the groups.
+///
+/// Objects of one colour measure alike (within [`SAME_COLOR_SPREAD`]), so
+/// they form one group. The instruction's distinct colour words name
+/// distinct groups (a colour word with a kind names a group of that kind):
+/// each goes to its own group so that the sum of
+/// their gaps (a group's distance to the word beyond its distance to its
+/// own nearest word of the vocabulary) is least. Nominal colours are too
+/// coarse to name every group alone (a rendered pink lies nearer nominal
+/// red than nominal pink), but beside a red group the pink one is the
+/// better pink. A word whose group's gap exceeds [`NAMING_MARGIN`] names
+/// nothing on the table.
+struct ColorGroups {
+    /// Object ids of each group.
+    members: Vec<Vec<u32>>,
+    /// Each colour word and kind the instruction names, and its group.
+    words: Vec<((String, Option<ObjectKind>), Option<usize>)>,
+}
+
+impl ColorGroups {
+    fn new(
+        identities: &[Identity],
+        words: &[(&str, Option<ObjectKind>)],
+        vocabulary: &[&str],
+    ) -> Self {
+        let mut labs: Vec<[f32; 3]> = Vec::new();
+        let mut kinds: Vec<ObjectKind> = Vec::new();
+        let mut members: Vec<Vec<u32>> = Vec::new();
+        for id in identities.iter().filter(|id| id.label_color.is_none()) {
+            let Some(a) = id.object.appearance else {
+                continue;
+            };
+            // A bowl's shaded inside measures darker than a block of its
+            // colour: groups are per kind.
+            let near = |g: usize| {
+                let d2: f32 = a
+                    .lab
+                    .iter()
+                    .zip(labs[g])
+                    .map(|(x, y)| (x - y).powi(2))
+                    .sum();
+                kinds[g] == id.kind && d2.sqrt() <= SAME_COLOR_SPREAD
+            };
+            match (0..labs.len()).position(near) {
+                Some(g) => members[g].push(id.object.id),
+                None => {
+                    labs.push(a.lab);
+                    kinds.push(id.kind);
+                    members.push(vec![id.object.id]);
+                }
+            }
+        }
+        // gaps[w][g]: how much farther word w lies from group g than g's
+        // own nearest word.
+        let distance = |lab: [f32; 3], w: &str| {
+            color_lexicon::lab(w).map(|n| color_lexicon::naming_distance(lab, n))
+        };
+        let gaps: Vec<Vec<f32>> = words
+            .iter()
+            .map(|(w, kind)| {
+                labs.iter()
+                    .zip(&kinds)
+                    .map(|(&lab, &k)| {
+                        if kind.is_some_and(|kind| kind != k) {
+                            return f32::INFINITY;
+                        }
+                        let own = vocabulary
+                            .iter()
+                            .filter_map(|v| distance(lab, v))
+                            .fold(f32::INFINITY, f32::min);
+                        distance(lab, w).map_or(f32::INFINITY, |d| d - own)
+                    })
+                    .collect()
+            })
+            .collect();
+        let mut best: (f32, Vec<Option<usize>>) = (f32::INFINITY, vec![None; words.len()]);
+        let mut chosen = Vec::with_capacity(words.len());
+        assign(&gaps, labs.len(), &mut chosen, 0.0, &mut best);
+        let words = words
+            .iter()
+            .zip(best.1)
+            .enumerate()
+            .map(|(i, (&(w, kind), g))| {
+                let g = g.filter(|&g| gaps[i][g] <= NAMING_MARGIN);
+                ((w.to_string(), kind), g)
+            })
+            .collect();
+        Self { members, words }
+    }
+
+    fn assigned(&self, word: &str, kind: Option<ObjectKind>) -> Option<usize> {
+        self.words
+            .iter()
+            .find(|((w, k), _)| w == word && *k == kind)
+            .and_then(|(_, g)| *g)
+    }
+}
+
+/// Exhaustive search of distinct groups for the words (at most a handful
+/// of each), least total gap first; a word without a group left gets none.
+fn assign(
+    gaps: &[Vec<f32>],
+    groups: usize,
+    chosen: &mut Vec<Option<usize>>,
+    cost: f32,
+    best: &mut (f32, Vec<Option<usize>>),
+) {
+    if cost >= best.0 {
+        return;
+    }
+    let w = chosen.len();
+    if w == gaps.len() {
+        *best = (cost, chosen.clone());
+        return;
+    }
+    let mut any = false;
+    for g in 0..groups {
+        if chosen.contains(&Some(g)) {
+            continue;
+        }
+        any = true;
+        chosen.push(Some(g));
+        assign(gaps, groups, chosen, cost + gaps[w][g], best);
+        chosen.pop();
+    }
+    if !any {
+        chosen.push(None);
+        assign(gaps, groups, chosen, cost + NAMING_MARGIN * 4.0, best);
+        chosen.pop();
+    }
+}
+
+impl Identity<'_> {
+    /// `red block`: the label's colour, or the nearest word of
+    /// `vocabulary` to the measured one.
+    fn describe(&self, vocabulary: &[&str]) -> String {
+        let color = match (self.label_color, &self.object.appearance) {
+            (Some(c), _) => c,
+            (None, Some(a)) => a
+                .nearest_color(vocabulary.iter().copied())
+                .unwrap_or("unnamed"),
+            (None, None) => "unnamed",
+        };
+        format!("{color} {}", self.kind.noun())
+    }
+}
+
+/// How far the extreme object in `direction` leads the runner-up along
+/// that direction's axis (metres): front = smallest x, back = largest x,
+/// left = largest y, right = smallest y. Infinite for an unknown direction
+/// word or fewer than two objects.
+fn direction_lead(direction: &str, objects: &[&Identity], grid: &HeightmapGrid) -> f64 {
+    let along = |id: &&Identity| {
+        let p = grid.pixel_to_world(id.object.center);
+        match direction {
+            "front" => Some(-p.x),
+            "back" => Some(p.x),
+            "left" => Some(p.y),
+            "right" => Some(-p.y),
+            _ => None,
+        }
+    };
+    let Some(mut values) = objects.iter().map(along).collect::<Option<Vec<f64>>>() else {
+        return f64::INFINITY;
+    };
+    if values.len() < 2 {
+        return f64::INFINITY;
+    }
+    values.sort_by(|a, b| b.total_cmp(a));
+    values[0] - values[1]
 }
 
 /// Height above the table from which a heightmap cell counts as an object

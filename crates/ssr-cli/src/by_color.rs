@@ -136,6 +136,7 @@ mod tests {
                 seed,
                 outcome,
                 decision_ms: 0.0,
+                refusal: None,
             })
             .unwrap();
         }

@@ -341,6 +341,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         println!("  success at 0.10 m  {:.3}", report.success_010);
         println!("  success at 0.05 m  {:.3}", report.success_005);
         println!("  pick accuracy      {:.3}", report.pick_accuracy);
+        println!("  refused            {:.3}", report.refused);
         if let Some(r) = relevance {
             println!("  relevance exact    {r:.3}");
         }

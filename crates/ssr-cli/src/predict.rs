@@ -50,14 +50,32 @@ pub struct PredictArgs {
     /// in the object patches (ssr-detector; 0: none, 1: all).
     #[arg(long, default_value_t = ssr_pipeline::Exposure::default().strength)]
     exposure_strength: f32,
+    /// Refuse decisions whose confidence (the lower of the pick and place
+    /// peaks) lies below this (ssr-detector; 0 refuses none).
+    #[arg(long, default_value_t = ssr_pipeline::DEFAULT_MIN_CONFIDENCE)]
+    min_confidence: f32,
 }
 
 fn pose_json(p: &Pose) -> serde_json::Value {
     json!({"position": [p.position.x, p.position.y, p.position.z], "yaw": p.yaw_rad})
 }
 
-/// Runs the command.
+/// Runs the command. With `--json`, a refusal also prints one JSON object,
+/// `{"refused": {"kind": ..., "message": ...}}`, before the command fails.
 pub fn run(args: &PredictArgs) -> anyhow::Result<()> {
+    let result = decide_and_print(args);
+    if let (true, Err(e)) = (args.json, &result) {
+        if let Some(ssr_core::Error::Refused(refusal)) = e.downcast_ref::<ssr_core::Error>() {
+            let value = json!({
+                "refused": {"kind": refusal.kind(), "message": refusal.to_string()},
+            });
+            println!("{value}");
+        }
+    }
+    result
+}
+
+fn decide_and_print(args: &PredictArgs) -> anyhow::Result<()> {
     if matches!(args.agent, Agent::CliportOracle | Agent::SsrAllMask) {
         anyhow::bail!(
             "agent {} reads ground-truth objects, which a recorded episode does not have: \
@@ -77,7 +95,7 @@ pub fn run(args: &PredictArgs) -> anyhow::Result<()> {
     };
     let hm = &observation.heightmap;
     let (affordance, objects_json, margin, gain, panel) = if args.agent == Agent::SsrDetector {
-        let (policy, _) = ssr_detector(
+        let (mut policy, _) = ssr_detector(
             &CascadeWeights {
                 weights: args.weights.clone(),
                 reasoner_weights: args.reasoner_weights.clone(),
@@ -86,6 +104,7 @@ pub fn run(args: &PredictArgs) -> anyhow::Result<()> {
             },
             &device,
         )?;
+        policy.min_confidence = args.min_confidence;
         let d = policy.decide(&observation)?;
         let objects: Vec<_> = d
             .objects
@@ -93,11 +112,19 @@ pub fn run(args: &PredictArgs) -> anyhow::Result<()> {
             .zip(&d.relevance.scores)
             .map(|(o, s)| {
                 let p = hm.pixel_to_world(o.center).unwrap_or_default();
+                let seen = o.appearance.map(|a| {
+                    json!({
+                        "kind": a.kind.noun(),
+                        "lab": a.lab,
+                        "color": a.nearest_color(ssr_core::instruction::COLOR_WORDS),
+                    })
+                });
                 json!({
                     "pixel": [o.center.row, o.center.col],
                     "position": [p.x, p.y, p.z],
                     "score": s,
                     "selected": d.attention.selected.contains(&o.id),
+                    "appearance": seen,
                 })
             })
             .collect();
@@ -136,6 +163,7 @@ pub fn run(args: &PredictArgs) -> anyhow::Result<()> {
         "relevance_margin": margin,
         "pick_peak": affordance.pick_peak(),
         "place_peak": affordance.place_peak(),
+        "confidence": affordance.confidence(),
     });
     if args.json {
         let value = json!({

@@ -494,6 +494,7 @@ mod tests {
             success_005: success_010,
             pick_accuracy: 1.0,
             ms_per_decision: 1.0,
+            refused: 0.0,
         }
     }
 

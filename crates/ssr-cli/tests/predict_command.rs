@@ -36,7 +36,13 @@ fn predict_exits_non_zero_on_a_refusal_and_reports_confidence_otherwise() {
         stderr.contains("refused") && stderr.contains("zorp"),
         "{stderr}"
     );
-    assert!(refused.stdout.is_empty(), "a refusal prints no pose");
+    // With --json the refusal is one JSON object, and no pose.
+    let refusal: serde_json::Value = serde_json::from_slice(&refused.stdout).unwrap();
+    assert_eq!(refusal["refused"]["kind"], "unknown_words", "{refusal}");
+    assert!(
+        refusal["pick"].is_null(),
+        "a refusal prints no pose: {refusal}"
+    );
 
     let typed = scene.slots.render(Paraphrase::Fronted);
     let ok = run(&format!("{typed} Please, kindly."));
@@ -48,7 +54,7 @@ fn predict_exits_non_zero_on_a_refusal_and_reports_confidence_otherwise() {
     let value: serde_json::Value = serde_json::from_slice(&ok.stdout).unwrap();
     assert_eq!(value["canonical_instruction"], scene.instruction());
     assert_eq!(value["unknown_words"], serde_json::json!(["kindly"]));
-    for key in ["relevance_margin", "pick_peak", "place_peak"] {
+    for key in ["relevance_margin", "pick_peak", "place_peak", "confidence"] {
         assert!(
             value["confidence"][key].as_f64().unwrap() > 0.0,
             "{key}: {value}"

@@ -38,8 +38,14 @@ fn robustness_reports_every_row_and_the_networks_randomisation() {
     for name in rows {
         let row = &report["visual"][name];
         assert_eq!(row["episodes"], 1, "{name}: {row}");
-        let success = row["success_at_0.10"].as_f64().unwrap();
-        assert!(success == 0.0 || success == 1.0, "{name}: {row}");
+        assert!(row["success_at_0.10"].as_f64().is_some(), "{name}: {row}");
+    }
+    // The first seen test episode succeeds with the shipped weights when
+    // nothing is perturbed, and under every wording.
+    assert_eq!(report["visual"]["none"]["success_at_0.10"], 1.0, "{report}");
+    for family in Paraphrase::ALL {
+        let row = &report["wording"][family.name()];
+        assert_eq!(row["success_at_0.10"], 1.0, "{}: {row}", family.name());
     }
 
     // The shipped network's own recipe, as its checkpoint records it.

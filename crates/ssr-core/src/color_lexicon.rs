@@ -55,6 +55,59 @@ pub fn srgb_to_lab(rgb: [u8; 3]) -> [f32; 3] {
     [lab.l, lab.a, lab.b]
 }
 
+/// How much more saturated a nominal colour is than a surface of that
+/// colour as a camera sees it: a measured colour's chroma is multiplied by
+/// this before it is compared ([`naming_distance`]). Nominal values are the
+/// most saturated of their name (CSS `blue` is the sRGB blue primary);
+/// painted, lit and shaded surfaces lie well inside them.
+pub const MEASURED_CHROMA_GAIN: f32 = 3.5;
+
+/// The weight of a lightness difference in [`naming_distance`], against 1
+/// for a difference of hue.
+pub const LIGHTNESS_WEIGHT: f32 = 1.0;
+
+/// The weight of a chroma difference in [`naming_distance`], against 1 for
+/// a difference of hue.
+pub const CHROMA_WEIGHT: f32 = 1.0;
+
+/// How far a measured colour `measured` (CIELAB) lies from a lexicon
+/// colour `nominal` (CIELAB) as a name for it: a CIELAB distance in
+/// lightness, chroma and hue (`sqrt((wL dL)^2 + (wC dC)^2 + dH^2)`), the
+/// measured chroma first scaled by [`MEASURED_CHROMA_GAIN`], with weights
+/// [`LIGHTNESS_WEIGHT`] and [`CHROMA_WEIGHT`]. The three constants were
+/// chosen on renders of the training colours only; nothing else about any
+/// renderer enters. Nominal values are a coarse model of how a colour
+/// renders: on the task simulator's renders through the cameras, the
+/// nearest of the eleven task colour words is the right one for about 88%
+/// of the training colours' objects and 72% of the others' (the guide's
+/// refusals page gives the test that measures it).
+///
+/// ```
+/// use ssr_core::color_lexicon::{lab, naming_distance, srgb_to_lab};
+///
+/// // A dull steel blue is nearer "blue" than "gray" or "purple".
+/// let steel = srgb_to_lab([78, 121, 167]);
+/// let d = |w: &str| naming_distance(steel, lab(w).unwrap());
+/// assert!(d("blue") < d("gray") && d("blue") < d("purple"));
+/// ```
+pub fn naming_distance(measured: [f32; 3], nominal: [f32; 3]) -> f32 {
+    let chroma = |l: [f32; 3]| l[1].hypot(l[2]);
+    let hue = |l: [f32; 3]| l[2].atan2(l[1]);
+    let (c1, c2) = (MEASURED_CHROMA_GAIN * chroma(measured), chroma(nominal));
+    let dl = LIGHTNESS_WEIGHT * (measured[0] - nominal[0]);
+    let dc = CHROMA_WEIGHT * (c1 - c2);
+    let dh = 2.0 * (c1 * c2).sqrt() * ((hue(measured) - hue(nominal)) / 2.0).sin();
+    (dl * dl + dc * dc + dh * dh).sqrt()
+}
+
+/// CIELAB coordinates (D65) of an sRGB colour given as floats in 0-1
+/// (gamma-encoded, as an image stores it).
+pub fn srgb_f32_to_lab(rgb: [f32; 3]) -> [f32; 3] {
+    let c: Srgb<f32> = Srgb::new(rgb[0], rgb[1], rgb[2]);
+    let lab = Lab::from_color(c.into_linear());
+    [lab.l, lab.a, lab.b]
+}
+
 /// Every name with its sRGB value, sorted by name.
 pub fn entries() -> Vec<(&'static str, [u8; 3])> {
     let mut all: Vec<_> = palette::named::entries()

@@ -96,7 +96,7 @@ pub enum Error {
 }
 
 /// Why a policy refused to act instead of returning a pose.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum Refusal {
     /// Nothing is left of the instruction after normalisation.
@@ -153,6 +153,119 @@ pub enum Refusal {
         /// What was looked for and found instead.
         detail: String,
     },
+    /// A phrase matches several detected objects, and nothing in it (a
+    /// direction with a clear lead) chooses one.
+    #[error(
+        "the instruction names `{phrase}`, and {matches} detected objects match it ({detail})"
+    )]
+    Ambiguous {
+        /// The noun phrase, canonical wording.
+        phrase: String,
+        /// How many detections match it.
+        matches: usize,
+        /// Why none of them stands out.
+        detail: String,
+    },
+    /// The instruction names no relation that the task family knows
+    /// (`middle`, `between`, ...), or one it does not know (`next to`,
+    /// `into`, `left of`, `nearest`).
+    #[error("the instruction `{text}` asks for {}, which this agent does not know (it knows: in the middle of, between)", match phrase { Some(p) => format!("the relation `{p}`"), None => "no relation".to_string() })]
+    UnknownRelation {
+        /// The instruction as given.
+        text: String,
+        /// The relation words not known; `None` when there is no relation word.
+        phrase: Option<String>,
+    },
+    /// The relation takes another number of references than the
+    /// instruction names.
+    #[error("the instruction `{text}` names {found} reference object(s) for `{relation}`, which takes {expected}")]
+    ReferenceCount {
+        /// The instruction as given.
+        text: String,
+        /// The relation, canonical wording.
+        relation: String,
+        /// How many references it takes.
+        expected: usize,
+        /// How many the instruction names.
+        found: usize,
+    },
+    /// The instruction asks for more than one action (`..., then stack it
+    /// on ...`): one action per instruction.
+    #[error("the instruction `{text}` asks for more than one action (`{clause}`); give one pick and one place")]
+    SeveralActions {
+        /// The instruction as given.
+        text: String,
+        /// The words that start the second action.
+        clause: String,
+    },
+    /// The instruction is negated (`don't`, `not the red one`).
+    #[error("the instruction `{text}` is negated (`{word}`); say what to do instead")]
+    Negated {
+        /// The instruction as given.
+        text: String,
+        /// The negating word.
+        word: String,
+    },
+    /// The instruction names more than one object to pick.
+    #[error("the instruction `{text}` names {} objects to pick ({}); one action moves one block", phrases.len(), phrases.join(", "))]
+    SeveralPicks {
+        /// The instruction as given.
+        text: String,
+        /// The phrases, canonical wording.
+        phrases: Vec<String>,
+    },
+    /// The object to pick cannot be picked (bowls are fixed).
+    #[error("the instruction `{text}` asks to pick `{phrase}`; only blocks can be picked")]
+    NotPickable {
+        /// The instruction as given.
+        text: String,
+        /// The phrase, canonical wording.
+        phrase: String,
+    },
+    /// Words that carry meaning and that the agent does not understand
+    /// (`closest to the robot`, `rotate`, `every`).
+    #[error("the instruction `{text}` uses words that this agent does not understand: {}", words.join(", "))]
+    NotUnderstood {
+        /// The instruction as given.
+        text: String,
+        /// The words.
+        words: Vec<String>,
+    },
+    /// The decision's confidence lies below the policy's threshold.
+    #[error("the decision's confidence {confidence:.4} lies below the threshold {threshold:.4}")]
+    LowConfidence {
+        /// The decision's confidence (the product of its pick and place peaks).
+        confidence: f32,
+        /// The threshold it had to reach.
+        threshold: f32,
+    },
+}
+
+impl Refusal {
+    /// A stable name of the variant, for reports and bindings:
+    /// `empty_instruction`, `unknown_words`, `incomplete`, `uncoloured`,
+    /// `no_objects`, `referent_not_found`, `ambiguous`, `unknown_relation`,
+    /// `reference_count`, `several_actions`, `negated`, `several_picks`,
+    /// `not_pickable`, `not_understood`, `low_confidence`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Self::EmptyInstruction => "empty_instruction",
+            Self::UnknownWords { .. } => "unknown_words",
+            Self::Incomplete { .. } => "incomplete",
+            Self::Uncoloured { .. } => "uncoloured",
+            Self::NoObjects { .. } => "no_objects",
+            Self::ReferentNotFound { .. } => "referent_not_found",
+            Self::Ambiguous { .. } => "ambiguous",
+            Self::UnknownRelation { .. } => "unknown_relation",
+            Self::ReferenceCount { .. } => "reference_count",
+            Self::SeveralActions { .. } => "several_actions",
+            Self::Negated { .. } => "negated",
+            Self::SeveralPicks { .. } => "several_picks",
+            Self::NotPickable { .. } => "not_pickable",
+            Self::NotUnderstood { .. } => "not_understood",
+            Self::LowConfidence { .. } => "low_confidence",
+        }
+    }
 }
 
 impl From<Refusal> for Error {

@@ -98,9 +98,97 @@ const VERBS: [&str; 20] = [
     "get", "lay", "carry", "transfer", "push", "slide", "leave", "deposit", "stack",
 ];
 
+/// The verbs of [`VERBS`] that take an object up; the others put it down
+/// (or move it, which does both). One action is one of each at most, the
+/// taking first.
+const PICK_VERBS: [&str; 5] = ["pick", "lift", "grab", "take", "get"];
+
+/// Words that negate what they stand in (`"don't"` is `dont` once the
+/// apostrophe is dropped).
+const NEGATIONS: [&str; 13] = [
+    "not", "dont", "doesnt", "never", "no", "nor", "neither", "without", "except", "avoid", "cant",
+    "cannot", "shouldnt",
+];
+
+/// Relation words that the middle task does not know: the relations of
+/// other tasks (`into`, `onto`, `next to`, `behind`), and the referents by
+/// distance (`nearest`, `farthest`). (`in`, `on`, `to` and a direction
+/// followed by `of` are relations only in context; see
+/// [`ParsedInstruction::parse`].)
+const OTHER_RELATIONS: [&str; 33] = [
+    "into",
+    "onto",
+    "inside",
+    "atop",
+    "top",
+    "next",
+    "beside",
+    "besides",
+    "near",
+    "nearer",
+    "nearest",
+    "closest",
+    "closer",
+    "close",
+    "nearby",
+    "farthest",
+    "furthest",
+    "farther",
+    "further",
+    "far",
+    "under",
+    "underneath",
+    "beneath",
+    "below",
+    "above",
+    "around",
+    "behind",
+    "against",
+    "toward",
+    "towards",
+    "adjacent",
+    "alongside",
+    "opposite",
+];
+
+/// Words that carry meaning the task's agent cannot act on: other actions,
+/// and quantifiers and ordinals that pick among objects in ways it does
+/// not read.
+const NOT_UNDERSTOOD: [&str; 24] = [
+    "rotate",
+    "turn",
+    "flip",
+    "spin",
+    "throw",
+    "toss",
+    "remove",
+    "hide",
+    "swap",
+    "sort",
+    "shake",
+    "tilt",
+    "all",
+    "every",
+    "each",
+    "other",
+    "another",
+    "second",
+    "third",
+    "last",
+    "first",
+    "only",
+    "same",
+    "different",
+];
+
+/// Prepositions that name a relation when an object follows them (`in the
+/// red bowl`, `on the blue block`, `to the green bowl`) and are fillers
+/// otherwise (`in the middle`, `on the left`, `in front`).
+const CONTEXT_PREPOSITIONS: [&str; 3] = ["in", "on", "to"];
+
 /// Known words that carry no slot of the task (articles, prepositions,
 /// pronouns, politeness).
-const FILLERS: [&str; 43] = [
+const FILLERS: [&str; 41] = [
     "the",
     "a",
     "an",
@@ -111,9 +199,7 @@ const FILLERS: [&str; 43] = [
     "its",
     "of",
     "in",
-    "into",
     "on",
-    "onto",
     "to",
     "at",
     "with",
@@ -207,6 +293,9 @@ enum WordClass {
     Direction,
     Noun(ObjectKind),
     Relation,
+    OtherRelation,
+    Negation,
+    NotUnderstood,
     Verb,
     And,
     Filler,
@@ -224,6 +313,12 @@ fn classify(word: &str) -> WordClass {
         WordClass::Noun(ObjectKind::Bowl)
     } else if RELATION_WORDS.contains(&word) {
         WordClass::Relation
+    } else if OTHER_RELATIONS.contains(&word) {
+        WordClass::OtherRelation
+    } else if NEGATIONS.contains(&word) {
+        WordClass::Negation
+    } else if NOT_UNDERSTOOD.contains(&word) {
+        WordClass::NotUnderstood
     } else if VERBS.contains(&word) {
         WordClass::Verb
     } else if word == "and" {
@@ -271,6 +366,19 @@ pub struct ParsedInstruction {
     pub has_relation: bool,
     /// Words outside the lexicon, in order of appearance, without repeats.
     pub unknown_words: Vec<String>,
+    /// Further objects named outside the references' scope: objects to
+    /// pick beside [`ParsedInstruction::pick`] (`the red and blue blocks`).
+    pub extra_picks: Vec<NounPhrase>,
+    /// Relations named that the middle task does not know (`into`, `left
+    /// of`, `nearest`), in order, without repeats.
+    pub other_relations: Vec<String>,
+    /// The first negating word (`dont`, `not`), if any.
+    pub negation: Option<String>,
+    /// The words that start a second action (`stack it on`), if any.
+    pub second_action: Option<String>,
+    /// Words that carry meaning and that the parser does not act on
+    /// (`rotate`, `every`), in order, without repeats.
+    pub not_understood: Vec<String>,
 }
 
 /// A phrase under construction, and whether it lies in the references' scope.
@@ -320,6 +428,16 @@ impl ParsedInstruction {
         let mut pending = Pending::default();
         let mut in_scope = false;
         let mut has_relation = false;
+        let mut other_relations: Vec<String> = Vec::new();
+        let mut negation: Option<String> = None;
+        let mut second_action: Option<String> = None;
+        let mut not_understood: Vec<String> = Vec::new();
+        let (mut took, mut put) = (false, false);
+        let push_unique = |list: &mut Vec<String>, w: String| {
+            if !list.contains(&w) {
+                list.push(w);
+            }
+        };
         let close_colour_only =
             |pending: &mut Pending, phrases: &mut Vec<(NounPhrase, bool)>, in_scope: bool| {
                 if pending.color.is_some() {
@@ -348,8 +466,36 @@ impl ParsedInstruction {
             match class {
                 WordClass::Verb => {
                     close_colour_only(&mut pending, &mut phrases, in_scope);
+                    // A verb once the pick and a reference are named, a
+                    // second taking, or a second putting: another action.
+                    let picked = phrases.iter().any(|(_, s)| !s);
+                    let placed = phrases.iter().any(|(_, s)| *s);
+                    let takes = PICK_VERBS.contains(&w);
+                    if second_action.is_none()
+                        && ((picked && placed) || (takes && (took || put)) || (!takes && put))
+                    {
+                        second_action = Some(clause_from(&words[i..]));
+                    }
+                    if takes {
+                        took = true;
+                    } else {
+                        put = true;
+                    }
                     in_scope = false;
                 }
+                WordClass::OtherRelation => {
+                    // `next to`, `on top of`: the words up to the object.
+                    let phrase = match (w, next_word(&words[i + 1..])) {
+                        ("next" | "close", Some("to")) => format!("{w} to"),
+                        ("top", _) => "on top of".to_string(),
+                        _ => w.to_string(),
+                    };
+                    push_unique(&mut other_relations, phrase);
+                }
+                WordClass::Negation => {
+                    negation.get_or_insert_with(|| w.to_string());
+                }
+                WordClass::NotUnderstood => push_unique(&mut not_understood, w.to_string()),
                 WordClass::And => close_colour_only(&mut pending, &mut phrases, in_scope),
                 WordClass::Relation => {
                     close_colour_only(&mut pending, &mut phrases, in_scope);
@@ -359,6 +505,16 @@ impl ParsedInstruction {
                 WordClass::Color => {
                     close_colour_only(&mut pending, &mut phrases, in_scope);
                     pending.color = Some(w.to_string());
+                }
+                WordClass::Direction if next_word(&words[i + 1..]) == Some("of") => {
+                    // `left of`, `in front of`, `to the right of`: a
+                    // relation to what follows, not a referent's direction.
+                    let phrase = if w == "front" {
+                        "in front of".to_string()
+                    } else {
+                        format!("{w} of")
+                    };
+                    push_unique(&mut other_relations, phrase);
                 }
                 WordClass::Direction => {
                     if modifies_what_follows(&words[i + 1..]) || pending.color.is_some() {
@@ -382,6 +538,16 @@ impl ParsedInstruction {
                         in_scope,
                     ));
                 }
+                WordClass::Filler if CONTEXT_PREPOSITIONS.contains(&w) => {
+                    // `in the red bowl`, `on the blue block`: a relation
+                    // the middle task does not know. `in the middle`, `on
+                    // the left` and `in front` are not.
+                    let after_relation =
+                        i > 0 && matches!(words[i - 1], Some((_, WordClass::OtherRelation)));
+                    if !after_relation && names_object_next(&words[i + 1..]) {
+                        push_unique(&mut other_relations, w.to_string());
+                    }
+                }
                 WordClass::Filler | WordClass::Unknown => {}
             }
         }
@@ -392,6 +558,12 @@ impl ParsedInstruction {
             .position(|(_, scoped)| !scoped)
             .or(if phrases.is_empty() { None } else { Some(0) });
         let pick = pick_index.map(|i| phrases[i].0.clone());
+        let extra_picks: Vec<NounPhrase> = phrases
+            .iter()
+            .enumerate()
+            .filter(|&(i, (_, scoped))| !scoped && Some(i) != pick_index && has_relation)
+            .map(|(_, (p, _))| p.clone())
+            .collect();
         let others = phrases
             .iter()
             .enumerate()
@@ -401,7 +573,7 @@ impl ParsedInstruction {
             .filter(|(_, (_, s))| *s)
             .map(|(_, (p, _))| p.clone())
             .collect();
-        let references = if scoped.is_empty() {
+        let references = if scoped.is_empty() && !has_relation {
             others.map(|(_, (p, _))| p.clone()).collect()
         } else {
             scoped
@@ -412,6 +584,11 @@ impl ParsedInstruction {
             references,
             has_relation,
             unknown_words,
+            extra_picks,
+            other_relations,
+            negation,
+            second_action,
+            not_understood,
         })
     }
 
@@ -419,16 +596,93 @@ impl ParsedInstruction {
     /// `pick the {X} block in the middle of {refs joined by " and "}`,
     /// block references before bowl references (each group in the order
     /// named). The pick's direction is not part of the template and is
-    /// left out. Fails with [`Refusal::Incomplete`] when there is no object
-    /// to pick or fewer than two references (the block goes midway between
-    /// two objects), and with [`Refusal::Uncoloured`] when the pick or a
-    /// reference has no known colour word.
+    /// left out.
+    ///
+    /// Refuses, in this order: no object to pick, or no place at all
+    /// ([`Refusal::Incomplete`]); a negation ([`Refusal::Negated`]); a
+    /// second action ([`Refusal::SeveralActions`]); words it cannot act on
+    /// ([`Refusal::NotUnderstood`]); a relation other than the middle one,
+    /// or none ([`Refusal::UnknownRelation`]: the relation is read from
+    /// the words, never from how many objects are named); more than one
+    /// object to pick ([`Refusal::SeveralPicks`]); a bowl to pick
+    /// ([`Refusal::NotPickable`]); a phrase without a known colour
+    /// ([`Refusal::Uncoloured`]); and other than two references
+    /// ([`Refusal::ReferenceCount`]).
+    ///
+    /// ```
+    /// use ssr_core::{instruction::ParsedInstruction, Error, Refusal};
+    ///
+    /// let refusal = |text: &str| match ParsedInstruction::parse(text)?.canonical() {
+    ///     Err(Error::Refused(r)) => Ok(r.kind()),
+    ///     other => panic!("{text}: {other:?}"),
+    /// };
+    /// assert_eq!(refusal("put the red block into the blue bowl")?, "unknown_relation");
+    /// assert_eq!(refusal("don't put the red block between the blue bowl and the green block")?, "negated");
+    /// assert_eq!(
+    ///     refusal("put the red block between the blue bowl and the green block, then stack it on the cyan block")?,
+    ///     "several_actions"
+    /// );
+    /// # Ok::<(), ssr_core::Error>(())
+    /// ```
     pub fn canonical(&self) -> Result<String> {
+        let text = || self.text.clone();
         let Some(pick) = &self.pick else {
             return Err(self.incomplete("object to pick"));
         };
-        if self.references.is_empty() {
-            return Err(self.incomplete("object to place relative to"));
+        if let Some(word) = &self.negation {
+            return Err(Refusal::Negated {
+                text: text(),
+                word: word.clone(),
+            }
+            .into());
+        }
+        if let Some(clause) = &self.second_action {
+            return Err(Refusal::SeveralActions {
+                text: text(),
+                clause: clause.clone(),
+            }
+            .into());
+        }
+        if !self.not_understood.is_empty() {
+            return Err(Refusal::NotUnderstood {
+                text: text(),
+                words: self.not_understood.clone(),
+            }
+            .into());
+        }
+        if !self.other_relations.is_empty() {
+            return Err(Refusal::UnknownRelation {
+                text: text(),
+                phrase: Some(self.other_relations.join(", ")),
+            }
+            .into());
+        }
+        if !self.has_relation {
+            if self.references.is_empty() {
+                return Err(self.incomplete("place (a relation and the objects it refers to)"));
+            }
+            return Err(Refusal::UnknownRelation {
+                text: text(),
+                phrase: None,
+            }
+            .into());
+        }
+        if !self.extra_picks.is_empty() {
+            return Err(Refusal::SeveralPicks {
+                text: text(),
+                phrases: std::iter::once(pick)
+                    .chain(&self.extra_picks)
+                    .map(NounPhrase::render)
+                    .collect(),
+            }
+            .into());
+        }
+        if pick.kind == Some(ObjectKind::Bowl) {
+            return Err(Refusal::NotPickable {
+                text: text(),
+                phrase: pick.render(),
+            }
+            .into());
         }
         if let Some(uncoloured) = std::iter::once(pick)
             .chain(&self.references)
@@ -441,10 +695,14 @@ impl ParsedInstruction {
             }
             .into());
         }
-        if self.references.len() == 1 {
-            return Err(self.incomplete(
-                "second object to place relative to (the block goes midway between two)",
-            ));
+        if self.references.len() != 2 {
+            return Err(Refusal::ReferenceCount {
+                text: text(),
+                relation: "in the middle of".to_string(),
+                expected: 2,
+                found: self.references.len(),
+            }
+            .into());
         }
         let pick = NounPhrase {
             direction: None,
@@ -473,6 +731,33 @@ impl ParsedInstruction {
         }
         .into()
     }
+}
+
+/// The next word, if one comes before the next boundary.
+fn next_word<'a>(rest: &[Option<(&'a str, WordClass)>]) -> Option<&'a str> {
+    rest.first().copied().flatten().map(|(w, _)| w)
+}
+
+/// The words from here to the next boundary, joined by spaces.
+fn clause_from(rest: &[Option<(&str, WordClass)>]) -> String {
+    rest.iter()
+        .map_while(|w| w.map(|(w, _)| w))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// Whether an object is named next, articles and directions skipped: a
+/// colour or a noun (`the red bowl`, `the front yellow block`), not a
+/// lone direction or a relation word (`the left`, `the middle`).
+fn names_object_next(rest: &[Option<(&str, WordClass)>]) -> bool {
+    for word in rest {
+        match word {
+            Some(("the" | "a" | "an", _) | (_, WordClass::Direction)) => {}
+            Some((_, WordClass::Color | WordClass::Noun(_))) => return true,
+            _ => return false,
+        }
+    }
+    false
 }
 
 /// Whether a direction word at this point modifies a phrase that follows
@@ -626,37 +911,56 @@ mod tests {
         ));
     }
 
+    fn refusal(text: &str) -> Refusal {
+        match ParsedInstruction::parse(text).and_then(|p| p.canonical()) {
+            Err(Error::Refused(r)) => r,
+            other => panic!("`{text}` was not refused: {other:?}"),
+        }
+    }
+
     #[test]
-    fn one_reference_or_a_phrase_without_colour_is_refused() {
+    fn the_wrong_number_of_references_is_refused() {
+        match refusal("put the red block between the blue bowl") {
+            Refusal::ReferenceCount {
+                expected, found, ..
+            } => assert_eq!((expected, found), (2, 1)),
+            other => panic!("{other:?}"),
+        }
+        match refusal(
+            "pick the blue block in the middle of the front red block and the right gray bowl \
+             and the left green bowl",
+        ) {
+            Refusal::ReferenceCount {
+                expected, found, ..
+            } => assert_eq!((expected, found), (2, 3)),
+            other => panic!("{other:?}"),
+        }
+        // A comma followed by a new clause does not continue the list: a
+        // second action.
+        assert!(matches!(
+            refusal("put the red block between the blue bowl, then pick the green block"),
+            Refusal::SeveralActions { .. }
+        ));
+    }
+
+    #[test]
+    fn a_phrase_without_colour_is_refused() {
         let canonical = |s: &str| ParsedInstruction::parse(s).unwrap().canonical();
-        match canonical("put the red block next to the blue bowl") {
-            Err(Error::Refused(Refusal::Incomplete { missing, .. })) => {
-                assert!(missing.contains("second"), "{missing}");
-            }
+        match refusal("put the red block between the bowls") {
+            Refusal::Uncoloured { phrase, .. } => assert_eq!(phrase, "bowl"),
             other => panic!("{other:?}"),
         }
-        // A comma followed by a new clause does not continue the list.
-        match canonical("put the red block between the blue bowl, then pick the green block") {
-            Err(Error::Refused(Refusal::Incomplete { missing, .. })) => {
-                assert!(missing.contains("second"), "{missing}");
-            }
-            other => panic!("{other:?}"),
-        }
-        match canonical("put the red block between the bowls") {
-            Err(Error::Refused(Refusal::Uncoloured { phrase, .. })) => assert_eq!(phrase, "bowl"),
-            other => panic!("{other:?}"),
-        }
-        match canonical("put the mauve block between the red bowl and the blue block") {
-            Err(Error::Refused(Refusal::Uncoloured {
+        match refusal("put the mauve block between the red bowl and the blue block") {
+            Refusal::Uncoloured {
                 phrase, unknown, ..
-            })) => {
+            } => {
                 assert_eq!(phrase, "block");
                 assert_eq!(unknown, ["mauve"]);
             }
             other => panic!("{other:?}"),
         }
-        match canonical("put the red block between the bowl and the blue block") {
-            Err(Error::Refused(Refusal::Uncoloured { phrase, .. })) => assert_eq!(phrase, "bowl"),
+        match refusal("put the red block between the bowl and the blue block") {
+            Refusal::Uncoloured { phrase, .. } => assert_eq!(phrase, "bowl"),
             other => panic!("{other:?}"),
         }
         // An unknown word beside a colour is only reported.
@@ -669,6 +973,100 @@ mod tests {
             canonical("put the red block between the blue and the green bowl").unwrap(),
             "pick the red block in the middle of green bowl and blue"
         );
+    }
+
+    #[test]
+    fn the_relation_is_read_from_the_words() {
+        for (text, phrase) in [
+            (
+                "put the red block to the left of the blue bowl and the green block",
+                "left of",
+            ),
+            (
+                "place the brown block into the red bowl nearest the green block",
+                "into, nearest",
+            ),
+            ("put the red block in the blue bowl", "in"),
+            ("stack the green block on the front yellow block", "on"),
+            ("put the cyan block in front of the gray bowl", "in front of"),
+            ("set the red block next to the blue bowl", "next to"),
+            ("put the red block behind the green bowl", "behind"),
+            (
+                "pick the red block closest to the robot and put it between the blue bowl and the green block",
+                "closest",
+            ),
+        ] {
+            match refusal(text) {
+                Refusal::UnknownRelation { phrase: Some(p), .. } => assert_eq!(p, phrase, "{text}"),
+                other => panic!("{text}: {other:?}"),
+            }
+        }
+        // No relation word: never assumed from the number of objects.
+        assert!(matches!(
+            refusal("pick the red block and the blue bowl and the green block"),
+            Refusal::UnknownRelation { phrase: None, .. }
+        ));
+        assert!(matches!(
+            refusal("pick the blue block"),
+            Refusal::Incomplete { .. }
+        ));
+    }
+
+    #[test]
+    fn negations_second_actions_and_several_picks_are_refused() {
+        for (text, word) in [
+            (
+                "don't put the red block between the blue bowl and the green block",
+                "dont",
+            ),
+            (
+                "put the block that is not the red one between the blue bowl and the green block",
+                "not",
+            ),
+            (
+                "never put the red block between the blue bowl and the green block",
+                "never",
+            ),
+        ] {
+            match refusal(text) {
+                Refusal::Negated { word: w, .. } => assert_eq!(w, word, "{text}"),
+                other => panic!("{text}: {other:?}"),
+            }
+        }
+        for (text, clause) in [
+            ("pick the blue block in the middle of the front red block and the right gray bowl, then stack it on the green block", "stack it on the green block"),
+            ("put the blue block between the red block and the gray bowl and then move the green block", "move the green block"),
+            ("put the blue block between the red block and the gray bowl and place the cyan block", "place the cyan block"),
+        ] {
+            match refusal(text) {
+                Refusal::SeveralActions { clause: c, .. } => assert_eq!(c, clause, "{text}"),
+                other => panic!("{text}: {other:?}"),
+            }
+        }
+        match refusal("put the red and blue blocks between the green bowl and the yellow block") {
+            Refusal::SeveralPicks { phrases, .. } => assert_eq!(phrases, ["red", "blue block"]),
+            other => panic!("{other:?}"),
+        }
+        match refusal("pick the blue bowl in the middle of the red block and the gray bowl") {
+            Refusal::NotPickable { phrase, .. } => assert_eq!(phrase, "blue bowl"),
+            other => panic!("{other:?}"),
+        }
+        match refusal("rotate the red block between the blue bowl and the green block") {
+            Refusal::NotUnderstood { words, .. } => assert_eq!(words, ["rotate"]),
+            other => panic!("{other:?}"),
+        }
+        // One pick and one place, in that order, is one action.
+        for text in [
+            "pick up the red block and put it between the blue bowl and the green block",
+            "grab the red block, then put it between the blue bowl and the green block",
+            "Between the blue bowl and the green block, place the red block.",
+        ] {
+            assert_eq!(
+                canonical_instruction(text).unwrap(),
+                "pick the red block in the middle of green block and blue bowl",
+                "{text}"
+            );
+        }
     }
 
     #[test]

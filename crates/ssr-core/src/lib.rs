@@ -53,7 +53,7 @@ pub use error::{Error, Refusal, Result};
 pub use grid::{FloatImage, Grid, Mask, Pixel, Rgb, RgbImage};
 pub use heightmap::{Heightmap, HeightmapGrid, WorkspaceBounds};
 pub use instruction::{canonical_instruction, ParsedInstruction};
-pub use object::{ObjectKind, ObjectLabel, Role, SceneObject, PATCH_SIZE};
+pub use object::{Appearance, ObjectKind, ObjectLabel, Role, SceneObject, PATCH_SIZE};
 pub use stage::{AffordanceModel, Detector, Observation, Policy, Reasoner};
 #[cfg(feature = "candle")]
 pub use tensor::{

@@ -62,6 +62,56 @@ pub struct SceneObject {
     pub patch: RgbImage,
     /// Ground truth, where known.
     pub label: Option<ObjectLabel>,
+    /// What a detector measured the object to be (kind and colour), where
+    /// the detector reports it.
+    pub appearance: Option<Appearance>,
+}
+
+/// What a detector measured an object to be, from the heightmap alone:
+/// its kind from the shape and height profile, and its colour in CIELAB
+/// after white balance against the open table.
+///
+/// ```
+/// use ssr_core::{object::Appearance, ObjectKind};
+///
+/// let white = Appearance { kind: ObjectKind::Block, lab: [98.0, 0.5, -1.0], height_m: 0.04, footprint_m2: 0.0017 };
+/// assert_eq!(white.nearest_color(ssr_core::instruction::COLOR_WORDS), Some("white"));
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Appearance {
+    /// Block or bowl.
+    pub kind: ObjectKind,
+    /// The object's colour: CIELAB (D65) of its median cell colour after
+    /// white balance.
+    pub lab: [f32; 3],
+    /// Its highest surface above the table (metres, a high percentile).
+    pub height_m: f32,
+    /// The area of its footprint on the table (square metres).
+    pub footprint_m2: f32,
+}
+
+impl Appearance {
+    /// The distance of the object's colour to the colour word `word` of
+    /// the [colour lexicon](crate::color_lexicon)
+    /// ([`color_lexicon::naming_distance`](crate::color_lexicon::naming_distance));
+    /// `None` for a word outside it.
+    pub fn color_distance(&self, word: &str) -> Option<f32> {
+        crate::color_lexicon::lab(word).map(|w| crate::color_lexicon::naming_distance(self.lab, w))
+    }
+
+    /// The word of `candidates` whose lexicon colour is nearest the
+    /// object's ([`Appearance::color_distance`]); words outside the lexicon
+    /// are skipped, and `None` comes back when none is left.
+    pub fn nearest_color<'a>(
+        &self,
+        candidates: impl IntoIterator<Item = &'a str>,
+    ) -> Option<&'a str> {
+        candidates
+            .into_iter()
+            .filter_map(|w| self.color_distance(w).map(|d| (w, d)))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(w, _)| w)
+    }
 }
 
 impl SceneObject {
@@ -93,12 +143,19 @@ impl SceneObject {
             center,
             patch,
             label: None,
+            appearance: None,
         })
     }
 
     /// The same object with a ground-truth label attached.
     pub fn with_label(mut self, label: ObjectLabel) -> Self {
         self.label = Some(label);
+        self
+    }
+
+    /// The same object with what a detector measured of it.
+    pub fn with_appearance(mut self, appearance: Appearance) -> Self {
+        self.appearance = Some(appearance);
         self
     }
 

@@ -6,8 +6,8 @@ use ssr_affordance::{
     AffordanceDecision,
 };
 use ssr_core::{
-    Action, AffordanceModel, AttentionMap, Observation, Policy, Reasoner, Relevance, Result, Role,
-    SceneObject,
+    Action, AffordanceModel, AttentionMap, Observation, Policy, Reasoner, Refusal, Relevance,
+    Result, Role, SceneObject,
 };
 use ssr_fusion::{fuse, Selection};
 
@@ -121,7 +121,17 @@ pub struct CascadePolicy<D, R, A> {
     /// Exposure compensation of the detected patches before the reasoner
     /// reads them (`None`: the patches as detected).
     pub exposure: Option<Exposure>,
+    /// Decisions whose confidence
+    /// ([`AffordanceDecision::confidence`]) lies below this are refused
+    /// ([`ssr_core::Refusal::LowConfidence`]); 0 refuses none.
+    pub min_confidence: f32,
 }
+
+/// The confidence below which the trained cascade refuses
+/// ([`CascadePolicy::min_confidence`]). 0: no decision is refused for its
+/// confidence until a threshold is chosen on validation scenes; set the
+/// field (or `ssr predict --min-confidence`) to refuse low peaks.
+pub const DEFAULT_MIN_CONFIDENCE: f32 = 0.0;
 
 impl<D, R, A> CascadePolicy<D, R, A> {
     /// The cascade of these stages with the paper's selection rule
@@ -136,6 +146,7 @@ impl<D, R, A> CascadePolicy<D, R, A> {
             affordance,
             selection: Selection::AboveMean,
             exposure: None,
+            min_confidence: 0.0,
         }
     }
 }
@@ -163,12 +174,20 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
         let exposure_gain = self
             .exposure
             .map_or(1.0, |exposure| exposure.apply(hm, &mut objects));
-        require_referents(&instruction.0, &objects)?;
+        require_referents(&instruction.0, &objects, hm.grid())?;
         let relevance = self
             .reasoner
             .relevance(&instruction.1, &objects, Role::Place)?;
         let attention = fuse(hm, &objects, &relevance, self.selection)?;
         let affordance = act_on(&self.affordance, hm, instruction, Some(&attention))?;
+        let confidence = affordance.confidence();
+        if confidence < self.min_confidence {
+            return Err(Refusal::LowConfidence {
+                confidence,
+                threshold: self.min_confidence,
+            }
+            .into());
+        }
         Ok(CascadeDecision {
             objects,
             relevance,

@@ -8,6 +8,8 @@ use ssr_core::{
 };
 use ssr_geometry::{crop_patch, table_level};
 
+use crate::appearance::{AppearanceMeter, KindRule, WhiteBalance};
+
 /// The objects a cascade works on, from an observation: any [`Detector`]
 /// (the heightmap only), or [`OracleDetector`] (the ground truth).
 pub trait ObjectSource {
@@ -81,6 +83,10 @@ pub struct SegmentConfig {
     /// At most this many objects are kept, the largest (the reasoner reads
     /// at most 16; misaligned views or clutter can add fringe components).
     pub max_objects: usize,
+    /// How each object's kind is told from its footprint and height
+    /// profile ([`crate::appearance`]).
+    #[serde(default)]
+    pub kind_rule: KindRule,
 }
 
 impl Default for SegmentConfig {
@@ -94,6 +100,7 @@ impl Default for SegmentConfig {
             fragment_cells: default_fragment_cells(),
             neck_cells: default_neck_cells(),
             max_objects: 16,
+            kind_rule: KindRule::default(),
         }
     }
 }
@@ -136,6 +143,10 @@ impl SegmentingDetector {
         let (median, mad) = table_level(height);
         let threshold = cfg.min_height_m + median.max(0.0) + cfg.noise_deviations * mad;
         let occupied: Vec<bool> = height.iter().map(|&h| h >= threshold).collect();
+        let meter = AppearanceMeter {
+            balance: WhiteBalance::from_table(heightmap, threshold),
+            kind_rule: cfg.kind_rule,
+        };
         let chroma = |i: usize| {
             let [r, g, b] = color[i].map(f32::from);
             let s = (r + g + b).max(1.0);
@@ -205,32 +216,40 @@ impl SegmentingDetector {
         components
             .iter()
             .enumerate()
-            .map(|(k, cells)| self.object(k as u32 + 1, cells, heightmap))
+            .map(|(k, cells)| object(k as u32 + 1, cells, heightmap, &meter))
             .collect()
     }
+}
 
-    fn object(&self, id: u32, cells: &[usize], heightmap: &Heightmap) -> Result<SceneObject> {
-        let (rows, cols) = heightmap.color().shape();
-        let n = cells.len() as f64;
-        let (mr, mc) = cells.iter().fold((0.0, 0.0), |(r, c), &i| {
-            (r + (i / cols) as f64, c + (i % cols) as f64)
-        });
-        let (mr, mc) = (mr / n, mc / n);
-        let mut mask = Grid::new(rows, cols, false);
-        for &i in cells {
-            mask.as_mut_slice()[i] = true;
-        }
-        fill_holes(&mut mask, cells);
-        // The centroid: for a bowl seen from above (a ring, or a ring and
-        // its bottom) it is the centre even though it may fall outside
-        // the mask.
-        let center = Pixel::new(
-            (mr.round() as usize).min(rows - 1),
-            (mc.round() as usize).min(cols - 1),
-        );
-        let patch = crop_patch(heightmap.color(), center, PATCH_SIZE)?;
-        SceneObject::new(id, mask, center, patch)
+/// The object of `cells`, with its appearance measured by `meter`.
+fn object(
+    id: u32,
+    cells: &[usize],
+    heightmap: &Heightmap,
+    meter: &AppearanceMeter,
+) -> Result<SceneObject> {
+    let (rows, cols) = heightmap.color().shape();
+    let n = cells.len() as f64;
+    let (mr, mc) = cells.iter().fold((0.0, 0.0), |(r, c), &i| {
+        (r + (i / cols) as f64, c + (i % cols) as f64)
+    });
+    let (mr, mc) = (mr / n, mc / n);
+    let mut mask = Grid::new(rows, cols, false);
+    for &i in cells {
+        mask.as_mut_slice()[i] = true;
     }
+    fill_holes(&mut mask, cells);
+    // The centroid: for a bowl seen from above (a ring, or a ring and
+    // its bottom) it is the centre even though it may fall outside
+    // the mask.
+    let center = Pixel::new(
+        (mr.round() as usize).min(rows - 1),
+        (mc.round() as usize).min(cols - 1),
+    );
+    let patch = crop_patch(heightmap.color(), center, PATCH_SIZE)?;
+    let filled: Vec<usize> = (0..rows * cols).filter(|&i| mask.as_slice()[i]).collect();
+    let appearance = meter.measure(heightmap, &filled, center.row * cols + center.col);
+    Ok(SceneObject::new(id, mask, center, patch)?.with_appearance(appearance))
 }
 
 /// Joins each component smaller than `fragment_cells` to the larger

@@ -47,6 +47,7 @@
 
 #![warn(missing_docs)]
 
+pub mod appearance;
 pub mod cascade;
 pub mod detect;
 pub mod exposure;
@@ -54,7 +55,8 @@ pub mod panel;
 pub mod raster;
 pub mod shipped;
 
-pub use cascade::{CascadeDecision, CascadePolicy};
+pub use appearance::{AppearanceMeter, KindRule, WhiteBalance};
+pub use cascade::{CascadeDecision, CascadePolicy, DEFAULT_MIN_CONFIDENCE};
 pub use detect::{ObjectSource, OracleDetector, SegmentConfig, SegmentingDetector};
 pub use exposure::{Exposure, TABLE_BRIGHTNESS};
 pub use panel::{explanation_panel, viridis, PanelInputs};

@@ -10,7 +10,7 @@ use ssr_core::weights::locate;
 use ssr_core::{Error, Result};
 use ssr_reasoner::{TrainedReasoner, DEFAULT_WEIGHTS_DIR};
 
-use crate::cascade::CascadePolicy;
+use crate::cascade::{CascadePolicy, DEFAULT_MIN_CONFIDENCE};
 use crate::detect::{ObjectSource, SegmentingDetector};
 use crate::exposure::Exposure;
 
@@ -43,6 +43,7 @@ impl<D: ObjectSource> CascadePolicy<D, TrainedReasoner, TrainedAffordance> {
         }
         Ok(Self {
             exposure: Some(Exposure::default()),
+            min_confidence: DEFAULT_MIN_CONFIDENCE,
             ..Self::new(detector, reasoner, affordance)
         })
     }

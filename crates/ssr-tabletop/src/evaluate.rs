@@ -31,6 +31,11 @@ pub struct EpisodeReport {
     pub pick_accuracy: f64,
     /// Mean wall time of one `Policy::act` (observation to poses), ms.
     pub ms_per_decision: f64,
+    /// Episodes the policy refused ([`ssr_core::Error::Refused`]); each
+    /// counts as a failure. On the task's test sets every instruction can
+    /// be carried out, so this is the false-refusal rate.
+    #[serde(default)]
+    pub refused: f64,
 }
 
 /// One episode: the scene and what the policy's action did.
@@ -42,6 +47,9 @@ pub struct EpisodeOutcome {
     pub outcome: Outcome,
     /// Wall time of the decision, ms.
     pub decision_ms: f64,
+    /// The refusal, when the policy refused (the outcome is then a failure
+    /// with nothing picked).
+    pub refusal: Option<ssr_core::Refusal>,
 }
 
 /// The observation of `scene` a policy sees through `view`: the
@@ -140,14 +148,22 @@ fn run_observed(
     each: &mut dyn FnMut(&EpisodeOutcome),
 ) -> Result<EpisodeReport> {
     let (mut s010, mut s005, mut picks, mut ms) = (0usize, 0usize, 0usize, 0.0f64);
+    let mut refused = 0usize;
     let n = seeds.len as usize;
     for seed in seeds.seeds() {
         let scene = Scene::sample(split, seed)?;
         let observation = observe(&scene)?;
         let clock = Instant::now();
-        let action = policy.act(&observation)?;
+        let decided = policy.act(&observation);
         let decision_ms = clock.elapsed().as_secs_f64() * 1e3;
-        let (outcome, _) = execute(&scene, &action)?;
+        let (outcome, refusal) = match decided {
+            Ok(action) => (execute(&scene, &action)?.0, None),
+            Err(ssr_core::Error::Refused(refusal)) => {
+                refused += 1;
+                (Outcome::refused(), Some(refusal))
+            }
+            Err(e) => return Err(e),
+        };
         s010 += usize::from(outcome.success_010);
         s005 += usize::from(outcome.success_005);
         picks += usize::from(outcome.picked_target);
@@ -156,6 +172,7 @@ fn run_observed(
             seed,
             outcome,
             decision_ms,
+            refusal,
         });
     }
     let rate = |k: usize| if n == 0 { 0.0 } else { k as f64 / n as f64 };
@@ -165,6 +182,7 @@ fn run_observed(
         success_005: rate(s005),
         pick_accuracy: rate(picks),
         ms_per_decision: if n == 0 { 0.0 } else { ms / n as f64 },
+        refused: rate(refused),
     })
 }
 

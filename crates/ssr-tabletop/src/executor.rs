@@ -37,6 +37,21 @@ pub struct Outcome {
     pub success_005: bool,
 }
 
+impl Outcome {
+    /// The outcome of an episode the policy refused: nothing picked, a
+    /// failure.
+    pub fn refused() -> Self {
+        Self {
+            picked: None,
+            picked_target: false,
+            final_position: None,
+            distance_m: None,
+            success_010: false,
+            success_005: false,
+        }
+    }
+}
+
 /// The oracle's demonstration: pick the X block at the centre of its top
 /// face (yaw 0) and place it so that its centre lands on the target.
 pub fn oracle_action(scene: &Scene) -> Result<Action> {

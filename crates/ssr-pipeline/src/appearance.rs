@@ -1,0 +1,186 @@
+//! What a detected object is: its kind from its footprint and height
+//! profile, and its colour in CIELAB after white balance against the open
+//! table.
+//!
+//! The open table is the one surface every scene shows, and it is neutral
+//! in colour wherever it stands: a tinted light or camera moves its colour
+//! and every object's alike. [`WhiteBalance`] measures the table's median
+//! colour and scales each channel so that the table becomes neutral grey
+//! of its own brightness (von Kries adaptation on the table). It keeps the
+//! brightness as measured: nothing tells a darker table from a dimmer
+//! light, and no renderer's table brightness is assumed.
+//!
+//! ```
+//! use ssr_core::{Grid, Heightmap, HeightmapGrid};
+//! use ssr_pipeline::appearance::WhiteBalance;
+//!
+//! let grid = HeightmapGrid::ravens();
+//! let (rows, cols) = grid.shape();
+//! // A table under a warm light: red high, blue low.
+//! let color = Grid::new(rows, cols, [60u8, 50, 40]);
+//! let heightmap = Heightmap::new(grid, color, Grid::new(rows, cols, 0.0f32))?;
+//! let balance = WhiteBalance::from_table(&heightmap, 0.004);
+//! let neutral = balance.apply([60, 50, 40]);
+//! assert!(neutral.iter().all(|v| (v - 50.0).abs() < 1e-3), "{neutral:?}");
+//! # Ok::<(), ssr_core::Error>(())
+//! ```
+
+use serde::{Deserialize, Serialize};
+use ssr_core::{color_lexicon, Appearance, Heightmap, ObjectKind};
+
+/// Per-channel gains that make the open table neutral.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct WhiteBalance {
+    /// The gain of each channel (red, green, blue).
+    pub gains: [f32; 3],
+}
+
+impl Default for WhiteBalance {
+    /// No change.
+    fn default() -> Self {
+        Self { gains: [1.0; 3] }
+    }
+}
+
+impl WhiteBalance {
+    /// The gains from the open table: the per-channel median of the
+    /// observed (not black) cells lower than `max_table_height_m`, each
+    /// channel scaled to the mean of the three. No open table, or a black
+    /// one, gives no change.
+    pub fn from_table(heightmap: &Heightmap, max_table_height_m: f32) -> Self {
+        let mut counts = [[0u32; 256]; 3];
+        let mut total = 0u32;
+        for (&h, c) in heightmap
+            .height()
+            .as_slice()
+            .iter()
+            .zip(heightmap.color().as_slice())
+        {
+            if h < max_table_height_m && *c != [0, 0, 0] {
+                for (k, &v) in c.iter().enumerate() {
+                    counts[k][usize::from(v)] += 1;
+                }
+                total += 1;
+            }
+        }
+        if total == 0 {
+            return Self::default();
+        }
+        let median = |hist: &[u32; 256]| {
+            let mut seen = 0u32;
+            for (v, &n) in hist.iter().enumerate() {
+                seen += n;
+                if seen > total / 2 {
+                    return v as f32;
+                }
+            }
+            255.0
+        };
+        let table = [median(&counts[0]), median(&counts[1]), median(&counts[2])];
+        if table.iter().any(|&v| v < 1.0) {
+            return Self::default();
+        }
+        let mean = table.iter().sum::<f32>() / 3.0;
+        Self {
+            gains: table.map(|v| mean / v),
+        }
+    }
+
+    /// `rgb` balanced (not clamped: a colour brighter than the display's
+    /// white after balance keeps its ratio).
+    pub fn apply(&self, rgb: [u8; 3]) -> [f32; 3] {
+        [0, 1, 2].map(|k| f32::from(rgb[k]) * self.gains[k])
+    }
+}
+
+/// The rule that tells a bowl from a block by its footprint and height
+/// profile.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct KindRule {
+    /// A footprint at least this large (square metres) is a bowl: a
+    /// block's is at most 0.04 m x 0.04 m (plus the fringe a view adds), a
+    /// bowl's about 0.010 m^2.
+    pub bowl_min_footprint_m2: f32,
+    /// A footprint at most this large is a block.
+    pub block_max_footprint_m2: f32,
+    /// Between the two, a hollow profile decides: a bowl's centre lies
+    /// lower than this fraction of its rim (a block's top is flat).
+    pub hollow_fraction: f32,
+}
+
+impl Default for KindRule {
+    fn default() -> Self {
+        Self {
+            bowl_min_footprint_m2: 0.006,
+            block_max_footprint_m2: 0.003,
+            hollow_fraction: 0.6,
+        }
+    }
+}
+
+/// Measures an object's [`Appearance`] from its cells of a heightmap.
+///
+/// The colour is the per-channel median of the balanced colours of its
+/// observed cells (a median ignores the fringe and the shaded side a view
+/// adds), converted to CIELAB (D65) with the sRGB formulas.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AppearanceMeter {
+    /// The scene's white balance.
+    pub balance: WhiteBalance,
+    /// Block or bowl.
+    pub kind_rule: KindRule,
+}
+
+impl AppearanceMeter {
+    /// The appearance of the object made of `cells` (row-major indices of
+    /// `heightmap`, holes filled) whose centre is cell `center`.
+    pub fn measure(&self, heightmap: &Heightmap, cells: &[usize], center: usize) -> Appearance {
+        let color = heightmap.color().as_slice();
+        let height = heightmap.height().as_slice();
+        let mut channels: [Vec<f32>; 3] = Default::default();
+        let mut heights: Vec<f32> = Vec::with_capacity(cells.len());
+        for &i in cells {
+            heights.push(height[i]);
+            if color[i] != [0, 0, 0] {
+                let c = self.balance.apply(color[i]);
+                for (k, v) in c.into_iter().enumerate() {
+                    channels[k].push(v);
+                }
+            }
+        }
+        let median = |v: &mut Vec<f32>| -> f32 {
+            if v.is_empty() {
+                return 0.0;
+            }
+            let mid = v.len() / 2;
+            *v.select_nth_unstable_by(mid, f32::total_cmp).1
+        };
+        let rgb = [0, 1, 2].map(|k| median(&mut channels[k]).clamp(0.0, 255.0));
+        let lab = color_lexicon::srgb_f32_to_lab(rgb.map(|v| v / 255.0));
+        // The rim or top: a high percentile, robust to a few tall outliers.
+        let top = if heights.is_empty() {
+            0.0
+        } else {
+            let k = ((heights.len() * 9) / 10).min(heights.len() - 1);
+            *heights.select_nth_unstable_by(k, f32::total_cmp).1
+        };
+        let cell_m2 = (heightmap.grid().pixel_size_m() as f32).powi(2);
+        let footprint_m2 = cells.len() as f32 * cell_m2;
+        let rule = self.kind_rule;
+        let kind = if footprint_m2 >= rule.bowl_min_footprint_m2 {
+            ObjectKind::Bowl
+        } else if footprint_m2 <= rule.block_max_footprint_m2 {
+            ObjectKind::Block
+        } else if height[center] < rule.hollow_fraction * top {
+            ObjectKind::Bowl
+        } else {
+            ObjectKind::Block
+        };
+        Appearance {
+            kind,
+            lab,
+            height_m: top,
+            footprint_m2,
+        }
+    }
+}

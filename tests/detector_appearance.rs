@@ -1,0 +1,136 @@
+//! The segmenting detector names what it sees: each detection's kind and
+//! nearest colour word against the scene's ground truth, through the
+//! cameras, clean and under each visual perturbation.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly by design
+
+use ssr::core::instruction::COLOR_WORDS;
+use ssr::core::{Detector, HeightmapGrid, SceneObject};
+use ssr::pipeline::SegmentingDetector;
+use ssr::tabletop::{observe_perturbed, ColorSplit, Perturbation, Scene};
+
+/// Kind and colour counts over a set of scenes.
+#[derive(Debug, Default)]
+struct Tally {
+    matched: usize,
+    kind_right: usize,
+    color_right: usize,
+    /// (truth, named) of each wrong colour, for the failure message.
+    confusions: Vec<(String, String)>,
+}
+
+impl Tally {
+    fn add(&mut self, detections: &[SceneObject], truth: &[SceneObject], grid: &HeightmapGrid) {
+        for t in truth {
+            let label = t.label.as_ref().unwrap();
+            let p = grid.pixel_to_world(t.center);
+            let Some(d) = detections
+                .iter()
+                .find(|d| (grid.pixel_to_world(d.center) - p).norm() < 0.02)
+            else {
+                continue;
+            };
+            let seen = d
+                .appearance
+                .expect("the segmenting detector measures appearance");
+            self.matched += 1;
+            self.kind_right += usize::from(seen.kind == label.kind);
+            let named = seen.nearest_color(COLOR_WORDS).unwrap();
+            if named == label.color {
+                self.color_right += 1;
+            } else {
+                self.confusions
+                    .push((label.color.clone(), named.to_string()));
+            }
+        }
+    }
+
+    fn kind_rate(&self) -> f64 {
+        self.kind_right as f64 / self.matched.max(1) as f64
+    }
+
+    fn color_rate(&self) -> f64 {
+        self.color_right as f64 / self.matched.max(1) as f64
+    }
+}
+
+fn tally(split: ColorSplit, seeds: std::ops::Range<u64>, perturbations: &[Perturbation]) -> Tally {
+    let grid = HeightmapGrid::ravens();
+    let detector = SegmentingDetector::default();
+    let mut tally = Tally::default();
+    for seed in seeds {
+        let scene = Scene::sample(split, seed).unwrap();
+        let observation = observe_perturbed(&scene, &grid, perturbations).unwrap();
+        let detections = detector.detect(&observation.heightmap).unwrap();
+        tally.add(
+            &detections,
+            observation.ground_truth.as_ref().unwrap(),
+            &grid,
+        );
+    }
+    tally
+}
+
+#[test]
+fn kind_and_colour_through_the_cameras() {
+    let clean = tally(ColorSplit::Seen, 0..12, &[]);
+    eprintln!(
+        "clean seen: {} matched, kind {:.3}, colour {:.3}",
+        clean.matched,
+        clean.kind_rate(),
+        clean.color_rate()
+    );
+    assert!(clean.matched >= 12 * 11, "{} matched", clean.matched);
+    assert!(clean.kind_rate() >= 0.99, "kind {:.3}", clean.kind_rate());
+    // Measured 0.883 over these scenes; nominal lexicon colours cap it.
+    assert!(
+        clean.color_rate() >= 0.85,
+        "colour {:.3}: {:?}",
+        clean.color_rate(),
+        clean.confusions
+    );
+}
+
+/// White balance against the table keeps the names under a tinted,
+/// brighter or darker light, a recoloured table, and shadows.
+#[test]
+fn kind_and_colour_under_each_perturbation() {
+    let mut failures = Vec::new();
+    for p in Perturbation::ALL {
+        let t = tally(ColorSplit::Seen, 100..106, &[p]);
+        eprintln!(
+            "{:>16}: {} matched, kind {:.3}, colour {:.3} {:?}",
+            p.name(),
+            t.matched,
+            t.kind_rate(),
+            t.color_rate(),
+            t.confusions
+        );
+        // Per-object colour jitter and a recoloured table cost the most.
+        if t.kind_rate() < 0.99 || t.color_rate() < 0.65 {
+            failures.push(format!(
+                "{}: kind {:.3}, colour {:.3}",
+                p.name(),
+                t.kind_rate(),
+                t.color_rate()
+            ));
+        }
+    }
+    assert!(failures.is_empty(), "{failures:?}");
+}
+
+/// The colours never trained on are named from the lexicon alone.
+#[test]
+fn unseen_colours_are_named_from_the_lexicon() {
+    let t = tally(ColorSplit::Unseen, 0..12, &[]);
+    eprintln!(
+        "clean unseen: {} matched, kind {:.3}, colour {:.3} {:?}",
+        t.matched,
+        t.kind_rate(),
+        t.color_rate(),
+        t.confusions
+    );
+    assert!(t.kind_rate() >= 0.99, "kind {:.3}", t.kind_rate());
+    // Measured 0.725 over these scenes: white reads as gray or cyan.
+    assert!(t.color_rate() >= 0.65, "colour {:.3}", t.color_rate());
+}
