@@ -613,7 +613,7 @@ impl ParsedInstruction {
     /// use ssr_core::{instruction::ParsedInstruction, Error, Refusal};
     ///
     /// let refusal = |text: &str| match ParsedInstruction::parse(text)?.canonical() {
-    ///     Err(Error::Refused(r)) => Ok(r.kind()),
+    ///     Err(Error::Refused(r)) => Ok::<_, Error>(r.kind()),
     ///     other => panic!("{text}: {other:?}"),
     /// };
     /// assert_eq!(refusal("put the red block into the blue bowl")?, "unknown_relation");
