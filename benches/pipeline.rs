@@ -78,6 +78,7 @@ fn bench_pipeline(c: &mut Criterion) {
         affordance: compact_affordance(),
         selection: Selection::AboveMean,
         exposure: Some(Exposure::default()),
+        min_confidence: 0.0,
     };
     // The detector does no multiply-accumulates: no throughput.
     group.bench_function("cpu_segmenting_detector_320x160", |b| {

@@ -307,6 +307,9 @@ fn color_matches<'a>(
         .collect()
 }
 
+/// A colour word, and the kind the phrase gives it (if any).
+type NamedColor = (String, Option<ObjectKind>);
+
 /// The measured objects grouped by colour, and the instruction's colour
 /// words assigned to the groups.
 ///
@@ -324,7 +327,7 @@ struct ColorGroups {
     /// Object ids of each group.
     members: Vec<Vec<u32>>,
     /// Each colour word and kind the instruction names, and its group.
-    words: Vec<((String, Option<ObjectKind>), Option<usize>)>,
+    words: Vec<(NamedColor, Option<usize>)>,
 }
 
 impl ColorGroups {

@@ -472,7 +472,7 @@ impl ParsedInstruction {
                     let placed = phrases.iter().any(|(_, s)| *s);
                     let takes = PICK_VERBS.contains(&w);
                     if second_action.is_none()
-                        && ((picked && placed) || (takes && (took || put)) || (!takes && put))
+                        && (put || (picked && placed) || (takes && took))
                     {
                         second_action = Some(clause_from(&words[i..]));
                     }
