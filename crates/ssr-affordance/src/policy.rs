@@ -3,7 +3,7 @@
 
 use std::borrow::Cow;
 
-use ssr_core::color_lexicon;
+use ssr_core::color_match::ColorGroups;
 use ssr_core::instruction::{NounPhrase, COLOR_WORDS};
 use ssr_core::{
     Action, AffordanceModel, AttentionMap, Error, Heightmap, HeightmapGrid, ObjectKind,
@@ -171,8 +171,8 @@ struct Identity<'a> {
 ///
 /// A label names its object's colour exactly. A measured colour is
 /// compared with the lexicon colour of the phrase's word
-/// ([`ssr_core::Appearance::color_distance`]; see [`NAMING_MARGIN`] and
-/// [`SAME_COLOR_SPREAD`]). An object that says nothing of what it is (a
+/// ([`ssr_core::Appearance::color_distance`]; see [`ssr_core::color_match::NAMING_MARGIN`] and
+/// [`ssr_core::color_match::SAME_COLOR_SPREAD`]). An object that says nothing of what it is (a
 /// custom detector's) passes the check for every phrase.
 pub fn require_referents(
     instruction: &ParsedInstruction,
@@ -218,7 +218,12 @@ pub fn require_referents(
         }
     }
     words.truncate(6);
-    let groups = ColorGroups::new(&identities, &words, &vocabulary);
+    let unlabelled: Vec<&SceneObject> = identities
+        .iter()
+        .filter(|id| id.label_color.is_none())
+        .map(|id| id.object)
+        .collect();
+    let groups = ColorGroups::new(&unlabelled, &words, &vocabulary);
     for phrase in phrases {
         let of_kind: Vec<&Identity> = identities
             .iter()
@@ -274,20 +279,6 @@ pub fn require_referents(
     Ok(())
 }
 
-/// How much farther (in [`ssr_core::color_lexicon::naming_distance`]) the
-/// named colour may lie from an object than the object's own nearest
-/// colour word, for the object to still count as being of that colour. Nominal
-/// lexicon colours are a coarse model of how a colour renders (a dull
-/// blue lies nearer nominal gray than nominal blue), so the check is
-/// loose: 99.5% of the training colours' objects, through the cameras
-/// under every perturbation, lie within it of their own word.
-pub const NAMING_MARGIN: f32 = 60.0;
-
-/// Objects of one colour measure alike: those whose measured colours lie
-/// within this CIELAB distance of the best-named object's are taken as
-/// that colour together (the candidates a direction chooses among).
-pub const SAME_COLOR_SPREAD: f32 = 10.0;
-
 /// The objects of `candidates` that `color` names: labelled ones by their
 /// label; measured ones by the colour group `groups` assigned to it.
 fn color_matches<'a>(
@@ -296,151 +287,15 @@ fn color_matches<'a>(
     candidates: &[&'a Identity<'a>],
     groups: &ColorGroups,
 ) -> Vec<&'a Identity<'a>> {
-    let group = groups.assigned(color, kind);
+    let named = groups.named(color, kind);
     candidates
         .iter()
         .filter(|id| match id.label_color {
             Some(label) => label == color,
-            None => group.is_some_and(|g| groups.members[g].contains(&id.object.id)),
+            None => named.contains(&id.object.id),
         })
         .copied()
         .collect()
-}
-
-/// A colour word, and the kind the phrase gives it (if any).
-type NamedColor = (String, Option<ObjectKind>);
-
-/// The measured objects grouped by colour, and the instruction's colour
-/// words assigned to the groups.
-///
-/// Objects of one colour measure alike (within [`SAME_COLOR_SPREAD`]), so
-/// they form one group. The instruction's distinct colour words name
-/// distinct groups (a colour word with a kind names a group of that kind):
-/// each goes to its own group so that the sum of
-/// their gaps (a group's distance to the word beyond its distance to its
-/// own nearest word of the vocabulary) is least. Nominal colours are too
-/// coarse to name every group alone (a rendered pink lies nearer nominal
-/// red than nominal pink), but beside a red group the pink one is the
-/// better pink. A word whose group's gap exceeds [`NAMING_MARGIN`] names
-/// nothing on the table.
-struct ColorGroups {
-    /// Object ids of each group.
-    members: Vec<Vec<u32>>,
-    /// Each colour word and kind the instruction names, and its group.
-    words: Vec<(NamedColor, Option<usize>)>,
-}
-
-impl ColorGroups {
-    fn new(
-        identities: &[Identity],
-        words: &[(&str, Option<ObjectKind>)],
-        vocabulary: &[&str],
-    ) -> Self {
-        let mut labs: Vec<[f32; 3]> = Vec::new();
-        let mut kinds: Vec<ObjectKind> = Vec::new();
-        let mut members: Vec<Vec<u32>> = Vec::new();
-        for id in identities.iter().filter(|id| id.label_color.is_none()) {
-            let Some(a) = id.object.appearance else {
-                continue;
-            };
-            // A bowl's shaded inside measures darker than a block of its
-            // colour: groups are per kind.
-            let near = |g: usize| {
-                let d2: f32 = a
-                    .lab
-                    .iter()
-                    .zip(labs[g])
-                    .map(|(x, y)| (x - y).powi(2))
-                    .sum();
-                kinds[g] == id.kind && d2.sqrt() <= SAME_COLOR_SPREAD
-            };
-            match (0..labs.len()).position(near) {
-                Some(g) => members[g].push(id.object.id),
-                None => {
-                    labs.push(a.lab);
-                    kinds.push(id.kind);
-                    members.push(vec![id.object.id]);
-                }
-            }
-        }
-        // gaps[w][g]: how much farther word w lies from group g than g's
-        // own nearest word.
-        let distance = |lab: [f32; 3], w: &str| {
-            color_lexicon::lab(w).map(|n| color_lexicon::naming_distance(lab, n))
-        };
-        let gaps: Vec<Vec<f32>> = words
-            .iter()
-            .map(|(w, kind)| {
-                labs.iter()
-                    .zip(&kinds)
-                    .map(|(&lab, &k)| {
-                        if kind.is_some_and(|kind| kind != k) {
-                            return f32::INFINITY;
-                        }
-                        let own = vocabulary
-                            .iter()
-                            .filter_map(|v| distance(lab, v))
-                            .fold(f32::INFINITY, f32::min);
-                        distance(lab, w).map_or(f32::INFINITY, |d| d - own)
-                    })
-                    .collect()
-            })
-            .collect();
-        let mut best: (f32, Vec<Option<usize>>) = (f32::INFINITY, vec![None; words.len()]);
-        let mut chosen = Vec::with_capacity(words.len());
-        assign(&gaps, labs.len(), &mut chosen, 0.0, &mut best);
-        let words = words
-            .iter()
-            .zip(best.1)
-            .enumerate()
-            .map(|(i, (&(w, kind), g))| {
-                let g = g.filter(|&g| gaps[i][g] <= NAMING_MARGIN);
-                ((w.to_string(), kind), g)
-            })
-            .collect();
-        Self { members, words }
-    }
-
-    fn assigned(&self, word: &str, kind: Option<ObjectKind>) -> Option<usize> {
-        self.words
-            .iter()
-            .find(|((w, k), _)| w == word && *k == kind)
-            .and_then(|(_, g)| *g)
-    }
-}
-
-/// Exhaustive search of distinct groups for the words (at most a handful
-/// of each), least total gap first; a word without a group left gets none.
-fn assign(
-    gaps: &[Vec<f32>],
-    groups: usize,
-    chosen: &mut Vec<Option<usize>>,
-    cost: f32,
-    best: &mut (f32, Vec<Option<usize>>),
-) {
-    if cost >= best.0 {
-        return;
-    }
-    let w = chosen.len();
-    if w == gaps.len() {
-        *best = (cost, chosen.clone());
-        return;
-    }
-    let mut any = false;
-    for g in 0..groups {
-        if chosen.contains(&Some(g)) {
-            continue;
-        }
-        any = true;
-        chosen.push(Some(g));
-        assign(gaps, groups, chosen, cost + gaps[w][g], best);
-        chosen.pop();
-    }
-    if !any {
-        chosen.push(None);
-        assign(gaps, groups, chosen, cost + NAMING_MARGIN * 4.0, best);
-        chosen.pop();
-    }
 }
 
 impl Identity<'_> {

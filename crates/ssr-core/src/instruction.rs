@@ -471,9 +471,7 @@ impl ParsedInstruction {
                     let picked = phrases.iter().any(|(_, s)| !s);
                     let placed = phrases.iter().any(|(_, s)| *s);
                     let takes = PICK_VERBS.contains(&w);
-                    if second_action.is_none()
-                        && (put || (picked && placed) || (takes && took))
-                    {
+                    if second_action.is_none() && (put || (picked && placed) || (takes && took)) {
                         second_action = Some(clause_from(&words[i..]));
                     }
                     if takes {

@@ -33,6 +33,7 @@
 #![warn(missing_docs)]
 
 pub mod color_lexicon;
+pub mod color_match;
 pub mod decision;
 pub mod error;
 pub mod grid;

@@ -29,6 +29,7 @@
 
 #![warn(missing_docs)]
 
+pub mod appearance;
 pub mod camera;
 pub mod denoise;
 pub mod episode;

@@ -47,7 +47,7 @@
 
 #![warn(missing_docs)]
 
-pub mod appearance;
+pub use ssr_geometry::appearance;
 pub mod cascade;
 pub mod detect;
 pub mod exposure;

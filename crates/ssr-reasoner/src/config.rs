@@ -75,6 +75,20 @@ pub struct ReasonerConfig {
     /// target and widens that margin (4: 0.008 and 0.015).
     #[serde(default = "paper_label_scale")]
     pub label_scale: f32,
+    /// Width of each object's colour-match feature
+    /// ([`crate::data::color_match_features`]: per colour word of the
+    /// instruction, whether the detector's colour groups give the object
+    /// that word, and how far its measured colour lies from the word's
+    /// lexicon colour), added to its object token through a linear layer;
+    /// 0 (checkpoints saved before the field existed) reads none.
+    #[serde(default)]
+    pub color_match_dim: usize,
+    /// Replace every colour word of the text the model reads by `colour`,
+    /// so that the colour-match feature is the only way to tell which
+    /// object a colour word names: the model compares colours instead of
+    /// memorising the training colours' words.
+    #[serde(default)]
+    pub mask_color_words: bool,
 }
 
 /// The paper's label scale, and the default of checkpoints saved before
@@ -110,6 +124,8 @@ impl ReasonerConfig {
             trained_roles: vec![Role::Place],
             loss: LossKind::SoftmaxL1,
             label_scale: 1.0,
+            color_match_dim: 0,
+            mask_color_words: false,
         }
     }
 
@@ -146,6 +162,8 @@ impl ReasonerConfig {
             trained_roles: vec![Role::Place, Role::Pick],
             loss: LossKind::SoftmaxL1,
             label_scale: 1.0,
+            color_match_dim: crate::data::COLOR_MATCH_DIM,
+            mask_color_words: true,
         }
     }
 
@@ -171,6 +189,8 @@ impl ReasonerConfig {
             trained_roles: vec![Role::Place, Role::Pick],
             loss: LossKind::SoftmaxL1,
             label_scale: 1.0,
+            color_match_dim: crate::data::COLOR_MATCH_DIM,
+            mask_color_words: false,
         }
     }
 

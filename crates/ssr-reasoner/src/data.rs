@@ -124,6 +124,7 @@ pub fn encode_batch(
     text: &dyn TextEncoder,
     image: &dyn ImageEncoder,
     examples: &[ReasonerExample],
+    mask_color_words: bool,
 ) -> Result<ReasonerBatch> {
     if examples.is_empty() {
         return Err(Error::invalid_argument(
@@ -138,11 +139,16 @@ pub fn encode_batch(
         ));
     }
     // Training and decisions read the same wording-independent text.
-    let instructions: Vec<String> = examples
+    let model_texts: Vec<String> = examples
         .iter()
         .map(|e| ssr_core::instruction::model_text(&e.instruction))
         .collect();
-    let instructions: Vec<&str> = instructions.iter().map(String::as_str).collect();
+    let read: Vec<String> = if mask_color_words {
+        model_texts.iter().map(|t| masked_colors(t)).collect()
+    } else {
+        model_texts.clone()
+    };
+    let instructions: Vec<&str> = read.iter().map(String::as_str).collect();
     let words = text.encode(&instructions)?;
     let b = examples.len();
     let w = words.tokens.dim(1)?;
@@ -169,8 +175,16 @@ pub fn encode_batch(
     let mut rows = Vec::with_capacity(b * m);
     let mut positions = Vec::with_capacity(b * m * 2);
     let mut mask = Vec::with_capacity(b * m);
+    let mut color_match = Vec::with_capacity(b * m * COLOR_MATCH_DIM);
     let mut next = 0u32;
-    for e in examples {
+    for (e, model_text) in examples.iter().zip(&model_texts) {
+        for f in color_match_features(model_text, &e.objects) {
+            color_match.extend(f);
+        }
+        color_match.resize(
+            color_match.len() + (m - e.objects.len()) * COLOR_MATCH_DIM,
+            0.0,
+        );
         for o in &e.objects {
             rows.push(next);
             next += 1;
@@ -195,7 +209,91 @@ pub fn encode_batch(
             .reshape((b, m, d))?,
         positions: Tensor::from_vec(positions, (b, m, 2), &device)?,
         object_mask: Tensor::from_vec(mask, (b, m), &device)?,
+        color_match: Tensor::from_vec(color_match, (b, m, COLOR_MATCH_DIM), &device)?,
     })
+}
+
+/// The instruction's colour words the colour-match feature has a slot for:
+/// the pick's, then each reference's, in the canonical wording's order.
+pub const COLOR_SLOTS: usize = 3;
+
+/// Width of [`color_match_features`]: two values per slot.
+pub const COLOR_MATCH_DIM: usize = 2 * COLOR_SLOTS;
+
+/// `text` with every colour word of the colour lexicon replaced by
+/// `colour` (the model text of a model that reads colours through
+/// [`color_match_features`] alone).
+///
+/// ```
+/// use ssr_reasoner::data::masked_colors;
+///
+/// assert_eq!(
+///     masked_colors("pick the teal block in the middle of left red block and front gray bowl"),
+///     "pick the colour block in the middle of left colour block and front colour bowl"
+/// );
+/// ```
+pub fn masked_colors(text: &str) -> String {
+    text.split(' ')
+        .map(|w| {
+            if ssr_core::color_lexicon::is_color(w) {
+                "colour"
+            } else {
+                w
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// Each object's colour-match feature for the model text `model_text` (an
+/// instruction's canonical wording): for slot `k` (the pick's colour word,
+/// then each reference's, [`COLOR_SLOTS`] in all), whether the colour
+/// groups of the measured objects give the object that word
+/// ([`ssr_core::color_match::ColorGroups`]: 1 or 0), and the object's
+/// naming gap to the word (its [`ssr_core::color_lexicon::naming_distance`]
+/// to the word beyond that to its own nearest colour word, over 100,
+/// clamped to 0-1). Nothing here comes from a label: objects without a
+/// measured [`ssr_core::Appearance`], and slots the text does not fill,
+/// get zeros.
+pub fn color_match_features(
+    model_text: &str,
+    objects: &[SceneObject],
+) -> Vec<[f32; COLOR_MATCH_DIM]> {
+    let mut out = vec![[0f32; COLOR_MATCH_DIM]; objects.len()];
+    let Ok(parsed) = ssr_core::ParsedInstruction::parse(model_text) else {
+        return out;
+    };
+    let slots: Vec<(&str, Option<ssr_core::ObjectKind>)> = parsed
+        .pick
+        .iter()
+        .chain(&parsed.references)
+        .filter_map(|p| p.color.as_deref().map(|c| (c, p.kind)))
+        .take(COLOR_SLOTS)
+        .collect();
+    let mut vocabulary: Vec<&str> = ssr_core::instruction::COLOR_WORDS.to_vec();
+    for (c, _) in &slots {
+        if !vocabulary.contains(c) {
+            vocabulary.push(c);
+        }
+    }
+    let all: Vec<&SceneObject> = objects.iter().collect();
+    let groups = ssr_core::color_match::ColorGroups::new(&all, &slots, &vocabulary);
+    for (o, f) in objects.iter().zip(&mut out) {
+        let Some(a) = o.appearance else {
+            continue;
+        };
+        let own = vocabulary
+            .iter()
+            .filter_map(|w| a.color_distance(w))
+            .fold(f32::INFINITY, f32::min);
+        for (k, &(word, kind)) in slots.iter().enumerate() {
+            f[2 * k] = f32::from(u8::from(groups.named(word, kind).contains(&o.id)));
+            if let Some(d) = a.color_distance(word) {
+                f[2 * k + 1] = ((d - own) / 100.0).clamp(0.0, 1.0);
+            }
+        }
+    }
+    out
 }
 
 /// The binary targets of `examples` for each of `roles`, padded like
@@ -406,5 +504,62 @@ mod procedural {
             };
             self.examples.labelled(scene, render, variant)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+
+    use super::*;
+    use ssr_core::{Appearance, Grid, ObjectKind, Pixel};
+
+    fn object(id: u32, kind: ObjectKind, lab: [f32; 3]) -> SceneObject {
+        SceneObject::new(
+            id,
+            Grid::new(8, 8, true),
+            Pixel::new(2, 2),
+            Grid::new(4, 4, [0u8; 3]),
+        )
+        .unwrap()
+        .with_appearance(Appearance {
+            kind,
+            lab,
+            height_m: 0.04,
+            footprint_m2: 0.002,
+        })
+    }
+
+    /// The slots follow the canonical wording (pick, then references), and
+    /// the group assignment names the salmon pink as pink beside a red.
+    #[test]
+    fn colour_match_features_name_each_slot() {
+        let objects = [
+            object(1, ObjectKind::Block, [75.0, 38.0, 10.0]), // a rendered pink
+            object(2, ObjectKind::Block, [61.0, 64.0, 35.0]), // a rendered red
+            object(3, ObjectKind::Bowl, [48.0, -1.0, -29.0]), // a rendered blue
+            SceneObject::new(
+                4,
+                Grid::new(8, 8, true),
+                Pixel::new(2, 2),
+                Grid::new(4, 4, [0u8; 3]),
+            )
+            .unwrap(),
+        ];
+        let text = "pick the pink block in the middle of left red block and front blue bowl";
+        let f = color_match_features(text, &objects);
+        let named = |o: usize| [f[o][0], f[o][2], f[o][4]];
+        assert_eq!(named(0), [1.0, 0.0, 0.0]);
+        assert_eq!(named(1), [0.0, 1.0, 0.0]);
+        assert_eq!(named(2), [0.0, 0.0, 1.0]);
+        // Nothing measured, nothing said.
+        assert_eq!(f[3], [0.0; COLOR_MATCH_DIM]);
+        // A gap of 0 where the slot's word is the object's nearest word.
+        assert_eq!(f[1][3], 0.0);
+        assert!(f[0][3] > 0.0 || f[0][1] > 0.0);
+        // Text that is not an instruction fills no slot.
+        assert!(color_match_features("zorp", &objects)
+            .iter()
+            .all(|v| v.iter().all(|&x| x == 0.0)));
     }
 }

@@ -165,6 +165,10 @@ pub struct ReasonerBatch {
     pub positions: Tensor,
     /// 1 for real objects, `(B, M)`, f32.
     pub object_mask: Tensor,
+    /// Each object's colour-match feature, `(B, M, COLOR_MATCH_DIM)`
+    /// ([`crate::data::color_match_features`]); read by models whose
+    /// `color_match_dim` is not 0.
+    pub color_match: Tensor,
 }
 
 /// The semantic-spatial reasoner: word tokens and object tokens through a
@@ -174,6 +178,9 @@ pub struct ReasonerModel {
     cfg: ReasonerConfig,
     word_mlp: Mlp2,
     object_mlp: Mlp2,
+    /// Colour-match feature -> object feature, added to the object MLP's
+    /// output (`None` when `color_match_dim` is 0).
+    color_match: Option<Linear>,
     position: Linear,
     slots: Embedding,
     types: Embedding,
@@ -213,6 +220,15 @@ impl ReasonerModel {
                 cfg.feature_dim,
                 vb.pp("object_mlp"),
             )?,
+            color_match: if cfg.color_match_dim > 0 {
+                Some(linear(
+                    cfg.color_match_dim,
+                    cfg.feature_dim,
+                    vb.pp("color_match"),
+                )?)
+            } else {
+                None
+            },
             position: linear(2, cfg.position_dim, vb.pp("position"))?,
             slots: candle_nn::embedding(
                 cfg.max_words + cfg.max_objects,
@@ -290,9 +306,21 @@ impl ReasonerModel {
             ],
             D::Minus1,
         )?;
+        let mut object_features = self.object_mlp.forward(&batch.objects)?;
+        if let Some(color_match) = &self.color_match {
+            let (_, m2, k) = batch.color_match.dims3()?;
+            if m2 != m || k != cfg.color_match_dim {
+                return Err(Error::shape_mismatch(
+                    "colour-match features",
+                    format!("({b}, {m}, {})", cfg.color_match_dim),
+                    format!("{:?}", batch.color_match.dims()),
+                ));
+            }
+            object_features = (object_features + color_match.forward(&batch.color_match)?)?;
+        }
         let objects = Tensor::cat(
             &[
-                self.object_mlp.forward(&batch.objects)?,
+                object_features,
                 self.position.forward(&batch.positions)?.relu()?,
                 slot(cfg.max_words, m)?,
                 kind(1, m)?,
@@ -393,5 +421,6 @@ pub fn zeros_batch(
         objects: Tensor::zeros((b, m, cfg.image_dim), DType::F32, device)?,
         positions: Tensor::zeros((b, m, 2), DType::F32, device)?,
         object_mask: Tensor::ones((b, m), DType::F32, device)?,
+        color_match: Tensor::zeros((b, m, cfg.color_match_dim.max(1)), DType::F32, device)?,
     })
 }

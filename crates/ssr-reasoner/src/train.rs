@@ -210,7 +210,12 @@ impl ReasonerTrainer {
     pub fn train_step(&mut self, examples: &[ReasonerExample]) -> Result<StepStats> {
         let lr = self.run.begin_step();
         let roles = self.model_config.trained_roles.clone();
-        let batch = encode_batch(self.encoders.text(), self.encoders.image(), examples)?;
+        let batch = encode_batch(
+            self.encoders.text(),
+            self.encoders.image(),
+            examples,
+            self.model.config().mask_color_words,
+        )?;
         let labels = label_batch(examples, &roles, &self.device)?;
         let scores = self.model.forward(&batch, true)?;
         let mut total: Option<Tensor> = None;

@@ -42,6 +42,7 @@ fn random_batch(cfg: &ReasonerConfig, b: usize, w: usize, m: usize, seed: u64) -
         objects: t((b, m, cfg.image_dim), seed + 1),
         positions: ((t((b, m, 2), seed + 2) + 1.0).unwrap() * 0.5).unwrap(),
         object_mask: Tensor::ones((b, m), DType::F32, &dev).unwrap(),
+        color_match: t((b, m, cfg.color_match_dim.max(1)), seed + 3),
     }
 }
 
@@ -109,6 +110,7 @@ fn padding_does_not_change_the_scores_of_real_objects() {
         objects: cat(&real.objects, &junk.objects),
         positions: cat(&real.positions, &junk.positions),
         object_mask: cat(&real.object_mask, &zeros(7)),
+        color_match: cat(&real.color_match, &junk.color_match),
     };
     let padded_scores = m.forward(&padded, false).unwrap();
     for role in [Role::Place, Role::Pick] {

@@ -8,7 +8,9 @@ use crate::render::TopDown;
 use crate::scene::Scene;
 
 /// Every object of `scene` with its mask (from the top-down render), centre
-/// cell, 50 x 50 colour patch and label (kind, colour, roles).
+/// cell, 50 x 50 colour patch and label (kind, colour, roles), and the
+/// appearance measured from the render
+/// ([`ssr_geometry::appearance::measure_objects`]).
 ///
 /// Objects whose footprint covers no cell are skipped.
 pub fn ground_truth_objects(scene: &Scene, topdown: &TopDown) -> Result<Vec<SceneObject>> {
@@ -39,5 +41,8 @@ pub fn ground_truth_objects(scene: &Scene, topdown: &TopDown) -> Result<Vec<Scen
         };
         out.push(SceneObject::new(o.id, mask, center, patch)?.with_label(label));
     }
+    // What a detector would measure of each (kind and colour from the
+    // render, not from the label).
+    ssr_geometry::appearance::measure_objects(&topdown.heightmap, &mut out);
     Ok(out)
 }

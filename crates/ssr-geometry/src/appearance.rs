@@ -12,7 +12,7 @@
 //!
 //! ```
 //! use ssr_core::{Grid, Heightmap, HeightmapGrid};
-//! use ssr_pipeline::appearance::WhiteBalance;
+//! use ssr_geometry::appearance::WhiteBalance;
 //!
 //! let grid = HeightmapGrid::ravens();
 //! let (rows, cols) = grid.shape();
@@ -26,7 +26,45 @@
 //! ```
 
 use serde::{Deserialize, Serialize};
-use ssr_core::{color_lexicon, Appearance, Heightmap, ObjectKind};
+use ssr_core::{color_lexicon, Appearance, Heightmap, ObjectKind, SceneObject};
+
+use crate::denoise::table_level;
+
+/// Cells at least this far (metres) above the table level are not open
+/// table (the segmenting detector's default object threshold).
+pub const TABLE_MARGIN_M: f32 = 0.004;
+
+/// Measures every object of `objects` on `heightmap` (by its mask) and
+/// attaches its [`Appearance`], with the white balance of the heightmap's
+/// open table (cells less than [`TABLE_MARGIN_M`] above its median
+/// height). For objects that come from elsewhere than a detector (ground
+/// truth, a custom segmenter), so that they carry what a detector would
+/// have measured.
+pub fn measure_objects(heightmap: &Heightmap, objects: &mut [SceneObject]) {
+    let (median, _) = table_level(heightmap.height().as_slice());
+    let meter = AppearanceMeter {
+        balance: WhiteBalance::from_table(heightmap, median.max(0.0) + TABLE_MARGIN_M),
+        kind_rule: KindRule::default(),
+    };
+    let cols = heightmap.grid().cols();
+    for object in objects {
+        if object.mask.shape() != heightmap.color().shape() {
+            continue;
+        }
+        let cells: Vec<usize> = object
+            .mask
+            .as_slice()
+            .iter()
+            .enumerate()
+            .filter_map(|(i, &m)| m.then_some(i))
+            .collect();
+        if cells.is_empty() {
+            continue;
+        }
+        let center = object.center.row * cols + object.center.col;
+        object.appearance = Some(meter.measure(heightmap, &cells, center));
+    }
+}
 
 /// Per-channel gains that make the open table neutral.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -1,0 +1,199 @@
+//! Which detected objects an instruction's colour words name, from the
+//! colours a detector measured ([`crate::Appearance`]) and the lexicon's
+//! nominal colours alone.
+//!
+//! ```
+//! use ssr_core::color_match::ColorGroups;
+//! use ssr_core::{Appearance, Grid, ObjectKind, Pixel, SceneObject};
+//!
+//! let object = |id: u32, lab: [f32; 3]| {
+//!     let mask = Grid::new(4, 4, true);
+//!     SceneObject::new(id, mask, Pixel::new(1, 1), Grid::new(2, 2, [0u8; 3]))
+//!         .unwrap()
+//!         .with_appearance(Appearance { kind: ObjectKind::Block, lab, height_m: 0.04, footprint_m2: 0.0017 })
+//! };
+//! // A salmon pink and a strong red: nominal pink is far from both, but
+//! // beside the red one the salmon one is the pink.
+//! let (pink, red) = (object(1, [75.0, 38.0, 10.0]), object(2, [61.0, 64.0, 35.0]));
+//! let vocabulary = ssr_core::instruction::COLOR_WORDS;
+//! let words = [("pink", Some(ObjectKind::Block)), ("red", Some(ObjectKind::Block))];
+//! let groups = ColorGroups::new(&[&pink, &red], &words, &vocabulary);
+//! assert_eq!(groups.named("pink", Some(ObjectKind::Block)), [1]);
+//! assert_eq!(groups.named("red", Some(ObjectKind::Block)), [2]);
+//! ```
+
+use crate::color_lexicon;
+use crate::object::{ObjectKind, SceneObject};
+
+/// How much farther (in [`crate::color_lexicon::naming_distance`]) the
+/// named colour may lie from an object than the object's own nearest
+/// colour word, for the object to still count as being of that colour. Nominal
+/// lexicon colours are a coarse model of how a colour renders (a dull
+/// blue lies nearer nominal gray than nominal blue), so the check is
+/// loose: 99.5% of the training colours' objects, through the cameras
+/// under every perturbation, lie within it of their own word.
+pub const NAMING_MARGIN: f32 = 60.0;
+
+/// Objects of one colour measure alike: those whose measured colours lie
+/// within this CIELAB distance of the best-named object's are taken as
+/// that colour together (the candidates a direction chooses among).
+pub const SAME_COLOR_SPREAD: f32 = 10.0;
+
+/// A colour word, and the kind the phrase gives it (if any).
+pub type NamedColor = (String, Option<ObjectKind>);
+
+/// The measured objects grouped by colour, and the instruction's colour
+/// words assigned to the groups.
+///
+/// Objects of one colour measure alike (within [`SAME_COLOR_SPREAD`]), so
+/// they form one group. The instruction's distinct colour words name
+/// distinct groups (a colour word with a kind names a group of that kind):
+/// each goes to its own group so that the sum of
+/// their gaps (a group's distance to the word beyond its distance to its
+/// own nearest word of the vocabulary) is least. Nominal colours are too
+/// coarse to name every group alone (a rendered pink lies nearer nominal
+/// red than nominal pink), but beside a red group the pink one is the
+/// better pink. A word whose group's gap exceeds [`NAMING_MARGIN`] names
+/// nothing on the table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ColorGroups {
+    /// Object ids of each group.
+    pub members: Vec<Vec<u32>>,
+    /// Each colour word and kind, its group, and that group's gap.
+    pub words: Vec<(NamedColor, Option<usize>, f32)>,
+}
+
+impl ColorGroups {
+    /// Groups `objects` (those without an [`crate::Appearance`] are left
+    /// out) and assigns them `words`, each a colour word and the kind its
+    /// phrase names; the gaps are measured against `vocabulary` (the
+    /// task's colour words and the instruction's).
+    pub fn new(
+        objects: &[&SceneObject],
+        words: &[(&str, Option<ObjectKind>)],
+        vocabulary: &[&str],
+    ) -> Self {
+        let mut labs: Vec<[f32; 3]> = Vec::new();
+        let mut kinds: Vec<ObjectKind> = Vec::new();
+        let mut members: Vec<Vec<u32>> = Vec::new();
+        for object in objects {
+            let Some(a) = object.appearance else {
+                continue;
+            };
+            // A bowl's shaded inside measures darker than a block of its
+            // colour: groups are per kind.
+            let near = |g: usize| {
+                let d2: f32 = a
+                    .lab
+                    .iter()
+                    .zip(labs[g])
+                    .map(|(x, y)| (x - y).powi(2))
+                    .sum();
+                kinds[g] == a.kind && d2.sqrt() <= SAME_COLOR_SPREAD
+            };
+            match (0..labs.len()).position(near) {
+                Some(g) => members[g].push(object.id),
+                None => {
+                    labs.push(a.lab);
+                    kinds.push(a.kind);
+                    members.push(vec![object.id]);
+                }
+            }
+        }
+        // gaps[w][g]: how much farther word w lies from group g than g's
+        // own nearest word.
+        let distance = |lab: [f32; 3], w: &str| {
+            color_lexicon::lab(w).map(|n| color_lexicon::naming_distance(lab, n))
+        };
+        let gaps: Vec<Vec<f32>> = words
+            .iter()
+            .map(|(w, kind)| {
+                labs.iter()
+                    .zip(&kinds)
+                    .map(|(&lab, &k)| {
+                        if kind.is_some_and(|kind| kind != k) {
+                            return f32::INFINITY;
+                        }
+                        let own = vocabulary
+                            .iter()
+                            .filter_map(|v| distance(lab, v))
+                            .fold(f32::INFINITY, f32::min);
+                        distance(lab, w).map_or(f32::INFINITY, |d| d - own)
+                    })
+                    .collect()
+            })
+            .collect();
+        let mut best: (f32, Vec<Option<usize>>) = (f32::INFINITY, vec![None; words.len()]);
+        let mut chosen = Vec::with_capacity(words.len());
+        assign(&gaps, labs.len(), &mut chosen, 0.0, &mut best);
+        let words = words
+            .iter()
+            .zip(best.1)
+            .enumerate()
+            .map(|(i, (&(w, kind), g))| {
+                let gap = g.map_or(f32::INFINITY, |g| gaps[i][g]);
+                let g = g.filter(|_| gap <= NAMING_MARGIN);
+                ((w.to_string(), kind), g, gap)
+            })
+            .collect();
+        Self { members, words }
+    }
+
+    /// The group assigned to `word` with `kind`, if one is (within
+    /// [`NAMING_MARGIN`]).
+    pub fn assigned(&self, word: &str, kind: Option<ObjectKind>) -> Option<usize> {
+        self.words
+            .iter()
+            .find(|((w, k), _, _)| w == word && *k == kind)
+            .and_then(|(_, g, _)| *g)
+    }
+
+    /// The ids of the objects `word` with `kind` names (empty when none).
+    pub fn named(&self, word: &str, kind: Option<ObjectKind>) -> &[u32] {
+        self.assigned(word, kind)
+            .map_or(&[], |g| self.members[g].as_slice())
+    }
+
+    /// The gap of the group assigned to `word` with `kind`, assigned or
+    /// not (infinite without a group).
+    pub fn gap(&self, word: &str, kind: Option<ObjectKind>) -> f32 {
+        self.words
+            .iter()
+            .find(|((w, k), _, _)| w == word && *k == kind)
+            .map_or(f32::INFINITY, |(_, _, gap)| *gap)
+    }
+}
+
+/// Exhaustive search of distinct groups for the words (at most a handful
+/// of each), least total gap first; a word without a group left gets none.
+fn assign(
+    gaps: &[Vec<f32>],
+    groups: usize,
+    chosen: &mut Vec<Option<usize>>,
+    cost: f32,
+    best: &mut (f32, Vec<Option<usize>>),
+) {
+    if cost >= best.0 {
+        return;
+    }
+    let w = chosen.len();
+    if w == gaps.len() {
+        *best = (cost, chosen.clone());
+        return;
+    }
+    let mut any = false;
+    for g in 0..groups {
+        if chosen.contains(&Some(g)) {
+            continue;
+        }
+        any = true;
+        chosen.push(Some(g));
+        assign(gaps, groups, chosen, cost + gaps[w][g], best);
+        chosen.pop();
+    }
+    if !any {
+        chosen.push(None);
+        assign(gaps, groups, chosen, cost + NAMING_MARGIN * 4.0, best);
+        chosen.pop();
+    }
+}
