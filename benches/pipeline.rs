@@ -79,6 +79,7 @@ fn bench_pipeline(c: &mut Criterion) {
         selection: Selection::AboveMean,
         exposure: Some(Exposure::default()),
         min_confidence: 0.0,
+        guide_pick: false,
     };
     // The detector does no multiply-accumulates: no throughput.
     group.bench_function("cpu_segmenting_detector_320x160", |b| {

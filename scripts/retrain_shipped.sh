@@ -2,8 +2,8 @@
 # Retrains the three networks the cascade and its baselines ship with,
 # from scratch, and exports them the way `weights/` holds them:
 #
-#   OUT/weights/reasoner        the reasoner (colour lexicon), fine-tuned on
-#                               camera views under every perturbation
+#   OUT/weights/reasoner        the reasoner (colour lexicon and colour-match
+#                               features), on top-down scenes
 #   OUT/weights/cliport-oracle  the oracle affordance network (lexicon)
 #   OUT/weights/cliport         the plain CLIPort baseline (light encoder)
 #
@@ -49,16 +49,16 @@ train() {
   fi
 }
 
-# The reasoner: 3000 steps of top-down scenes, then 600 steps on 3000 of
-# them seen through the cameras under every perturbation (the first
-# steps render those scenes, once), fresh optimiser. Then the baseline.
+# The reasoner: 3000 steps of top-down scenes (the CPU preset compares
+# colours: colour-match features, colour words masked from its text).
+# A further 600 steps through the cameras under every perturbation
+# lowered it (500 test episodes: seen 0.952 -> 0.946, unseen 0.996 ->
+# 0.966), so it is not part of the recipe. Then the baseline.
 lane_a() {
   train reasoner "$out/reasoner" --scenes 100000 --steps 3000 --seed 1
-  train reasoner "$out/reasoner-cameras" --init-from "$out/reasoner" --camera-scenes 3000 \
-    --steps 600 --lr 3e-4 --warmup 50 --seed 2
   rm -rf "$out/weights/reasoner.tmp"
   mkdir -p "$out/weights/reasoner.tmp"
-  cp "$out"/reasoner-cameras/{reasoner,light_encoders}.{json,safetensors} "$out/weights/reasoner.tmp/"
+  cp "$out"/reasoner/{reasoner,light_encoders}.{json,safetensors} "$out/weights/reasoner.tmp/"
   rm -rf "$out/weights/reasoner"
   mv "$out/weights/reasoner.tmp" "$out/weights/reasoner"
   train affordance "$out/cliport" --encoder light --attention none --view cameras \

@@ -52,6 +52,7 @@ fn the_cascade_runs_on_an_episode_read_back_from_disk() {
         selection: Selection::AboveMean,
         exposure: Some(Exposure::default()),
         min_confidence: 0.0,
+        guide_pick: false,
     };
     let d = policy.decide(&observation).unwrap();
     assert_eq!(d.objects.len(), 12);
@@ -122,6 +123,7 @@ fn the_oracle_detector_reads_ground_truth_and_refuses_without_it() {
         selection: Selection::AboveMean,
         exposure: Some(Exposure::default()),
         min_confidence: 0.0,
+        guide_pick: false,
     };
     let d = policy.decide(&observation).unwrap();
     let mut selected = d.attention.selected.clone();

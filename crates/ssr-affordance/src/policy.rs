@@ -389,10 +389,48 @@ pub fn decide<M: AffordanceModel + ?Sized>(
 pub fn act_on<M: AffordanceModel + ?Sized>(
     model: &M,
     hm: &Heightmap,
-    (instruction, text): (ParsedInstruction, String),
+    instruction: (ParsedInstruction, String),
     attention: Option<&AttentionMap>,
 ) -> Result<AffordanceDecision> {
-    let pick = model.pick(hm, &text, attention)?;
+    act_within(model, hm, instruction, attention, None)
+}
+
+/// [`act_on`], with the pick restricted to `pick_region` when one is given
+/// (the cells of the object a reasoner selected to pick): the pick
+/// heatmap is zeroed outside it and renormalised, so the model still
+/// chooses where on the object to pick, and its peak is the restricted
+/// one. A region with no cell of the heatmap's shape is an error.
+pub fn act_within<M: AffordanceModel + ?Sized>(
+    model: &M,
+    hm: &Heightmap,
+    (instruction, text): (ParsedInstruction, String),
+    attention: Option<&AttentionMap>,
+    pick_region: Option<&ssr_core::Mask>,
+) -> Result<AffordanceDecision> {
+    let mut pick = model.pick(hm, &text, attention)?;
+    if let Some(region) = pick_region {
+        if region.shape() != pick.probs.shape() || !region.as_slice().iter().any(|&m| m) {
+            return Err(Error::shape_mismatch(
+                "pick region",
+                format!("a non-empty {:?} mask", pick.probs.shape()),
+                format!("{:?}", region.shape()),
+            ));
+        }
+        let probs = pick.probs.as_mut_slice();
+        let mut inside = 0f32;
+        for (p, &m) in probs.iter_mut().zip(region.as_slice()) {
+            if m {
+                inside += *p;
+            } else {
+                *p = 0.0;
+            }
+        }
+        if inside > 0.0 {
+            for p in probs.iter_mut() {
+                *p /= inside;
+            }
+        }
+    }
     let pick_cell = pick.argmax();
     let place = model.place(hm, &text, attention, pick_cell)?;
     let (r, cell) = place.argmax();

@@ -60,7 +60,7 @@ pub fn srgb_to_lab(rgb: [u8; 3]) -> [f32; 3] {
 /// this before it is compared ([`naming_distance`]). Nominal values are the
 /// most saturated of their name (CSS `blue` is the sRGB blue primary);
 /// painted, lit and shaded surfaces lie well inside them.
-pub const MEASURED_CHROMA_GAIN: f32 = 3.5;
+pub const MEASURED_CHROMA_GAIN: f32 = 2.0;
 
 /// The weight of a lightness difference in [`naming_distance`], against 1
 /// for a difference of hue.
@@ -75,20 +75,24 @@ pub const CHROMA_WEIGHT: f32 = 1.0;
 /// lightness, chroma and hue (`sqrt((wL dL)^2 + (wC dC)^2 + dH^2)`), the
 /// measured chroma first scaled by [`MEASURED_CHROMA_GAIN`], with weights
 /// [`LIGHTNESS_WEIGHT`] and [`CHROMA_WEIGHT`]. The three constants were
-/// chosen on renders of the training colours only; nothing else about any
-/// renderer enters. Nominal values are a coarse model of how a colour
+/// chosen on renders of the task simulator (the chroma gain among 1.75 to
+/// 3.5, by how often the colour groups name an instruction's objects, on
+/// training-partition scenes of both colour splits); nothing else about
+/// any renderer enters. Nominal values are a coarse model of how a colour
 /// renders: on the task simulator's renders through the cameras, the
-/// nearest of the eleven task colour words is the right one for about 88%
-/// of the training colours' objects and 72% of the others' (the guide's
-/// refusals page gives the test that measures it).
+/// nearest of the eleven task colour words is the right one for about 83%
+/// of the training colours' objects and 69% of the others'
+/// (`tests/detector_appearance.rs`); compared with each other in a scene
+/// ([`crate::color_match::ColorGroups`]) they name the instruction's
+/// objects far better.
 ///
 /// ```
 /// use ssr_core::color_lexicon::{lab, naming_distance, srgb_to_lab};
 ///
-/// // A dull steel blue is nearer "blue" than "gray" or "purple".
-/// let steel = srgb_to_lab([78, 121, 167]);
-/// let d = |w: &str| naming_distance(steel, lab(w).unwrap());
-/// assert!(d("blue") < d("gray") && d("blue") < d("purple"));
+/// // A light, dull red is nearer "red" than "pink", "orange" or "brown".
+/// let coral = srgb_to_lab([255, 87, 89]);
+/// let d = |w: &str| naming_distance(coral, lab(w).unwrap());
+/// assert!(d("red") < d("pink") && d("red") < d("orange") && d("red") < d("brown"));
 /// ```
 pub fn naming_distance(measured: [f32; 3], nominal: [f32; 3]) -> f32 {
     let chroma = |l: [f32; 3]| l[1].hypot(l[2]);

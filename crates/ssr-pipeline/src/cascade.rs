@@ -2,7 +2,7 @@
 //! affordance -> poses.
 
 use ssr_affordance::{
-    act_on, denoised, parse_instruction, require_detections, require_objects, require_referents,
+    act_within, denoised, parse_instruction, require_detections, require_objects, require_referents,
     AffordanceDecision,
 };
 use ssr_core::{
@@ -28,6 +28,9 @@ pub struct CascadeDecision {
     /// The gain the patches were scaled by before the reasoner read them
     /// ([`Exposure`]; 1 without compensation).
     pub exposure_gain: f32,
+    /// The object the reasoner selected to pick, whose cells the pick was
+    /// restricted to ([`CascadePolicy::guide_pick`]); `None` without.
+    pub pick_object: Option<u32>,
 }
 
 impl CascadeDecision {
@@ -125,13 +128,20 @@ pub struct CascadePolicy<D, R, A> {
     /// ([`AffordanceDecision::confidence`]) lies below this are refused
     /// ([`ssr_core::Refusal::LowConfidence`]); 0 refuses none.
     pub min_confidence: f32,
+    /// Restrict the pick to the object the reasoner scores highest for
+    /// [`Role::Pick`] (the affordance model still chooses where on it): the
+    /// reasoner's object-level selection guides the pick as its place
+    /// selection guides the place. A reasoner without a pick head leaves
+    /// the pick to the affordance model alone.
+    pub guide_pick: bool,
 }
 
 /// The confidence below which the trained cascade refuses
-/// ([`CascadePolicy::min_confidence`]). 0: no decision is refused for its
-/// confidence until a threshold is chosen on validation scenes; set the
-/// field (or `ssr predict --min-confidence`) to refuse low peaks.
-pub const DEFAULT_MIN_CONFIDENCE: f32 = 0.0;
+/// ([`CascadePolicy::min_confidence`]), chosen on 300 seen validation
+/// scenes through the cameras to refuse at most 0.5% of them
+/// (`cargo run --release --example choose_min_confidence -- 300 0.005`
+/// gave 0.00021; the median confidence there is 0.033).
+pub const DEFAULT_MIN_CONFIDENCE: f32 = 0.0002;
 
 impl<D, R, A> CascadePolicy<D, R, A> {
     /// The cascade of these stages with the paper's selection rule
@@ -147,6 +157,7 @@ impl<D, R, A> CascadePolicy<D, R, A> {
             selection: Selection::AboveMean,
             exposure: None,
             min_confidence: 0.0,
+            guide_pick: false,
         }
     }
 }
@@ -179,7 +190,28 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
             .reasoner
             .relevance(&instruction.1, &objects, Role::Place)?;
         let attention = fuse(hm, &objects, &relevance, self.selection)?;
-        let affordance = act_on(&self.affordance, hm, instruction, Some(&attention))?;
+        let pick_object = if self.guide_pick {
+            self.reasoner
+                .relevance(&instruction.1, &objects, Role::Pick)
+                .ok()
+                .and_then(|r| {
+                    r.scores
+                        .iter()
+                        .zip(&objects)
+                        .max_by(|a, b| a.0.total_cmp(b.0))
+                        .map(|(_, o)| o)
+                })
+        } else {
+            None
+        };
+        let affordance = act_within(
+            &self.affordance,
+            hm,
+            instruction,
+            Some(&attention),
+            pick_object.map(|o| &o.mask),
+        )?;
+        let pick_object = pick_object.map(|o| o.id);
         let confidence = affordance.confidence();
         if confidence < self.min_confidence {
             return Err(Refusal::LowConfidence {
@@ -194,6 +226,7 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
             attention,
             affordance,
             exposure_gain,
+            pick_object,
         })
     }
 }

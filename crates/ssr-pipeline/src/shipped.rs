@@ -44,6 +44,7 @@ impl<D: ObjectSource> CascadePolicy<D, TrainedReasoner, TrainedAffordance> {
         Ok(Self {
             exposure: Some(Exposure::default()),
             min_confidence: DEFAULT_MIN_CONFIDENCE,
+            guide_pick: true,
             ..Self::new(detector, reasoner, affordance)
         })
     }
