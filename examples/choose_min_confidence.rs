@@ -15,8 +15,14 @@ use ssr::tabletop::{render_view, ColorSplit, Partition, Scene};
 
 fn main() -> anyhow::Result<()> {
     let mut args = std::env::args().skip(1);
-    let scenes: u64 = args.next().map_or(Ok(300), |a| a.parse()).context("SCENES")?;
-    let share: f64 = args.next().map_or(Ok(0.01), |a| a.parse()).context("SHARE")?;
+    let scenes: u64 = args
+        .next()
+        .map_or(Ok(300), |a| a.parse())
+        .context("SCENES")?;
+    let share: f64 = args
+        .next()
+        .map_or(Ok(0.01), |a| a.parse())
+        .context("SHARE")?;
     let policy = TrainedCascade::shipped(&candle_core::Device::Cpu)?;
     let grid = HeightmapGrid::ravens();
     let first = Partition::Validation.first_seed();

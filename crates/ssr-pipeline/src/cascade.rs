@@ -2,8 +2,8 @@
 //! affordance -> poses.
 
 use ssr_affordance::{
-    act_within, denoised, parse_instruction, require_detections, require_objects, require_referents,
-    AffordanceDecision,
+    act_within, denoised, parse_instruction, require_detections, require_objects,
+    require_referents, AffordanceDecision,
 };
 use ssr_core::{
     Action, AffordanceModel, AttentionMap, Observation, Policy, Reasoner, Refusal, Relevance,
