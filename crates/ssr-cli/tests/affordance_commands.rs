@@ -330,8 +330,12 @@ fn predict_on_a_recorded_episode() {
     ok(&train(weights.to_str().unwrap(), "oracle", "1", false));
     let png = tmp.path().join("panel.png");
     let reasoner = concat!(env!("CARGO_MANIFEST_DIR"), "/../../weights/reasoner");
+    // A network trained for one step is not confident of anything: the
+    // threshold is off to test the plumbing.
     let json = ok(&ssr(&[
         "predict",
+        "--min-confidence",
+        "0",
         "--episode",
         episode.to_str().unwrap(),
         "--weights",

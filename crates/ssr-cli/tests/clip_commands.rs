@@ -136,6 +136,9 @@ fn both_stages_train_on_tiny_clip_and_predict_decides_with_them() {
             affordance_s,
             "--reasoner-weights",
             reasoner_s,
+            // Tiny networks are not confident of anything.
+            "--min-confidence",
+            "0",
         ];
         if clip {
             args.extend(["--clip-dir", TINY_CLIP]);
