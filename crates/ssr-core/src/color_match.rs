@@ -35,9 +35,12 @@ use crate::object::{ObjectKind, SceneObject};
 pub const NAMING_MARGIN: f32 = 60.0;
 
 /// Objects of one colour measure alike: those whose measured colours lie
-/// within this CIELAB distance of the best-named object's are taken as
-/// that colour together (the candidates a direction chooses among).
-pub const SAME_COLOR_SPREAD: f32 = 10.0;
+/// within this CIELAB distance of a group's first object join the group
+/// (the candidates a direction chooses among). Per-object colour jitter of
+/// up to 10% per channel spreads one colour's objects over about 15; the
+/// task's neighbouring colours (brown and gray, pink and red) lie 25 or
+/// more apart.
+pub const SAME_COLOR_SPREAD: f32 = 20.0;
 
 /// A colour word, and the kind the phrase gives it (if any).
 pub type NamedColor = (String, Option<ObjectKind>);
