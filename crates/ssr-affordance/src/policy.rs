@@ -3,8 +3,8 @@
 
 use std::borrow::Cow;
 
-use ssr_core::color_match::ColorGroups;
-use ssr_core::instruction::{NounPhrase, COLOR_WORDS};
+use ssr_core::color_match::{self, ColorGroups};
+use ssr_core::instruction::NounPhrase;
 use ssr_core::{
     Action, AffordanceModel, AttentionMap, Error, Heightmap, HeightmapGrid, ObjectKind,
     Observation, ParsedInstruction, PickHeatmap, Pixel, PlaceHeatmap, Policy, Pose, Refusal,
@@ -203,12 +203,7 @@ pub fn require_referents(
         .iter()
         .chain(&instruction.references)
         .collect();
-    let mut vocabulary: Vec<&str> = COLOR_WORDS.to_vec();
-    for c in phrases.iter().filter_map(|p| p.color.as_deref()) {
-        if !vocabulary.contains(&c) {
-            vocabulary.push(c);
-        }
-    }
+    let vocabulary = color_match::vocabulary(phrases.iter().filter_map(|p| p.color.as_deref()));
     let mut words: Vec<(&str, Option<ObjectKind>)> = Vec::new();
     for p in &phrases {
         if let Some(c) = p.color.as_deref() {

@@ -42,6 +42,19 @@ pub const NAMING_MARGIN: f32 = 60.0;
 /// more apart.
 pub const SAME_COLOR_SPREAD: f32 = 20.0;
 
+/// The words a measured colour is named among: the task's colour words
+/// ([`crate::instruction::COLOR_WORDS`]) and `words` (an instruction's
+/// own, which may be other lexicon names), without repeats.
+pub fn vocabulary<'a>(words: impl IntoIterator<Item = &'a str>) -> Vec<&'a str> {
+    let mut out: Vec<&str> = crate::instruction::COLOR_WORDS.to_vec();
+    for w in words {
+        if !out.contains(&w) {
+            out.push(w);
+        }
+    }
+    out
+}
+
 /// A colour word, and the kind the phrase gives it (if any).
 pub type NamedColor = (String, Option<ObjectKind>);
 

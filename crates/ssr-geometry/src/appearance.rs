@@ -66,6 +66,22 @@ pub fn measure_objects(heightmap: &Heightmap, objects: &mut [SceneObject]) {
     }
 }
 
+/// The colours of the open table's cells: observed (not black) cells lower
+/// than `max_table_height_m`. What both the white balance and the patches'
+/// exposure compensation measure.
+pub fn open_table_colors(
+    heightmap: &Heightmap,
+    max_table_height_m: f32,
+) -> impl Iterator<Item = &[u8; 3]> + '_ {
+    heightmap
+        .height()
+        .as_slice()
+        .iter()
+        .zip(heightmap.color().as_slice())
+        .filter(move |(&h, c)| h < max_table_height_m && **c != [0, 0, 0])
+        .map(|(_, c)| c)
+}
+
 /// Per-channel gains that make the open table neutral.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct WhiteBalance {
@@ -88,18 +104,11 @@ impl WhiteBalance {
     pub fn from_table(heightmap: &Heightmap, max_table_height_m: f32) -> Self {
         let mut counts = [[0u32; 256]; 3];
         let mut total = 0u32;
-        for (&h, c) in heightmap
-            .height()
-            .as_slice()
-            .iter()
-            .zip(heightmap.color().as_slice())
-        {
-            if h < max_table_height_m && *c != [0, 0, 0] {
-                for (k, &v) in c.iter().enumerate() {
-                    counts[k][usize::from(v)] += 1;
-                }
-                total += 1;
+        for c in open_table_colors(heightmap, max_table_height_m) {
+            for (k, &v) in c.iter().enumerate() {
+                counts[k][usize::from(v)] += 1;
             }
+            total += 1;
         }
         if total == 0 {
             return Self::default();

@@ -19,6 +19,7 @@
 
 use serde::{Deserialize, Serialize};
 use ssr_core::{Heightmap, SceneObject};
+use ssr_geometry::appearance::open_table_colors;
 
 /// Brightness (channel sum, 0-765) of the task simulator's open table in
 /// its own renders: RGB 51 under its fixed light gives 49 per channel, in
@@ -77,16 +78,9 @@ impl Exposure {
         // on the decision path.
         let mut counts = [0u32; 766];
         let mut total = 0u32;
-        for (&h, c) in heightmap
-            .height()
-            .as_slice()
-            .iter()
-            .zip(heightmap.color().as_slice())
-        {
-            if h < self.max_table_height_m && *c != [0, 0, 0] {
-                counts[c.iter().map(|&v| usize::from(v)).sum::<usize>()] += 1;
-                total += 1;
-            }
+        for c in open_table_colors(heightmap, self.max_table_height_m) {
+            counts[c.iter().map(|&v| usize::from(v)).sum::<usize>()] += 1;
+            total += 1;
         }
         // The element at index total / 2 of the sorted sums.
         let mut seen = 0u32;

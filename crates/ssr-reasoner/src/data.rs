@@ -270,12 +270,7 @@ pub fn color_match_features(
         .filter_map(|p| p.color.as_deref().map(|c| (c, p.kind)))
         .take(COLOR_SLOTS)
         .collect();
-    let mut vocabulary: Vec<&str> = ssr_core::instruction::COLOR_WORDS.to_vec();
-    for (c, _) in &slots {
-        if !vocabulary.contains(c) {
-            vocabulary.push(c);
-        }
-    }
+    let vocabulary = ssr_core::color_match::vocabulary(slots.iter().map(|(c, _)| *c));
     let all: Vec<&SceneObject> = objects.iter().collect();
     let groups = ssr_core::color_match::ColorGroups::new(&all, &slots, &vocabulary);
     for (o, f) in objects.iter().zip(&mut out) {

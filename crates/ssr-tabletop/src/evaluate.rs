@@ -160,7 +160,7 @@ fn run_observed(
             Ok(action) => (execute(&scene, &action)?.0, None),
             Err(ssr_core::Error::Refused(refusal)) => {
                 refused += 1;
-                (Outcome::refused(), Some(refusal))
+                (Outcome::nothing_picked(), Some(refusal))
             }
             Err(e) => return Err(e),
         };

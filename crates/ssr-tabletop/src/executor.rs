@@ -38,9 +38,9 @@ pub struct Outcome {
 }
 
 impl Outcome {
-    /// The outcome of an episode the policy refused: nothing picked, a
-    /// failure.
-    pub fn refused() -> Self {
+    /// Nothing picked: a failure (a pick that missed every block, or an
+    /// episode the policy refused).
+    pub fn nothing_picked() -> Self {
         Self {
             picked: None,
             picked_target: false,
@@ -93,17 +93,7 @@ pub fn execute(scene: &Scene, action: &Action) -> Result<(Outcome, Vec<TableObje
         _ => None,
     };
     let Some(id) = picked else {
-        return Ok((
-            Outcome {
-                picked: None,
-                picked_target: false,
-                final_position: None,
-                distance_m: None,
-                success_010: false,
-                success_005: false,
-            },
-            objects,
-        ));
+        return Ok((Outcome::nothing_picked(), objects));
     };
     let index = objects.iter().position(|o| o.id == id).ok_or_else(|| {
         Error::invalid_argument(
