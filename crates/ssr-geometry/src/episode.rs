@@ -61,6 +61,103 @@ struct CameraEntry {
     extra: Map<String, Value>,
 }
 
+impl CameraEntry {
+    /// The entry of `camera` in folder `dir`.
+    fn of(dir: &str, camera: &Camera, extra: Map<String, Value>) -> Self {
+        let (rows, cols) = camera.image_size();
+        Self {
+            dir: dir.to_string(),
+            image_size: [rows, cols],
+            intrinsics: camera.intrinsics().to_rows(),
+            position: camera.position().coords.into(),
+            rotation: camera.rotation_xyzw(),
+            zrange: camera.z_range(),
+            extra,
+        }
+    }
+
+    /// The validated camera, or the name of the field that is wrong and why.
+    fn camera(&self) -> std::result::Result<Camera, (&'static str, String)> {
+        let [rows, cols] = self.image_size;
+        if rows == 0 || cols == 0 {
+            return Err((
+                "image_size",
+                format!("need [H, W] >= 1, found [{rows}, {cols}]"),
+            ));
+        }
+        let intrinsics = Intrinsics::from_rows(self.intrinsics).map_err(|r| ("intrinsics", r))?;
+        if let Some(j) = self.position.iter().position(|v| !v.is_finite()) {
+            return Err(("position", format!("component {j} is not finite")));
+        }
+        unit_quaternion_from_xyzw(self.rotation).map_err(|r| ("rotation", r))?;
+        let [near, far] = self.zrange;
+        if !(near.is_finite() && far.is_finite() && 0.0 < near && near < far) {
+            return Err((
+                "zrange",
+                format!("need 0 < near < far, found [{near}, {far}]"),
+            ));
+        }
+        let pose = Camera::pose_from_position_xyzw(self.position, self.rotation)
+            .map_err(|r| ("rotation", r))?;
+        Camera::new((rows, cols), intrinsics, self.zrange, pose)
+            .map_err(|e| ("camera", error_reason(e)))
+    }
+}
+
+/// A camera from its entry in the `cameras` list of `episode.json`, given
+/// as JSON text (`image_size`, `intrinsics`, `position`, `rotation`,
+/// `zrange`; `dir` and other keys are ignored), validated as
+/// [`Episode::read`] validates it. `what` names the entry in errors, e.g.
+/// `cameras[1]` gives `cameras[1].rotation: ...`.
+///
+/// ```
+/// use ssr_geometry::{episode, Camera, RavensView};
+///
+/// let camera = Camera::ravens_realsense(RavensView::Front);
+/// let text = episode::camera_entry_json("cam0", &camera);
+/// let back = episode::camera_from_entry_json(&text, "cameras[0]")?;
+/// assert!((back.position() - camera.position()).norm() < 1e-12);
+/// assert_eq!(back.image_size(), camera.image_size());
+///
+/// let bad = text.replace("\"zrange\":[", "\"zrange\":[-");
+/// let err = episode::camera_from_entry_json(&bad, "cameras[0]").unwrap_err();
+/// assert!(err.to_string().contains("cameras[0].zrange"), "{err}");
+/// # Ok::<(), ssr_core::Error>(())
+/// ```
+pub fn camera_from_entry_json(text: &str, what: &str) -> Result<Camera> {
+    #[derive(Deserialize)]
+    struct Entry {
+        #[serde(default)]
+        dir: String,
+        image_size: [usize; 2],
+        intrinsics: [[f64; 3]; 3],
+        position: [f64; 3],
+        rotation: [f64; 4],
+        zrange: [f64; 2],
+    }
+    let e: Entry = serde_json::from_str(text)
+        .map_err(|source| Error::invalid_argument(what, source.to_string()))?;
+    let entry = CameraEntry {
+        dir: e.dir,
+        image_size: e.image_size,
+        intrinsics: e.intrinsics,
+        position: e.position,
+        rotation: e.rotation,
+        zrange: e.zrange,
+        extra: Map::new(),
+    };
+    entry
+        .camera()
+        .map_err(|(name, reason)| Error::invalid_argument(format!("{what}.{name}"), reason))
+}
+
+/// The entry of `camera` in the `cameras` list of `episode.json`, as JSON
+/// text, with folder `dir` (the inverse of [`camera_from_entry_json`]).
+pub fn camera_entry_json(dir: &str, camera: &Camera) -> String {
+    // A struct of numbers and strings always serialises.
+    serde_json::to_string(&CameraEntry::of(dir, camera, Map::new())).unwrap_or_default()
+}
+
 /// One camera of an episode with what it recorded.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EpisodeView {
@@ -224,33 +321,10 @@ impl Episode {
                     format!("`{}` is used by two cameras", entry.dir),
                 ));
             }
+            let camera = entry
+                .camera()
+                .map_err(|(name, r)| field_err(field(name), r))?;
             let [rows, cols] = entry.image_size;
-            if rows == 0 || cols == 0 {
-                return Err(field_err(
-                    field("image_size"),
-                    format!("need [H, W] >= 1, found [{rows}, {cols}]"),
-                ));
-            }
-            let intrinsics = Intrinsics::from_rows(entry.intrinsics)
-                .map_err(|r| field_err(field("intrinsics"), r))?;
-            if let Some(j) = entry.position.iter().position(|v| !v.is_finite()) {
-                return Err(field_err(
-                    field("position"),
-                    format!("component {j} is not finite"),
-                ));
-            }
-            unit_quaternion_from_xyzw(entry.rotation)
-                .map_err(|r| field_err(field("rotation"), r))?;
-            let [near, far] = entry.zrange;
-            if !(near.is_finite() && far.is_finite() && 0.0 < near && near < far) {
-                return Err(field_err(
-                    field("zrange"),
-                    format!("need 0 < near < far, found [{near}, {far}]"),
-                ));
-            }
-            let pose = Camera::pose_from_position_xyzw(entry.position, entry.rotation)
-                .map_err(|r| field_err(field("rotation"), r))?;
-            let camera = Camera::new((rows, cols), intrinsics, entry.zrange, pose)?;
 
             let cam_dir = dir.join(&entry.dir);
             let color_path = cam_dir.join(COLOR_PNG);
@@ -337,16 +411,7 @@ impl Episode {
             write_file(&cam_dir.join(COLOR_PNG), &encode_rgb_png(&v.frame.color)?)?;
             let mm: Grid<u16> = v.frame.depth.map(|&d| depth_to_mm(d));
             write_file(&cam_dir.join(DEPTH_PNG), &encode_u16_png(&mm)?)?;
-            let (rows, cols) = v.camera.image_size();
-            cameras.push(CameraEntry {
-                dir: v.dir.clone(),
-                image_size: [rows, cols],
-                intrinsics: v.camera.intrinsics().to_rows(),
-                position: v.camera.position().coords.into(),
-                rotation: v.camera.rotation_xyzw(),
-                zrange: v.camera.z_range(),
-                extra: v.extra.clone(),
-            });
+            cameras.push(CameraEntry::of(&v.dir, &v.camera, v.extra.clone()));
         }
         let file = EpisodeFile {
             instruction: self.instruction.clone(),

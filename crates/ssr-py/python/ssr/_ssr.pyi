@@ -1,0 +1,160 @@
+"""Type stubs of the compiled module ``ssr._ssr`` (re-exported by ``ssr``)."""
+
+from os import PathLike
+from typing import Any, Optional, Sequence, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+_Path = Union[str, PathLike[str]]
+
+class SsrError(Exception):
+    """Base class of every error the ssr package raises."""
+
+class Refused(SsrError):
+    """The cascade declined to act on an instruction or scene it did not understand."""
+
+    kind: str
+    """The refusal's stable name: ``ambiguous``, ``referent_not_found``, ``low_confidence``, ..."""
+    message: str
+    """What was wrong, naming the phrase and what was found."""
+
+class InvalidInput(SsrError):
+    """A malformed argument, array, file or field; the message names it."""
+
+class MissingFile(SsrError):
+    """A needed file is not where it was looked for; the message lists where."""
+
+class Pose:
+    """A gripper pose: world-frame position in metres and yaw about +z in radians."""
+
+    position: Tuple[float, float, float]
+    yaw: float
+    def __init__(self, position: Tuple[float, float, float], yaw: float = 0.0) -> None: ...
+
+class DetectedObject:
+    """An object the detector found, with what it measured and the reasoner's score."""
+
+    id: int
+    pixel: Tuple[int, int]
+    """Centre cell on the heightmap, (row, col)."""
+    position: Tuple[float, float, float]
+    """Centre in the world frame, metres."""
+    score: float
+    """The reasoner's relevance score for the place."""
+    selected: bool
+    kind: Optional[str]
+    """``"block"`` or ``"bowl"``, measured from its shape."""
+    lab: Optional[Tuple[float, float, float]]
+    """CIELAB colour after white balance against the table."""
+    color: Optional[str]
+    """The nearest colour word."""
+    height_m: Optional[float]
+    footprint_m2: Optional[float]
+    mask: npt.NDArray[np.bool_]
+    """Its cells, of the heightmap's shape."""
+
+class Decision:
+    """One decision of the cascade and everything it was decided from."""
+
+    pick: Pose
+    place: Pose
+    instruction: str
+    canonical_instruction: str
+    """The instruction as the models read it."""
+    unknown_words: list[str]
+    objects: list[DetectedObject]
+    selected: list[int]
+    """Ids of the objects selected for the place."""
+    pick_object: Optional[int]
+    """Id of the object the pick was restricted to."""
+    confidence: float
+    """The lower of the pick and place peaks."""
+    pick_peak: float
+    place_peak: float
+    relevance_margin: float
+    pick_cell: Tuple[int, int]
+    place_cell: Tuple[int, int, int]
+    pick_heatmap: npt.NDArray[np.float32]
+    """(H, W) pick probabilities."""
+    place_heatmap: npt.NDArray[np.float32]
+    """(rotations, H, W) place probabilities."""
+    attention: npt.NDArray[np.uint8]
+    """(H, W, 3) attention map."""
+    heightmap: npt.NDArray[np.float32]
+    """(H, W) heights in metres; row = world y, column = world x."""
+    color_heightmap: npt.NDArray[np.uint8]
+    """(H, W, 3) fused colours."""
+    def panel(self) -> npt.NDArray[np.uint8]:
+        """The explanation panel as an (H, W, 3) image."""
+    def save_panel(self, path: _Path) -> None:
+        """Writes the explanation panel to a PNG file."""
+
+class Cascade:
+    """The trained cascade on the CPU; decisions run without the GIL."""
+
+    min_confidence: float
+    @staticmethod
+    def shipped(*, min_confidence: Optional[float] = None) -> "Cascade":
+        """The cascade with the shipped weights."""
+    @staticmethod
+    def from_dirs(
+        reasoner: _Path, affordance: _Path, *, min_confidence: Optional[float] = None
+    ) -> "Cascade":
+        """The cascade from a reasoner and an affordance checkpoint folder."""
+    def decide(
+        self,
+        instruction: Optional[str] = None,
+        *,
+        episode: Optional[_Path] = None,
+        colors: Optional[Sequence[npt.NDArray[np.uint8]]] = None,
+        depths: Optional[Sequence[npt.NDArray[np.floating[Any]]]] = None,
+        cameras: Optional[Sequence[dict[str, Any]]] = None,
+        workspace_bounds: Optional[Sequence[Sequence[float]]] = None,
+        pixel_size: Optional[float] = None,
+    ) -> Decision:
+        """Decides on a recorded episode folder, or on camera arrays.
+
+        Raises ``Refused`` when the instruction or scene is not understood and
+        ``InvalidInput`` naming a malformed argument.
+        """
+
+class Outcome:
+    """What executing a decision in the simulator gave."""
+
+    success: bool
+    """Within 0.10 m of the target (the paper's criterion)."""
+    success_005: bool
+    picked: Optional[int]
+    picked_target: bool
+    distance_m: Optional[float]
+    final_position: Optional[Tuple[float, float, float]]
+
+class Scene:
+    """A scene of the task, a pure function of (split, seed)."""
+
+    TEST_EPISODES: int
+    split: str
+    seed: int
+    instruction: str
+    target_place_position: Tuple[float, float, float]
+    objects: list[dict[str, Any]]
+    """Dicts with id, kind, color, position, yaw and roles."""
+    @staticmethod
+    def sample(split: str, seed: int) -> "Scene":
+        """The scene of ``seed`` drawn from ``"seen"`` or ``"unseen"``."""
+    @staticmethod
+    def test(split: str, index: int) -> "Scene":
+        """Test episode ``index`` (the paper's test set: 0 to 99)."""
+    def render_cameras(self) -> dict[str, Any]:
+        """colors, depths and cameras of the three Ravens cameras: ``Cascade.decide``'s keywords."""
+    def topdown_heightmap(self) -> npt.NDArray[np.float32]:
+        """The direct top-down render's heights, (320, 160)."""
+    def write_episode(self, path: _Path) -> None:
+        """Writes the scene as an episode folder of the external episode format."""
+    def oracle(self) -> Tuple[Pose, Pose]:
+        """The oracle's (pick, place)."""
+    def execute(self, decision: Union[Decision, Tuple[Pose, Pose]]) -> Outcome:
+        """Executes and scores a decision."""

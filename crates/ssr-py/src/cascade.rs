@@ -1,0 +1,262 @@
+//! `ssr.Cascade`: the trained `ssr-detector` agent, deciding on a recorded
+//! episode or on camera arrays, with the GIL released while it works.
+
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+use candle_core::Device;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+use ssr_core::{HeightmapGrid, Observation};
+use ssr_geometry::episode::camera_from_entry_json;
+use ssr_geometry::{Episode, RgbdFrame};
+use ssr_pipeline::TrainedCascade;
+
+use crate::arrays::{depth_image, rgb_image};
+use crate::decision::Decision;
+use crate::errors::{invalid, OrPyErr, SsrError};
+
+/// The trained cascade (detector, reasoner, attention map, affordance
+/// network) on the CPU.
+///
+/// Build it with `Cascade.shipped()` or `Cascade.from_dirs(reasoner,
+/// affordance)`, then call `decide`. One cascade may be shared by threads:
+/// decisions run one at a time, without the GIL.
+#[pyclass(module = "ssr", frozen)]
+pub struct Cascade {
+    policy: Mutex<TrainedCascade>,
+}
+
+impl Cascade {
+    fn load(
+        py: Python<'_>,
+        load: impl FnOnce() -> ssr_core::Result<TrainedCascade> + Send,
+        min_confidence: Option<f32>,
+    ) -> PyResult<Self> {
+        if let Some(c) = min_confidence {
+            if !(c.is_finite() && (0.0..=1.0).contains(&c)) {
+                return Err(invalid(format!(
+                    "`min_confidence` must lie in [0, 1], found {c}"
+                )));
+            }
+        }
+        let mut policy = py.detach(load).py_err()?;
+        if let Some(c) = min_confidence {
+            policy.min_confidence = c;
+        }
+        Ok(Self {
+            policy: Mutex::new(policy),
+        })
+    }
+}
+
+/// Fuses the camera arrays of `decide` into the Ravens heightmap grid (or
+/// the given one).
+#[allow(clippy::too_many_arguments)]
+fn episode_from_arrays(
+    py: Python<'_>,
+    instruction: &str,
+    colors: &Bound<'_, PyAny>,
+    depths: &Bound<'_, PyAny>,
+    cameras: &Bound<'_, PyAny>,
+    workspace_bounds: Option<[[f64; 2]; 3]>,
+    pixel_size: Option<f64>,
+) -> PyResult<Episode> {
+    fn as_list<'py>(obj: &Bound<'py, PyAny>, name: &str) -> PyResult<Vec<Bound<'py, PyAny>>> {
+        if obj.is_instance_of::<PyList>() || obj.is_instance_of::<pyo3::types::PyTuple>() {
+            obj.try_iter()?.collect()
+        } else {
+            Err(invalid(format!(
+                "`{name}` must be a list with one entry per camera"
+            )))
+        }
+    }
+    let (colors, depths, cameras) = (
+        as_list(colors, "colors")?,
+        as_list(depths, "depths")?,
+        as_list(cameras, "cameras")?,
+    );
+    if colors.len() != cameras.len() || depths.len() != cameras.len() {
+        return Err(invalid(format!(
+            "`colors`, `depths` and `cameras` need one entry per camera each, found {}, {} and {}",
+            colors.len(),
+            depths.len(),
+            cameras.len()
+        )));
+    }
+    // Camera entries may hold numpy arrays: json.dumps turns them into
+    // lists through `tolist`.
+    let dumps = py.import("json")?.getattr("dumps")?;
+    let tolist = py
+        .import("operator")?
+        .getattr("methodcaller")?
+        .call1(("tolist",))?;
+    let kwargs = PyDict::new(py);
+    kwargs.set_item("default", tolist)?;
+    let mut parsed = Vec::with_capacity(cameras.len());
+    let mut frames = Vec::with_capacity(cameras.len());
+    for (i, ((color, depth), camera)) in colors.iter().zip(&depths).zip(&cameras).enumerate() {
+        if !camera.is_instance_of::<PyDict>() {
+            return Err(invalid(format!(
+                "`cameras[{i}]` must be a dict of the episode format (image_size, intrinsics, \
+                 position, rotation, zrange)"
+            )));
+        }
+        let text: String = dumps
+            .call((camera,), Some(&kwargs))
+            .map_err(|e| invalid(format!("`cameras[{i}]` is not JSON-like: {e}")))?
+            .extract()?;
+        let camera = camera_from_entry_json(&text, &format!("cameras[{i}]")).py_err()?;
+        let frame = RgbdFrame::new(
+            rgb_image(color, &format!("colors[{i}]"))?,
+            depth_image(depth, &format!("depths[{i}]"))?,
+        )
+        .py_err()?;
+        frame
+            .check_size(&camera, &format!("cameras[{i}]"))
+            .py_err()?;
+        parsed.push(camera);
+        frames.push(frame);
+    }
+    let grid = match (workspace_bounds, pixel_size) {
+        (None, None) => HeightmapGrid::ravens(),
+        (bounds, size) => {
+            let ravens = HeightmapGrid::ravens();
+            let bounds = match bounds {
+                Some(b) => ssr_core::WorkspaceBounds::from_array(b).py_err()?,
+                None => *ravens.bounds(),
+            };
+            HeightmapGrid::new(bounds, size.unwrap_or(ravens.pixel_size_m())).py_err()?
+        }
+    };
+    Episode::from_cameras(instruction, &parsed, frames, grid).py_err()
+}
+
+#[pymethods]
+impl Cascade {
+    /// The cascade with the shipped weights (`weights/reasoner` and
+    /// `weights/cliport-oracle` of the checkout the package was built
+    /// from, or under `$SSR_WEIGHTS`).
+    ///
+    /// `min_confidence` replaces the default refusal threshold (0.0002; 0
+    /// refuses nothing on confidence).
+    #[staticmethod]
+    #[pyo3(signature = (*, min_confidence = None))]
+    fn shipped(py: Python<'_>, min_confidence: Option<f32>) -> PyResult<Self> {
+        Self::load(py, || TrainedCascade::shipped(&Device::Cpu), min_confidence)
+    }
+
+    /// The cascade from a reasoner checkpoint folder and an affordance
+    /// checkpoint folder trained with the oracle attention map (as `ssr
+    /// train reasoner` and `ssr train affordance --attention oracle` or
+    /// `ssr export affordance` write them).
+    #[staticmethod]
+    #[pyo3(signature = (reasoner, affordance, *, min_confidence = None))]
+    fn from_dirs(
+        py: Python<'_>,
+        reasoner: PathBuf,
+        affordance: PathBuf,
+        min_confidence: Option<f32>,
+    ) -> PyResult<Self> {
+        Self::load(
+            py,
+            move || TrainedCascade::from_dirs(&reasoner, &affordance, &Device::Cpu),
+            min_confidence,
+        )
+    }
+
+    /// The confidence below which a decision is refused.
+    #[getter]
+    fn min_confidence(&self) -> PyResult<f32> {
+        Ok(self.lock()?.min_confidence)
+    }
+
+    /// Decides where to pick and place.
+    ///
+    /// Give either `episode`, the folder of a recorded episode in the
+    /// external episode format (its instruction is used unless
+    /// `instruction` is given), or the camera arrays: `colors` (uint8, H x
+    /// W x 3 per camera), `depths` (float metres, H x W, 0 = no reading)
+    /// and `cameras` (dicts of the episode format: `image_size`,
+    /// `intrinsics`, `position`, `rotation` as [x, y, z, w], `zrange`).
+    /// The heightmap grid is the Ravens one unless `workspace_bounds`
+    /// ([[x0, x1], [y0, y1], [z0, z1]]) or `pixel_size` (metres) say
+    /// otherwise.
+    ///
+    /// Raises `ssr.Refused` when the instruction or the scene is not one
+    /// the cascade understood, and `ssr.InvalidInput` naming a malformed
+    /// argument.
+    #[pyo3(signature = (instruction = None, *, episode = None, colors = None, depths = None, cameras = None, workspace_bounds = None, pixel_size = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn decide(
+        &self,
+        py: Python<'_>,
+        instruction: Option<String>,
+        episode: Option<PathBuf>,
+        colors: Option<Bound<'_, PyAny>>,
+        depths: Option<Bound<'_, PyAny>>,
+        cameras: Option<Bound<'_, PyAny>>,
+        workspace_bounds: Option<[[f64; 2]; 3]>,
+        pixel_size: Option<f64>,
+    ) -> PyResult<Decision> {
+        let episode = match (episode, colors, depths, cameras) {
+            (Some(dir), None, None, None) => {
+                let episode = py.detach(|| Episode::read(Path::new(&dir))).py_err()?;
+                if workspace_bounds.is_some() || pixel_size.is_some() {
+                    return Err(invalid(
+                        "`workspace_bounds` and `pixel_size` come from the episode's own \
+                         episode.json; give them only with camera arrays",
+                    ));
+                }
+                episode
+            }
+            (None, Some(colors), Some(depths), Some(cameras)) => {
+                let text = instruction
+                    .as_deref()
+                    .ok_or_else(|| invalid("`instruction` is needed with camera arrays"))?;
+                episode_from_arrays(
+                    py,
+                    text,
+                    &colors,
+                    &depths,
+                    &cameras,
+                    workspace_bounds,
+                    pixel_size,
+                )?
+            }
+            _ => {
+                return Err(invalid(
+                    "give either `episode` (a folder) or all three of `colors`, `depths` and \
+                     `cameras`",
+                ))
+            }
+        };
+        let instruction = instruction.unwrap_or_else(|| episode.instruction().to_string());
+        // The lock is taken without the GIL, so that a thread waiting for
+        // the cascade never blocks the interpreter.
+        let (decision, heightmap) = py.detach(|| -> PyResult<_> {
+            let policy = self.lock()?;
+            let heightmap = episode.fuse().py_err()?.heightmap;
+            let observation = Observation {
+                instruction: instruction.clone(),
+                heightmap,
+                ground_truth: None,
+            };
+            let decision = policy.decide(&observation).py_err()?;
+            Ok((decision, observation.heightmap))
+        })?;
+        Ok(Decision::new(decision, heightmap, instruction))
+    }
+
+    fn __repr__(&self) -> String {
+        "Cascade(ssr-detector)".into()
+    }
+}
+
+impl Cascade {
+    fn lock(&self) -> PyResult<std::sync::MutexGuard<'_, TrainedCascade>> {
+        self.policy
+            .lock()
+            .map_err(|_| SsrError::new_err("the cascade was poisoned by a panic in another thread"))
+    }
+}
