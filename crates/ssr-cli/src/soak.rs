@@ -81,12 +81,19 @@ pub fn run(args: &SoakArgs) -> anyhow::Result<()> {
     let start_rss = resident_bytes();
     let mut warm_rss = None;
     let mut latencies = Vec::with_capacity(args.decisions);
+    // A refusal is a decision too (it ran every stage up to the one that
+    // refused): it is timed and counted, and the soak goes on.
+    let mut refused = 0usize;
     for k in 0..args.decisions {
         if k == args.warmup.min(args.decisions - 1) {
             warm_rss = resident_bytes();
         }
         let clock = Instant::now();
-        policy.decide(&observations[k % observations.len()])?;
+        match policy.decide(&observations[k % observations.len()]) {
+            Ok(_) => {}
+            Err(ssr_core::Error::Refused(_)) => refused += 1,
+            Err(e) => return Err(e.into()),
+        }
         latencies.push(clock.elapsed().as_secs_f64() * 1e3);
         if !args.json && (k + 1) % 100 == 0 {
             eprint!("\r{} / {} decisions", k + 1, args.decisions);
@@ -104,6 +111,7 @@ pub fn run(args: &SoakArgs) -> anyhow::Result<()> {
         let value = json!({
             "decisions": args.decisions,
             "scenes": args.scenes,
+            "refused": refused,
             "latency_ms": {
                 "median": quantile(&sorted, 0.5),
                 "p99": quantile(&sorted, 0.99),
@@ -123,6 +131,7 @@ pub fn run(args: &SoakArgs) -> anyhow::Result<()> {
             "{} decisions of ssr-detector on {} scenes seen by the fused cameras",
             args.decisions, args.scenes
         );
+        println!("  refused  {refused} of {}", args.decisions);
         println!(
             "  latency  median {:.1} ms, p99 {:.1} ms, max {:.1} ms",
             quantile(&sorted, 0.5),

@@ -130,6 +130,9 @@ fn a_short_soak_keeps_memory_flat() {
         l["max"].as_f64().unwrap(),
     );
     assert!(0.0 < median && median <= p99 && p99 <= max, "{v}");
+    // The six scenes are all decided (a refusal would be counted here, and
+    // the soak would go on).
+    assert_eq!(v["refused"].as_u64(), Some(0), "{v}");
     let growth = v["growth_after_warmup"].as_f64().unwrap();
     assert!(
         growth < 0.10,
