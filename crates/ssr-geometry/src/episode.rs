@@ -125,27 +125,14 @@ impl CameraEntry {
 /// # Ok::<(), ssr_core::Error>(())
 /// ```
 pub fn camera_from_entry_json(text: &str, what: &str) -> Result<Camera> {
-    #[derive(Deserialize)]
-    struct Entry {
-        #[serde(default)]
-        dir: String,
-        image_size: [usize; 2],
-        intrinsics: [[f64; 3]; 3],
-        position: [f64; 3],
-        rotation: [f64; 4],
-        zrange: [f64; 2],
+    let invalid = |reason: String| Error::invalid_argument(what, reason);
+    let mut value: Value = serde_json::from_str(text).map_err(|e| invalid(e.to_string()))?;
+    // `dir` names a folder of an episode on disk; a camera alone has none.
+    if let Value::Object(map) = &mut value {
+        map.entry("dir")
+            .or_insert_with(|| Value::String(String::new()));
     }
-    let e: Entry = serde_json::from_str(text)
-        .map_err(|source| Error::invalid_argument(what, source.to_string()))?;
-    let entry = CameraEntry {
-        dir: e.dir,
-        image_size: e.image_size,
-        intrinsics: e.intrinsics,
-        position: e.position,
-        rotation: e.rotation,
-        zrange: e.zrange,
-        extra: Map::new(),
-    };
+    let entry: CameraEntry = serde_json::from_value(value).map_err(|e| invalid(e.to_string()))?;
     entry
         .camera()
         .map_err(|(name, reason)| Error::invalid_argument(format!("{what}.{name}"), reason))
