@@ -104,6 +104,12 @@ fn main() -> std::process::ExitCode {
         return std::process::ExitCode::from(2);
     }
     let cli = Cli::parse();
+    // The documentation check parses the long-running commands of the
+    // guide without running them (see docs/README.md).
+    if std::env::var_os("SSR_PARSE_ONLY").is_some() {
+        println!("ssr: the arguments parse");
+        return std::process::ExitCode::SUCCESS;
+    }
     let result = match cli.command {
         Command::Demo(args) => demo::run(&args),
         Command::Heightmap(args) => heightmap::run(&args),
