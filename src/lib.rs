@@ -63,3 +63,36 @@ pub use ssr_nn as nn;
 pub use ssr_pipeline as pipeline;
 pub use ssr_reasoner as reasoner;
 pub use ssr_tabletop as tabletop;
+
+/// The Rust blocks of the README and of the guide under `docs/`, compiled
+/// and run as doctests (`scripts/check_docs.py` checks that every page with
+/// a Rust block is listed here).
+#[cfg(doctest)]
+mod guide_doctests {
+    #[doc = include_str!("../README.md")]
+    struct Readme;
+    #[doc = include_str!("../docs/library.md")]
+    struct Library;
+    #[doc = include_str!("../docs/python.md")]
+    struct Python;
+    #[doc = include_str!("../docs/episode-format.md")]
+    struct EpisodeFormat;
+    #[doc = include_str!("../docs/simulator.md")]
+    struct Simulator;
+    #[doc = include_str!("../docs/training.md")]
+    struct Training;
+    #[doc = include_str!("../docs/evaluation.md")]
+    struct Evaluation;
+    #[doc = include_str!("../docs/robustness.md")]
+    struct Robustness;
+    #[doc = include_str!("../docs/performance.md")]
+    struct Performance;
+    #[doc = include_str!("../docs/reliability.md")]
+    struct Reliability;
+    #[doc = include_str!("../docs/gpu.md")]
+    struct Gpu;
+    #[doc = include_str!("../docs/CRATES.md")]
+    struct Crates;
+    #[doc = include_str!("../docs/README.md")]
+    struct Guide;
+}
