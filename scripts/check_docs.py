@@ -12,8 +12,10 @@ The rules (docs/README.md states them for readers):
 - the commands write under target/readme and target/guide, which this
   script empties first;
 - `sh` blocks run, in order, with bash from the repository root, with the
-  `ssr` program's folder and PYTHON's folder first on PATH. A line that
-  .ci/run itself runs, word for word, is not run twice;
+  `ssr` program's folder and PYTHON's folder first on PATH;
+  `cargo run --release -p ssr-cli -- ARGS` runs as `ssr ARGS` (the program
+  the test command built), and a line that .ci/run itself runs, word for
+  word, is not run twice;
 - `sh parse-only` blocks hold commands that take minutes to hours: each
   `ssr` command is parsed with SSR_PARSE_ONLY=1 (every argument checked,
   nothing run), each example or bench it names must exist, and each script
@@ -75,6 +77,16 @@ def commands(code):
     if current:
         joined.append(current.strip())
     return joined
+
+
+CARGO_RUN_SSR = re.compile(r"^cargo run --release -p ssr-cli(?: --features \S+)? -- ")
+
+
+def as_built(command):
+    """`cargo run --release -p ssr-cli -- ARGS` as `ssr ARGS`: the program
+    `cargo test --workspace --release` already built, rather than a second
+    build of the same program with the features of ssr-cli alone."""
+    return CARGO_RUN_SSR.sub("ssr ", command)
 
 
 def ci_lines():
@@ -171,7 +183,7 @@ def main():
                         counts["by .ci/run"] += 1
                         continue
                     start = time.time()
-                    run = subprocess.run(["bash", "-euo", "pipefail", "-c", command], cwd=REPO, env=env, capture_output=True, text=True)
+                    run = subprocess.run(["bash", "-euo", "pipefail", "-c", as_built(command)], cwd=REPO, env=env, capture_output=True, text=True)
                     if run.returncode != 0:
                         raise SystemExit(f"{where}: `{command}` failed:\n{run.stdout[-3000:]}\n{run.stderr[-3000:]}")
                     print(f"{where}: ran `{command[:70]}` ({time.time() - start:.1f} s)")
