@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use ssr_tabletop::dataset::{Partition, SeedRange};
-use ssr_tabletop::{write_episodes, ColorSplit, Shard};
+use ssr_tabletop::{write_set_episodes, ColorSplit, EpisodeSet, Shard};
 
 /// Arguments of `ssr generate`.
 #[derive(Debug, Args)]
@@ -28,10 +28,19 @@ pub struct GenerateArgs {
     /// Write only shard I of N (episode k of the range goes to shard k mod N).
     #[arg(long, default_value = "0/1")]
     shard: String,
+    /// The relation: middle (the paper's task, the default), in, on,
+    /// left-of, right-of, in-front-of or behind.
+    #[arg(long)]
+    task: Option<String>,
+    /// A held-out composition's episodes instead: nearest-pick (a nearest or
+    /// farthest block to pick) or behind-block (`behind` a block).
+    #[arg(long, conflicts_with = "task")]
+    composition: Option<String>,
 }
 
 /// Runs the command.
 pub fn run(args: &GenerateArgs) -> anyhow::Result<()> {
+    let set = EpisodeSet::from_names(args.task.as_deref(), args.composition.as_deref())?;
     let seeds = SeedRange::new(args.partition, args.seed, args.episodes)?;
     let shard = Shard::parse(&args.shard)?;
     let bar = ProgressBar::new(0);
@@ -42,7 +51,7 @@ pub fn run(args: &GenerateArgs) -> anyhow::Result<()> {
         .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let started = std::time::Instant::now();
-    let summary = write_episodes(&args.out, args.split, seeds, shard, |done, total| {
+    let summary = write_set_episodes(&args.out, set, args.split, seeds, shard, |done, total| {
         bar.set_length(total as u64);
         bar.set_position(done as u64);
     })?;

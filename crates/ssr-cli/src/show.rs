@@ -4,9 +4,11 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use ssr_core::io::write_rgb_png;
-use ssr_core::{Grid, HeightmapGrid, Mask, Rgb, RgbImage, Role};
+use ssr_core::{Grid, HeightmapGrid, Mask, Rgb, RgbImage};
 use ssr_geometry::fuse_camera_frames;
-use ssr_tabletop::{render_cameras_perturbed, render_topdown, ColorSplit, Perturbation, Scene};
+use ssr_tabletop::{
+    render_cameras_perturbed, render_topdown, ColorSplit, EpisodeSet, Perturbation,
+};
 
 /// Arguments of `ssr show`.
 #[derive(Debug, Args)]
@@ -26,12 +28,21 @@ pub struct ShowArgs {
     /// seeded by the scene's seed.
     #[arg(long, value_delimiter = ',')]
     perturb: Vec<Perturbation>,
+    /// The relation: middle (the default), in, on, left-of, right-of,
+    /// in-front-of or behind.
+    #[arg(long)]
+    task: Option<String>,
+    /// A held-out composition's scene instead: nearest-pick or behind-block.
+    #[arg(long, conflicts_with = "task")]
+    composition: Option<String>,
 }
 
 /// Outline colour of the `place` references.
 const PLACE_OUTLINE: Rgb = [255, 255, 255];
 /// Outline colour of the block to pick.
 const PICK_OUTLINE: Rgb = [255, 0, 255];
+/// Outline colour of an anchor (an object a referent is measured from).
+const ANCHOR_OUTLINE: Rgb = [255, 255, 0];
 /// Colour of the target mark.
 const TARGET_MARK: Rgb = [0, 255, 255];
 /// Heights are drawn from black (table) to white (this height and above).
@@ -39,7 +50,8 @@ const HEIGHT_SCALE_M: f32 = 0.05;
 
 /// Runs the command.
 pub fn run(args: &ShowArgs) -> anyhow::Result<()> {
-    let scene = Scene::sample(args.split, args.seed)?;
+    let set = EpisodeSet::from_names(args.task.as_deref(), args.composition.as_deref())?;
+    let scene = set.scene(args.split, args.seed)?;
     let grid = HeightmapGrid::ravens();
     let (views, cameras) = render_cameras_perturbed(&scene.objects, &args.perturb, args.seed)?;
     let mut written = Vec::new();
@@ -58,15 +70,18 @@ pub fn run(args: &ShowArgs) -> anyhow::Result<()> {
     // The labelled view: top-down colours, references outlined, target marked.
     let top = render_topdown(&scene.objects, &grid);
     let mut labelled = top.heightmap.color().clone();
-    for role in [Role::Place, Role::Pick] {
-        let outline = if role == Role::Pick {
+    for object in &scene.objects {
+        let roles = scene.roles(object.id);
+        let outline = if roles.contains(&"pick") {
             PICK_OUTLINE
-        } else {
+        } else if roles.contains(&"place") {
             PLACE_OUTLINE
+        } else if roles.contains(&"anchor") {
+            ANCHOR_OUTLINE
+        } else {
+            continue;
         };
-        for id in scene.ids_with_role(role) {
-            draw_outline(&mut labelled, &top.mask(id), outline);
-        }
+        draw_outline(&mut labelled, &top.mask(object.id), outline);
     }
     let target = grid.world_to_pixel_clamped(&scene.target_place_position.xy());
     draw_cross(&mut labelled, target.row, target.col, 5, TARGET_MARK);
@@ -84,9 +99,20 @@ pub fn run(args: &ShowArgs) -> anyhow::Result<()> {
     written.push(text_path);
 
     println!("{}", scene.instruction());
+    let ids = |role: &str| -> Vec<u32> {
+        scene
+            .objects
+            .iter()
+            .filter(|o| scene.roles(o.id).contains(&role))
+            .map(|o| o.id)
+            .collect()
+    };
     println!(
-        "white outline: place references (block {}, bowl {}); magenta: block to pick ({}); cyan cross: target",
-        scene.referenced_block_id, scene.referenced_bowl_id, scene.target_block_id
+        "{}: white outline: references {:?}; magenta: block to pick ({}); yellow: anchors {:?}; cyan cross: target",
+        scene.relation.name(),
+        ids("place"),
+        scene.pick.id,
+        ids("anchor")
     );
     for p in &written {
         println!("wrote {}", display(p));

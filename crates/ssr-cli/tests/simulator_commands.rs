@@ -77,6 +77,116 @@ fn show_writes_the_pictures() {
     assert_eq!(img.shape(), (640, 320));
 }
 
+/// Every relation, and each held-out composition, is generated with its
+/// labels and shown; the middle task's episodes stay as they were.
+#[test]
+fn every_relation_generates_and_shows() {
+    let tmp = tempfile::tempdir().unwrap();
+    for task in ["in", "on", "left-of", "right-of", "in-front-of", "behind"] {
+        let out = tmp.path().join(task);
+        let args = [
+            "generate",
+            "--task",
+            task,
+            "--episodes",
+            "1",
+            "--partition",
+            "test",
+        ];
+        let res = ssr(&args, &out);
+        assert!(
+            res.status.success(),
+            "{}",
+            String::from_utf8_lossy(&res.stderr)
+        );
+        let ep = ssr_geometry::Episode::read(out.join(format!("{task}-seen-2000000000"))).unwrap();
+        assert_eq!(ep.extra["task"], task);
+        assert!(ep.extra["success"]["kind"].is_string());
+        let roles: Vec<&serde_json::Value> = ep.extra["objects"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|o| &o["roles"])
+            .collect();
+        assert_eq!(
+            roles
+                .iter()
+                .filter(|r| r.as_array().unwrap().iter().any(|x| x == "pick"))
+                .count(),
+            1
+        );
+
+        let shown = tmp.path().join(format!("show-{task}"));
+        let res = ssr(&["show", "--task", task, "--seed", "4"], &shown);
+        assert!(
+            res.status.success(),
+            "{}",
+            String::from_utf8_lossy(&res.stderr)
+        );
+        let instruction = std::fs::read_to_string(shown.join("instruction.txt")).unwrap();
+        assert!(
+            instruction.starts_with("put the ") || instruction.starts_with("stack the "),
+            "{instruction}"
+        );
+    }
+    for composition in ["nearest-pick", "behind-block"] {
+        let out = tmp.path().join(composition);
+        let res = ssr(
+            &[
+                "generate",
+                "--composition",
+                composition,
+                "--episodes",
+                "1",
+                "--partition",
+                "test",
+            ],
+            &out,
+        );
+        assert!(
+            res.status.success(),
+            "{}",
+            String::from_utf8_lossy(&res.stderr)
+        );
+        let ep = ssr_geometry::Episode::read(out.join(format!("{composition}-seen-2000000000")))
+            .unwrap();
+        assert_eq!(ep.extra["composition"], composition);
+    }
+    let middle = ssr(
+        &[
+            "generate",
+            "--task",
+            "middle",
+            "--episodes",
+            "1",
+            "--partition",
+            "test",
+        ],
+        &tmp.path().join("m"),
+    );
+    assert!(middle.status.success());
+    let ep = ssr_geometry::Episode::read(tmp.path().join("m/seen-2000000000")).unwrap();
+    assert!(
+        ep.extra.get("task").is_none(),
+        "the middle task's labels are unchanged"
+    );
+    for bad in [
+        vec!["generate", "--task", "next-to", "--episodes", "1"],
+        vec![
+            "generate",
+            "--task",
+            "in",
+            "--composition",
+            "behind-block",
+            "--episodes",
+            "1",
+        ],
+    ] {
+        let res = ssr(&bad, &tmp.path().join("bad"));
+        assert!(!res.status.success());
+    }
+}
+
 /// Files under `dir` (relative path, bytes), sorted, temporaries left out.
 fn tree(dir: &std::path::Path) -> Vec<(std::path::PathBuf, Vec<u8>)> {
     let mut out = Vec::new();

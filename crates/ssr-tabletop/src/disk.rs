@@ -10,8 +10,71 @@ use ssr_geometry::{Camera, Episode};
 
 use crate::dataset::SeedRange;
 use crate::palette::ColorSplit;
+use crate::relations::{Composition, Relation, RelationScene};
 use crate::render::render_cameras;
 use crate::scene::Scene;
+
+/// Which scenes a dataset holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EpisodeSet {
+    /// The middle task ([`Scene`]), labelled as it always was.
+    Middle,
+    /// A relation of the relations family, from its training, validation
+    /// and test stream ([`RelationScene::sample`]; `Relation::Middle` is
+    /// [`EpisodeSet::Middle`] with the family's labels).
+    Relation(Relation),
+    /// A held-out composition's test set ([`RelationScene::sample_composition`]).
+    Composition(Composition),
+}
+
+impl EpisodeSet {
+    /// The set for `--task` and `--composition` as the commands take them:
+    /// `middle` (or neither) is the middle task.
+    pub fn from_names(task: Option<&str>, composition: Option<&str>) -> Result<Self> {
+        match (task, composition) {
+            (Some(_), Some(_)) => Err(Error::invalid_argument(
+                "task",
+                "a held-out composition names its own relation; give `--composition` alone",
+            )),
+            (None, Some(c)) => Ok(Self::Composition(Composition::parse(c)?)),
+            (None | Some("middle"), None) => Ok(Self::Middle),
+            (Some(t), None) => Ok(Self::Relation(Relation::parse(t)?)),
+        }
+    }
+
+    /// The episode folder's name: `seen-0000000007` for the middle task,
+    /// `left-of-seen-0000000007`, `nearest-pick-seen-...` for the others.
+    pub fn dir_name(self, split: ColorSplit, seed: u64) -> String {
+        match self {
+            Self::Middle => episode_dir_name(split, seed),
+            Self::Relation(r) => format!("{}-{}", r.name(), episode_dir_name(split, seed)),
+            Self::Composition(c) => format!("{}-{}", c.name(), episode_dir_name(split, seed)),
+        }
+    }
+
+    /// The scene of `seed` in the family's terms.
+    pub fn scene(self, split: ColorSplit, seed: u64) -> Result<RelationScene> {
+        match self {
+            Self::Middle => Ok(RelationScene::from_middle(&Scene::sample(split, seed)?)),
+            Self::Relation(r) => RelationScene::sample(r, split, seed),
+            Self::Composition(c) => RelationScene::sample_composition(c, split, seed),
+        }
+    }
+
+    /// The episode of `seed`, rendered into `cameras`, with its labels.
+    pub fn episode(
+        self,
+        split: ColorSplit,
+        seed: u64,
+        cameras: &[Camera],
+        grid: HeightmapGrid,
+    ) -> Result<Episode> {
+        match self {
+            Self::Middle => scene_episode(&Scene::sample(split, seed)?, cameras, grid),
+            _ => relation_episode(&self.scene(split, seed)?, cameras, grid),
+        }
+    }
+}
 
 /// Which slice of a seed range this process writes: episode `k` of the
 /// range belongs to shard `k % count`.
@@ -101,6 +164,22 @@ pub fn scene_episode(scene: &Scene, cameras: &[Camera], grid: HeightmapGrid) -> 
     Ok(episode)
 }
 
+/// Renders a relations-family scene into the rig's cameras as an external
+/// episode with its labels ([`RelationScene::labels`]).
+pub fn relation_episode(
+    scene: &RelationScene,
+    cameras: &[Camera],
+    grid: HeightmapGrid,
+) -> Result<Episode> {
+    let frames = render_cameras(&scene.objects, cameras)
+        .into_iter()
+        .map(|v| v.frame)
+        .collect();
+    let mut episode = Episode::from_cameras(scene.instruction(), cameras, frames, grid)?;
+    episode.extra = scene.labels();
+    Ok(episode)
+}
+
 /// What [`write_episodes`] did.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct WriteSummary {
@@ -122,6 +201,18 @@ pub fn write_episodes(
     split: ColorSplit,
     seeds: SeedRange,
     shard: Shard,
+    progress: impl FnMut(usize, usize),
+) -> Result<WriteSummary> {
+    write_set_episodes(out, EpisodeSet::Middle, split, seeds, shard, progress)
+}
+
+/// [`write_episodes`] for any [`EpisodeSet`].
+pub fn write_set_episodes(
+    out: &Path,
+    set: EpisodeSet,
+    split: ColorSplit,
+    seeds: SeedRange,
+    shard: Shard,
     mut progress: impl FnMut(usize, usize),
 ) -> Result<WriteSummary> {
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
@@ -136,12 +227,11 @@ pub fn write_episodes(
         .collect();
     let mut summary = WriteSummary::default();
     for (done, &seed) in mine.iter().enumerate() {
-        let dir = out.join(episode_dir_name(split, seed));
+        let dir = out.join(set.dir_name(split, seed));
         if dir.join(ssr_geometry::episode::EPISODE_JSON).is_file() {
             summary.skipped += 1;
         } else {
-            let scene = Scene::sample(split, seed)?;
-            scene_episode(&scene, &cameras, grid)?.write(&dir)?;
+            set.episode(split, seed, &cameras, grid)?.write(&dir)?;
             summary.written += 1;
         }
         progress(done + 1, mine.len());

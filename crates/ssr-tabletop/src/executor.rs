@@ -77,6 +77,41 @@ pub fn oracle_action(scene: &Scene) -> Result<Action> {
 /// Executes `action` on `scene`, returning the outcome and the objects
 /// afterwards (the moved block updated).
 pub fn execute(scene: &Scene, action: &Action) -> Result<(Outcome, Vec<TableObject>)> {
+    let Executed { picked, objects } = execute_on(&scene.objects, action)?;
+    let Some((id, moved)) = picked else {
+        return Ok((Outcome::nothing_picked(), objects));
+    };
+    let picked_target = id == scene.target_block_id;
+    let target = scene.target_place_position;
+    let distance =
+        picked_target.then(|| ((moved.x - target.x).powi(2) + (moved.y - target.y).powi(2)).sqrt());
+    let within = |r: f64| distance.is_some_and(|d| d < r);
+    Ok((
+        Outcome {
+            picked: Some(id),
+            picked_target,
+            final_position: Some(moved),
+            distance_m: distance,
+            success_010: within(SUCCESS_RADII_M[0]),
+            success_005: within(SUCCESS_RADII_M[1]),
+        },
+        objects,
+    ))
+}
+
+/// What the executor did to a table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Executed {
+    /// The picked block's id and where its centre came to rest; `None`
+    /// when the cup touched no block's top.
+    pub picked: Option<(u32, Point3<f64>)>,
+    /// The objects afterwards.
+    pub objects: Vec<TableObject>,
+}
+
+/// The physics of [`execute`] on any table, without scoring. A block
+/// released over another block rests on it.
+pub fn execute_on(objects: &[TableObject], action: &Action) -> Result<Executed> {
     for (name, pose) in [("pick pose", &action.pick), ("place pose", &action.place)] {
         if !(pose.position.coords.iter().all(|v| v.is_finite()) && pose.yaw_rad.is_finite()) {
             return Err(Error::invalid_argument(
@@ -85,7 +120,7 @@ pub fn execute(scene: &Scene, action: &Action) -> Result<(Outcome, Vec<TableObje
             ));
         }
     }
-    let mut objects = scene.objects.clone();
+    let mut objects = objects.to_vec();
     let (px, py) = (action.pick.position.x, action.pick.position.y);
     let touched = surface_at(&objects, px, py);
     let picked = match touched.object {
@@ -93,7 +128,10 @@ pub fn execute(scene: &Scene, action: &Action) -> Result<(Outcome, Vec<TableObje
         _ => None,
     };
     let Some(id) = picked else {
-        return Ok((Outcome::nothing_picked(), objects));
+        return Ok(Executed {
+            picked: None,
+            objects,
+        });
     };
     let index = objects.iter().position(|o| o.id == id).ok_or_else(|| {
         Error::invalid_argument(
@@ -118,24 +156,10 @@ pub fn execute(scene: &Scene, action: &Action) -> Result<(Outcome, Vec<TableObje
     let others: Vec<&TableObject> = objects.iter().filter(|o| o.id != id).collect();
     moved.position.z = support_height(&others, &moved) + BLOCK_SIZE_M / 2.0;
     objects[index] = moved;
-
-    let picked_target = id == scene.target_block_id;
-    let target = scene.target_place_position;
-    let distance = picked_target.then(|| {
-        ((moved.position.x - target.x).powi(2) + (moved.position.y - target.y).powi(2)).sqrt()
-    });
-    let within = |r: f64| distance.is_some_and(|d| d < r);
-    Ok((
-        Outcome {
-            picked: Some(id),
-            picked_target,
-            final_position: Some(moved.position),
-            distance_m: distance,
-            success_010: within(SUCCESS_RADII_M[0]),
-            success_005: within(SUCCESS_RADII_M[1]),
-        },
+    Ok(Executed {
+        picked: Some((id, moved.position)),
         objects,
-    ))
+    })
 }
 
 /// The height at which a released block comes to rest: the highest surface

@@ -7,6 +7,9 @@
 //! - [`render_topdown`] (the fast path) and [`render_camera`] (the three
 //!   RealSense cameras, fused by `ssr-geometry`), which agree;
 //! - [`oracle_action`] and the kinematic suction executor [`execute`];
+//! - [`RelationScene`]: the relations family (in, on, left of, right of,
+//!   in front of, behind, and the middle task itself), with referents named
+//!   by colour, direction and distance, and a success test per episode;
 //! - [`ProceduralDataset`] over split-safe [`SeedRange`]s, and
 //!   [`write_episodes`] for datasets on disk in the external episode format.
 //!
@@ -34,6 +37,7 @@ pub mod labels;
 pub mod objects;
 pub mod palette;
 pub mod randomize;
+pub mod relations;
 pub mod render;
 pub mod rng;
 pub mod scene;
@@ -41,11 +45,14 @@ pub mod surroundings;
 pub mod view;
 
 pub use dataset::{Partition, ProceduralDataset, Sample, SeedRange, TEST_EPISODES};
-pub use disk::{scene_episode, write_episodes, Shard, WriteSummary};
+pub use disk::{
+    relation_episode, scene_episode, write_episodes, write_set_episodes, EpisodeSet, Shard,
+    WriteSummary,
+};
 pub use evaluate::{
     observe, observe_perturbed, run_episodes, run_perturbed_episodes, EpisodeOutcome, EpisodeReport,
 };
-pub use executor::{execute, oracle_action, Outcome, SUCCESS_RADII_M};
+pub use executor::{execute, execute_on, oracle_action, Executed, Outcome, SUCCESS_RADII_M};
 pub use labels::ground_truth_objects;
 pub use objects::{surface_at, BowlShape, TableObject, BLOCK_SIZE_M, BOWL};
 pub use palette::{Color, ColorSplit};
@@ -53,6 +60,7 @@ pub use randomize::{
     draw_perturbations, parse_perturbations, perturb_topdown_colors, random_perturbations,
     render_cameras_perturbed, render_perturbed, Perturbation,
 };
+pub use relations::{Composition, Form, Referent, Relation, RelationScene, SuccessTest};
 pub use render::{
     fuse_object_ids, render_camera, render_camera_lit, render_cameras, render_cameras_lit,
     render_topdown, CameraView, Light, TopDown,

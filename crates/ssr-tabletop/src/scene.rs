@@ -441,7 +441,7 @@ impl Scene {
 
 /// Draws a pose for one object that keeps its footprint inside the
 /// workspace and clear of `placed`; `None` when 200 draws all collide.
-fn place_object(
+pub(crate) fn place_object(
     rng: &mut SimRng,
     kind: ObjectKind,
     color: Color,
