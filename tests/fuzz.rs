@@ -16,6 +16,7 @@ use ssr::affordance::TrainedAffordance;
 use ssr::clip::{ClipTokenizer, LightConfig, LightEncoders};
 use ssr::core::instruction::{model_text, normalize, ParsedInstruction};
 use ssr::core::io::{encode_npy_f32, encode_rgb_png, encode_u16_png};
+use ssr::core::request::Request;
 use ssr::core::{Error, Grid, HeightmapGrid, TextEncoder};
 use ssr::geometry::{fuse_camera_frames, Camera, Episode, Intrinsics, RgbdFrame};
 use ssr::reasoner::TrainedReasoner;
@@ -45,6 +46,8 @@ fn instruction_like() -> impl Strategy<Value = String> {
             "pick", "up", "put", "it", "the", "a", "blue", "red", "grey", "gray", "cyan",
             "block", "cubes", "bowl", "in", "middle", "of", "between", "halfway", "and",
             "left", "right", "front", "back", "rear", "on", ",", ".", "!", "  ", "'",
+            "into", "onto", "top", "stack", "to", "side", "behind", "nearest", "closest",
+            "farthest", "from", "next",
             "\u{2019}", "-", "\t",
         ])
         .prop_map(str::to_string),
@@ -69,6 +72,18 @@ proptest! {
                     prop_assert_eq!(again.canonical().unwrap(), canonical);
                     prop_assert!(again.unknown_words.is_empty());
                 }
+            }
+            Err(Error::Refused(_)) => {}
+            Err(other) => prop_assert!(false, "not a refusal: {other:?}"),
+        }
+        // Every relation: a request or a refusal, and the canonical
+        // wording reads back as the same request.
+        match Request::parse(&text) {
+            Ok(request) => {
+                let canonical = request.canonical();
+                let again = Request::parse(&canonical).unwrap();
+                prop_assert_eq!(again.relation, request.relation);
+                prop_assert_eq!(again.canonical(), canonical);
             }
             Err(Error::Refused(_)) => {}
             Err(other) => prop_assert!(false, "not a refusal: {other:?}"),

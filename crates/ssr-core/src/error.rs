@@ -189,6 +189,19 @@ pub enum Refusal {
         /// How many the instruction names.
         found: usize,
     },
+    /// A reference of the wrong kind for its relation: `in` takes a bowl,
+    /// `on` a block other than the one to pick.
+    #[error("the instruction `{text}` asks for `{relation}` `{phrase}`, and `{relation}` takes {expected}")]
+    WrongReference {
+        /// The instruction as given.
+        text: String,
+        /// The relation, canonical wording.
+        relation: String,
+        /// The reference phrase.
+        phrase: String,
+        /// What the relation takes (`a bowl`, `a block other than the one to pick`).
+        expected: String,
+    },
     /// The instruction asks for more than one action (`..., then stack it
     /// on ...`): one action per instruction.
     #[error("the instruction `{text}` asks for more than one action (`{clause}`); give one pick and one place")]
@@ -258,6 +271,7 @@ impl Refusal {
             Self::Ambiguous { .. } => "ambiguous",
             Self::UnknownRelation { .. } => "unknown_relation",
             Self::ReferenceCount { .. } => "reference_count",
+            Self::WrongReference { .. } => "wrong_reference",
             Self::SeveralActions { .. } => "several_actions",
             Self::Negated { .. } => "negated",
             Self::SeveralPicks { .. } => "several_picks",

@@ -43,6 +43,8 @@ pub mod hub;
 pub mod instruction;
 pub mod io;
 pub mod object;
+pub mod relation;
+pub mod request;
 pub mod stage;
 #[cfg(feature = "candle")]
 pub mod tensor;
@@ -55,6 +57,7 @@ pub use grid::{FloatImage, Grid, Mask, Pixel, Rgb, RgbImage};
 pub use heightmap::{Heightmap, HeightmapGrid, WorkspaceBounds};
 pub use instruction::{canonical_instruction, ParsedInstruction};
 pub use object::{Appearance, ObjectKind, ObjectLabel, Role, SceneObject, PATCH_SIZE};
+pub use relation::Relation;
 pub use stage::{AffordanceModel, Detector, Observation, Policy, Reasoner};
 #[cfg(feature = "candle")]
 pub use tensor::{

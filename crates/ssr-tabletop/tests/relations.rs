@@ -425,3 +425,50 @@ fn scenes_are_a_pure_function_of_relation_split_and_seed() {
         .contains("next-to"));
     assert_eq!(Relation::parse("in-front-of").unwrap(), Relation::InFrontOf);
 }
+
+/// The parser reads every generated instruction back into the scene's
+/// structure, and its canonical wording is the generator's.
+#[test]
+fn every_generated_instruction_parses_back_into_its_scene() {
+    use ssr_core::request::{Distance, Referring, Request};
+
+    fn matches(phrase: &Referring, referent: &Referent) -> bool {
+        let base = phrase.color.as_deref() == Some(referent.color.name())
+            && phrase.kind == Some(referent.kind);
+        base && match (&referent.form, &phrase.direction, &phrase.anchor) {
+            (Form::Unique, None, None) => true,
+            (Form::Extreme(d), Some(w), None) => w == d.name(),
+            (Form::Nearest(a), None, Some((Distance::Nearest, p)))
+            | (Form::Farthest(a), None, Some((Distance::Farthest, p))) => matches(p, a),
+            _ => false,
+        }
+    }
+    let mut all: Vec<RelationScene> = Relation::ALL
+        .into_iter()
+        .flat_map(|r| scenes(r, 60))
+        .collect();
+    for c in Composition::ALL {
+        all.extend(
+            (0..40).map(|s| RelationScene::sample_composition(c, ColorSplit::Seen, s).unwrap()),
+        );
+    }
+    for scene in all {
+        let text = scene.instruction();
+        let request = Request::parse(&text).unwrap_or_else(|e| panic!("{text}: {e}"));
+        assert_eq!(request.relation, scene.relation, "{text}");
+        assert_eq!(request.canonical(), text);
+        if scene.relation != Relation::Middle {
+            assert!(
+                matches(&request.pick, &scene.pick),
+                "{text}: {:?}",
+                request.pick
+            );
+            assert_eq!(request.references.len(), 1);
+            assert!(
+                matches(&request.references[0], &scene.references[0]),
+                "{text}: {:?}",
+                request.references
+            );
+        }
+    }
+}
