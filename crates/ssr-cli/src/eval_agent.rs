@@ -9,8 +9,8 @@ use ssr_core::{select_device, Action, HeightmapGrid, Observation, Policy, Role, 
 use ssr_pipeline::{CascadePolicy, ObjectSource, OracleDetector, SegmentingDetector};
 use ssr_reasoner::{TrainedReasoner, DEFAULT_WEIGHTS_DIR};
 use ssr_tabletop::{
-    parse_perturbations, run_episodes, run_perturbed_episodes, ColorSplit, EpisodeReport,
-    Partition, Perturbation, SeedRange,
+    parse_perturbations, run_set_episodes, run_set_perturbed_episodes, ColorSplit, EpisodeReport,
+    EpisodeSet, Partition, Perturbation, SeedRange,
 };
 
 use crate::agents::{load_affordance, load_reasoner, Agent};
@@ -62,6 +62,14 @@ pub struct EvalArgs {
     /// CLIP's files, for weights that read CLIP.
     #[command(flatten)]
     clip: crate::clip_files::ClipArgs,
+    /// The relation's test episodes: middle (the paper's task, the
+    /// default), in, on, left-of, right-of, in-front-of or behind.
+    #[arg(long)]
+    task: Option<String>,
+    /// A held-out composition's test episodes instead: nearest-pick or
+    /// behind-block.
+    #[arg(long, conflicts_with = "task")]
+    composition: Option<String>,
 }
 
 /// A set of visual perturbations from the command line.
@@ -175,6 +183,7 @@ pub fn evaluate_agent(
     model: TrainedAffordance,
     reasoner_dir: &std::path::Path,
     clip: Option<&ssr_clip::ClipFiles>,
+    set: EpisodeSet,
     split: ColorSplit,
     episodes: u64,
     observing: &Observing,
@@ -192,16 +201,21 @@ pub fn evaluate_agent(
     let mut panel_error = None;
     let mut run = |policy: &mut dyn Policy| -> anyhow::Result<EpisodeReport> {
         let mut each = |e: &ssr_tabletop::EpisodeOutcome| {
-            if let Err(err) = by_color.add(e) {
-                tally_error.get_or_insert(err);
+            // The per-colour tables are the middle task's (its colour slots).
+            if set == EpisodeSet::Middle {
+                if let Err(err) = by_color.add(e) {
+                    tally_error.get_or_insert(err);
+                }
             }
             if let Some(Err(err)) = failures.as_mut().map(|f| f.record(e)) {
                 panel_error.get_or_insert(err);
             }
         };
         let report = match observing {
-            Observing::View(view) => run_episodes(policy, split, seeds, *view, &mut each)?,
-            Observing::Perturbed(p) => run_perturbed_episodes(policy, split, seeds, p, &mut each)?,
+            Observing::View(view) => run_set_episodes(policy, set, split, seeds, *view, &mut each)?,
+            Observing::Perturbed(p) => {
+                run_set_perturbed_episodes(policy, set, split, seeds, p, &mut each)?
+            }
         };
         Ok(report)
     };
@@ -283,6 +297,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         load_affordance(args.agent, args.weights.as_deref(), clip.as_ref(), &device)?;
     let steps = model.meta.run.step;
     let observing = Observing::new(args.view, args.perturb.as_ref())?;
+    let set = EpisodeSet::from_names(args.task.as_deref(), args.composition.as_deref())?;
     let AgentResult {
         report,
         relevance_exact: relevance,
@@ -293,6 +308,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         model,
         &args.reasoner_weights,
         clip.as_ref(),
+        set,
         args.split,
         args.episodes,
         &observing,
@@ -303,6 +319,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         let mut value = serde_json::to_value(report)?;
         if let Some(map) = value.as_object_mut() {
             map.insert("agent".into(), args.agent.name().into());
+            map.insert("task".into(), set.name().into());
             map.insert("split".into(), args.split.name().into());
             map.insert("view".into(), args.view.name().into());
             if let Observing::Perturbed(p) = &observing {
@@ -319,10 +336,11 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string(&value)?);
     } else {
         println!(
-            "{} on {} {} test episodes seen {} (affordance weights {}, {} steps)",
+            "{} on {} {} test episodes of {} seen {} (affordance weights {}, {} steps)",
             args.agent.name(),
             report.episodes,
             args.split.name(),
+            set.name(),
             match &observing {
                 Observing::View(View::TopDown) => "top-down".to_string(),
                 Observing::View(View::Cameras) => "by the fused cameras".to_string(),

@@ -11,7 +11,7 @@ use ssr_affordance::{AttentionSource, TrainedAffordance, DEFAULT_CLIPORT_DIR, DE
 use ssr_core::io::write_rgb_png;
 use ssr_core::{select_device, View};
 use ssr_reasoner::{ReasonerMeta, DEFAULT_WEIGHTS_DIR};
-use ssr_tabletop::{ColorSplit, EpisodeReport};
+use ssr_tabletop::{ColorSplit, EpisodeReport, EpisodeSet};
 
 use crate::agents::Agent;
 use crate::by_color::ByColor;
@@ -204,6 +204,7 @@ pub fn run(args: &TableArgs) -> anyhow::Result<()> {
                 model,
                 &r,
                 clip.as_ref(),
+                EpisodeSet::Middle,
                 split,
                 args.episodes,
                 &Observing::View(args.view),

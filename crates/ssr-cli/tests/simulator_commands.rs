@@ -187,6 +187,54 @@ fn every_relation_generates_and_shows() {
     }
 }
 
+/// `ssr eval --task` runs a relation's test episodes. The shipped networks
+/// ground the middle relation only, so they refuse the others' instructions
+/// (each refusal counts as a failure) rather than act on them.
+#[test]
+fn eval_runs_a_relation_and_the_shipped_agents_refuse_what_they_do_not_ground() {
+    for agent in ["cliport-oracle", "ssr-detector"] {
+        let out = Command::new(env!("CARGO_BIN_EXE_ssr"))
+            .args([
+                "eval",
+                "--agent",
+                agent,
+                "--task",
+                "left-of",
+                "--episodes",
+                "2",
+                "--json",
+            ])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["task"], "left-of");
+        assert_eq!(
+            (v["episodes"].as_u64(), v["refused"].as_f64()),
+            (Some(2), Some(1.0)),
+            "{v}"
+        );
+    }
+    let bad = Command::new(env!("CARGO_BIN_EXE_ssr"))
+        .args([
+            "eval",
+            "--agent",
+            "cliport",
+            "--task",
+            "under",
+            "--episodes",
+            "1",
+        ])
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("`under` is not a relation"));
+}
+
 /// Files under `dir` (relative path, bytes), sorted, temporaries left out.
 fn tree(dir: &std::path::Path) -> Vec<(std::path::PathBuf, Vec<u8>)> {
     let mut out = Vec::new();

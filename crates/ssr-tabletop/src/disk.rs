@@ -42,6 +42,15 @@ impl EpisodeSet {
         }
     }
 
+    /// The set's name: `middle`, a relation's, or a composition's.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Middle => "middle",
+            Self::Relation(r) => r.name(),
+            Self::Composition(c) => c.name(),
+        }
+    }
+
     /// The episode folder's name: `seen-0000000007` for the middle task,
     /// `left-of-seen-0000000007`, `nearest-pick-seen-...` for the others.
     pub fn dir_name(self, split: ColorSplit, seed: u64) -> String {

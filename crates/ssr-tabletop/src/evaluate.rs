@@ -7,10 +7,12 @@ use serde::{Deserialize, Serialize};
 use ssr_core::{HeightmapGrid, Observation, Policy, Result};
 
 use crate::dataset::SeedRange;
-use crate::executor::{execute, Outcome};
-use crate::labels::ground_truth_objects;
+use crate::disk::EpisodeSet;
+use crate::executor::Outcome;
+use crate::labels::{ground_truth_objects, relation_ground_truth_objects};
 use crate::palette::ColorSplit;
 use crate::randomize::{render_perturbed, Perturbation};
+use crate::relations::RelationScene;
 use crate::render::TopDown;
 use crate::scene::Scene;
 use crate::view::render_view;
@@ -21,10 +23,12 @@ use ssr_core::View;
 pub struct EpisodeReport {
     /// Episodes run.
     pub episodes: usize,
-    /// The X block ended within 0.10 m of the target (the paper's criterion).
+    /// Success: the block to pick ended within 0.10 m of the target (the
+    /// paper's criterion, the middle task's), or met its episode's own
+    /// success test (the other relations).
     #[serde(rename = "success_at_0.10")]
     pub success_010: f64,
-    /// Within 0.05 m.
+    /// The block to pick ended within 0.05 m of the target place.
     #[serde(rename = "success_at_0.05")]
     pub success_005: f64,
     /// The suction cup picked the X block.
@@ -108,14 +112,7 @@ pub fn run_episodes(
     view: View,
     each: &mut dyn FnMut(&EpisodeOutcome),
 ) -> Result<EpisodeReport> {
-    let grid = HeightmapGrid::ravens();
-    run_observed(
-        policy,
-        split,
-        seeds,
-        &|scene| observe(scene, &grid, view),
-        each,
-    )
+    run_set_episodes(policy, EpisodeSet::Middle, split, seeds, view, each)
 }
 
 /// Runs `policy` once on each scene of `seeds` (colours of `split`),
@@ -129,35 +126,93 @@ pub fn run_perturbed_episodes(
     perturbations: &[Perturbation],
     each: &mut dyn FnMut(&EpisodeOutcome),
 ) -> Result<EpisodeReport> {
-    let grid = HeightmapGrid::ravens();
-    run_observed(
+    run_set_perturbed_episodes(
         policy,
+        EpisodeSet::Middle,
         split,
         seeds,
-        &|scene| observe_perturbed(scene, &grid, perturbations),
+        perturbations,
         each,
     )
 }
 
-/// The loop of both runs: observe, decide (timed), execute, tally.
-fn run_observed(
+/// [`run_episodes`] on the scenes of any [`EpisodeSet`] (a relation, or a
+/// held-out composition), each scored by its own success test.
+pub fn run_set_episodes(
     policy: &mut dyn Policy,
+    set: EpisodeSet,
     split: ColorSplit,
     seeds: SeedRange,
-    observe: &dyn Fn(&Scene) -> Result<Observation>,
+    view: View,
+    each: &mut dyn FnMut(&EpisodeOutcome),
+) -> Result<EpisodeReport> {
+    let grid = HeightmapGrid::ravens();
+    run_observed(
+        policy,
+        set,
+        split,
+        seeds,
+        &|scene| relation_observation(scene, render_view(&scene.objects, &grid, view)?),
+        each,
+    )
+}
+
+/// [`run_perturbed_episodes`] on the scenes of any [`EpisodeSet`].
+pub fn run_set_perturbed_episodes(
+    policy: &mut dyn Policy,
+    set: EpisodeSet,
+    split: ColorSplit,
+    seeds: SeedRange,
+    perturbations: &[Perturbation],
+    each: &mut dyn FnMut(&EpisodeOutcome),
+) -> Result<EpisodeReport> {
+    let grid = HeightmapGrid::ravens();
+    run_observed(
+        policy,
+        set,
+        split,
+        seeds,
+        &|scene| {
+            relation_observation(
+                scene,
+                render_perturbed(&scene.objects, &grid, perturbations, scene.seed)?,
+            )
+        },
+        each,
+    )
+}
+
+/// The observation of a relations-family scene from a render of it (the
+/// middle task's is [`observe`]'s).
+fn relation_observation(scene: &RelationScene, seen: TopDown) -> Result<Observation> {
+    let objects = relation_ground_truth_objects(scene, &seen)?;
+    Ok(Observation {
+        instruction: scene.instruction(),
+        heightmap: seen.heightmap,
+        ground_truth: Some(objects),
+    })
+}
+
+/// The loop of every run: observe, decide (timed), execute, tally.
+fn run_observed(
+    policy: &mut dyn Policy,
+    set: EpisodeSet,
+    split: ColorSplit,
+    seeds: SeedRange,
+    observe: &dyn Fn(&RelationScene) -> Result<Observation>,
     each: &mut dyn FnMut(&EpisodeOutcome),
 ) -> Result<EpisodeReport> {
     let (mut s010, mut s005, mut picks, mut ms) = (0usize, 0usize, 0usize, 0.0f64);
     let mut refused = 0usize;
     let n = seeds.len as usize;
     for seed in seeds.seeds() {
-        let scene = Scene::sample(split, seed)?;
+        let scene = set.scene(split, seed)?;
         let observation = observe(&scene)?;
         let clock = Instant::now();
         let decided = policy.act(&observation);
         let decision_ms = clock.elapsed().as_secs_f64() * 1e3;
         let (outcome, refusal) = match decided {
-            Ok(action) => (execute(&scene, &action)?.0, None),
+            Ok(action) => (scene.execute(&action)?.0, None),
             Err(ssr_core::Error::Refused(refusal)) => {
                 refused += 1;
                 (Outcome::nothing_picked(), Some(refusal))
@@ -311,5 +366,62 @@ mod tests {
         assert_eq!(r.pick_accuracy, 0.0);
         let json = serde_json::to_value(r).unwrap();
         assert!(json.get("success_at_0.10").is_some());
+    }
+
+    /// Acts as the oracle of a set's scenes, reading each back from its seed.
+    struct SetOracle {
+        set: EpisodeSet,
+        seeds: Vec<u64>,
+        next: usize,
+    }
+
+    impl Policy for SetOracle {
+        fn act(&mut self, observation: &Observation) -> Result<Action> {
+            let seed = self.seeds[self.next];
+            self.next += 1;
+            let scene = self.set.scene(ColorSplit::Unseen, seed)?;
+            assert_eq!(observation.instruction, scene.instruction());
+            // The oracle's masks carry the roles: one pick, the references.
+            let truth = observation.ground_truth.as_ref().map_or(0, |objects| {
+                objects
+                    .iter()
+                    .filter(|o| {
+                        o.label
+                            .as_ref()
+                            .is_some_and(|l| l.roles.contains(&ssr_core::Role::Place))
+                    })
+                    .count()
+            });
+            assert_eq!(truth, scene.references.len());
+            scene.oracle_action()
+        }
+    }
+
+    #[test]
+    fn every_set_scores_its_oracle_as_a_success() {
+        use crate::relations::{Composition, Relation};
+        let seeds = SeedRange::new(Partition::Test, 0, 6).unwrap();
+        let sets = Relation::ALL
+            .into_iter()
+            .map(EpisodeSet::Relation)
+            .chain(Composition::ALL.into_iter().map(EpisodeSet::Composition))
+            .chain([EpisodeSet::Middle]);
+        for set in sets {
+            let mut oracle = SetOracle {
+                set,
+                seeds: seeds.seeds().collect(),
+                next: 0,
+            };
+            let r = run_set_episodes(
+                &mut oracle,
+                set,
+                ColorSplit::Unseen,
+                seeds,
+                View::TopDown,
+                &mut |_| {},
+            )
+            .unwrap();
+            assert_eq!((r.success_010, r.pick_accuracy), (1.0, 1.0), "{set:?}");
+        }
     }
 }

@@ -1,9 +1,11 @@
 //! Ground-truth objects in the shared vocabulary: what the oracle detector
 //! (the paper's "all mask") hands to the reasoner.
 
-use ssr_core::{Grid, ObjectLabel, Result, SceneObject, PATCH_SIZE};
+use ssr_core::{Grid, ObjectLabel, Result, Role, SceneObject, PATCH_SIZE};
 use ssr_geometry::crop_patch;
 
+use crate::objects::TableObject;
+use crate::relations::RelationScene;
 use crate::render::TopDown;
 use crate::scene::Scene;
 
@@ -14,17 +16,40 @@ use crate::scene::Scene;
 ///
 /// Objects whose footprint covers no cell are skipped.
 pub fn ground_truth_objects(scene: &Scene, topdown: &TopDown) -> Result<Vec<SceneObject>> {
+    labelled_objects(&scene.objects, &|id| scene.roles(id), topdown)
+}
+
+/// [`ground_truth_objects`] of a relations-family scene: the block to pick
+/// has role `Pick`, the references role `Place`; anchors, which the place
+/// is not relative to, have none.
+pub fn relation_ground_truth_objects(
+    scene: &RelationScene,
+    topdown: &TopDown,
+) -> Result<Vec<SceneObject>> {
+    let roles = |id: u32| {
+        scene
+            .roles(id)
+            .into_iter()
+            .filter_map(|r| match r {
+                "pick" => Some(Role::Pick),
+                "place" => Some(Role::Place),
+                _ => None,
+            })
+            .collect()
+    };
+    labelled_objects(&scene.objects, &roles, topdown)
+}
+
+fn labelled_objects(
+    objects: &[TableObject],
+    roles: &dyn Fn(u32) -> Vec<Role>,
+    topdown: &TopDown,
+) -> Result<Vec<SceneObject>> {
     let grid = topdown.heightmap.grid();
-    let max_id = scene
-        .objects
-        .iter()
-        .map(|o| o.id)
-        .max()
-        .unwrap_or(0)
-        .min(255) as u8;
+    let max_id = objects.iter().map(|o| o.id).max().unwrap_or(0).min(255) as u8;
     let mut masks = topdown.masks(max_id);
-    let mut out = Vec::with_capacity(scene.objects.len());
-    for o in &scene.objects {
+    let mut out = Vec::with_capacity(objects.len());
+    for o in objects {
         let Some(slot) = masks.get_mut(o.id as usize) else {
             continue;
         };
@@ -37,7 +62,7 @@ pub fn ground_truth_objects(scene: &Scene, topdown: &TopDown) -> Result<Vec<Scen
         let label = ObjectLabel {
             kind: o.kind,
             color: o.color.name().to_string(),
-            roles: scene.roles(o.id),
+            roles: roles(o.id),
         };
         out.push(SceneObject::new(o.id, mask, center, patch)?.with_label(label));
     }

@@ -50,10 +50,11 @@ pub use disk::{
     WriteSummary,
 };
 pub use evaluate::{
-    observe, observe_perturbed, run_episodes, run_perturbed_episodes, EpisodeOutcome, EpisodeReport,
+    observe, observe_perturbed, run_episodes, run_perturbed_episodes, run_set_episodes,
+    run_set_perturbed_episodes, EpisodeOutcome, EpisodeReport,
 };
 pub use executor::{execute, execute_on, oracle_action, Executed, Outcome, SUCCESS_RADII_M};
-pub use labels::ground_truth_objects;
+pub use labels::{ground_truth_objects, relation_ground_truth_objects};
 pub use objects::{surface_at, BowlShape, TableObject, BLOCK_SIZE_M, BOWL};
 pub use palette::{Color, ColorSplit};
 pub use randomize::{
