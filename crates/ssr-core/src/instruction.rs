@@ -81,7 +81,7 @@ const VARIANTS: [(&str, &str); 14] = [
 ];
 
 /// Words that put the pick between the references (the middle task).
-const RELATION_WORDS: [&str; 8] = [
+pub(crate) const RELATION_WORDS: [&str; 8] = [
     "middle",
     "between",
     "halfway",

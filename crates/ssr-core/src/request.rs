@@ -29,7 +29,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Refusal, Result};
 use crate::instruction::{
-    normalize, NounPhrase, ParsedInstruction, Token, COLOR_WORDS, DIRECTION_WORDS,
+    normalize, NounPhrase, ParsedInstruction, Token, COLOR_WORDS, DIRECTION_WORDS, RELATION_WORDS,
 };
 use crate::object::ObjectKind;
 use crate::relation::Relation;
@@ -120,18 +120,6 @@ const UNKNOWN_RELATIONS: [&str; 17] = [
     "opposite",
 ];
 
-/// Words of the middle relation.
-const MIDDLE_WORDS: [&str; 8] = [
-    "middle",
-    "between",
-    "halfway",
-    "midway",
-    "center",
-    "equidistant",
-    "midst",
-    "centered",
-];
-
 /// One word of the instruction as this parser sees it.
 #[derive(Debug, Clone, PartialEq)]
 enum Item {
@@ -219,7 +207,7 @@ fn items(tokens: &[Token]) -> Vec<Item> {
             "back" if next == Some("of") => (Item::Relation(Relation::Behind, "behind".into()), 2),
             "behind" => (Item::Relation(Relation::Behind, "behind".into()), 1),
             _ if DIRECTION_WORDS.contains(&w) => (Item::Direction(w.to_string()), 1),
-            _ if MIDDLE_WORDS.contains(&w) => (Item::Relation(Relation::Middle, w.into()), 1),
+            _ if RELATION_WORDS.contains(&w) => (Item::Relation(Relation::Middle, w.into()), 1),
             "into" | "inside" => (Item::Relation(Relation::In, w.into()), 1),
             "in" if object_follows(&words[i + 1..]) => {
                 (Item::Relation(Relation::In, "in".into()), 1)

@@ -9,6 +9,7 @@ use ssr_core::{Error, HeightmapGrid, Result};
 use ssr_geometry::{Camera, Episode};
 
 use crate::dataset::SeedRange;
+use crate::objects::TableObject;
 use crate::palette::ColorSplit;
 use crate::relations::{Composition, Relation, RelationScene};
 use crate::render::render_cameras;
@@ -124,21 +125,29 @@ pub fn episode_dir_name(split: ColorSplit, seed: u64) -> String {
     format!("{}-{seed:010}", split.name())
 }
 
+/// One object's entry in the `objects` label: id, kind, colour, position,
+/// orientation and size.
+pub(crate) fn object_labels(o: &TableObject) -> Map<String, Value> {
+    let value = json!({
+        "id": o.id,
+        "kind": o.kind,
+        "color": o.color,
+        "position": o.position,
+        "orientation": o.orientation_xyzw(),
+        "size": o.size(),
+    });
+    match value {
+        Value::Object(m) => m,
+        _ => Map::new(),
+    }
+}
+
 /// The labels of a scene as the extra keys of episode.json.
 pub fn scene_labels(scene: &Scene) -> Map<String, Value> {
     let objects: Vec<Value> = scene
         .objects
         .iter()
-        .map(|o| {
-            json!({
-                "id": o.id,
-                "kind": o.kind,
-                "color": o.color,
-                "position": o.position,
-                "orientation": o.orientation_xyzw(),
-                "size": o.size(),
-            })
-        })
+        .map(|o| Value::Object(object_labels(o)))
         .collect();
     let mut m = Map::new();
     m.insert("split".into(), json!(scene.split));

@@ -14,6 +14,7 @@ use serde::{Deserialize, Serialize};
 use ssr_core::{Action, Error, ObjectKind, Pose, Result};
 
 use crate::objects::{surface_at, TableObject, BLOCK_SIZE_M};
+use crate::relations::RelationScene;
 use crate::scene::Scene;
 
 /// The success radii of TASK_SPEC: the paper's 0.10 m and CLIPort's 0.05 m.
@@ -77,26 +78,9 @@ pub fn oracle_action(scene: &Scene) -> Result<Action> {
 /// Executes `action` on `scene`, returning the outcome and the objects
 /// afterwards (the moved block updated).
 pub fn execute(scene: &Scene, action: &Action) -> Result<(Outcome, Vec<TableObject>)> {
-    let Executed { picked, objects } = execute_on(&scene.objects, action)?;
-    let Some((id, moved)) = picked else {
-        return Ok((Outcome::nothing_picked(), objects));
-    };
-    let picked_target = id == scene.target_block_id;
-    let target = scene.target_place_position;
-    let distance =
-        picked_target.then(|| ((moved.x - target.x).powi(2) + (moved.y - target.y).powi(2)).sqrt());
-    let within = |r: f64| distance.is_some_and(|d| d < r);
-    Ok((
-        Outcome {
-            picked: Some(id),
-            picked_target,
-            final_position: Some(moved),
-            distance_m: distance,
-            success_010: within(SUCCESS_RADII_M[0]),
-            success_005: within(SUCCESS_RADII_M[1]),
-        },
-        objects,
-    ))
+    // The middle task scored as the relations family scores it: within
+    // 0.10 m of the midpoint.
+    RelationScene::from_middle(scene).execute(action)
 }
 
 /// What the executor did to a table.

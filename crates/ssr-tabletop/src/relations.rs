@@ -19,7 +19,8 @@ use serde_json::{json, Map, Value};
 pub use ssr_core::Relation;
 use ssr_core::{Action, Error, ObjectKind, Pose, Result, WorkspaceBounds};
 
-use crate::executor::{execute_on, Executed, Outcome};
+use crate::disk::object_labels;
+use crate::executor::{execute_on, Executed, Outcome, SUCCESS_RADII_M};
 use crate::objects::{TableObject, BLOCK_SIZE_M};
 use crate::palette::{Color, ColorSplit};
 use crate::rng::SimRng;
@@ -45,7 +46,7 @@ pub const IN_RADIUS_M: f64 = 0.05;
 /// `on` succeeds within this of the lower block's centre.
 pub const ON_RADIUS_M: f64 = 0.02;
 /// `middle` succeeds within this of the midpoint (the middle task's).
-pub const MIDDLE_RADIUS_M: f64 = 0.10;
+pub const MIDDLE_RADIUS_M: f64 = SUCCESS_RADII_M[0];
 
 /// How a phrase names its object.
 #[derive(Debug, Clone, PartialEq)]
@@ -487,15 +488,9 @@ impl RelationScene {
             .objects
             .iter()
             .map(|o| {
-                json!({
-                    "id": o.id,
-                    "kind": o.kind,
-                    "color": o.color,
-                    "position": o.position,
-                    "orientation": o.orientation_xyzw(),
-                    "size": o.size(),
-                    "roles": self.roles(o.id),
-                })
+                let mut m = object_labels(o);
+                m.insert("roles".into(), json!(self.roles(o.id)));
+                Value::Object(m)
             })
             .collect();
         let forms: Vec<&str> = self.referents().iter().map(|r| r.form_name()).collect();
@@ -566,7 +561,7 @@ impl RelationScene {
                 final_position: Some(moved),
                 distance_m: distance,
                 success_010: picked_target && self.success.passes(&moved),
-                success_005: distance.is_some_and(|d| d < 0.05),
+                success_005: distance.is_some_and(|d| d < SUCCESS_RADII_M[1]),
             },
             objects,
         ))
