@@ -372,6 +372,16 @@ pub(crate) fn to_heightmap_cells(probs: &[f32], rows: usize, cols: usize, f: usi
 }
 
 impl AffordanceModel for TrainedAffordance {
+    /// The relations of its training recipe (`tasks`; the middle task's
+    /// alone for a checkpoint without one).
+    fn relations(&self) -> Vec<ssr_core::Relation> {
+        self.meta
+            .run
+            .training
+            .as_ref()
+            .map_or_else(|| vec![ssr_core::Relation::Middle], |t| t.relations())
+    }
+
     fn pick(
         &self,
         heightmap: &Heightmap,

@@ -204,7 +204,7 @@ impl Se2Augment {
 #[cfg(feature = "tabletop")]
 pub use disk::DiskDemos;
 #[cfg(feature = "tabletop")]
-pub use procedural::ProceduralDemos;
+pub use procedural::{ProceduralDemos, RelationDemos};
 
 #[cfg(feature = "tabletop")]
 mod disk {
@@ -374,7 +374,10 @@ mod disk {
 #[cfg(feature = "tabletop")]
 mod procedural {
     use super::*;
-    use ssr_tabletop::{ground_truth_objects, ProceduralDataset};
+    use ssr_core::Relation;
+    use ssr_tabletop::{
+        ground_truth_objects, relation_ground_truth_objects, ProceduralDataset, RelationScene,
+    };
 
     /// Demonstrations of the task simulator's oracle on procedural scenes:
     /// the top-down render, the oracle's pick and place cells, and (with
@@ -417,6 +420,64 @@ mod procedural {
                 pick: cell(&sample.action.pick, "oracle pick")?,
                 place: cell(&sample.action.place, "oracle place")?,
                 place_rotation_rad: sample.action.place.yaw_rad - sample.action.pick.yaw_rad,
+                heightmap,
+                attention,
+            })
+        }
+    }
+
+    /// Demonstrations of every relation in `tasks` (RELATIONS_SPEC), in
+    /// turn: demonstration `k` is relation `tasks[k % tasks.len()]` on the
+    /// scene of the dataset's seed `k`, observed as the dataset observes
+    /// its scenes. The oracle attention map covers the references (the
+    /// objects the place is relative to), never an anchor. The held-out
+    /// compositions never occur ([`RelationScene::sample`]).
+    #[derive(Debug, Clone)]
+    pub struct RelationDemos {
+        /// The seeds, view and randomisation.
+        pub dataset: ProceduralDataset,
+        /// The relations, at least one.
+        pub tasks: Vec<Relation>,
+        /// Which attention map to give.
+        pub attention: AttentionSource,
+    }
+
+    impl DemoSource for RelationDemos {
+        fn len(&self) -> usize {
+            self.dataset.len()
+        }
+
+        fn demo(&self, index: usize) -> Result<Demo> {
+            let relation = *self
+                .tasks
+                .get(index % self.tasks.len().max(1))
+                .ok_or_else(|| Error::invalid_argument("tasks", "need at least one relation"))?;
+            let seed = self.dataset.seed(index)?;
+            let scene = RelationScene::sample(relation, self.dataset.split, seed)?;
+            let seen = self.dataset.render(&scene.objects, seed)?;
+            let action = scene.oracle_action()?;
+            let heightmap = seen.heightmap.clone();
+            let grid = *heightmap.grid();
+            let cell = |p: &ssr_core::Pose, what: &str| {
+                grid.world_to_pixel(&p.position.xy()).ok_or_else(|| {
+                    Error::invalid_argument(
+                        what,
+                        format!("{:?} is outside the workspace", p.position),
+                    )
+                })
+            };
+            let attention = match self.attention {
+                AttentionSource::None => None,
+                AttentionSource::Oracle => {
+                    let objects = relation_ground_truth_objects(&scene, &seen)?;
+                    Some(oracle_attention(&heightmap, &objects)?.image)
+                }
+            };
+            Ok(Demo {
+                instruction: scene.instruction(),
+                pick: cell(&action.pick, "oracle pick")?,
+                place: cell(&action.place, "oracle place")?,
+                place_rotation_rad: 0.0,
                 heightmap,
                 attention,
             })

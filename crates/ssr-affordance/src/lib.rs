@@ -63,7 +63,7 @@ pub use clip_backbone::{backbone_for, ClipBackbone};
 pub use config::{AffordanceConfig, EncoderStage, SemanticConfig, SpatialConfig};
 pub use data::{oracle_attention, AttentionSource, Demo, DemoSource, Se2Augment};
 #[cfg(feature = "tabletop")]
-pub use data::{DiskDemos, ProceduralDemos};
+pub use data::{DiskDemos, ProceduralDemos, RelationDemos};
 pub use demo_cache::CachedDemos;
 pub use input::Planes;
 pub use metrics::{evaluate_demos, DemoMetrics};

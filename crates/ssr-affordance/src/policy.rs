@@ -86,8 +86,11 @@ pub struct AffordanceDecision {
     pub place_cell: (usize, Pixel),
     /// The poses.
     pub action: Action,
-    /// The instruction as parsed (its canonical wording is what the model read).
+    /// The instruction as the middle task's parser reads it.
     pub instruction: ParsedInstruction,
+    /// The wording the model read: the canonical one of the instruction's
+    /// relation.
+    pub text: String,
 }
 
 impl AffordanceDecision {
@@ -362,18 +365,46 @@ pub fn parse_instruction(text: &str) -> Result<(ParsedInstruction, String)> {
     Ok((parsed, canonical))
 }
 
+/// [`parse_instruction`] for a model that grounds `relations`: the middle
+/// task's alone reads exactly as [`parse_instruction`] reads it; with
+/// more, the relations parser ([`ssr_core::request::Request`]) reads the
+/// instruction, and a relation outside `relations` is refused
+/// ([`Refusal::UntrainedRelation`]). The wording returned is the canonical
+/// one of its relation.
+pub fn parse_for(
+    text: &str,
+    relations: &[ssr_core::Relation],
+) -> Result<(ParsedInstruction, String)> {
+    use ssr_core::request::Request;
+    use ssr_core::Relation;
+    if relations.iter().all(|r| *r == Relation::Middle) {
+        return parse_instruction(text);
+    }
+    let request = Request::parse(text)?;
+    if !relations.contains(&request.relation) {
+        return Err(Refusal::UntrainedRelation {
+            text: text.to_string(),
+            relation: request.relation.name().to_string(),
+            trained: relations.iter().map(|r| r.name().to_string()).collect(),
+        }
+        .into());
+    }
+    Ok((ParsedInstruction::parse(text)?, request.canonical()))
+}
+
 /// CLIPort's `act`: pick at the pick heatmap's argmax, place at the place
 /// heatmap's argmax given that pick.
 ///
-/// Refuses, with [`Error::Refused`], an instruction that
-/// [`parse_instruction`] rejects and a heightmap that [`require_objects`]
-/// rejects. The model reads the instruction's canonical wording.
+/// Refuses, with [`Error::Refused`], an instruction that [`parse_for`]
+/// rejects for the model's relations ([`AffordanceModel::relations`]) and a
+/// heightmap that [`require_objects`] rejects. The model reads the
+/// instruction's canonical wording.
 pub fn decide<M: AffordanceModel + ?Sized>(
     model: &M,
     observation: &Observation,
     attention: Option<&AttentionMap>,
 ) -> Result<AffordanceDecision> {
-    let instruction = parse_instruction(&observation.instruction)?;
+    let instruction = parse_for(&observation.instruction, &model.relations())?;
     require_objects(&observation.heightmap)?;
     act_on(model, &observation.heightmap, instruction, attention)
 }
@@ -442,6 +473,7 @@ pub fn act_within<M: AffordanceModel + ?Sized>(
         place_cell: (r, cell),
         action,
         instruction,
+        text,
     })
 }
 
@@ -449,5 +481,86 @@ impl<M: AffordanceModel> Policy for AffordancePolicy<M> {
     fn act(&mut self, observation: &Observation) -> Result<Action> {
         let attention = self.attention_map(observation)?;
         self.act_with(observation, attention.as_ref())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ssr_core::{Grid, Relation};
+
+    /// Uniform heatmaps, grounding the relations it is given.
+    struct Uniform(Vec<Relation>);
+
+    impl AffordanceModel for Uniform {
+        fn pick(&self, hm: &Heightmap, _: &str, _: Option<&AttentionMap>) -> Result<PickHeatmap> {
+            let (rows, cols) = hm.height().shape();
+            Ok(PickHeatmap {
+                probs: Grid::new(rows, cols, 1.0 / (rows * cols) as f32),
+            })
+        }
+
+        fn place(
+            &self,
+            hm: &Heightmap,
+            _: &str,
+            _: Option<&AttentionMap>,
+            _: Pixel,
+        ) -> Result<PlaceHeatmap> {
+            let (rows, cols) = hm.height().shape();
+            PlaceHeatmap::new(vec![Grid::new(rows, cols, 1.0 / (rows * cols) as f32)])
+        }
+
+        fn relations(&self) -> Vec<Relation> {
+            self.0.clone()
+        }
+    }
+
+    fn observation(instruction: &str) -> Observation {
+        let grid = HeightmapGrid::ravens();
+        let mut height = Grid::new(grid.rows(), grid.cols(), 0.0f32);
+        height[(100, 80)] = 0.04;
+        Observation {
+            instruction: instruction.into(),
+            heightmap: Heightmap::new(grid, Grid::new(grid.rows(), grid.cols(), [0; 3]), height)
+                .unwrap_or_else(|e| panic!("{e}")),
+            ground_truth: None,
+        }
+    }
+
+    fn kind(model: &Uniform, text: &str) -> std::result::Result<String, &'static str> {
+        match decide(model, &observation(text), None) {
+            Ok(d) => Ok(d.text),
+            Err(Error::Refused(r)) => Err(r.kind()),
+            Err(e) => panic!("{text}: {e}"),
+        }
+    }
+
+    #[test]
+    fn a_model_acts_on_the_relations_it_was_trained_on_and_refuses_the_rest() {
+        let left = "Move the red cube left of the blue bowl.";
+        let middle = "put the red block between the blue bowl and the green block";
+        // The middle task's model: the middle parser, exactly as before.
+        let plain = Uniform(vec![Relation::Middle]);
+        assert_eq!(kind(&plain, left), Err("unknown_relation"));
+        assert_eq!(
+            kind(&plain, middle).as_deref(),
+            Ok("pick the red block in the middle of green block and blue bowl")
+        );
+        // A model of two relations reads both, canonically, and refuses a third.
+        let two = Uniform(vec![Relation::Middle, Relation::LeftOf]);
+        assert_eq!(
+            kind(&two, left).as_deref(),
+            Ok("put the red block to the left of the blue bowl")
+        );
+        assert_eq!(kind(&two, middle), kind(&plain, middle));
+        assert_eq!(
+            kind(&two, "put the red block in the blue bowl"),
+            Err("untrained_relation")
+        );
+        assert_eq!(
+            kind(&two, "put the red block next to the blue bowl"),
+            Err("unknown_relation")
+        );
     }
 }

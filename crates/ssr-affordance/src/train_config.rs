@@ -42,6 +42,12 @@ pub struct TrainConfig {
     /// Checkpoints saved before the field existed drew the seven.
     #[serde(default)]
     pub randomize_all: bool,
+    /// The relations the procedural demonstrations cover (RELATIONS_SPEC),
+    /// drawn in turn ([`RelationDemos`](crate::RelationDemos)); empty (the
+    /// default, and every checkpoint saved before the field existed) is the
+    /// middle task's own scenes.
+    #[serde(default)]
+    pub tasks: Vec<ssr_core::Relation>,
     /// CLIPort's SE(2) augmentation, or none.
     pub augment: Option<Se2Augment>,
     /// Validation demonstrations (procedural validation seeds `0..n`).
@@ -65,6 +71,7 @@ impl TrainConfig {
             view: View::TopDown,
             randomize: false,
             randomize_all: false,
+            tasks: Vec::new(),
             augment: Some(Se2Augment::cliport()),
             validation_demos: 64,
             schedule: Schedule::default(),
@@ -87,6 +94,18 @@ impl TrainConfig {
     }
 }
 
+impl TrainConfig {
+    /// The relations the network was trained on: `tasks`, or the middle
+    /// relation alone when it is empty.
+    pub fn relations(&self) -> Vec<ssr_core::Relation> {
+        if self.tasks.is_empty() {
+            vec![ssr_core::Relation::Middle]
+        } else {
+            self.tasks.clone()
+        }
+    }
+}
+
 impl Recipe for TrainConfig {
     fn schedule_mut(&mut self) -> &mut Schedule {
         &mut self.schedule
@@ -104,6 +123,13 @@ impl Recipe for TrainConfig {
             return Err(Error::invalid_argument(
                 "randomize",
                 "domain randomisation perturbs the camera path: train with view `cameras`",
+            ));
+        }
+        if !self.tasks.is_empty() && self.demos_dir.is_some() {
+            return Err(Error::invalid_argument(
+                "tasks",
+                "labelled episodes carry their own relations: give the tasks to `ssr generate \
+                 --task`, not to a training run on `demos_dir`",
             ));
         }
         if self.randomize_all && !self.randomize {

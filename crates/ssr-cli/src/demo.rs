@@ -63,7 +63,7 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
         args.scene
     );
     println!("instruction: {}", observation.instruction);
-    println!("read as:     {}", d.affordance.instruction.canonical()?);
+    println!("read as:     {}", d.affordance.text);
     let unknown = &d.affordance.instruction.unknown_words;
     if !unknown.is_empty() {
         println!("unknown words (ignored): {}", unknown.join(", "));

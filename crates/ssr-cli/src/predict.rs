@@ -158,7 +158,7 @@ fn decide_and_print(args: &PredictArgs) -> anyhow::Result<()> {
     }
     let action = affordance.action;
     let parsed = &affordance.instruction;
-    let canonical = parsed.canonical()?;
+    let canonical = &affordance.text;
     let confidence = json!({
         "relevance_margin": margin,
         "pick_peak": affordance.pick_peak(),

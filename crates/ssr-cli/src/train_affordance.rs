@@ -10,7 +10,7 @@ use clap::{Args, ValueEnum};
 use ssr_affordance::demo_cache::demo_bytes;
 use ssr_affordance::{
     AffordanceConfig, AffordanceTrainer, AttentionSource, CachedDemos, DemoSource, DiskDemos,
-    ProceduralDemos, Run, Se2Augment, StepStats, TrainConfig, DEFAULT_CLIPORT_DIR,
+    ProceduralDemos, RelationDemos, Run, Se2Augment, StepStats, TrainConfig, DEFAULT_CLIPORT_DIR,
     DEFAULT_ORACLE_DIR,
 };
 use ssr_core::{select_device, View};
@@ -101,6 +101,11 @@ pub struct TrainAffordanceArgs {
     /// and light direction included (implies `--randomize`).
     #[arg(long)]
     randomize_all: bool,
+    /// Demonstrations of these relations, in turn (comma-separated: middle,
+    /// in, on, left-of, right-of, in-front-of, behind; or `all`), instead of
+    /// the middle task's scenes alone. The checkpoint records them.
+    #[arg(long, value_parser = relation_list)]
+    tasks: Option<Relations>,
     /// Standard deviation of the augmentation's rotation, degrees.
     #[arg(long, default_value_t = 60.0)]
     rotation_sigma: f64,
@@ -158,6 +163,7 @@ impl TrainAffordanceArgs {
             view: self.view,
             randomize: self.randomize || self.randomize_all,
             randomize_all: self.randomize_all,
+            tasks: self.tasks.clone().map(|t| t.0).unwrap_or_default(),
             augment: (!self.no_augment).then_some(Se2Augment {
                 rotation_sigma_deg: self.rotation_sigma,
                 ..Se2Augment::cliport()
@@ -176,6 +182,20 @@ fn summary(m: &ssr_affordance::DemoMetrics) -> String {
         "pick hit {:.3}, place within 0.10 m {:.3} (0.05 m {:.3})",
         m.pick_hit, m.place_010, m.place_005
     )
+}
+
+/// Relations from the command line.
+#[derive(Debug, Clone)]
+pub struct Relations(pub Vec<ssr_core::Relation>);
+
+fn relation_list(text: &str) -> Result<Relations, String> {
+    if text == "all" {
+        return Ok(Relations(ssr_core::Relation::ALL.to_vec()));
+    }
+    text.split(',')
+        .map(|t| ssr_core::Relation::parse(t.trim()).map_err(|e| e.to_string()))
+        .collect::<Result<Vec<_>, _>>()
+        .map(Relations)
 }
 
 /// Runs the command.
@@ -199,15 +219,22 @@ pub fn run(args: &TrainAffordanceArgs) -> anyhow::Result<()> {
         AffordanceTrainer::new(network, train, clip.as_ref(), &device)?
     };
     let config = trainer.state().config().clone();
-    let demos = |partition, n: usize| -> anyhow::Result<ProceduralDemos> {
-        Ok(ProceduralDemos {
-            dataset: ProceduralDataset::new(
-                ColorSplit::Seen,
-                SeedRange::new(partition, 0, n as u64)?,
-            )
-            .with_view(config.view)
-            .with_randomization_over(config.randomization()),
-            attention: config.attention,
+    let demos = |partition, n: usize| -> anyhow::Result<Box<dyn DemoSource>> {
+        let dataset =
+            ProceduralDataset::new(ColorSplit::Seen, SeedRange::new(partition, 0, n as u64)?)
+                .with_view(config.view)
+                .with_randomization_over(config.randomization());
+        Ok(if config.tasks.is_empty() {
+            Box::new(ProceduralDemos {
+                dataset,
+                attention: config.attention,
+            })
+        } else {
+            Box::new(RelationDemos {
+                dataset,
+                tasks: config.tasks.clone(),
+                attention: config.attention,
+            })
         })
     };
     // Validation is kept first, since every validation pass reads all of
@@ -224,7 +251,7 @@ pub fn run(args: &TrainAffordanceArgs) -> anyhow::Result<()> {
     };
     let train: Box<dyn DemoSource> = match &config.demos_dir {
         Some(dir) => Box::new(DiskDemos::open(dir, config.attention, config.demos)?),
-        None => Box::new(demos(Partition::Train, config.demos)?),
+        None => demos(Partition::Train, config.demos)?,
     };
     let train = CachedDemos::new(train, budget.saturating_sub(validation_bytes));
     // Where the demonstrations come from and how the run starts.
@@ -248,6 +275,10 @@ pub fn run(args: &TrainAffordanceArgs) -> anyhow::Result<()> {
                 trainer.fresh_tensors().join(", ")
             );
         }
+    }
+    if !config.tasks.is_empty() {
+        let names: Vec<&str> = config.tasks.iter().map(|r| r.name()).collect();
+        source += &format!(" of the relations {}", names.join(", "));
     }
     if config.augment.is_some() {
         source += " with SE(2) augmentation";

@@ -235,6 +235,85 @@ fn eval_runs_a_relation_and_the_shipped_agents_refuse_what_they_do_not_ground() 
     assert!(String::from_utf8_lossy(&bad.stderr).contains("`under` is not a relation"));
 }
 
+/// A network trained on relations (`--tasks`) records them, and the CLIPort
+/// oracle agent then acts on their instructions and refuses the others.
+#[test]
+fn a_network_trained_on_relations_acts_on_them_only() {
+    let tmp = tempfile::tempdir().unwrap();
+    let net = tmp.path().join("net");
+    let res = ssr(
+        &[
+            "train",
+            "affordance",
+            "--attention",
+            "oracle",
+            "--tasks",
+            "middle,left-of",
+            "--demos",
+            "4",
+            "--steps",
+            "2",
+            "--batch-size",
+            "2",
+            "--validate-every",
+            "2",
+            "--validation-demos",
+            "2",
+        ],
+        &net,
+    );
+    assert!(
+        res.status.success(),
+        "{}",
+        String::from_utf8_lossy(&res.stderr)
+    );
+    let meta: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(net.join("affordance.json")).unwrap()).unwrap();
+    assert_eq!(
+        meta["training"]["tasks"],
+        serde_json::json!(["middle", "left-of"])
+    );
+    let eval = |task: &str| -> serde_json::Value {
+        let out = Command::new(env!("CARGO_BIN_EXE_ssr"))
+            .args([
+                "eval",
+                "--agent",
+                "cliport-oracle",
+                "--task",
+                task,
+                "--episodes",
+                "2",
+                "--json",
+            ])
+            .arg("--weights")
+            .arg(&net)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    assert_eq!(eval("left-of")["refused"].as_f64(), Some(0.0));
+    assert_eq!(eval("in")["refused"].as_f64(), Some(1.0));
+    let bad = ssr(
+        &[
+            "train",
+            "affordance",
+            "--tasks",
+            "under",
+            "--demos",
+            "2",
+            "--steps",
+            "1",
+        ],
+        &tmp.path().join("bad"),
+    );
+    assert!(!bad.status.success());
+}
+
 /// Files under `dir` (relative path, bytes), sorted, temporaries left out.
 fn tree(dir: &std::path::Path) -> Vec<(std::path::PathBuf, Vec<u8>)> {
     let mut out = Vec::new();

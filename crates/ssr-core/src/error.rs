@@ -189,6 +189,17 @@ pub enum Refusal {
         /// How many the instruction names.
         found: usize,
     },
+    /// A relation the parser reads but the agent's weights were not
+    /// trained on.
+    #[error("the instruction `{text}` asks for `{relation}`, and these weights were trained on {} only", trained.join(", "))]
+    UntrainedRelation {
+        /// The instruction as given.
+        text: String,
+        /// The relation asked for.
+        relation: String,
+        /// The relations the weights were trained on.
+        trained: Vec<String>,
+    },
     /// A reference of the wrong kind for its relation: `in` takes a bowl,
     /// `on` a block other than the one to pick.
     #[error("the instruction `{text}` asks for `{relation}` `{phrase}`, and `{relation}` takes {expected}")]
@@ -272,6 +283,7 @@ impl Refusal {
             Self::UnknownRelation { .. } => "unknown_relation",
             Self::ReferenceCount { .. } => "reference_count",
             Self::WrongReference { .. } => "wrong_reference",
+            Self::UntrainedRelation { .. } => "untrained_relation",
             Self::SeveralActions { .. } => "several_actions",
             Self::Negated { .. } => "negated",
             Self::SeveralPicks { .. } => "several_picks",

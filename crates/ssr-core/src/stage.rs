@@ -7,6 +7,7 @@ use crate::error::Result;
 use crate::grid::Pixel;
 use crate::heightmap::Heightmap;
 use crate::object::{Role, SceneObject};
+use crate::relation::Relation;
 
 /// What a policy sees at decision time.
 #[derive(Debug, Clone)]
@@ -59,6 +60,13 @@ pub trait AffordanceModel {
         attention: Option<&AttentionMap>,
         pick: Pixel,
     ) -> Result<PlaceHeatmap>;
+
+    /// The relations the model grounds (what it was trained on); by
+    /// default the middle task's alone. A policy refuses an instruction of
+    /// any other relation ([`crate::Refusal::UntrainedRelation`]).
+    fn relations(&self) -> Vec<Relation> {
+        vec![Relation::Middle]
+    }
 }
 
 /// Maps an observation to a pick-and-place action.

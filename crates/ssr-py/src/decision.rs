@@ -206,8 +206,8 @@ impl Decision {
 
     /// The instruction as the models read it (the paper's wording).
     #[getter]
-    fn canonical_instruction(&self) -> PyResult<String> {
-        self.decision.affordance.instruction.canonical().py_err()
+    fn canonical_instruction(&self) -> String {
+        self.decision.affordance.text.clone()
     }
 
     /// Words of the instruction that were not understood and carried no

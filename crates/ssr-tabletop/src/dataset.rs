@@ -13,6 +13,7 @@ use serde::{Deserialize, Serialize};
 use ssr_core::{Action, Error, HeightmapGrid, Result};
 
 use crate::executor::oracle_action;
+use crate::objects::TableObject;
 use crate::palette::ColorSplit;
 use crate::randomize::{draw_perturbations, render_perturbed, Perturbation};
 use crate::render::TopDown;
@@ -228,28 +229,32 @@ impl ProceduralDataset {
     pub fn get(&self, index: usize) -> Result<Sample> {
         let seed = self.seed(index)?;
         let scene = Scene::sample(self.split, seed)?;
-        let topdown = match (self.randomization.is_empty(), self.view) {
-            (true, view) => render_view(&scene.objects, &self.grid, view)?,
-            (false, View::Cameras) => render_perturbed(
-                &scene.objects,
-                &self.grid,
-                &draw_perturbations(self.randomization, seed),
-                seed,
-            )?,
-            (false, View::TopDown) => {
-                return Err(Error::invalid_argument(
-                    "dataset randomisation",
-                    "domain randomisation perturbs the camera path: observe through the \
-                     cameras (View::Cameras)",
-                ))
-            }
-        };
+        let topdown = self.render(&scene.objects, seed)?;
         let action = oracle_action(&scene)?;
         Ok(Sample {
             scene,
             topdown,
             action,
         })
+    }
+
+    /// Renders `objects` as the dataset observes its scene of `seed`:
+    /// through its view, under that seed's draw of its randomisation.
+    pub fn render(&self, objects: &[TableObject], seed: u64) -> Result<TopDown> {
+        match (self.randomization.is_empty(), self.view) {
+            (true, view) => render_view(objects, &self.grid, view),
+            (false, View::Cameras) => render_perturbed(
+                objects,
+                &self.grid,
+                &draw_perturbations(self.randomization, seed),
+                seed,
+            ),
+            (false, View::TopDown) => Err(Error::invalid_argument(
+                "dataset randomisation",
+                "domain randomisation perturbs the camera path: observe through the \
+                 cameras (View::Cameras)",
+            )),
+        }
     }
 
     /// Every sample in order.
