@@ -267,6 +267,10 @@ pub fn run(args: &TrainAffordanceArgs) -> anyhow::Result<()> {
         (None, View::Cameras) => source += " seen by the fused cameras",
         (None, View::TopDown) => {}
     }
+    if !config.tasks.is_empty() {
+        let names: Vec<&str> = config.tasks.iter().map(|r| r.name()).collect();
+        source += &format!(" of the relations {}", names.join(", "));
+    }
     if let Some(dir) = &config.init_from {
         source += &format!(", starting from {}", dir.display());
         if !trainer.fresh_tensors().is_empty() {
@@ -275,10 +279,6 @@ pub fn run(args: &TrainAffordanceArgs) -> anyhow::Result<()> {
                 trainer.fresh_tensors().join(", ")
             );
         }
-    }
-    if !config.tasks.is_empty() {
-        let names: Vec<&str> = config.tasks.iter().map(|r| r.name()).collect();
-        source += &format!(" of the relations {}", names.join(", "));
     }
     if config.augment.is_some() {
         source += " with SE(2) augmentation";
