@@ -398,32 +398,46 @@ mod procedural {
 
         fn demo(&self, index: usize) -> Result<Demo> {
             let sample = self.dataset.get(index)?;
-            let heightmap = sample.topdown.heightmap.clone();
-            let grid = *heightmap.grid();
-            let cell = |p: &ssr_core::Pose, what: &str| {
-                grid.world_to_pixel(&p.position.xy()).ok_or_else(|| {
-                    Error::invalid_argument(
-                        what,
-                        format!("{:?} is outside the workspace", p.position),
-                    )
-                })
-            };
-            let attention = match self.attention {
-                AttentionSource::None => None,
-                AttentionSource::Oracle => {
-                    let objects = ground_truth_objects(&sample.scene, &sample.topdown)?;
-                    Some(oracle_attention(&heightmap, &objects)?.image)
-                }
-            };
-            Ok(Demo {
-                instruction: sample.scene.instruction(),
-                pick: cell(&sample.action.pick, "oracle pick")?,
-                place: cell(&sample.action.place, "oracle place")?,
-                place_rotation_rad: sample.action.place.yaw_rad - sample.action.pick.yaw_rad,
-                heightmap,
-                attention,
-            })
+            oracle_demo(
+                sample.scene.instruction(),
+                sample.topdown,
+                &sample.action,
+                self.attention,
+                &|seen| ground_truth_objects(&sample.scene, seen),
+            )
         }
+    }
+
+    /// The demonstration of an oracle `action` on a render `seen`, with the
+    /// attention map of the objects `relevant` gives when `attention` asks
+    /// for one.
+    fn oracle_demo(
+        instruction: String,
+        seen: ssr_tabletop::TopDown,
+        action: &ssr_core::Action,
+        attention: AttentionSource,
+        relevant: &dyn Fn(&ssr_tabletop::TopDown) -> Result<Vec<SceneObject>>,
+    ) -> Result<Demo> {
+        let grid = *seen.heightmap.grid();
+        let cell = |p: &ssr_core::Pose, what: &str| {
+            grid.world_to_pixel(&p.position.xy()).ok_or_else(|| {
+                Error::invalid_argument(what, format!("{:?} is outside the workspace", p.position))
+            })
+        };
+        let attention = match attention {
+            AttentionSource::None => None,
+            AttentionSource::Oracle => {
+                Some(oracle_attention(&seen.heightmap, &relevant(&seen)?)?.image)
+            }
+        };
+        Ok(Demo {
+            instruction,
+            pick: cell(&action.pick, "oracle pick")?,
+            place: cell(&action.place, "oracle place")?,
+            place_rotation_rad: action.place.yaw_rad - action.pick.yaw_rad,
+            heightmap: seen.heightmap,
+            attention,
+        })
     }
 
     /// Demonstrations of every relation in `tasks` (RELATIONS_SPEC), in
@@ -456,31 +470,13 @@ mod procedural {
             let scene = RelationScene::sample(relation, self.dataset.split, seed)?;
             let seen = self.dataset.render(&scene.objects, seed)?;
             let action = scene.oracle_action()?;
-            let heightmap = seen.heightmap.clone();
-            let grid = *heightmap.grid();
-            let cell = |p: &ssr_core::Pose, what: &str| {
-                grid.world_to_pixel(&p.position.xy()).ok_or_else(|| {
-                    Error::invalid_argument(
-                        what,
-                        format!("{:?} is outside the workspace", p.position),
-                    )
-                })
-            };
-            let attention = match self.attention {
-                AttentionSource::None => None,
-                AttentionSource::Oracle => {
-                    let objects = relation_ground_truth_objects(&scene, &seen)?;
-                    Some(oracle_attention(&heightmap, &objects)?.image)
-                }
-            };
-            Ok(Demo {
-                instruction: scene.instruction(),
-                pick: cell(&action.pick, "oracle pick")?,
-                place: cell(&action.place, "oracle place")?,
-                place_rotation_rad: 0.0,
-                heightmap,
-                attention,
-            })
+            oracle_demo(
+                scene.instruction(),
+                seen,
+                &action,
+                self.attention,
+                &|seen| relation_ground_truth_objects(&scene, seen),
+            )
         }
     }
 }
