@@ -13,6 +13,20 @@ fn ssr(args: &[&str], dir: &std::path::Path) -> std::process::Output {
         .unwrap()
 }
 
+/// `ssr ARGS`, which must succeed, and the JSON object it prints.
+fn json_of(args: &[&str]) -> serde_json::Value {
+    let out = Command::new(env!("CARGO_BIN_EXE_ssr"))
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
 #[test]
 fn generate_writes_readable_episodes_and_resumes() {
     let tmp = tempfile::tempdir().unwrap();
@@ -193,25 +207,16 @@ fn every_relation_generates_and_shows() {
 #[test]
 fn eval_runs_a_relation_and_the_shipped_agents_refuse_what_they_do_not_ground() {
     for agent in ["cliport-oracle", "ssr-detector"] {
-        let out = Command::new(env!("CARGO_BIN_EXE_ssr"))
-            .args([
-                "eval",
-                "--agent",
-                agent,
-                "--task",
-                "left-of",
-                "--episodes",
-                "2",
-                "--json",
-            ])
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let v = json_of(&[
+            "eval",
+            "--agent",
+            agent,
+            "--task",
+            "left-of",
+            "--episodes",
+            "2",
+            "--json",
+        ]);
         assert_eq!(v["task"], "left-of");
         assert_eq!(
             (v["episodes"].as_u64(), v["refused"].as_f64()),
@@ -273,28 +278,20 @@ fn a_network_trained_on_relations_acts_on_them_only() {
         meta["training"]["tasks"],
         serde_json::json!(["middle", "left-of"])
     );
-    let eval = |task: &str| -> serde_json::Value {
-        let out = Command::new(env!("CARGO_BIN_EXE_ssr"))
-            .args([
-                "eval",
-                "--agent",
-                "cliport-oracle",
-                "--task",
-                task,
-                "--episodes",
-                "2",
-                "--json",
-            ])
-            .arg("--weights")
-            .arg(&net)
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        serde_json::from_slice(&out.stdout).unwrap()
+    let weights = net.to_string_lossy().into_owned();
+    let eval = |task: &str| {
+        json_of(&[
+            "eval",
+            "--agent",
+            "cliport-oracle",
+            "--task",
+            task,
+            "--episodes",
+            "2",
+            "--json",
+            "--weights",
+            &weights,
+        ])
     };
     assert_eq!(eval("left-of")["refused"].as_f64(), Some(0.0));
     assert_eq!(eval("in")["refused"].as_f64(), Some(1.0));
