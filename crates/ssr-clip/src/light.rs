@@ -49,12 +49,15 @@ pub struct LightConfig {
 
 impl LightConfig {
     /// The words of the task's instructions (template, paraphrases, every
-    /// palette colour, every direction): the CPU preset, width 64.
+    /// palette colour, every direction) and of the relations family's
+    /// canonical wordings (`stack`, `to`, `behind`, `nearest`, `farthest`,
+    /// `from`): the CPU preset, width 64.
     pub fn task() -> Self {
         let words = [
             "pick", "put", "place", "the", "a", "block", "blocks", "bowl", "bowls", "in", "into",
             "on", "middle", "of", "and", "between", "left", "right", "front", "back", "blue",
             "red", "green", "orange", "yellow", "purple", "pink", "cyan", "brown", "white", "gray",
+            "stack", "to", "behind", "nearest", "farthest", "from",
         ];
         Self {
             vocabulary: words.iter().map(|w| w.to_string()).collect(),

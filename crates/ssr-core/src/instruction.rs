@@ -793,7 +793,8 @@ fn describes_objects_next(rest: &[Option<(&str, WordClass)>]) -> bool {
 }
 
 /// The text a learned stage reads: the canonical wording when `text`
-/// parses into a pick and references, otherwise its normalised words
+/// parses into a pick and references (for a relation other than the
+/// middle one, [`crate::request::Request::canonical`]), otherwise its normalised words
 /// joined by single spaces. Never fails: refusing is the policy's call
 /// ([`ParsedInstruction::parse`] and [`ParsedInstruction::canonical`]), and
 /// the stages read the same text in training and at decision time.
@@ -808,8 +809,18 @@ fn describes_objects_next(rest: &[Option<(&str, WordClass)>]) -> bool {
 ///     canon
 /// );
 /// assert_eq!(model_text("  Put it THERE! "), "put it there");
+/// assert_eq!(
+///     model_text("Drop the red cube inside the blue bowl."),
+///     "put the red block in the blue bowl"
+/// );
 /// ```
 pub fn model_text(text: &str) -> String {
+    // Another relation than the middle one: the relations parser's wording.
+    if let Ok(request) = crate::request::Request::parse(text) {
+        if request.relation != crate::Relation::Middle {
+            return request.canonical();
+        }
+    }
     if let Ok(canonical) = canonical_instruction(text) {
         return canonical;
     }

@@ -550,6 +550,36 @@ impl Request {
     }
 }
 
+/// `model_text` (a canonical wording) without its anchor clauses
+/// (`nearest the blue bowl`, `farthest from the green block`): the text of
+/// a stage that is told which objects the phrases name another way (the
+/// reasoner's colour-match feature of an anchored phrase names its one
+/// object; an attention map lights the references), so that a phrase
+/// reads alike whichever part of the instruction it qualifies. Text that
+/// does not parse, and the middle relation's, comes back as it is.
+///
+/// ```
+/// use ssr_core::request::without_anchors;
+///
+/// assert_eq!(
+///     without_anchors("put the brown block nearest the red bowl behind the green block"),
+///     "put the brown block behind the green block"
+/// );
+/// let plain = "put the red block in the blue bowl";
+/// assert_eq!(without_anchors(plain), plain);
+/// ```
+pub fn without_anchors(model_text: &str) -> String {
+    match Request::parse(model_text) {
+        Ok(mut request) if request.relation != Relation::Middle => {
+            for r in std::iter::once(&mut request.pick).chain(&mut request.references) {
+                r.anchor = None;
+            }
+            request.canonical()
+        }
+        _ => model_text.to_string(),
+    }
+}
+
 fn incomplete(text: &str, missing: &str) -> Error {
     Refusal::Incomplete {
         text: text.to_string(),
