@@ -10,9 +10,10 @@ use clap::Args;
 use ssr_core::{select_device, Role};
 use ssr_fusion::Selection;
 use ssr_reasoner::{
-    evaluate, EncoderSpec, ProceduralExamples, TrainedReasoner, DEFAULT_WEIGHTS_DIR,
+    evaluate, EncoderSpec, ExampleSource, ProceduralExamples, RelationExamples, TrainedReasoner,
+    DEFAULT_WEIGHTS_DIR,
 };
-use ssr_tabletop::{ColorSplit, Partition, ProceduralDataset, SeedRange};
+use ssr_tabletop::{ColorSplit, EpisodeSet, Partition, ProceduralDataset, SeedRange};
 
 use crate::by_color::ByColor;
 use crate::clip_files::ClipArgs;
@@ -71,6 +72,14 @@ pub struct EvalReasonerArgs {
     cpu: bool,
     #[command(flatten)]
     clip: ClipArgs,
+    /// The relation's test scenes: middle (the paper's task, the default),
+    /// in, on, left-of, right-of, in-front-of or behind.
+    #[arg(long)]
+    task: Option<String>,
+    /// A held-out composition's test scenes instead: nearest-pick or
+    /// behind-block.
+    #[arg(long, conflicts_with = "task")]
+    composition: Option<String>,
 }
 
 /// Runs the command.
@@ -86,16 +95,31 @@ pub fn run(args: &EvalReasonerArgs) -> anyhow::Result<()> {
         EncoderSpec::Light { .. } => None,
     };
     let reasoner = TrainedReasoner::load(&weights, clip_files.as_ref(), &device)?;
-    let source = ProceduralExamples::plain(ProceduralDataset::new(
+    let set = EpisodeSet::from_names(args.task.as_deref(), args.composition.as_deref())?;
+    let dataset = ProceduralDataset::new(
         args.split,
         SeedRange::new(Partition::Test, 0, args.episodes)?,
-    ));
+    );
+    // The middle task's scenes as the paper's evaluation reads them; the
+    // others as their episodes label them.
+    let source: Box<dyn ExampleSource> = match set {
+        EpisodeSet::Middle => Box::new(ProceduralExamples::plain(dataset)),
+        set => Box::new(RelationExamples {
+            dataset,
+            sets: vec![set],
+            randomize_colors: false,
+        }),
+    };
+    anyhow::ensure!(
+        set == EpisodeSet::Middle || !args.by_color,
+        "--by-color reads the middle task's colour slots: leave out --task / --composition"
+    );
     let started = std::time::Instant::now();
     let metrics = evaluate(
         &reasoner.model,
         reasoner.encoders.text(),
         reasoner.encoders.image(),
-        &source,
+        source.as_ref(),
         args.episodes as usize,
         args.batch_size,
         args.select.0,
@@ -127,6 +151,7 @@ pub fn run(args: &EvalReasonerArgs) -> anyhow::Result<()> {
     let (place, pick) = (role(Role::Place), role(Role::Pick));
     if args.json {
         let mut out = serde_json::json!({
+            "task": set.name(),
             "split": args.split.name(),
             "episodes": args.episodes,
             "weights": weights.display().to_string(),
@@ -148,12 +173,13 @@ pub fn run(args: &EvalReasonerArgs) -> anyhow::Result<()> {
         println!("{out}");
     } else {
         println!(
-            "reasoner {} ({} encoders, {} steps) on {} {} test episodes, selection {:?}:",
+            "reasoner {} ({} encoders, {} steps) on {} {} test episodes of {}, selection {:?}:",
             weights.display(),
             reasoner.meta.encoder.family(),
             reasoner.meta.run.step,
             args.episodes,
             args.split.name(),
+            set.name(),
             args.select.0
         );
         println!("| role  | exact set | precision | recall |");

@@ -188,7 +188,8 @@ fn summary(m: &ssr_affordance::DemoMetrics) -> String {
 #[derive(Debug, Clone)]
 pub struct Relations(pub Vec<ssr_core::Relation>);
 
-fn relation_list(text: &str) -> Result<Relations, String> {
+/// Parses `--tasks`: relation names, comma-separated, or `all`.
+pub fn relation_list(text: &str) -> Result<Relations, String> {
     if text == "all" {
         return Ok(Relations(ssr_core::Relation::ALL.to_vec()));
     }

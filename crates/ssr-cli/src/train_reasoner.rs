@@ -8,7 +8,7 @@ use crate::schedule_args::ScheduleArgs;
 use anyhow::Context;
 use clap::{Args, ValueEnum};
 use ssr_core::{select_device, Role};
-use ssr_reasoner::data::{CameraExamples, ExampleSource, Interleaved};
+use ssr_reasoner::data::{CameraExamples, ExampleSource, Interleaved, RelationExamples};
 use ssr_reasoner::{
     EncoderSpec, LossKind, ProceduralExamples, ReasonerConfig, ReasonerTrainer, Run, StepStats,
     TrainConfig, DEFAULT_WEIGHTS_DIR,
@@ -105,6 +105,12 @@ pub struct TrainReasonerArgs {
     /// Also train on the instruction's paraphrases (wording drawn per example).
     #[arg(long)]
     paraphrase: bool,
+    /// Also train on the scenes of these relations (comma-separated: in,
+    /// on, left-of, right-of, in-front-of, behind; or `all`), drawn in
+    /// turn and interleaved one for one with the middle task's; validation
+    /// then covers them too. The checkpoint records them.
+    #[arg(long, value_parser = crate::train_affordance::relation_list)]
+    tasks: Option<crate::train_affordance::Relations>,
     /// Validation scenes (validation seeds, seen colours).
     #[arg(long, default_value_t = 200)]
     validation_scenes: usize,
@@ -171,6 +177,16 @@ impl TrainReasonerArgs {
             paraphrase: self.paraphrase,
             randomize_colors: self.randomize,
             camera_scenes: self.camera_scenes,
+            tasks: self
+                .tasks
+                .as_ref()
+                .map(|t| {
+                    t.0.iter()
+                        .copied()
+                        .filter(|r| *r != ssr_core::Relation::Middle)
+                        .collect()
+                })
+                .unwrap_or_default(),
             validation_scenes: self.validation_scenes,
             init_from: self.init_from.clone(),
             schedule: self
@@ -191,20 +207,59 @@ fn train_source(config: &TrainConfig) -> anyhow::Result<Box<dyn ExampleSource>> 
         paraphrase: config.paraphrase,
         randomize_colors: config.randomize_colors,
     };
-    if config.camera_scenes == 0 {
-        return Ok(Box::new(topdown));
+    let middle: Box<dyn ExampleSource> = if config.camera_scenes == 0 {
+        Box::new(topdown)
+    } else {
+        let cameras = ProceduralExamples {
+            dataset: ProceduralDataset::new(
+                ColorSplit::Seen,
+                SeedRange::new(Partition::Train, 0, config.camera_scenes as u64)?,
+            ),
+            randomize_colors: false,
+            ..topdown
+        };
+        Box::new(Interleaved::new(vec![
+            Box::new(topdown),
+            Box::new(CameraExamples::new(cameras, &Perturbation::ALL)),
+        ])?)
+    };
+    with_relations(
+        middle,
+        config,
+        Partition::Train,
+        config.scenes,
+        config.randomize_colors,
+    )
+}
+
+/// `middle` interleaved one for one with the scenes of `config.tasks`
+/// (seeds `0..scenes` of `partition`, seen colours); `middle` alone
+/// without tasks.
+fn with_relations(
+    middle: Box<dyn ExampleSource>,
+    config: &TrainConfig,
+    partition: Partition,
+    scenes: usize,
+    randomize_colors: bool,
+) -> anyhow::Result<Box<dyn ExampleSource>> {
+    if config.tasks.is_empty() {
+        return Ok(middle);
     }
-    let cameras = ProceduralExamples {
+    let relations = RelationExamples {
         dataset: ProceduralDataset::new(
             ColorSplit::Seen,
-            SeedRange::new(Partition::Train, 0, config.camera_scenes as u64)?,
+            SeedRange::new(partition, 0, scenes as u64)?,
         ),
-        randomize_colors: false,
-        ..topdown
+        sets: config
+            .tasks
+            .iter()
+            .map(|&r| ssr_tabletop::EpisodeSet::Relation(r))
+            .collect(),
+        randomize_colors,
     };
     Ok(Box::new(Interleaved::new(vec![
-        Box::new(topdown),
-        Box::new(CameraExamples::new(cameras, &Perturbation::ALL)),
+        middle,
+        Box::new(relations),
     ])?))
 }
 
@@ -244,10 +299,16 @@ pub fn run(args: &TrainReasonerArgs) -> anyhow::Result<()> {
     };
     let config = trainer.state().config().clone();
     let train = train_source(&config)?;
-    let validation = ProceduralExamples::plain(ProceduralDataset::new(
-        ColorSplit::Seen,
-        SeedRange::new(Partition::Validation, 0, config.validation_scenes as u64)?,
-    ));
+    let validation = with_relations(
+        Box::new(ProceduralExamples::plain(ProceduralDataset::new(
+            ColorSplit::Seen,
+            SeedRange::new(Partition::Validation, 0, config.validation_scenes as u64)?,
+        ))),
+        &config,
+        Partition::Validation,
+        config.validation_scenes,
+        false,
+    )?;
     println!(
         "training the reasoner ({} encoders) on {} scenes{}{}: {} steps of {} from step {}, checkpoints in {}",
         trainer.encoders().spec().family(),
@@ -267,6 +328,13 @@ pub fn run(args: &TrainReasonerArgs) -> anyhow::Result<()> {
         trainer.state().step(),
         args.out.display()
     );
+    if !config.tasks.is_empty() {
+        let names: Vec<&str> = config.tasks.iter().map(|r| r.name()).collect();
+        println!(
+            "and, one for one with the middle task's, on scenes of {}",
+            names.join(", ")
+        );
+    }
     if let Some(dir) = &config.init_from {
         println!("starting from the weights in {}", dir.display());
     }
@@ -279,7 +347,7 @@ pub fn run(args: &TrainReasonerArgs) -> anyhow::Result<()> {
         metrics: &role_summary,
         validation: "validation exact",
     };
-    let validation = (config.validation_scenes > 0).then_some(&validation as _);
+    let validation = (config.validation_scenes > 0).then_some(validation.as_ref());
     fit_with_bar(&mut trainer, train.as_ref(), validation, &args.out, &show)?;
     Ok(())
 }

@@ -131,6 +131,67 @@ fn train_resume_and_evaluate() {
     assert!(table.contains("pick exact set by colour"), "{table}");
 }
 
+/// `--tasks` trains on relation scenes beside the middle task's, the
+/// checkpoint records the relations (the middle one is always there), and
+/// `eval-reasoner --task` reads a relation's test scenes.
+#[test]
+fn a_reasoner_trained_on_relations_records_them() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("reasoner");
+    let out_s = out.to_str().unwrap();
+    let first = ok(&ssr(&[
+        "train",
+        "reasoner",
+        "--preset",
+        "tiny",
+        "--scenes",
+        "8",
+        "--steps",
+        "2",
+        "--batch-size",
+        "4",
+        "--validation-scenes",
+        "4",
+        "--validate-every",
+        "2",
+        "--tasks",
+        "middle,in,behind",
+        "--out",
+        out_s,
+    ]));
+    assert!(first.contains("on scenes of in, behind"), "{first}");
+    let meta: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("reasoner.json")).unwrap()).unwrap();
+    assert_eq!(
+        meta["training"]["tasks"],
+        serde_json::json!(["in", "behind"])
+    );
+    let eval = ok(&ssr(&[
+        "eval-reasoner",
+        "--weights",
+        out_s,
+        "--task",
+        "behind",
+        "--episodes",
+        "3",
+        "--json",
+    ]));
+    let v: serde_json::Value = serde_json::from_str(eval.trim()).unwrap();
+    assert_eq!(
+        (v["task"].as_str(), v["episodes"].as_u64()),
+        (Some("behind"), Some(3))
+    );
+    let refused = ssr(&[
+        "eval-reasoner",
+        "--weights",
+        out_s,
+        "--task",
+        "behind",
+        "--by-color",
+    ]);
+    assert!(!refused.status.success());
+}
+
 #[test]
 fn clear_errors_for_missing_weights_and_clip_files() {
     let tmp = tempfile::tempdir().unwrap();

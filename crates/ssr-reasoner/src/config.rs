@@ -86,7 +86,9 @@ pub struct ReasonerConfig {
     /// Replace every colour word of the text the model reads by `colour`,
     /// so that the colour-match feature is the only way to tell which
     /// object a colour word names: the model compares colours instead of
-    /// memorising the training colours' words.
+    /// memorising the training colours' words. The anchor clauses go too
+    /// ([`crate::data::without_anchors`]): the feature's slot of an
+    /// anchored phrase names the one object the clause picks out.
     #[serde(default)]
     pub mask_color_words: bool,
 }

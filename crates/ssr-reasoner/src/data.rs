@@ -144,7 +144,10 @@ pub fn encode_batch(
         .map(|e| ssr_core::instruction::model_text(&e.instruction))
         .collect();
     let read: Vec<String> = if mask_color_words {
-        model_texts.iter().map(|t| masked_colors(t)).collect()
+        model_texts
+            .iter()
+            .map(|t| masked_colors(&without_anchors(t)))
+            .collect()
     } else {
         model_texts.clone()
     };
@@ -220,6 +223,8 @@ pub const COLOR_SLOTS: usize = 3;
 /// Width of [`color_match_features`]: two values per slot.
 pub const COLOR_MATCH_DIM: usize = 2 * COLOR_SLOTS;
 
+pub use ssr_core::request::without_anchors;
+
 /// `text` with every colour word of the colour lexicon replaced by
 /// `colour` (the model text of a model that reads colours through
 /// [`color_match_features`] alone).
@@ -246,33 +251,57 @@ pub fn masked_colors(text: &str) -> String {
 }
 
 /// Each object's colour-match feature for the model text `model_text` (an
-/// instruction's canonical wording): for slot `k` (the pick's colour word,
-/// then each reference's, [`COLOR_SLOTS`] in all), whether the colour
-/// groups of the measured objects give the object that word
-/// ([`ssr_core::color_match::ColorGroups`]: 1 or 0), and the object's
-/// naming gap to the word (its [`ssr_core::color_lexicon::naming_distance`]
-/// to the word beyond that to its own nearest colour word, over 100,
-/// clamped to 0-1). Nothing here comes from a label: objects without a
-/// measured [`ssr_core::Appearance`], and slots the text does not fill,
-/// get zeros.
+/// instruction's canonical wording): for slot `k` (the pick's phrase, then
+/// each reference's, [`COLOR_SLOTS`] in all):
+/// - value `2k`: whether the phrase names the object (1 or 0). A phrase
+///   without an anchor names every object of its colour group
+///   ([`ssr_core::color_match::ColorGroups`]; which of them a direction
+///   means is the model's to learn). A phrase measured from an anchor
+///   (`the red block nearest the blue bowl`) names only the object of its
+///   group whose centre lies nearest to (farthest from) the anchor's: the
+///   spec's definition, computed from the measured positions, so that the
+///   form reads the same whichever phrase it qualifies;
+/// - value `2k + 1`: the object's naming gap to the phrase's colour word
+///   (its [`ssr_core::color_lexicon::naming_distance`] to the word beyond
+///   that to its own nearest colour word, over 100, clamped to 0-1).
+///
+/// Nothing here comes from a label: objects without a measured
+/// [`ssr_core::Appearance`], and slots the text does not fill, get zeros.
 pub fn color_match_features(
     model_text: &str,
     objects: &[SceneObject],
 ) -> Vec<[f32; COLOR_MATCH_DIM]> {
+    use ssr_core::request::Referring;
     let mut out = vec![[0f32; COLOR_MATCH_DIM]; objects.len()];
-    let Ok(parsed) = ssr_core::ParsedInstruction::parse(model_text) else {
+    let Some(mut slots) = color_slots(model_text) else {
         return out;
     };
-    let slots: Vec<(&str, Option<ssr_core::ObjectKind>)> = parsed
-        .pick
-        .iter()
-        .chain(&parsed.references)
-        .filter_map(|p| p.color.as_deref().map(|c| (c, p.kind)))
-        .take(COLOR_SLOTS)
-        .collect();
-    let vocabulary = ssr_core::color_match::vocabulary(slots.iter().map(|(c, _)| *c));
+    slots.truncate(COLOR_SLOTS);
+    // Every colour word a phrase or its anchor uses names its own group.
+    fn words_of<'a>(r: &'a Referring, out: &mut Vec<(&'a str, Option<ssr_core::ObjectKind>)>) {
+        if let Some(c) = r.color.as_deref() {
+            if !out.contains(&(c, r.kind)) {
+                out.push((c, r.kind));
+            }
+        }
+        if let Some((_, anchor)) = &r.anchor {
+            words_of(anchor, out);
+        }
+    }
+    let mut words = Vec::new();
+    for slot in &slots {
+        words_of(slot, &mut words);
+    }
+    let vocabulary = ssr_core::color_match::vocabulary(words.iter().map(|(c, _)| *c));
     let all: Vec<&SceneObject> = objects.iter().collect();
-    let groups = ssr_core::color_match::ColorGroups::new(&all, &slots, &vocabulary);
+    let groups = ssr_core::color_match::ColorGroups::new(&all, &words, &vocabulary);
+    let named: Vec<Vec<u32>> = slots
+        .iter()
+        .map(|slot| match &slot.anchor {
+            Some(_) => resolve(slot, objects, &groups).into_iter().collect(),
+            None => members(slot, objects, &groups),
+        })
+        .collect();
     for (o, f) in objects.iter().zip(&mut out) {
         let Some(a) = o.appearance else {
             continue;
@@ -281,14 +310,112 @@ pub fn color_match_features(
             .iter()
             .filter_map(|w| a.color_distance(w))
             .fold(f32::INFINITY, f32::min);
-        for (k, &(word, kind)) in slots.iter().enumerate() {
-            f[2 * k] = f32::from(u8::from(groups.named(word, kind).contains(&o.id)));
-            if let Some(d) = a.color_distance(word) {
+        for (k, slot) in slots.iter().enumerate() {
+            f[2 * k] = f32::from(u8::from(named[k].contains(&o.id)));
+            if let Some(d) = slot.color.as_deref().and_then(|w| a.color_distance(w)) {
                 f[2 * k + 1] = ((d - own) / 100.0).clamp(0.0, 1.0);
             }
         }
     }
     out
+}
+
+/// The ids of the measured objects of `phrase`'s kind that its colour word
+/// names (every one of its kind without a colour word).
+fn members(
+    phrase: &ssr_core::request::Referring,
+    objects: &[SceneObject],
+    groups: &ssr_core::color_match::ColorGroups,
+) -> Vec<u32> {
+    match phrase.color.as_deref() {
+        Some(c) => groups.named(c, phrase.kind).to_vec(),
+        None => objects
+            .iter()
+            .filter(|o| {
+                o.appearance
+                    .is_some_and(|a| phrase.kind.is_none_or(|k| k == a.kind))
+            })
+            .map(|o| o.id)
+            .collect(),
+    }
+}
+
+/// The one object `phrase` names by the spec's rules, from measured colours
+/// and positions: its only member, the extreme one in its direction, or
+/// the one nearest to (farthest from) its anchor's object; `None` when the
+/// phrase names none or cannot choose. Directions are those of the
+/// heightmap's axes (world x along columns, y along rows): front is the
+/// smallest column, back the largest, left the largest row, right the
+/// smallest.
+fn resolve(
+    phrase: &ssr_core::request::Referring,
+    objects: &[SceneObject],
+    groups: &ssr_core::color_match::ColorGroups,
+) -> Option<u32> {
+    use ssr_core::request::Distance;
+    let ids = members(phrase, objects, groups);
+    let center = |id: u32| {
+        objects
+            .iter()
+            .find(|o| o.id == id)
+            .map(|o| (o.center.row as f64, o.center.col as f64))
+    };
+    let best_by = |score: &dyn Fn((f64, f64)) -> f64| {
+        ids.iter()
+            .filter_map(|&id| center(id).map(|c| (score(c), id)))
+            .max_by(|a, b| a.0.total_cmp(&b.0))
+            .map(|(_, id)| id)
+    };
+    if let Some((distance, anchor)) = &phrase.anchor {
+        let (ar, ac) = center(resolve(anchor, objects, groups)?)?;
+        let sign = match distance {
+            Distance::Nearest => -1.0,
+            Distance::Farthest => 1.0,
+        };
+        return best_by(&|(r, c)| sign * (r - ar).hypot(c - ac));
+    }
+    match (ids.as_slice(), phrase.direction.as_deref()) {
+        ([one], _) => Some(*one),
+        (_, Some("front")) => best_by(&|(_, c)| -c),
+        (_, Some("back")) => best_by(&|(_, c)| c),
+        (_, Some("left")) => best_by(&|(r, _)| r),
+        (_, Some("right")) => best_by(&|(r, _)| -r),
+        _ => None,
+    }
+}
+
+/// The phrases of `model_text` that fill the colour-match slots, in slot
+/// order: the pick's, then each reference's (anchors stay inside their
+/// phrase); `None` when the text names no pick.
+fn color_slots(model_text: &str) -> Option<Vec<ssr_core::request::Referring>> {
+    use ssr_core::request::{Referring, Request};
+    // The middle relation reads as it always has; the others through the
+    // relations parser, whose phrases carry their anchors.
+    if let Ok(request) = Request::parse(model_text) {
+        if request.relation != ssr_core::Relation::Middle {
+            return Some(
+                std::iter::once(request.pick)
+                    .chain(request.references)
+                    .filter(|r| r.color.is_some())
+                    .collect(),
+            );
+        }
+    }
+    let parsed = ssr_core::ParsedInstruction::parse(model_text).ok()?;
+    Some(
+        parsed
+            .pick
+            .iter()
+            .chain(&parsed.references)
+            .filter(|p| p.color.is_some())
+            .map(|p| Referring {
+                color: p.color.clone(),
+                kind: p.kind,
+                direction: p.direction.clone(),
+                anchor: None,
+            })
+            .collect(),
+    )
 }
 
 /// The binary targets of `examples` for each of `roles`, padded like
@@ -317,18 +444,19 @@ pub fn label_batch(
 }
 
 #[cfg(feature = "tabletop")]
-pub use procedural::{CameraExamples, ProceduralExamples};
+pub use procedural::{CameraExamples, ProceduralExamples, RelationExamples};
 
 #[cfg(feature = "tabletop")]
 mod procedural {
     use std::sync::OnceLock;
 
+    use ssr_core::Error;
     use ssr_core::Result;
     use ssr_nn::train::splitmix64;
     use ssr_tabletop::{
         draw_perturbations, ground_truth_objects, perturb_topdown_colors, random_perturbations,
-        render_perturbed, render_topdown, Paraphrase, Perturbation, ProceduralDataset, Scene,
-        TopDown,
+        relation_ground_truth_objects, render_perturbed, render_topdown, EpisodeSet, Paraphrase,
+        Perturbation, ProceduralDataset, Scene, TopDown,
     };
 
     use super::{ExampleSource, ReasonerExample};
@@ -378,15 +506,80 @@ mod procedural {
             // Directions change labels, not the table: render once.
             let mut topdown = render_topdown(&scene.objects, &self.dataset.grid);
             if self.randomize_colors {
-                // Its own bits of the variant: the other draws stay as they were.
-                let seed = splitmix64(variant ^ 0x00C0_10E5);
-                let colors: Vec<Perturbation> = random_perturbations(seed)
-                    .into_iter()
-                    .filter(|p| p.is_photometric())
-                    .collect();
-                perturb_topdown_colors(&mut topdown, &colors, seed)?;
+                recolor(&mut topdown, variant)?;
             }
             self.labelled(scene, &topdown, variant)
+        }
+    }
+
+    /// Recolours `topdown` with the photometric perturbations of a seeded
+    /// draw from `variant`'s own bits (the other draws of a variant stay as
+    /// they were).
+    fn recolor(topdown: &mut TopDown, variant: u64) -> Result<()> {
+        let seed = splitmix64(variant ^ 0x00C0_10E5);
+        let colors: Vec<Perturbation> = random_perturbations(seed)
+            .into_iter()
+            .filter(|p| p.is_photometric())
+            .collect();
+        perturb_topdown_colors(topdown, &colors, seed)
+    }
+
+    /// Examples of the relations family (RELATIONS_SPEC): scene `index` is
+    /// the [`RelationScene`] of episode set `sets[index % sets.len()]` (a
+    /// relation, or a held-out composition for evaluation) drawn from the
+    /// dataset's seed `index`, seen top-down, with ground-truth masks and
+    /// the spec's roles (`pick`, and `place` for the references; an anchor
+    /// has neither). The instruction is the scene's canonical wording.
+    ///
+    /// ```
+    /// use ssr_core::{Relation, Role};
+    /// use ssr_reasoner::{ExampleSource, RelationExamples};
+    /// use ssr_tabletop::{ColorSplit, EpisodeSet, Partition, ProceduralDataset, SeedRange};
+    ///
+    /// let dataset =
+    ///     ProceduralDataset::new(ColorSplit::Seen, SeedRange::new(Partition::Train, 0, 4)?);
+    /// let source = RelationExamples {
+    ///     dataset,
+    ///     sets: vec![EpisodeSet::Relation(Relation::In), EpisodeSet::Relation(Relation::LeftOf)],
+    ///     randomize_colors: false,
+    /// };
+    /// let e = source.example(1, 0)?;
+    /// assert!(e.instruction.contains("to the left of"), "{}", e.instruction);
+    /// assert_eq!(e.relevant(Role::Pick)?.len(), 1);
+    /// assert_eq!(e.relevant(Role::Place)?.len(), 1);
+    /// # Ok::<(), ssr_core::Error>(())
+    /// ```
+    #[derive(Debug, Clone, PartialEq)]
+    pub struct RelationExamples {
+        /// The seeds (and their split and grid).
+        pub dataset: ProceduralDataset,
+        /// The episode sets, drawn in turn; at least one.
+        pub sets: Vec<EpisodeSet>,
+        /// Recolour each render as [`ProceduralExamples::randomize_colors`]
+        /// does.
+        pub randomize_colors: bool,
+    }
+
+    impl ExampleSource for RelationExamples {
+        fn len(&self) -> usize {
+            self.dataset.len()
+        }
+
+        fn example(&self, index: usize, variant: u64) -> Result<ReasonerExample> {
+            let set = *self
+                .sets
+                .get(index % self.sets.len().max(1))
+                .ok_or_else(|| Error::invalid_argument("sets", "need at least one episode set"))?;
+            let seed = self.dataset.seed(index)?;
+            let scene = set.scene(self.dataset.split, seed)?;
+            let mut topdown = render_topdown(&scene.objects, &self.dataset.grid);
+            if self.randomize_colors {
+                recolor(&mut topdown, variant)?;
+            }
+            Ok(ReasonerExample {
+                instruction: scene.instruction(),
+                objects: relation_ground_truth_objects(&scene, &topdown)?,
+            })
         }
     }
 
@@ -523,6 +716,71 @@ mod tests {
             height_m: 0.04,
             footprint_m2: 0.002,
         })
+    }
+
+    fn at(id: u32, kind: ObjectKind, lab: [f32; 3], row: usize, col: usize) -> SceneObject {
+        SceneObject::new(
+            id,
+            Grid::new(100, 50, true),
+            Pixel::new(row, col),
+            Grid::new(4, 4, [0u8; 3]),
+        )
+        .unwrap()
+        .with_appearance(Appearance {
+            kind,
+            lab,
+            height_m: 0.04,
+            footprint_m2: 0.002,
+        })
+    }
+
+    /// A relation's phrases fill the slots in order; a phrase measured
+    /// from an anchor names only the object nearest to (farthest from) the
+    /// anchor's, and the anchor itself fills no slot.
+    #[test]
+    fn an_anchored_phrase_names_the_nearest_or_farthest_alone() {
+        const BROWN: [f32; 3] = [45.0, 20.0, 35.0];
+        const RED: [f32; 3] = [50.0, 70.0, 50.0];
+        const GREEN: [f32; 3] = [60.0, -60.0, 50.0];
+        let objects = [
+            at(1, ObjectKind::Block, BROWN, 10, 10),
+            at(2, ObjectKind::Block, BROWN, 80, 40),
+            at(3, ObjectKind::Bowl, RED, 20, 10),
+            at(4, ObjectKind::Block, GREEN, 50, 25),
+            at(5, ObjectKind::Bowl, RED, 90, 45),
+        ];
+        let features = |text: &str| {
+            let text = ssr_core::instruction::model_text(text);
+            let f = color_match_features(&text, &objects);
+            (0..objects.len())
+                .map(|o| [f[o][0], f[o][2], f[o][4]])
+                .collect::<Vec<_>>()
+        };
+        // The pick measured from the left (largest row) red bowl: object 5.
+        let text =
+            "Move the brown block closest to the red bowl on the left behind the green block";
+        assert_eq!(
+            ssr_core::instruction::model_text(text),
+            "put the brown block nearest the left red bowl behind the green block"
+        );
+        let f = features(text);
+        assert_eq!(f[1], [1.0, 0.0, 0.0]);
+        assert_eq!(f[0], [0.0, 0.0, 0.0]);
+        assert_eq!(f[3], [0.0, 1.0, 0.0]);
+        // Neither bowl fills a slot.
+        assert_eq!((f[2], f[4]), ([0.0; 3], [0.0; 3]));
+        // Farthest from the right red bowl: object 2 again; nearest: 1.
+        let f =
+            features("put the brown block farthest from the right red bowl behind the green block");
+        assert_eq!((f[0][0], f[1][0]), (0.0, 1.0));
+        let f = features("put the brown block nearest the right red bowl behind the green block");
+        assert_eq!((f[0][0], f[1][0]), (1.0, 0.0));
+        // As a reference: the green block goes behind the brown one nearest.
+        let f = features("put the green block behind the brown block nearest the right red bowl");
+        assert_eq!((f[3][0], f[0][1], f[1][1]), (1.0, 1.0, 0.0));
+        // Without an anchor both brown blocks are named.
+        let f = features("put the brown block behind the green block");
+        assert_eq!((f[0][0], f[1][0]), (1.0, 1.0));
     }
 
     /// The slots follow the canonical wording (pick, then references), and

@@ -49,7 +49,7 @@ pub use checkpoint::{ReasonerMeta, TrainedReasoner, DEFAULT_WEIGHTS_DIR};
 pub use config::{LossKind, ReasonerConfig};
 pub use data::{encode_batch, label_batch, ExampleSource, ReasonerExample};
 #[cfg(feature = "tabletop")]
-pub use data::{CameraExamples, ProceduralExamples};
+pub use data::{CameraExamples, ProceduralExamples, RelationExamples};
 pub use encoders::{EncoderSpec, Encoders};
 pub use metrics::{evaluate, ReasonerMetrics, RoleCounts};
 pub use model::{loss, masked_softmax, ReasonerBatch, ReasonerModel};

@@ -27,6 +27,13 @@ pub struct TrainConfig {
     /// ([`Interleaved`](crate::data::Interleaved)). 0: top-down only.
     #[serde(default)]
     pub camera_scenes: usize,
+    /// Relations other than the middle one whose scenes (RELATIONS_SPEC,
+    /// [`RelationExamples`](crate::data::RelationExamples), train seeds
+    /// `0..scenes`) are interleaved one for one with the middle task's;
+    /// empty (the default, and every checkpoint saved before the field
+    /// existed) trains on the middle task alone.
+    #[serde(default)]
+    pub tasks: Vec<ssr_core::Relation>,
     /// Validation scenes (procedural validation seeds `0..n`).
     pub validation_scenes: usize,
     /// Start from the weights of this reasoner checkpoint folder (same
@@ -51,6 +58,7 @@ impl TrainConfig {
             paraphrase: false,
             randomize_colors: false,
             camera_scenes: 0,
+            tasks: Vec::new(),
             validation_scenes: 200,
             init_from: None,
             schedule: Schedule {

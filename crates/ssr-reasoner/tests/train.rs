@@ -40,6 +40,7 @@ fn config(steps: u64) -> TrainConfig {
         paraphrase: false,
         randomize_colors: false,
         camera_scenes: 0,
+        tasks: Vec::new(),
         validation_scenes: 4,
         init_from: None,
         schedule: Schedule {
@@ -177,6 +178,62 @@ fn a_handful_of_scenes_is_learnt_exactly_and_the_checkpoint_reloads() {
         .relevance(&example.instruction, &example.objects, Role::Place)
         .unwrap();
     assert_eq!(got.scores, expected[0][&Role::Place]);
+}
+
+/// Scenes of the other relations are learnt too: the block to pick and
+/// the one reference, whatever form names them (an anchor is neither), and
+/// the held-out compositions never occur in the stream.
+#[test]
+fn a_handful_of_relation_scenes_is_learnt_exactly() {
+    use ssr_core::request::{Distance, Request};
+    use ssr_reasoner::RelationExamples;
+    use ssr_tabletop::EpisodeSet;
+
+    let sets: Vec<EpisodeSet> = ssr_core::Relation::ALL[1..]
+        .iter()
+        .map(|&r| EpisodeSet::Relation(r))
+        .collect();
+    let train = RelationExamples {
+        dataset: ProceduralDataset::new(
+            ColorSplit::Seen,
+            SeedRange::new(Partition::Train, 0, 6).unwrap(),
+        ),
+        sets,
+        randomize_colors: false,
+    };
+    for i in 0..train.len() {
+        let e = train.example(i, 0).unwrap();
+        let request = Request::parse(&e.instruction).unwrap();
+        assert!(request.pick.anchor.is_none(), "{}", e.instruction);
+        assert_eq!(e.relevant(Role::Place).unwrap().len(), 1);
+        // An anchored reference names an object that is not the anchor.
+        if let Some((Distance::Nearest | Distance::Farthest, _)) = &request.references[0].anchor {
+            assert_eq!(e.relevant(Role::Pick).unwrap().len(), 1);
+        }
+    }
+    let mut t = trainer(400);
+    let mut losses = Vec::new();
+    t.fit(&train, None, None, 400, &mut |e| {
+        if let TrainEvent::Step(s) = e {
+            losses.push(s.loss);
+        }
+    })
+    .unwrap();
+    let first: f64 = losses[..10].iter().sum::<f64>() / 10.0;
+    let last: f64 = losses[390..].iter().sum::<f64>() / 10.0;
+    assert!(last < 0.5 * first, "loss {first} -> {last}");
+    let top1 = evaluate(
+        t.model(),
+        t.encoders().text(),
+        t.encoders().image(),
+        &train,
+        6,
+        6,
+        Selection::TopK(1),
+    )
+    .unwrap();
+    assert_eq!(top1.exact(Role::Place), 1.0, "{top1:?}");
+    assert_eq!(top1.exact(Role::Pick), 1.0, "{top1:?}");
 }
 
 #[test]
