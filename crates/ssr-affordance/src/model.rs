@@ -246,11 +246,22 @@ impl AffordanceNet {
     /// Each instruction is read in its canonical wording
     /// ([`ssr_core::instruction::model_text`]), in training and at decision
     /// time alike, so that articles, verbs, the references' order, case and
-    /// punctuation do not move the feature.
+    /// punctuation do not move the feature. A network with an attention
+    /// input reads it without the anchor clauses
+    /// ([`ssr_core::request::without_anchors`]): the map already lights the
+    /// references, and `the red block nearest the blue bowl` to pick then
+    /// reads as a reference's anchored phrase does.
     pub fn sentences(&self, instructions: &[&str]) -> Result<Tensor> {
         let texts: Vec<String> = instructions
             .iter()
-            .map(|t| ssr_core::instruction::model_text(t))
+            .map(|t| {
+                let text = ssr_core::instruction::model_text(t);
+                if self.config.attention_input {
+                    ssr_core::request::without_anchors(&text)
+                } else {
+                    text
+                }
+            })
             .collect();
         let texts: Vec<&str> = texts.iter().map(String::as_str).collect();
         self.sentence.encode(&texts)

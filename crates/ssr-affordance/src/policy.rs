@@ -4,7 +4,7 @@
 use std::borrow::Cow;
 
 use ssr_core::color_match::{self, ColorGroups};
-use ssr_core::instruction::NounPhrase;
+use ssr_core::request::{Distance, Referring, Request};
 use ssr_core::{
     Action, AffordanceModel, AttentionMap, Error, Heightmap, HeightmapGrid, ObjectKind,
     Observation, ParsedInstruction, PickHeatmap, Pixel, PlaceHeatmap, Policy, Pose, Refusal,
@@ -182,6 +182,81 @@ pub fn require_referents(
     objects: &[SceneObject],
     grid: &HeightmapGrid,
 ) -> Result<()> {
+    let phrases: Vec<Referring> = instruction
+        .pick
+        .iter()
+        .chain(&instruction.references)
+        .map(|p| Referring {
+            color: p.color.clone(),
+            kind: p.kind,
+            direction: p.direction.clone(),
+            anchor: None,
+        })
+        .collect();
+    require_phrases(&phrases, objects, grid)
+}
+
+/// [`require_referents`] for an instruction of any relation: the pick, each
+/// reference and each anchor must name exactly one detected object. A
+/// phrase measured from an anchor (`the red block nearest the blue bowl`)
+/// chooses among the objects of its colour and kind by their distance to
+/// the anchor's object, and is [`Refusal::Ambiguous`] when the nearest (or
+/// farthest) leads the next by less than [`MIN_DIRECTION_LEAD_M`].
+///
+/// ```
+/// use ssr_affordance::require_request_referents;
+/// use ssr_core::request::Request;
+/// use ssr_core::{Grid, HeightmapGrid, ObjectKind, ObjectLabel, SceneObject};
+///
+/// let grid = HeightmapGrid::ravens();
+/// let labelled = |id: u32, kind: ObjectKind, color: &str, x: f64, y: f64| {
+///     let (h, w) = grid.shape();
+///     let cell = grid.world_to_pixel_clamped(&nalgebra::Point2::new(x, y));
+///     SceneObject::new(id, Grid::new(h, w, true), cell, Grid::new(2, 2, [0u8; 3]))
+///         .unwrap()
+///         .with_label(ObjectLabel { kind, color: color.into(), roles: vec![] })
+/// };
+/// let objects = [
+///     labelled(1, ObjectKind::Block, "brown", 0.40, 0.00),
+///     labelled(2, ObjectKind::Block, "brown", 0.60, 0.20),
+///     labelled(3, ObjectKind::Bowl, "red", 0.45, 0.05),
+///     labelled(4, ObjectKind::Block, "green", 0.55, -0.20),
+/// ];
+/// let ask = |text: &str| require_request_referents(&Request::parse(text).unwrap(), &objects, &grid);
+/// ask("put the brown block nearest the red bowl behind the green block").unwrap();
+/// // Two brown blocks and nothing to choose between them.
+/// let refused = ask("put the brown block behind the green block").unwrap_err();
+/// assert!(refused.to_string().contains("brown block"), "{refused}");
+/// ```
+pub fn require_request_referents(
+    request: &Request,
+    objects: &[SceneObject],
+    grid: &HeightmapGrid,
+) -> Result<()> {
+    let phrases: Vec<Referring> = std::iter::once(&request.pick)
+        .chain(&request.references)
+        .cloned()
+        .collect();
+    require_phrases(&phrases, objects, grid)
+}
+
+/// Every colour word of `phrase` and its anchors, with its kind, once.
+fn phrase_words<'a>(phrase: &'a Referring, out: &mut Vec<(&'a str, Option<ObjectKind>)>) {
+    if let Some(c) = phrase.color.as_deref() {
+        if !out.contains(&(c, phrase.kind)) {
+            out.push((c, phrase.kind));
+        }
+    }
+    if let Some((_, anchor)) = &phrase.anchor {
+        phrase_words(anchor, out);
+    }
+}
+
+fn require_phrases(
+    phrases: &[Referring],
+    objects: &[SceneObject],
+    grid: &HeightmapGrid,
+) -> Result<()> {
     let Some(identities) = objects
         .iter()
         .map(|o| match (&o.label, &o.appearance) {
@@ -201,80 +276,145 @@ pub fn require_referents(
     else {
         return Ok(());
     };
-    let phrases: Vec<&NounPhrase> = instruction
-        .pick
-        .iter()
-        .chain(&instruction.references)
-        .collect();
-    let vocabulary = color_match::vocabulary(phrases.iter().filter_map(|p| p.color.as_deref()));
     let mut words: Vec<(&str, Option<ObjectKind>)> = Vec::new();
-    for p in &phrases {
-        if let Some(c) = p.color.as_deref() {
-            if !words.contains(&(c, p.kind)) {
-                words.push((c, p.kind));
-            }
-        }
+    for p in phrases {
+        phrase_words(p, &mut words);
     }
+    let vocabulary = color_match::vocabulary(words.iter().map(|(c, _)| *c));
     words.truncate(6);
     let unlabelled: Vec<&SceneObject> = identities
         .iter()
         .filter(|id| id.label_color.is_none())
         .map(|id| id.object)
         .collect();
-    let groups = ColorGroups::new(&unlabelled, &words, &vocabulary);
+    let referents = Referents {
+        identities: &identities,
+        groups: ColorGroups::new(&unlabelled, &words, &vocabulary),
+        vocabulary: &vocabulary,
+        grid,
+    };
     for phrase in phrases {
-        let of_kind: Vec<&Identity> = identities
+        referents.resolve(phrase)?;
+    }
+    Ok(())
+}
+
+/// The detections a phrase may name, and what naming needs.
+struct Referents<'a> {
+    identities: &'a [Identity<'a>],
+    groups: ColorGroups,
+    vocabulary: &'a [&'a str],
+    grid: &'a HeightmapGrid,
+}
+
+impl<'a> Referents<'a> {
+    /// The one detection `phrase` names, or the refusal saying why none is.
+    fn resolve(&self, phrase: &Referring) -> Result<&'a Identity<'a>> {
+        let of_kind: Vec<&Identity> = self
+            .identities
             .iter()
             .filter(|id| phrase.kind.is_none_or(|k| k == id.kind))
             .collect();
         let matches = match &phrase.color {
             None => of_kind.clone(),
-            Some(color) => color_matches(color, phrase.kind, &of_kind, &groups),
+            Some(color) => color_matches(color, phrase.kind, &of_kind, &self.groups),
         };
-        match matches.len() {
-            0 => {
-                let mut found: Vec<String> = identities
+        let ambiguous = |detail: String| -> Error {
+            Refusal::Ambiguous {
+                phrase: phrase.render(),
+                matches: matches.len(),
+                detail,
+            }
+            .into()
+        };
+        match (matches.as_slice(), &phrase.direction, &phrase.anchor) {
+            ([], _, _) => {
+                let mut found: Vec<String> = self
+                    .identities
                     .iter()
-                    .map(|id| id.describe(&vocabulary))
+                    .map(|id| id.describe(self.vocabulary))
                     .collect();
                 found.sort();
                 found.dedup();
-                return Err(Refusal::ReferentNotFound {
+                Err(Refusal::ReferentNotFound {
                     phrase: phrase.render(),
                     detail: format!(
                         "the {} detected objects are: {}",
-                        identities.len(),
+                        self.identities.len(),
                         found.join(", ")
                     ),
                 }
-                .into());
+                .into())
             }
-            1 => {}
-            n => {
-                let Some(direction) = phrase.direction.as_deref() else {
-                    return Err(Refusal::Ambiguous {
-                        phrase: phrase.render(),
-                        matches: n,
-                        detail: "no direction chooses among them".to_string(),
-                    }
-                    .into());
-                };
-                let lead = direction_lead(direction, &matches, grid);
-                if lead < MIN_DIRECTION_LEAD_M {
-                    return Err(Refusal::Ambiguous {
-                        phrase: phrase.render(),
-                        matches: n,
-                        detail: format!(
-                            "the {direction}most leads the next by {lead:.3} m, under \
-                             {MIN_DIRECTION_LEAD_M} m"
-                        ),
-                    }
-                    .into());
+            ([one], _, anchor) => {
+                // An anchor that names nothing is refused even so.
+                if let Some((_, anchor)) = anchor {
+                    self.resolve(anchor)?;
                 }
+                Ok(one)
             }
+            (_, Some(direction), _) => {
+                let (best, lead) = ranked(&matches, |id| {
+                    let p = self.grid.pixel_to_world(id.object.center);
+                    match direction.as_str() {
+                        "front" => -p.x,
+                        "back" => p.x,
+                        "left" => p.y,
+                        "right" => -p.y,
+                        _ => f64::NAN,
+                    }
+                });
+                if lead.is_nan() {
+                    // An unknown direction word chooses nothing.
+                    return Err(ambiguous(format!("`{direction}` is not a direction")));
+                }
+                if lead < MIN_DIRECTION_LEAD_M {
+                    return Err(ambiguous(format!(
+                        "the {direction}most leads the next by {lead:.3} m, under \
+                         {MIN_DIRECTION_LEAD_M} m"
+                    )));
+                }
+                Ok(best)
+            }
+            (_, None, Some((distance, anchor))) => {
+                let from = self
+                    .grid
+                    .pixel_to_world(self.resolve(anchor)?.object.center);
+                let sign = match distance {
+                    Distance::Nearest => -1.0,
+                    Distance::Farthest => 1.0,
+                };
+                let (best, lead) = ranked(&matches, |id| {
+                    sign * (self.grid.pixel_to_world(id.object.center) - from).norm()
+                });
+                if lead < MIN_DIRECTION_LEAD_M {
+                    let word = match distance {
+                        Distance::Nearest => "nearest",
+                        Distance::Farthest => "farthest",
+                    };
+                    return Err(ambiguous(format!(
+                        "the {word} to the {} leads the next by {lead:.3} m, under \
+                         {MIN_DIRECTION_LEAD_M} m",
+                        anchor.render()
+                    )));
+                }
+                Ok(best)
+            }
+            (_, None, None) => Err(ambiguous("no direction chooses among them".to_string())),
         }
     }
-    Ok(())
+}
+
+/// The object of `objects` (two or more) scoring highest by `score`, and
+/// how far it leads the runner-up.
+fn ranked<'a>(
+    objects: &[&'a Identity<'a>],
+    score: impl Fn(&Identity) -> f64,
+) -> (&'a Identity<'a>, f64) {
+    let mut scored: Vec<(f64, &'a Identity<'a>)> =
+        objects.iter().map(|id| (score(id), *id)).collect();
+    scored.sort_by(|a, b| b.0.total_cmp(&a.0));
+    (scored[0].1, scored[0].0 - scored[1].0)
 }
 
 /// The objects of `candidates` that `color` names: labelled ones by their
@@ -309,31 +449,6 @@ impl Identity<'_> {
         };
         format!("{color} {}", self.kind.noun())
     }
-}
-
-/// How far the extreme object in `direction` leads the runner-up along
-/// that direction's axis (metres): front = smallest x, back = largest x,
-/// left = largest y, right = smallest y. Infinite for an unknown direction
-/// word or fewer than two objects.
-fn direction_lead(direction: &str, objects: &[&Identity], grid: &HeightmapGrid) -> f64 {
-    let along = |id: &&Identity| {
-        let p = grid.pixel_to_world(id.object.center);
-        match direction {
-            "front" => Some(-p.x),
-            "back" => Some(p.x),
-            "left" => Some(p.y),
-            "right" => Some(-p.y),
-            _ => None,
-        }
-    };
-    let Some(mut values) = objects.iter().map(along).collect::<Option<Vec<f64>>>() else {
-        return f64::INFINITY;
-    };
-    if values.len() < 2 {
-        return f64::INFINITY;
-    }
-    values.sort_by(|a, b| b.total_cmp(a));
-    values[0] - values[1]
 }
 
 /// Height above the table from which a heightmap cell counts as an object
@@ -561,6 +676,88 @@ mod tests {
         assert_eq!(
             kind(&two, "put the red block next to the blue bowl"),
             Err("unknown_relation")
+        );
+    }
+
+    /// A labelled object at world `(x, y)` on the Ravens grid.
+    fn at(id: u32, kind: ObjectKind, color: &str, x: f64, y: f64) -> SceneObject {
+        let grid = HeightmapGrid::ravens();
+        let cell = grid.world_to_pixel_clamped(&nalgebra::Point2::new(x, y));
+        SceneObject::new(
+            id,
+            Grid::new(grid.rows(), grid.cols(), true),
+            cell,
+            Grid::new(2, 2, [0u8; 3]),
+        )
+        .unwrap_or_else(|e| panic!("{e}"))
+        .with_label(ssr_core::ObjectLabel {
+            kind,
+            color: color.into(),
+            roles: vec![],
+        })
+    }
+
+    fn referents(text: &str, objects: &[SceneObject]) -> std::result::Result<(), String> {
+        let request = Request::parse(text).unwrap_or_else(|e| panic!("{text}: {e}"));
+        match require_request_referents(&request, objects, &HeightmapGrid::ravens()) {
+            Ok(()) => Ok(()),
+            Err(Error::Refused(r)) => Err(format!("{}: {r}", r.kind())),
+            Err(e) => panic!("{text}: {e}"),
+        }
+    }
+
+    /// A phrase measured from an anchor names its object when the nearest
+    /// (farthest) leads by the margin, and is refused as ambiguous when it
+    /// does not; an anchor that names nothing, or names several without a
+    /// direction, is refused too.
+    #[test]
+    fn anchored_referents_need_a_lead_and_an_anchor() {
+        let (block, bowl) = (ObjectKind::Block, ObjectKind::Bowl);
+        // Brown blocks 0.05 m and 0.20 m from the red bowl.
+        let clear = [
+            at(1, block, "brown", 0.45, 0.10),
+            at(2, block, "brown", 0.60, 0.10),
+            at(3, bowl, "red", 0.40, 0.10),
+            at(4, block, "green", 0.50, -0.25),
+        ];
+        let nearest = "put the brown block nearest the red bowl behind the green block";
+        let farthest = "put the brown block farthest from the red bowl behind the green block";
+        assert_eq!(referents(nearest, &clear), Ok(()));
+        assert_eq!(referents(farthest, &clear), Ok(()));
+        let plain = referents("put the brown block behind the green block", &clear);
+        assert!(
+            plain.as_ref().is_err_and(|e| e.starts_with("ambiguous")),
+            "{plain:?}"
+        );
+        // 0.050 m and 0.065 m: a lead of 0.015 m, under the 0.02 m margin.
+        let close = [
+            at(1, block, "brown", 0.45, 0.10),
+            at(2, block, "brown", 0.40, 0.165),
+            at(3, bowl, "red", 0.40, 0.10),
+            at(4, block, "green", 0.50, -0.25),
+        ];
+        let refused = referents(nearest, &close).unwrap_err();
+        assert!(
+            refused.starts_with("ambiguous") && refused.contains("nearest"),
+            "{refused}"
+        );
+        // No purple bowl to measure from.
+        let absent = "put the brown block nearest the purple bowl behind the green block";
+        let refused = referents(absent, &clear).unwrap_err();
+        assert!(
+            refused.starts_with("referent_not_found") && refused.contains("purple"),
+            "{refused}"
+        );
+        // With one brown block the anchor is still checked.
+        let refused = referents(absent, &clear[1..]).unwrap_err();
+        assert!(refused.starts_with("referent_not_found"), "{refused}");
+        // Two red bowls and no direction: the anchor itself is ambiguous.
+        let mut two_bowls = clear.to_vec();
+        two_bowls.push(at(5, bowl, "red", 0.70, 0.30));
+        let refused = referents(nearest, &two_bowls).unwrap_err();
+        assert!(
+            refused.starts_with("ambiguous") && refused.contains("red bowl"),
+            "{refused}"
         );
     }
 }

@@ -573,3 +573,29 @@ fn randomising_over_every_perturbation_widens_the_default_set() {
     let read: TrainConfig = serde_json::from_value(json).unwrap();
     assert_eq!(read, seven);
 }
+
+/// A network with an attention input reads an anchored phrase as the same
+/// phrase without its anchor clause (the map lights the references); one
+/// without reads the clause, its only way to tell the objects apart.
+#[test]
+fn only_a_network_with_an_attention_map_drops_the_anchor_clauses() {
+    let device = Device::Cpu;
+    let anchored = "Put the brown block closest to the red bowl behind the green block.";
+    let plain = "put the brown block behind the green block";
+    for attention_input in [true, false] {
+        let varmap = VarMap::new();
+        let vb = VarBuilder::from_varmap(&varmap, DType::F32, &device);
+        let config = AffordanceConfig {
+            attention_input,
+            ..AffordanceConfig::tiny()
+        };
+        let net = AffordanceNet::new(config, vb).unwrap();
+        let s = net
+            .sentences(&[anchored, plain])
+            .unwrap()
+            .to_vec2::<f32>()
+            .unwrap();
+        let same = s[0] == s[1];
+        assert_eq!(same, attention_input, "attention input {attention_input}");
+    }
+}

@@ -2,12 +2,13 @@
 //! affordance -> poses.
 
 use ssr_affordance::{
-    act_within, denoised, parse_instruction, require_detections, require_objects,
-    require_referents, AffordanceDecision,
+    act_within, denoised, parse_for, require_detections, require_objects, require_referents,
+    require_request_referents, AffordanceDecision,
 };
+use ssr_core::request::Request;
 use ssr_core::{
-    Action, AffordanceModel, AttentionMap, Observation, Policy, Reasoner, Refusal, Relevance,
-    Result, Role, SceneObject,
+    Action, AffordanceModel, AttentionMap, Observation, Policy, Reasoner, Refusal, Relation,
+    Relevance, Result, Role, SceneObject,
 };
 use ssr_fusion::{fuse, Selection};
 
@@ -171,12 +172,20 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
     ///
     /// Refuses ([`ssr_core::Error::Refused`]) instead of acting blindly: an
     /// instruction that names nothing known or lacks a pick or a reference,
-    /// a table with nothing on it, no detected object, and (when the
-    /// detector reports kinds and colours) a pick or reference that no
-    /// detection is ([`ssr_affordance::require_referents`]). The reasoner and the
+    /// a relation the affordance model was not trained on
+    /// ([`ssr_affordance::parse_for`]), a table with nothing on it, no
+    /// detected object, and (when the detector reports kinds and colours) a
+    /// pick, reference or anchor that names no single detection
+    /// ([`ssr_affordance::require_referents`],
+    /// [`ssr_affordance::require_request_referents`]). The reasoner and the
     /// affordance model read the instruction's canonical wording.
     pub fn decide(&self, observation: &Observation) -> Result<CascadeDecision> {
-        let instruction = parse_instruction(&observation.instruction)?;
+        let instruction = parse_for(&observation.instruction, &self.affordance.relations())?;
+        // Another relation than the middle one names its objects as the
+        // relations parser reads them (anchors included).
+        let request = Request::parse(&observation.instruction)
+            .ok()
+            .filter(|r| r.relation != Relation::Middle);
         require_objects(&observation.heightmap)?;
         let observation = denoised(observation);
         let hm = &observation.heightmap;
@@ -185,7 +194,10 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
         let exposure_gain = self
             .exposure
             .map_or(1.0, |exposure| exposure.apply(hm, &mut objects));
-        require_referents(&instruction.0, &objects, hm.grid())?;
+        match &request {
+            Some(request) => require_request_referents(request, &objects, hm.grid())?,
+            None => require_referents(&instruction.0, &objects, hm.grid())?,
+        }
         let relevance = self
             .reasoner
             .relevance(&instruction.1, &objects, Role::Place)?;
