@@ -172,13 +172,21 @@ pub fn run_set_perturbed_episodes(
         set,
         split,
         seeds,
-        &|scene| {
-            relation_observation(
-                scene,
-                render_perturbed(&scene.objects, &grid, perturbations, scene.seed)?,
-            )
-        },
+        &|scene| observe_set_perturbed(scene, &grid, perturbations),
         each,
+    )
+}
+
+/// [`observe_perturbed`] for a scene of any [`EpisodeSet`]: its instruction
+/// in the canonical wording, and its ground truth with the spec's roles.
+pub fn observe_set_perturbed(
+    scene: &RelationScene,
+    grid: &HeightmapGrid,
+    perturbations: &[Perturbation],
+) -> Result<Observation> {
+    relation_observation(
+        scene,
+        render_perturbed(&scene.objects, grid, perturbations, scene.seed)?,
     )
 }
 

@@ -50,8 +50,8 @@ pub use disk::{
     WriteSummary,
 };
 pub use evaluate::{
-    observe, observe_perturbed, run_episodes, run_perturbed_episodes, run_set_episodes,
-    run_set_perturbed_episodes, EpisodeOutcome, EpisodeReport,
+    observe, observe_perturbed, observe_set_perturbed, run_episodes, run_perturbed_episodes,
+    run_set_episodes, run_set_perturbed_episodes, EpisodeOutcome, EpisodeReport,
 };
 pub use executor::{execute, execute_on, oracle_action, Executed, Outcome, SUCCESS_RADII_M};
 pub use labels::{ground_truth_objects, relation_ground_truth_objects};
@@ -61,7 +61,9 @@ pub use randomize::{
     draw_perturbations, parse_perturbations, perturb_topdown_colors, random_perturbations,
     render_cameras_perturbed, render_perturbed, Perturbation,
 };
-pub use relations::{Composition, Form, Referent, Relation, RelationScene, SuccessTest};
+pub use relations::{
+    Composition, Form, Referent, Relation, RelationScene, SuccessTest, RELATION_WORDINGS,
+};
 pub use render::{
     fuse_object_ids, render_camera, render_camera_lit, render_cameras, render_cameras_lit,
     render_topdown, CameraView, Light, TopDown,

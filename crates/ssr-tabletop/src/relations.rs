@@ -62,6 +62,10 @@ pub enum Form {
     Farthest(Box<Referent>),
 }
 
+/// The wording families of [`RelationScene::wordings`], in its order.
+pub const RELATION_WORDINGS: [&str; 5] =
+    ["canonical", "verbs", "synonyms", "postposed", "sentence"];
+
 /// A phrase that names one object by colour and kind, in one form.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Referent {
@@ -95,6 +99,24 @@ impl Referent {
             Form::Extreme(d) => format!("the {} {noun}", d.name()),
             Form::Nearest(anchor) => format!("the {noun} nearest {}", anchor.phrase()),
             Form::Farthest(anchor) => format!("the {noun} farthest from {}", anchor.phrase()),
+        }
+    }
+
+    /// The phrase worded after the noun where the form allows: `the red
+    /// block on the left`, `the red block in front`, `the red block closest
+    /// to the blue bowl`, `the red block furthest from ...` (a unique
+    /// referent as [`Referent::phrase`]).
+    pub fn postposed(&self) -> String {
+        let noun = format!("{} {}", self.color.name(), self.kind.noun());
+        match &self.form {
+            Form::Unique => format!("the {noun}"),
+            Form::Extreme(d) => match d.name() {
+                "front" => format!("the {noun} in front"),
+                "back" => format!("the {noun} at the back"),
+                side => format!("the {noun} on the {side}"),
+            },
+            Form::Nearest(anchor) => format!("the {noun} closest to {}", anchor.postposed()),
+            Form::Farthest(anchor) => format!("the {noun} furthest from {}", anchor.postposed()),
         }
     }
 
@@ -435,6 +457,71 @@ impl RelationScene {
                 self.references[0].phrase()
             ),
         }
+    }
+
+    /// The instruction in each of [`RELATION_WORDINGS`]' families, as a
+    /// person might type it (`canonical` is [`RelationScene::instruction`]):
+    /// other verbs, other words for the relation (`into`, `on top of`, `on
+    /// the left side of`), referents worded after the noun (`the red block
+    /// on the left`, `closest to`, `furthest from`), and a sentence with
+    /// capitals and a full stop. Each parses to the canonical wording
+    /// (`ssr_core::request::Request`). The middle relation has its own
+    /// families (`crate::Paraphrase`); for it every entry is the canonical
+    /// wording.
+    ///
+    /// ```
+    /// use ssr_core::request::Request;
+    /// use ssr_tabletop::{ColorSplit, Relation, RelationScene};
+    ///
+    /// let scene = RelationScene::sample(Relation::LeftOf, ColorSplit::Seen, 3)?;
+    /// for (family, text) in scene.wordings() {
+    ///     assert_eq!(Request::parse(&text)?.canonical(), scene.instruction(), "{family}: {text}");
+    /// }
+    /// # Ok::<(), ssr_core::Error>(())
+    /// ```
+    pub fn wordings(&self) -> Vec<(&'static str, String)> {
+        let canonical = self.instruction();
+        if self.relation == Relation::Middle {
+            return RELATION_WORDINGS
+                .iter()
+                .map(|f| (*f, canonical.clone()))
+                .collect();
+        }
+        let (p, r) = (&self.pick, &self.references[0]);
+        let (verbs, synonyms) = match self.relation {
+            Relation::In => ("into", "inside"),
+            Relation::On => ("on top of", "onto"),
+            Relation::LeftOf => ("left of", "on the left side of"),
+            Relation::RightOf => ("right of", "on the right hand side of"),
+            Relation::InFrontOf => ("in front of", "in front of"),
+            Relation::Behind | Relation::Middle => ("behind", "behind"),
+        };
+        let sentence = {
+            let mut text = format!("Move {} {} {}.", p.phrase(), verbs, r.phrase());
+            text = text.replace(" block", " cube");
+            text
+        };
+        vec![
+            ("canonical", canonical),
+            (
+                "verbs",
+                format!("place {} {verbs} {}", p.phrase(), r.phrase()),
+            ),
+            (
+                "synonyms",
+                format!("set {} {synonyms} {}", p.phrase(), r.phrase()),
+            ),
+            (
+                "postposed",
+                format!(
+                    "put {} {} {}",
+                    p.postposed(),
+                    self.relation.words(),
+                    r.postposed()
+                ),
+            ),
+            ("sentence", sentence),
+        ]
     }
 
     /// The object with `id`.

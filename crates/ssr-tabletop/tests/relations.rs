@@ -454,6 +454,14 @@ fn every_generated_instruction_parses_back_into_its_scene() {
     }
     for scene in all {
         let text = scene.instruction();
+        // Every wording family reads as the canonical wording.
+        let wordings = scene.wordings();
+        assert_eq!(wordings.len(), ssr_tabletop::RELATION_WORDINGS.len());
+        for (family, worded) in wordings {
+            let read =
+                Request::parse(&worded).unwrap_or_else(|e| panic!("{family}: {worded}: {e}"));
+            assert_eq!(read.canonical(), text, "{family}: {worded}");
+        }
         let request = Request::parse(&text).unwrap_or_else(|e| panic!("{text}: {e}"));
         assert_eq!(request.relation, scene.relation, "{text}");
         assert_eq!(request.canonical(), text);
