@@ -9,7 +9,7 @@ use clap::Args;
 use ssr_core::io::write_rgb_png;
 use ssr_core::{select_device, HeightmapGrid, Observation, View};
 use ssr_pipeline::{explanation_panel, PanelInputs};
-use ssr_tabletop::{execute, render_view, ColorSplit, Partition, Scene, SeedRange};
+use ssr_tabletop::{render_view, ColorSplit, EpisodeSet, Partition, SeedRange};
 
 use crate::agents::{ssr_detector, CascadeWeights};
 
@@ -34,6 +34,14 @@ pub struct DemoArgs {
     /// Stay on the CPU even when a GPU is available.
     #[arg(long)]
     cpu: bool,
+    /// A scene of this relation: middle (the paper's task, the default),
+    /// in, on, left-of, right-of, in-front-of or behind.
+    #[arg(long)]
+    task: Option<String>,
+    /// A scene of a held-out composition instead: nearest-pick or
+    /// behind-block.
+    #[arg(long, conflicts_with = "task")]
+    composition: Option<String>,
 }
 
 /// Runs the command.
@@ -42,7 +50,8 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
     let seed = SeedRange::new(Partition::Test, args.scene, 1)?
         .seeds()
         .start;
-    let scene = Scene::sample(args.split, seed)?;
+    let set = EpisodeSet::from_names(args.task.as_deref(), args.composition.as_deref())?;
+    let scene = set.scene(args.split, seed)?;
     let grid = HeightmapGrid::ravens();
     let observation = Observation {
         instruction: args
@@ -56,9 +65,10 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
     let clock = std::time::Instant::now();
     let d = policy.decide(&observation)?;
     let ms = clock.elapsed().as_secs_f64() * 1e3;
-    let (outcome, _) = execute(&scene, &d.affordance.action)?;
+    let (outcome, _) = scene.execute(&d.affordance.action)?;
     println!(
-        "scene: {} test seed {} (three RealSense views fused)",
+        "scene: {} {} test seed {} (three RealSense views fused)",
+        set.name(),
         args.split.name(),
         args.scene
     );
@@ -69,7 +79,7 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
         println!("unknown words (ignored): {}", unknown.join(", "));
     }
     println!(
-        "detected {} objects; selected {} as the referenced block and bowl",
+        "detected {} objects; selected {} as the references of the place",
         d.objects.len(),
         d.attention.selected.len()
     );
@@ -84,12 +94,12 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
     );
     match (outcome.picked_target, outcome.distance_m) {
         (true, Some(dist)) => println!(
-            "outcome: picked the right block, released {:.3} m from the target: {}",
+            "outcome: picked the right block, released {:.3} m from the target place: {}",
             dist,
             if outcome.success_010 {
-                "success"
+                "success".to_string()
             } else {
-                "failure (more than 0.10 m)"
+                format!("failure ({})", scene.success.to_json())
             }
         ),
         _ => println!(

@@ -12,6 +12,7 @@ mod generate;
 mod heightmap;
 mod predict;
 mod progress;
+mod relations_table;
 mod report_files;
 mod robustness;
 mod schedule_args;

@@ -6,7 +6,8 @@ use clap::Args;
 use serde_json::json;
 use ssr_core::{select_device, HeightmapGrid, Observation, Role};
 use ssr_tabletop::{
-    execute, observe_perturbed, ColorSplit, Paraphrase, Partition, Perturbation, Scene, SeedRange,
+    observe_set_perturbed, ColorSplit, EpisodeSet, Paraphrase, Partition, Perturbation,
+    RelationScene, Scene, SeedRange,
 };
 
 use crate::agents::{ssr_detector, Agent, CascadeWeights};
@@ -32,6 +33,15 @@ pub struct RobustnessArgs {
     /// Stay on the CPU even when a GPU is available.
     #[arg(long)]
     cpu: bool,
+    /// The relation's test episodes: middle (the paper's task, the
+    /// default, worded in its paraphrase families), in, on, left-of,
+    /// right-of, in-front-of or behind (worded in the relations' families).
+    #[arg(long)]
+    task: Option<String>,
+    /// A held-out composition's test episodes instead: nearest-pick or
+    /// behind-block.
+    #[arg(long, conflicts_with = "task")]
+    composition: Option<String>,
 }
 
 /// Successes, refusals, failed decisions and episodes of one row.
@@ -96,9 +106,29 @@ pub fn run(args: &RobustnessArgs) -> anyhow::Result<()> {
     visual_rows.push(("randomized".into(), Perturbation::RANDOMIZED.to_vec()));
     visual_rows.push(("all".into(), Perturbation::ALL.to_vec()));
 
-    let mut wording = vec![Tally::default(); Paraphrase::ALL.len()];
+    let set = EpisodeSet::from_names(args.task.as_deref(), args.composition.as_deref())?;
+    // The wordings of scene `seed`, one per family: the middle task's
+    // paraphrases, or the relations' wording families.
+    let wordings = |scene: &RelationScene| -> ssr_core::Result<Vec<(String, String)>> {
+        Ok(if set == EpisodeSet::Middle {
+            let middle = Scene::sample(args.split, scene.seed)?;
+            Paraphrase::ALL
+                .iter()
+                .map(|f| (f.name().to_string(), middle.slots.render(*f)))
+                .collect()
+        } else {
+            scene
+                .wordings()
+                .into_iter()
+                .map(|(f, text)| (f.to_string(), text))
+                .collect()
+        })
+    };
+    let example = set.scene(args.split, seeds.seeds().start)?;
+    let example_wordings = wordings(&example)?;
+    let mut wording = vec![Tally::default(); example_wordings.len()];
     let mut visual = vec![Tally::default(); visual_rows.len()];
-    let decide = |scene: &Scene,
+    let decide = |scene: &RelationScene,
                   observation: &Observation,
                   truth: &[ssr_core::SceneObject],
                   tally: &mut Tally| {
@@ -107,7 +137,7 @@ pub fn run(args: &RobustnessArgs) -> anyhow::Result<()> {
             Ok(d) => {
                 tally.exact += usize::from(d.selects_exactly(truth, Role::Place, &grid, 0.01));
                 tally.found += usize::from(d.finds_every_object(truth, &grid, 0.01));
-                let (outcome, _) = execute(scene, &d.affordance.action)?;
+                let (outcome, _) = scene.execute(&d.affordance.action)?;
                 tally.success += usize::from(outcome.success_010);
                 Ok(())
             }
@@ -125,19 +155,19 @@ pub fn run(args: &RobustnessArgs) -> anyhow::Result<()> {
         }
     };
     for (k, seed) in seeds.seeds().enumerate() {
-        let scene = Scene::sample(args.split, seed)?;
-        // The perturbation seed is the scene's (`observe_perturbed`), so
-        // every row of one scene draws the same noise for the same
+        let scene = set.scene(args.split, seed)?;
+        // The perturbation seed is the scene's (`observe_set_perturbed`),
+        // so every row of one scene draws the same noise for the same
         // perturbation.
         for ((_, perturbations), tally) in visual_rows.iter().zip(&mut visual) {
             // The detector cascade sees no ground truth; the tally does.
-            let mut observation = observe_perturbed(&scene, &grid, perturbations)?;
+            let mut observation = observe_set_perturbed(&scene, &grid, perturbations)?;
             let truth = observation.ground_truth.take().unwrap_or_default();
             decide(&scene, &observation, &truth, tally)?;
             if perturbations.is_empty() {
-                for (family, tally) in Paraphrase::ALL.iter().zip(&mut wording) {
+                for ((_, text), tally) in wordings(&scene)?.into_iter().zip(&mut wording) {
                     let observation = Observation {
-                        instruction: scene.slots.render(*family),
+                        instruction: text,
                         ..observation.clone()
                     };
                     decide(&scene, &observation, &truth, tally)?;
@@ -151,10 +181,10 @@ pub fn run(args: &RobustnessArgs) -> anyhow::Result<()> {
     if !args.json {
         eprintln!();
     }
-    let families: serde_json::Map<String, serde_json::Value> = Paraphrase::ALL
+    let families: serde_json::Map<String, serde_json::Value> = example_wordings
         .iter()
         .zip(&wording)
-        .map(|(f, t)| (f.name().to_string(), t.json()))
+        .map(|((f, _), t)| (f.clone(), t.json()))
         .collect();
     let visual_json: serde_json::Map<String, serde_json::Value> = visual_rows
         .iter()
@@ -163,6 +193,7 @@ pub fn run(args: &RobustnessArgs) -> anyhow::Result<()> {
         .collect();
     let value = json!({
         "agent": Agent::SsrDetector.name(),
+        "task": set.name(),
         "split": args.split.name(),
         "view": "cameras",
         "episodes": args.episodes,
@@ -171,8 +202,15 @@ pub fn run(args: &RobustnessArgs) -> anyhow::Result<()> {
         "visual": visual_json,
     });
     let json_text = serde_json::to_string(&value)?;
-    let example = Scene::sample(args.split, seeds.seeds().start)?;
-    let markdown = render(args, &example, &wording, &visual_rows, &visual, trained);
+    let markdown = render(
+        args,
+        set,
+        &example_wordings,
+        &wording,
+        &visual_rows,
+        &visual,
+        trained,
+    );
     if args.json {
         println!("{json_text}");
     } else {
@@ -190,32 +228,32 @@ pub fn run(args: &RobustnessArgs) -> anyhow::Result<()> {
 /// `trained`, drew it).
 fn render(
     args: &RobustnessArgs,
-    example: &Scene,
+    set: EpisodeSet,
+    examples: &[(String, String)],
     wording: &[Tally],
     visual_rows: &[(String, Vec<Perturbation>)],
     visual: &[Tally],
     trained: &[Perturbation],
 ) -> String {
     let mut out = format!(
-        "ssr-detector on {} {} test episodes through the fused cameras\n\n",
+        "ssr-detector on {} {} test episodes of {} through the fused cameras\n\n",
         args.episodes,
-        args.split.name()
+        args.split.name(),
+        set.name()
     );
-    out +=
-        "| wording family | example | success at 0.10 m | relevance exact | refused | errors |\n";
+    out += "| wording family | example | success | relevance exact | refused | errors |\n";
     out += "|---|---|---|---|---|---|\n";
-    for (f, t) in Paraphrase::ALL.iter().zip(wording) {
+    for ((family, example), t) in examples.iter().zip(wording) {
         out += &format!(
-            "| {} | `{}` | {:.2} | {:.2} | {} | {} |\n",
-            f.name(),
-            example.slots.render(*f).trim(),
+            "| {family} | `{}` | {:.2} | {:.2} | {} | {} |\n",
+            example.trim(),
             t.rate(),
             t.exact_rate(),
             t.refused,
             t.errors
         );
     }
-    out += "\n| visual perturbation (paper wording) | in the affordance network's randomised training | success at 0.10 m | relevance exact | all objects found | refused | errors |\n";
+    out += "\n| visual perturbation (canonical wording) | in the affordance network's randomised training | success | relevance exact | all objects found | refused | errors |\n";
     out += "|---|---|---|---|---|---|---|\n";
     for ((name, perturbations), t) in visual_rows.iter().zip(visual) {
         let mark = match perturbations.as_slice() {

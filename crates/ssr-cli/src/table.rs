@@ -97,9 +97,16 @@ pub struct TableArgs {
     /// reasoner's family when there is one.
     #[arg(long, value_delimiter = ',', value_parser = ["light", "lexicon", "clip"])]
     encoders: Vec<String>,
-    /// Output prefix: writes PREFIX.md and PREFIX.json.
-    #[arg(long, default_value = "results/table")]
-    out: PathBuf,
+    /// Instead of the paper's table: every agent on the test episodes of
+    /// these relations (comma-separated, or `all`) and of each held-out
+    /// composition, both splits (with the first network of each attention
+    /// and the first reasoner given or found).
+    #[arg(long, value_parser = crate::train_affordance::relation_list)]
+    tasks: Option<crate::train_affordance::Relations>,
+    /// Output prefix: writes PREFIX.md and PREFIX.json (default
+    /// results/table, or results/table-relations with --tasks).
+    #[arg(long)]
+    out: Option<PathBuf>,
     /// Stay on the CPU even when a GPU is available.
     #[arg(long)]
     cpu: bool,
@@ -145,6 +152,26 @@ pub fn run(args: &TableArgs) -> anyhow::Result<()> {
         &[DEFAULT_CLIPORT_DIR, DEFAULT_ORACLE_DIR, LIGHT_ORACLE_DIR],
     );
     let reasoners = defaults(&args.reasoner, &[DEFAULT_WEIGHTS_DIR, LIGHT_REASONER_DIR]);
+    if let Some(tasks) = &args.tasks {
+        let out = args
+            .out
+            .clone()
+            .unwrap_or_else(|| PathBuf::from("results/table-relations"));
+        let agents = crate::relations_table::Agents::choose(&affordance, &reasoners)?;
+        return crate::relations_table::run(
+            &agents,
+            &tasks.0,
+            args.episodes,
+            args.view,
+            &out,
+            clip.as_ref(),
+            &device,
+        );
+    }
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("results/table"));
     let wanted =
         |family: &str| args.encoders.is_empty() || args.encoders.iter().any(|e| e == family);
     // (agent, encoder family, size, affordance dir, reasoner dir)
@@ -248,8 +275,8 @@ pub fn run(args: &TableArgs) -> anyhow::Result<()> {
         "summary": summaries,
         "paper": paper,
     });
-    let (md, json) = write_report(&args.out, &markdown, &serde_json::to_string_pretty(&value)?)?;
-    let png = args.out.with_extension("png");
+    let (md, json) = write_report(&out, &markdown, &serde_json::to_string_pretty(&value)?)?;
+    let png = out.with_extension("png");
     write_rgb_png(&png, &plot(&summaries, args.view))?;
     println!(
         "\nwritten: {}, {} and {}",

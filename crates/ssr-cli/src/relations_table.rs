@@ -1,0 +1,256 @@
+//! `ssr table --tasks LIST`: every agent on every relation's test episodes
+//! and both colour splits, the held-out compositions apart, as Markdown
+//! and JSON.
+
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+use ssr_affordance::{AttentionSource, TrainedAffordance};
+use ssr_core::{Relation, View};
+use ssr_tabletop::{ColorSplit, Composition, EpisodeReport, EpisodeSet};
+
+use crate::agents::Agent;
+use crate::eval_agent::{evaluate_agent, Observing};
+use crate::report_files::write_report;
+
+/// One agent on one episode set, both splits.
+#[derive(Debug, Serialize)]
+struct Cell {
+    agent: &'static str,
+    /// The relation, or the held-out composition.
+    set: &'static str,
+    affordance: String,
+    reasoner: Option<String>,
+    seen: EpisodeReport,
+    unseen: EpisodeReport,
+    seen_relevance_exact: Option<f64>,
+    unseen_relevance_exact: Option<f64>,
+}
+
+/// The weights each agent of the table runs on.
+pub struct Agents {
+    /// The CLIPort network (no attention map), if any.
+    pub cliport: Option<PathBuf>,
+    /// The oracle network (stage two of the cascades too), if any.
+    pub oracle: Option<PathBuf>,
+    /// The reasoner, if any.
+    pub reasoner: Option<PathBuf>,
+}
+
+impl Agents {
+    /// The first network of each attention among `affordance`, and the
+    /// first reasoner of `reasoners`.
+    pub fn choose(affordance: &[PathBuf], reasoners: &[PathBuf]) -> anyhow::Result<Self> {
+        let mut out = Self {
+            cliport: None,
+            oracle: None,
+            reasoner: reasoners.first().cloned(),
+        };
+        for dir in affordance {
+            let slot = match ssr_affordance::AffordanceMeta::read(dir)?.attention() {
+                AttentionSource::None => &mut out.cliport,
+                AttentionSource::Oracle => &mut out.oracle,
+            };
+            slot.get_or_insert_with(|| dir.clone());
+        }
+        Ok(out)
+    }
+
+    /// `(agent, affordance folder, reasoner folder)` for every agent
+    /// whose weights are there.
+    fn plan(&self) -> Vec<(Agent, PathBuf, Option<PathBuf>)> {
+        let mut plan = Vec::new();
+        if let Some(c) = &self.cliport {
+            plan.push((Agent::Cliport, c.clone(), None));
+        }
+        if let Some(o) = &self.oracle {
+            plan.push((Agent::CliportOracle, o.clone(), None));
+            if let Some(r) = &self.reasoner {
+                for agent in [Agent::SsrAllMask, Agent::SsrDetector] {
+                    plan.push((agent, o.clone(), Some(r.clone())));
+                }
+            }
+        }
+        plan
+    }
+}
+
+/// Evaluates every agent of `agents` on the test episodes of `tasks` and
+/// of every held-out composition, `episodes` per split, observed as
+/// `view`, and writes `out`.md and `out`.json.
+#[allow(clippy::too_many_arguments)] // one per axis of the table
+pub fn run(
+    agents: &Agents,
+    tasks: &[Relation],
+    episodes: u64,
+    view: View,
+    out: &Path,
+    clip: Option<&ssr_clip::ClipFiles>,
+    device: &candle_core::Device,
+) -> anyhow::Result<()> {
+    let plan = agents.plan();
+    if plan.is_empty() {
+        anyhow::bail!(
+            "no weights to evaluate: train some (see the README) or pass --affordance / --reasoner"
+        );
+    }
+    let sets: Vec<EpisodeSet> = tasks
+        .iter()
+        .map(|&r| EpisodeSet::Relation(r))
+        .chain(Composition::ALL.iter().map(|&c| EpisodeSet::Composition(c)))
+        .collect();
+    let mut cells = Vec::new();
+    for (agent, dir, reasoner) in &plan {
+        for &set in &sets {
+            let run = |split| {
+                let model = TrainedAffordance::load(dir, clip, device)?;
+                let r = reasoner
+                    .clone()
+                    .unwrap_or_else(|| PathBuf::from(ssr_reasoner::DEFAULT_WEIGHTS_DIR));
+                evaluate_agent(
+                    *agent,
+                    model,
+                    &r,
+                    clip,
+                    set,
+                    split,
+                    episodes,
+                    &Observing::View(view),
+                    device,
+                    None,
+                )
+            };
+            let seen = run(ColorSplit::Seen)?;
+            let unseen = run(ColorSplit::Unseen)?;
+            eprintln!(
+                "{} on {}: seen {:.2}, unseen {:.2}",
+                agent.name(),
+                set.name(),
+                seen.report.success_010,
+                unseen.report.success_010
+            );
+            cells.push(Cell {
+                agent: agent.name(),
+                set: set.name(),
+                affordance: dir.display().to_string(),
+                reasoner: reasoner.as_ref().map(|r| r.display().to_string()),
+                seen: seen.report,
+                unseen: unseen.report,
+                seen_relevance_exact: seen.relevance_exact,
+                unseen_relevance_exact: unseen.relevance_exact,
+            });
+        }
+    }
+    let markdown = render(&cells, &sets, episodes, view);
+    print!("{markdown}");
+    let value = serde_json::json!({
+        "episodes_per_split": episodes,
+        "view": view.name(),
+        "metric": "success (each episode's own test)",
+        "cells": cells,
+    });
+    let (md, json) = write_report(out, &markdown, &serde_json::to_string_pretty(&value)?)?;
+    println!("\nwritten: {} and {}", md.display(), json.display());
+    Ok(())
+}
+
+/// The relations' table, then the compositions' (success, seen / unseen),
+/// then the pick accuracy and refusals behind them.
+fn render(cells: &[Cell], sets: &[EpisodeSet], episodes: u64, view: View) -> String {
+    let mut agents: Vec<&str> = cells.iter().map(|c| c.agent).collect();
+    agents.dedup();
+    let table = |sets: &[&EpisodeSet], value: &dyn Fn(&Cell) -> String| {
+        let mut t = String::from("| agent |");
+        for s in sets {
+            t += &format!(" {} |", s.name());
+        }
+        t += "\n|---|";
+        t += &"---|".repeat(sets.len());
+        t += "\n";
+        for a in &agents {
+            t += &format!("| {a} |");
+            for s in sets {
+                let cell = cells.iter().find(|c| c.agent == *a && c.set == s.name());
+                t += &format!(" {} |", cell.map_or_else(|| "-".to_string(), value));
+            }
+            t += "\n";
+        }
+        t
+    };
+    let relations: Vec<&EpisodeSet> = sets
+        .iter()
+        .filter(|s| matches!(s, EpisodeSet::Relation(_)))
+        .collect();
+    let compositions: Vec<&EpisodeSet> = sets
+        .iter()
+        .filter(|s| matches!(s, EpisodeSet::Composition(_)))
+        .collect();
+    let pair = |f: fn(&EpisodeReport) -> f64| {
+        move |c: &Cell| format!("{:.2} / {:.2}", f(&c.seen), f(&c.unseen))
+    };
+    let success = pair(|r| r.success_010);
+    let bold = |c: &Cell| format!("**{}**", success(c));
+    let mut out = format!(
+        "Success (each episode's own test), seen / unseen, {episodes} test episodes per relation \
+         and split, {}.\n\n",
+        match view {
+            View::TopDown => "observed by the direct top-down render",
+            View::Cameras => "observed by the three cameras fused",
+        }
+    );
+    out += &table(&relations, &bold);
+    out += "\nThe held-out compositions (never in training):\n\n";
+    out += &table(&compositions, &bold);
+    out += "\nPick accuracy, seen / unseen:\n\n";
+    let all: Vec<&EpisodeSet> = sets.iter().collect();
+    out += &table(&all, &pair(|r| r.pick_accuracy));
+    out += "\nRefused, seen / unseen (every test instruction can be carried out):\n\n";
+    out += &table(&all, &pair(|r| r.refused));
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn report(success_010: f64) -> EpisodeReport {
+        EpisodeReport {
+            episodes: 100,
+            success_010,
+            success_005: success_010,
+            pick_accuracy: 1.0,
+            ms_per_decision: 1.0,
+            refused: 0.0,
+        }
+    }
+
+    #[test]
+    fn relations_and_compositions_get_tables_of_their_own() {
+        let sets = [
+            EpisodeSet::Relation(Relation::In),
+            EpisodeSet::Composition(Composition::NearestPick),
+        ];
+        let cells: Vec<Cell> = sets
+            .iter()
+            .map(|s| Cell {
+                agent: "ssr-detector",
+                set: s.name(),
+                affordance: "a".into(),
+                reasoner: None,
+                seen: report(0.9),
+                unseen: report(0.75),
+                seen_relevance_exact: None,
+                unseen_relevance_exact: None,
+            })
+            .collect();
+        let md = render(&cells, &sets, 100, View::Cameras);
+        let (relations, rest) = md.split_once("held-out").unwrap();
+        assert!(relations.contains("| in |"), "{md}");
+        assert!(!relations.contains("nearest-pick"), "{md}");
+        assert!(
+            relations.contains("| ssr-detector | **0.90 / 0.75** |"),
+            "{md}"
+        );
+        assert!(rest.contains("| nearest-pick |"), "{md}");
+    }
+}
