@@ -6,11 +6,11 @@ use std::path::PathBuf;
 use numpy::PyArray2;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-use ssr_core::{HeightmapGrid, Role};
+use ssr_core::HeightmapGrid;
 use ssr_geometry::episode::camera_entry_json;
 use ssr_geometry::Camera;
 use ssr_tabletop::{
-    execute, oracle_action, render_cameras, scene_episode, ColorSplit, Partition, TEST_EPISODES,
+    render_cameras, ColorSplit, EpisodeSet, Partition, RelationScene, TEST_EPISODES,
 };
 
 use crate::arrays::{float_array, rgb_array};
@@ -28,18 +28,22 @@ fn split_of(name: &str) -> PyResult<ColorSplit> {
 }
 
 /// A scene of the task: six blocks and six bowls on the table, an
-/// instruction, and its ground truth. A pure function of (split, seed).
+/// instruction, and its ground truth. A pure function of (split, seed)
+/// and its task: the middle relation (the paper's), another relation of
+/// the relations family, or a held-out composition.
 #[pyclass(module = "ssr", frozen)]
 pub struct Scene {
-    scene: ssr_tabletop::Scene,
+    set: EpisodeSet,
+    scene: RelationScene,
 }
 
 /// What executing a decision in the simulator gave.
 #[pyclass(module = "ssr", frozen, get_all)]
 #[derive(Debug, Clone)]
 pub struct Outcome {
-    /// Success: the instruction's block picked and released within 0.10 m
-    /// of its target (the paper's criterion).
+    /// Success: the instruction's block picked and released where its
+    /// task's test asks (the middle task: within 0.10 m of its target, the
+    /// paper's criterion).
     pub success: bool,
     /// The same within 0.05 m.
     pub success_005: bool,
@@ -69,19 +73,40 @@ impl Outcome {
 
 #[pymethods]
 impl Scene {
-    /// The scene of `seed` drawn from `split` (`"seen"` or `"unseen"`).
-    /// Seeds from 2,000,000,000 on are the test set (see `Scene.test`).
+    /// The scene of `seed` drawn from `split` (`"seen"` or `"unseen"`), of
+    /// `task` (`"middle"`, the default, `"in"`, `"on"`, `"left-of"`,
+    /// `"right-of"`, `"in-front-of"`, `"behind"`) or of a held-out
+    /// `composition` (`"nearest-pick"`, `"behind-block"`). Seeds from
+    /// 2,000,000,000 on are the test set (see `Scene.test`).
     #[staticmethod]
-    fn sample(split: &str, seed: u64) -> PyResult<Self> {
-        let scene = ssr_tabletop::Scene::sample(split_of(split)?, seed).py_err()?;
-        Ok(Self { scene })
+    #[pyo3(signature = (split, seed, task = None, composition = None))]
+    fn sample(
+        split: &str,
+        seed: u64,
+        task: Option<&str>,
+        composition: Option<&str>,
+    ) -> PyResult<Self> {
+        let set = EpisodeSet::from_names(task, composition).py_err()?;
+        let scene = set.scene(split_of(split)?, seed).py_err()?;
+        Ok(Self { set, scene })
     }
 
-    /// Test episode `index` of `split`: the paper's test set is indices 0
-    /// to 99.
+    /// Test episode `index` of `split` (and `task` or `composition`): the
+    /// paper's test set is indices 0 to 99.
     #[staticmethod]
-    fn test(split: &str, index: u64) -> PyResult<Self> {
-        Self::sample(split, Partition::Test.first_seed() + index)
+    #[pyo3(signature = (split, index, task = None, composition = None))]
+    fn test(
+        split: &str,
+        index: u64,
+        task: Option<&str>,
+        composition: Option<&str>,
+    ) -> PyResult<Self> {
+        Self::sample(
+            split,
+            Partition::Test.first_seed() + index,
+            task,
+            composition,
+        )
     }
 
     /// The number of test episodes in the paper's protocol.
@@ -100,10 +125,33 @@ impl Scene {
         self.scene.seed
     }
 
-    /// The instruction, in the paper's template.
+    /// The task: `"middle"`, another relation's name, or the held-out
+    /// composition's.
+    #[getter]
+    fn task(&self) -> &'static str {
+        self.set.name()
+    }
+
+    /// The instruction, in its relation's canonical wording (the middle
+    /// task's: the paper's template).
     #[getter]
     fn instruction(&self) -> String {
         self.scene.instruction()
+    }
+
+    /// The instruction in each wording family of the relations family:
+    /// `(family, text)` pairs (for the middle task, the canonical wording
+    /// in each).
+    fn wordings(&self) -> Vec<(&'static str, String)> {
+        self.scene.wordings()
+    }
+
+    /// The task's success test with its numbers, as the episode labels
+    /// state it (for example `{"kind": "radius", "radius": 0.05}`).
+    fn success_test<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        py.import("json")?
+            .getattr("loads")?
+            .call1((self.scene.success.to_json().to_string(),))
     }
 
     /// Where the instruction's block should end up, `(x, y, z)` metres.
@@ -114,7 +162,7 @@ impl Scene {
     }
 
     /// The twelve objects: dicts with `id`, `kind`, `color`, `position`,
-    /// `yaw` and `roles` (`"pick"` and / or `"place"`).
+    /// `yaw` and `roles` (`"pick"`, `"place"` and / or `"anchor"`).
     #[getter]
     fn objects<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         let list = PyList::empty(py);
@@ -125,16 +173,7 @@ impl Scene {
             d.set_item("color", o.color.name())?;
             d.set_item("position", (o.position.x, o.position.y, o.position.z))?;
             d.set_item("yaw", o.yaw_rad)?;
-            let roles: Vec<&str> = self
-                .scene
-                .roles(o.id)
-                .into_iter()
-                .map(|r| match r {
-                    Role::Pick => "pick",
-                    Role::Place => "place",
-                })
-                .collect();
-            d.set_item("roles", roles)?;
+            d.set_item("roles", self.scene.roles(o.id))?;
             list.append(d)?;
         }
         Ok(list)
@@ -174,20 +213,27 @@ impl Scene {
     /// atomically. Fails if `path` exists.
     fn write_episode(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
         py.detach(|| {
-            scene_episode(&self.scene, &Camera::ravens_rig(), HeightmapGrid::ravens())?.write(&path)
+            self.set
+                .episode(
+                    self.scene.split,
+                    self.scene.seed,
+                    &Camera::ravens_rig(),
+                    HeightmapGrid::ravens(),
+                )?
+                .write(&path)
         })
         .py_err()
     }
 
     /// The oracle's demonstration: `(pick, place)` poses that succeed.
     fn oracle(&self) -> PyResult<(Pose, Pose)> {
-        let action = oracle_action(&self.scene).py_err()?;
+        let action = self.scene.oracle_action().py_err()?;
         Ok((action.pick.into(), action.place.into()))
     }
 
     /// Executes a decision (a `Decision`, or a `(pick, place)` pair of
-    /// `Pose`s) with the suction executor and scores it against the
-    /// instruction.
+    /// `Pose`s) with the suction executor (a block released over a block
+    /// rests on it) and scores it by the task's success test.
     fn execute(&self, decision: &Bound<'_, PyAny>) -> PyResult<Outcome> {
         let action = if let Ok(d) = decision.cast::<Decision>() {
             d.get().action()
@@ -201,7 +247,7 @@ impl Scene {
                 "`decision` must be an ssr.Decision or a (pick, place) pair of ssr.Pose",
             ));
         };
-        let (outcome, _) = execute(&self.scene, &action).py_err()?;
+        let (outcome, _) = self.scene.execute(&action).py_err()?;
         Ok(Outcome {
             success: outcome.success_010,
             success_005: outcome.success_005,
@@ -214,7 +260,8 @@ impl Scene {
 
     fn __repr__(&self) -> String {
         format!(
-            "Scene(split={:?}, seed={}, instruction={:?})",
+            "Scene(task={:?}, split={:?}, seed={}, instruction={:?})",
+            self.task(),
             self.split(),
             self.scene.seed,
             self.scene.instruction()

@@ -5,6 +5,7 @@ import math
 import subprocess
 
 import numpy as np
+import pytest
 
 import ssr
 
@@ -111,3 +112,32 @@ def test_the_simulator_scores_the_oracle_and_a_miss(scene):
     roles = [o["roles"] for o in scene.objects]
     assert sum("pick" in r for r in roles) == 1
     assert sum("place" in r for r in roles) == 2
+
+
+def test_every_relation_decides_and_scores_by_its_own_test(cascade):
+    # One test scene of each relation and composition: the shipped cascade
+    # reads it, the oracle's demonstration passes its success test, and a
+    # release far off the target fails it.
+    tasks = [("in", None), ("on", None), ("left-of", None), ("behind", None),
+             (None, "nearest-pick")]
+    acted = 0
+    for task, composition in tasks:
+        scene = ssr.Scene.test("seen", 1, task=task, composition=composition)
+        assert scene.task == (task or composition)
+        roles = [r for o in scene.objects for r in o["roles"]]
+        assert roles.count("pick") == 1 and roles.count("place") == 1
+        pick, place = scene.oracle()
+        assert scene.execute((pick, place)).success
+        assert not scene.execute((pick, ssr.Pose((0.3, 0.45, 0.02)))).success
+        assert scene.success_test()["kind"] in ("radius", "on", "side")
+        assert scene.wordings()[0] == ("canonical", scene.instruction)
+        try:
+            decision = cascade.decide(scene.instruction, **scene.render_cameras())
+        except ssr.Refused as refusal:
+            assert refusal.kind == "low_confidence", refusal.message
+            continue
+        assert decision.canonical_instruction == scene.instruction
+        acted += 1
+    assert acted >= 4
+    with pytest.raises(ssr.InvalidInput, match="under"):
+        ssr.Scene.test("seen", 0, task="under")

@@ -133,21 +133,31 @@ class Outcome:
     final_position: Optional[Tuple[float, float, float]]
 
 class Scene:
-    """A scene of the task, a pure function of (split, seed)."""
+    """A scene of the task, a pure function of (split, seed) and its task."""
 
     TEST_EPISODES: int
     split: str
     seed: int
+    task: str
+    """``"middle"``, another relation's name, or a held-out composition's."""
     instruction: str
     target_place_position: Tuple[float, float, float]
     objects: list[dict[str, Any]]
-    """Dicts with id, kind, color, position, yaw and roles."""
+    """Dicts with id, kind, color, position, yaw and roles (pick, place, anchor)."""
     @staticmethod
-    def sample(split: str, seed: int) -> "Scene":
-        """The scene of ``seed`` drawn from ``"seen"`` or ``"unseen"``."""
+    def sample(
+        split: str, seed: int, task: Optional[str] = None, composition: Optional[str] = None
+    ) -> "Scene":
+        """The scene of ``seed`` drawn from ``"seen"`` or ``"unseen"``, of ``task`` or ``composition``."""
     @staticmethod
-    def test(split: str, index: int) -> "Scene":
+    def test(
+        split: str, index: int, task: Optional[str] = None, composition: Optional[str] = None
+    ) -> "Scene":
         """Test episode ``index`` (the paper's test set: 0 to 99)."""
+    def wordings(self) -> list[Tuple[str, str]]:
+        """The instruction in each wording family: (family, text) pairs."""
+    def success_test(self) -> dict[str, Any]:
+        """The task's success test with its numbers."""
     def render_cameras(self) -> dict[str, Any]:
         """colors, depths and cameras of the three Ravens cameras: ``Cascade.decide``'s keywords."""
     def topdown_heightmap(self) -> npt.NDArray[np.float32]:
