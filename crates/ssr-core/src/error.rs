@@ -166,15 +166,17 @@ pub enum Refusal {
         /// Why none of them stands out.
         detail: String,
     },
-    /// The instruction names no relation that the task family knows
-    /// (`middle`, `between`, ...), or one it does not know (`next to`,
-    /// `into`, `left of`, `nearest`).
-    #[error("the instruction `{text}` asks for {}, which this agent does not know (it knows: in the middle of, between)", match phrase { Some(p) => format!("the relation `{p}`"), None => "no relation".to_string() })]
+    /// The instruction names no relation that the parser reading it knows,
+    /// or one it does not know (`next to`, `under`; for the middle task's
+    /// parser also `into`, `left of`, `nearest`).
+    #[error("the instruction `{text}` asks for {}, which this agent does not know (it knows: {known})", match phrase { Some(p) => format!("the relation `{p}`"), None => "no relation".to_string() })]
     UnknownRelation {
         /// The instruction as given.
         text: String,
         /// The relation words not known; `None` when there is no relation word.
         phrase: Option<String>,
+        /// The relations the parser knows, in words.
+        known: String,
     },
     /// The relation takes another number of references than the
     /// instruction names.

@@ -650,6 +650,7 @@ impl ParsedInstruction {
         }
         if !self.other_relations.is_empty() {
             return Err(Refusal::UnknownRelation {
+                known: MIDDLE_RELATION_WORDS.to_string(),
                 text: text(),
                 phrase: Some(self.other_relations.join(", ")),
             }
@@ -660,6 +661,7 @@ impl ParsedInstruction {
                 return Err(self.incomplete("place (a relation and the objects it refers to)"));
             }
             return Err(Refusal::UnknownRelation {
+                known: MIDDLE_RELATION_WORDS.to_string(),
                 text: text(),
                 phrase: None,
             }
@@ -791,6 +793,10 @@ fn describes_objects_next(rest: &[Option<(&str, WordClass)>]) -> bool {
     }
     describes
 }
+
+/// The relation words the middle task's parser knows, as a refusal names
+/// them.
+pub const MIDDLE_RELATION_WORDS: &str = "in the middle of, between";
 
 /// The text a learned stage reads: the canonical wording when `text`
 /// parses into a pick and references (for a relation other than the

@@ -99,6 +99,10 @@ pub struct Request {
     pub unknown_words: Vec<String>,
 }
 
+/// The relations of the family in words, as a refusal names them.
+pub const FAMILY_RELATION_WORDS: &str =
+    "in the middle of, in, on, to the left of, to the right of, in front of, behind";
+
 /// Relation words that this family does not know; each is refused, named.
 const UNKNOWN_RELATIONS: [&str; 17] = [
     "next",
@@ -377,6 +381,7 @@ impl Request {
         let items = items(&normalize(text));
         if let Some(Item::Unknown(phrase)) = items.iter().find(|i| matches!(i, Item::Unknown(_))) {
             return refuse(Refusal::UnknownRelation {
+                known: FAMILY_RELATION_WORDS.to_string(),
                 text: text_s(),
                 phrase: Some(phrase.clone()),
             });
@@ -402,6 +407,7 @@ impl Request {
                     .into()
                 } else {
                     Refusal::UnknownRelation {
+                        known: FAMILY_RELATION_WORDS.to_string(),
                         text: text_s(),
                         phrase: None,
                     }
@@ -412,6 +418,7 @@ impl Request {
             _ => {
                 let said: Vec<String> = relations.iter().map(|r| r.2.clone()).collect();
                 return refuse(Refusal::UnknownRelation {
+                    known: FAMILY_RELATION_WORDS.to_string(),
                     text: text_s(),
                     phrase: Some(format!(
                         "{} (one relation per instruction)",
