@@ -212,17 +212,7 @@ fn render(cells: &[Cell], sets: &[EpisodeSet], episodes: u64, view: View) -> Str
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn report(success_010: f64) -> EpisodeReport {
-        EpisodeReport {
-            episodes: 100,
-            success_010,
-            success_005: success_010,
-            pick_accuracy: 1.0,
-            ms_per_decision: 1.0,
-            refused: 0.0,
-        }
-    }
+    use crate::table::tests::report;
 
     #[test]
     fn relations_and_compositions_get_tables_of_their_own() {

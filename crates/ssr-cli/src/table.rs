@@ -512,10 +512,11 @@ fn render(cells: &[Cell], summaries: &[Summary], episodes: u64, view: View) -> S
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn report(success_010: f64) -> EpisodeReport {
+    /// A report of 100 episodes at `success_010`, for the tables' tests.
+    pub(crate) fn report(success_010: f64) -> EpisodeReport {
         EpisodeReport {
             episodes: 100,
             success_010,
