@@ -1,8 +1,10 @@
 //! The must-refuse set: fixed scenes and instructions that the shipped
 //! cascade (segmenting detector, nothing from ground truth) must refuse,
-//! each with the right refusal. Six families over the same seen test
+//! each with the right refusal. Nine families over the same seen test
 //! scenes: an absent colour, an absent kind, an ambiguous reference, three
-//! references, two actions, and a relation the task does not know.
+//! references, two actions, a relation the family does not know, a
+//! reference of the wrong kind (`in` a block), two references for a
+//! relation of one, and an anchor that names several objects.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly by design
 
@@ -70,8 +72,23 @@ fn cases(scene: &Scene) -> Vec<(&'static str, String, &'static str)> {
         ),
         (
             "unknown relation",
-            format!("put the {x} block to the left of the {db} {b} bowl"),
+            format!("put the {x} block next to the {db} {b} bowl"),
             "unknown_relation",
+        ),
+        (
+            "wrong reference",
+            format!("put the {x} block in the {da} {a} block"),
+            "wrong_reference",
+        ),
+        (
+            "two references for one",
+            format!("put the {x} block behind the {da} {a} block and the {db} {b} bowl"),
+            "reference_count",
+        ),
+        (
+            "ambiguous anchor",
+            format!("put the {x} block to the left of the {b} bowl nearest the {a} block"),
+            "ambiguous",
         ),
     ]
 }
@@ -112,6 +129,9 @@ fn the_must_refuse_set_is_refused_with_the_right_variant() {
         "three references",
         "two actions",
         "unknown relation",
+        "wrong reference",
+        "two references for one",
+        "ambiguous anchor",
     ] {
         let (r, n) = right[family];
         assert_eq!(r, n, "{family}: {r} of {n}: {wrong:#?}");

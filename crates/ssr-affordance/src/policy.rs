@@ -327,7 +327,13 @@ impl<'a> Referents<'a> {
             }
             .into()
         };
-        match (matches.as_slice(), &phrase.direction, &phrase.anchor) {
+        // An anchor must name one object whatever else tells the
+        // candidates apart.
+        let anchor = match &phrase.anchor {
+            Some((distance, anchor)) => Some((distance, anchor, self.resolve(anchor)?)),
+            None => None,
+        };
+        match (matches.as_slice(), &phrase.direction, anchor) {
             ([], _, _) => {
                 let mut found: Vec<String> = self
                     .identities
@@ -346,13 +352,7 @@ impl<'a> Referents<'a> {
                 }
                 .into())
             }
-            ([one], _, anchor) => {
-                // An anchor that names nothing is refused even so.
-                if let Some((_, anchor)) = anchor {
-                    self.resolve(anchor)?;
-                }
-                Ok(one)
-            }
+            ([one], _, _) => Ok(one),
             (_, Some(direction), _) => {
                 let (best, lead) = ranked(&matches, |id| {
                     let p = self.grid.pixel_to_world(id.object.center);
@@ -376,10 +376,8 @@ impl<'a> Referents<'a> {
                 }
                 Ok(best)
             }
-            (_, None, Some((distance, anchor))) => {
-                let from = self
-                    .grid
-                    .pixel_to_world(self.resolve(anchor)?.object.center);
+            (_, None, Some((distance, anchor, anchor_object))) => {
+                let from = self.grid.pixel_to_world(anchor_object.object.center);
                 let sign = match distance {
                     Distance::Nearest => -1.0,
                     Distance::Farthest => 1.0,
