@@ -1,17 +1,18 @@
 //! Chooses the cascade's refusal threshold on confidence
-//! (`CascadePolicy::min_confidence`) on validation scenes: the shipped
-//! cascade decides each scene's instruction through the fused cameras, and
-//! the threshold is the highest that refuses at most the given share of
-//! them (default 1%). Prints the confidence quantiles and the threshold.
+//! (`CascadePolicy::min_confidence`) on validation scenes of every relation
+//! the shipped networks ground, taken in turn: the shipped cascade decides
+//! each scene's instruction through the fused cameras, and the threshold
+//! is the highest that refuses at most the given share of them (default
+//! 1%). Prints the confidence quantiles and the threshold.
 //!
 //! ```sh
 //! cargo run --release --example choose_min_confidence -- [SCENES] [SHARE]
 //! ```
 
 use anyhow::Context;
-use ssr::core::{HeightmapGrid, Observation, View};
+use ssr::core::{AffordanceModel, HeightmapGrid, Observation, View};
 use ssr::pipeline::TrainedCascade;
-use ssr::tabletop::{render_view, ColorSplit, Partition, Scene};
+use ssr::tabletop::{render_view, ColorSplit, EpisodeSet, Partition};
 
 fn main() -> anyhow::Result<()> {
     let mut args = std::env::args().skip(1);
@@ -27,8 +28,13 @@ fn main() -> anyhow::Result<()> {
     let grid = HeightmapGrid::ravens();
     let first = Partition::Validation.first_seed();
     let mut confidences = Vec::new();
-    for seed in first..first + scenes {
-        let scene = Scene::sample(ColorSplit::Seen, seed)?;
+    let relations = policy.affordance.relations();
+    for (i, seed) in (first..first + scenes).enumerate() {
+        let set = match relations[i % relations.len()] {
+            ssr::core::Relation::Middle => EpisodeSet::Middle,
+            r => EpisodeSet::Relation(r),
+        };
+        let scene = set.scene(ColorSplit::Seen, seed)?;
         let observation = Observation {
             instruction: scene.instruction(),
             heightmap: render_view(&scene.objects, &grid, View::Cameras)?.heightmap,

@@ -139,9 +139,12 @@ pub struct CascadePolicy<D, R, A> {
 
 /// The confidence below which the trained cascade refuses
 /// ([`CascadePolicy::min_confidence`]), chosen on 300 seen validation
-/// scenes through the cameras to refuse at most 0.5% of them
-/// (`cargo run --release --example choose_min_confidence -- 300 0.005`
-/// gave 0.00021; the median confidence there is 0.033).
+/// scenes of the middle task through the cameras to refuse at most 0.5% of
+/// them, with the middle task's networks (`cargo run --release --example
+/// choose_min_confidence -- 300 0.005` gave 0.00021). With the shipped
+/// networks of every relation it refuses none of 350 validation scenes of
+/// the seven relations (their lowest confidence is 0.00109, the median
+/// 0.0029; refusing 0.5% would take 0.00124).
 pub const DEFAULT_MIN_CONFIDENCE: f32 = 0.0002;
 
 impl<D, R, A> CascadePolicy<D, R, A> {
