@@ -202,15 +202,17 @@ fn every_relation_generates_and_shows() {
 }
 
 /// `ssr eval --task` runs a relation's test episodes. The shipped networks
-/// ground the middle relation only, so they refuse the others' instructions
-/// (each refusal counts as a failure) rather than act on them.
+/// were trained on every relation, so each agent acts on them (the
+/// middle task's networks refused every one as untrained).
 #[test]
-fn eval_runs_a_relation_and_the_shipped_agents_refuse_what_they_do_not_ground() {
-    for agent in ["cliport-oracle", "ssr-detector"] {
+fn eval_runs_a_relation_with_every_shipped_agent() {
+    for agent in ["cliport", "cliport-oracle", "ssr-all-mask", "ssr-detector"] {
         let v = json_of(&[
             "eval",
             "--agent",
             agent,
+            "--view",
+            "cameras",
             "--task",
             "left-of",
             "--episodes",
@@ -218,11 +220,8 @@ fn eval_runs_a_relation_and_the_shipped_agents_refuse_what_they_do_not_ground() 
             "--json",
         ]);
         assert_eq!(v["task"], "left-of");
-        assert_eq!(
-            (v["episodes"].as_u64(), v["refused"].as_f64()),
-            (Some(2), Some(1.0)),
-            "{v}"
-        );
+        assert_eq!(v["episodes"].as_u64(), Some(2), "{v}");
+        assert!(v["refused"].as_f64().unwrap() < 1.0, "{agent}: {v}");
     }
     let bad = Command::new(env!("CARGO_BIN_EXE_ssr"))
         .args([
