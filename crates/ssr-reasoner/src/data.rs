@@ -525,7 +525,7 @@ mod procedural {
     }
 
     /// Examples of the relations family (RELATIONS_SPEC): scene `index` is
-    /// the [`RelationScene`] of episode set `sets[index % sets.len()]` (a
+    /// the [`RelationScene`](ssr_tabletop::RelationScene) of episode set `sets[index % sets.len()]` (a
     /// relation, or a held-out composition for evaluation) drawn from the
     /// dataset's seed `index`, seen top-down, with ground-truth masks and
     /// the spec's roles (`pick`, and `place` for the references; an anchor
