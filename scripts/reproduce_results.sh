@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Rewrites every file under results/ from the shipped weights: the paper's
-# table through the cameras and top-down, the 500-episode evaluations, the
-# reasoner's selection figures and the robustness runs. Each file is
-# written to a temporary sibling and renamed, so an interrupted run leaves
-# the previous files whole. About 15 minutes on two cores.
+# table through the cameras and top-down, the relations' table, the
+# 500-episode evaluations, the reasoner's selection figures and the
+# robustness runs. Each file is written to a temporary sibling and
+# renamed, so an interrupted run leaves the previous files whole. About
+# 90 minutes on two cores.
 #
 #   scripts/reproduce_results.sh [SSR_BINARY]
 set -euo pipefail
@@ -26,6 +27,7 @@ to_file() {
 set -x
 "$ssr" table --view cameras --episodes 100 --out results/table-cameras
 "$ssr" table --view topdown --episodes 100 --out results/table-topdown
+"$ssr" table --tasks all --view cameras --episodes 100 --out results/table-relations
 for split in seen unseen; do
     to_file "results/eval-ssr-detector-cameras-$split-500.json" \
         "$ssr" eval --agent ssr-detector --view cameras --split "$split" --episodes 500 --json
@@ -34,4 +36,13 @@ for split in seen unseen; do
     to_file "results/eval-reasoner-$split-200.json" \
         "$ssr" eval-reasoner --split "$split" --episodes 200 --by-color --json
     "$ssr" robustness --split "$split" --episodes 100 --out "results/robustness-$split"
+    for set in --task=in --task=on --task=left-of --task=right-of --task=in-front-of \
+        --task=behind --composition=nearest-pick --composition=behind-block; do
+        name=${set#*=}
+        to_file "results/eval-reasoner-$name-$split-100.json" \
+            "$ssr" eval-reasoner "$set" --split "$split" --episodes 100 --json
+    done
+done
+for task in in on left-of right-of in-front-of behind; do
+    "$ssr" robustness --task "$task" --split seen --episodes 50 --out "results/robustness-$task-seen"
 done

@@ -18,10 +18,12 @@
 # exists resumes from it (checkpoints every 250 steps, replaced
 # atomically).
 #
-# Prints the wall time of each lane and of the whole retrain (3024 s on a
-# 2-core AMD EPYC, Zen 3: see the README's "Retraining the shipped
-# networks in under an hour"); each lane's log is OUT/LANE.log. Then
-# evaluate, for example:
+# Prints the wall time of each lane and of the whole retrain; each lane's
+# log is OUT/LANE.log. Before the relations the retrain took 3024 s on a
+# 2-core AMD EPYC (Zen 3); the relations links add about 2200-2900 s to
+# the oracle's lane by the step times measured for the shipped networks
+# (docs/training.md), so about 85-100 minutes in all, not yet timed end
+# to end. Then evaluate, for example:
 #   ssr eval --agent cliport-oracle --view cameras --episodes 100 --weights OUT/weights/cliport-oracle
 #   ssr eval --agent ssr-detector --view cameras --episodes 100 \
 #       --weights OUT/weights/cliport-oracle --reasoner-weights OUT/weights/reasoner
@@ -49,13 +51,12 @@ train() {
   fi
 }
 
-# The reasoner: 3000 steps of top-down scenes (the CPU preset compares
-# colours: colour-match features, colour words masked from its text).
-# A further 600 steps through the cameras under every perturbation
-# lowered it (500 test episodes: seen 0.952 -> 0.946, unseen 0.996 ->
-# 0.966), so it is not part of the recipe. Then the baseline.
+# The reasoner: 4000 steps of top-down scenes, the middle task's
+# interleaved one for one with every other relation's (the CPU preset
+# compares colours: colour-match features, colour words masked from its
+# text). Then the baseline: the middle task, then every relation.
 lane_a() {
-  train reasoner "$out/reasoner" --scenes 100000 --steps 3000 --seed 1
+  train reasoner "$out/reasoner" --scenes 100000 --steps 4000 --seed 1 --tasks all
   rm -rf "$out/weights/reasoner.tmp"
   mkdir -p "$out/weights/reasoner.tmp"
   cp "$out"/reasoner/{reasoner,light_encoders}.{json,safetensors} "$out/weights/reasoner.tmp/"
@@ -63,15 +64,23 @@ lane_a() {
   mv "$out/weights/reasoner.tmp" "$out/weights/reasoner"
   train affordance "$out/cliport" --encoder light --attention none --view cameras \
     --randomize-all --demos 1000 --steps 2500
-  "$ssr" export affordance --from "$out/cliport" --to "$out/weights/cliport" --dtype f16
+  train affordance "$out/cliport-relations" --encoder light --attention none --view cameras \
+    --randomize-all --tasks all --init-from "$out/cliport" --demos 2000 --steps 1000 \
+    --lr 3e-4 --warmup 50 --seed 5
+  "$ssr" export affordance --from "$out/cliport-relations" --to "$out/weights/cliport" --dtype f16
 }
 
-# The oracle network: 4500 steps on the 1000 demonstrations seen through
-# the cameras under every perturbation; each is rendered once and kept.
+# The oracle network: 4500 steps on the 1000 demonstrations of the middle
+# task seen through the cameras under every perturbation (each rendered
+# once and kept), then 3000 on 2000 demonstrations of all seven relations
+# (the shipped network's two relations links, 2000 and 1000 steps, in one).
 lane_b() {
   train affordance "$out/cliport-oracle" --encoder lexicon --attention oracle --view cameras \
     --randomize-all --demos 1000 --steps 4500
-  "$ssr" export affordance --from "$out/cliport-oracle" --to "$out/weights/cliport-oracle" --dtype f16
+  train affordance "$out/oracle-relations" --attention oracle --view cameras --randomize-all \
+    --tasks all --init-from "$out/cliport-oracle" --demos 2000 --steps 3000 --lr 3e-4 \
+    --warmup 50 --seed 5
+  "$ssr" export affordance --from "$out/oracle-relations" --to "$out/weights/cliport-oracle" --dtype f16
 }
 
 timed() {
