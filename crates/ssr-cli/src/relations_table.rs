@@ -188,8 +188,16 @@ fn render(cells: &[Cell], sets: &[EpisodeSet], episodes: u64, view: View) -> Str
     let pair = |f: fn(&EpisodeReport) -> f64| {
         move |c: &Cell| format!("{:.2} / {:.2}", f(&c.seen), f(&c.unseen))
     };
+    // The cascade's row stands out, as the paper's table marks this
+    // project's entries.
     let success = pair(|r| r.success_010);
-    let bold = |c: &Cell| format!("**{}**", success(c));
+    let bold = |c: &Cell| {
+        if c.agent == Agent::SsrDetector.name() {
+            format!("**{}**", success(c))
+        } else {
+            success(c)
+        }
+    };
     let mut out = format!(
         "Success (each episode's own test), seen / unseen, {episodes} test episodes per relation \
          and split, {}.\n\n",
