@@ -240,18 +240,6 @@ pub fn require_request_referents(
     require_phrases(&phrases, objects, grid)
 }
 
-/// Every colour word of `phrase` and its anchors, with its kind, once.
-fn phrase_words<'a>(phrase: &'a Referring, out: &mut Vec<(&'a str, Option<ObjectKind>)>) {
-    if let Some(c) = phrase.color.as_deref() {
-        if !out.contains(&(c, phrase.kind)) {
-            out.push((c, phrase.kind));
-        }
-    }
-    if let Some((_, anchor)) = &phrase.anchor {
-        phrase_words(anchor, out);
-    }
-}
-
 fn require_phrases(
     phrases: &[Referring],
     objects: &[SceneObject],
@@ -278,7 +266,7 @@ fn require_phrases(
     };
     let mut words: Vec<(&str, Option<ObjectKind>)> = Vec::new();
     for p in phrases {
-        phrase_words(p, &mut words);
+        p.push_color_words(&mut words);
     }
     let vocabulary = color_match::vocabulary(words.iter().map(|(c, _)| *c));
     words.truncate(6);

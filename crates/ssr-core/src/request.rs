@@ -75,6 +75,20 @@ impl Referring {
         }
     }
 
+    /// Adds the phrase's colour word and its anchors' (each with the kind
+    /// its phrase gives it) to `out`, skipping those already there: the
+    /// words whose colour groups the phrase needs.
+    pub fn push_color_words<'a>(&'a self, out: &mut Vec<(&'a str, Option<ObjectKind>)>) {
+        if let Some(c) = self.color.as_deref() {
+            if !out.contains(&(c, self.kind)) {
+                out.push((c, self.kind));
+            }
+        }
+        if let Some((_, anchor)) = &self.anchor {
+            anchor.push_color_words(out);
+        }
+    }
+
     fn simple(&self) -> NounPhrase {
         NounPhrase {
             color: self.color.clone(),

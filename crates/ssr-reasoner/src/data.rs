@@ -271,26 +271,15 @@ pub fn color_match_features(
     model_text: &str,
     objects: &[SceneObject],
 ) -> Vec<[f32; COLOR_MATCH_DIM]> {
-    use ssr_core::request::Referring;
     let mut out = vec![[0f32; COLOR_MATCH_DIM]; objects.len()];
     let Some(mut slots) = color_slots(model_text) else {
         return out;
     };
     slots.truncate(COLOR_SLOTS);
     // Every colour word a phrase or its anchor uses names its own group.
-    fn words_of<'a>(r: &'a Referring, out: &mut Vec<(&'a str, Option<ssr_core::ObjectKind>)>) {
-        if let Some(c) = r.color.as_deref() {
-            if !out.contains(&(c, r.kind)) {
-                out.push((c, r.kind));
-            }
-        }
-        if let Some((_, anchor)) = &r.anchor {
-            words_of(anchor, out);
-        }
-    }
     let mut words = Vec::new();
     for slot in &slots {
-        words_of(slot, &mut words);
+        slot.push_color_words(&mut words);
     }
     let vocabulary = ssr_core::color_match::vocabulary(words.iter().map(|(c, _)| *c));
     let all: Vec<&SceneObject> = objects.iter().collect();
