@@ -5,6 +5,19 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::object::ObjectKind;
+
+/// The reference radius `r` of RELATIONS_SPEC: 0.02 m for a block, 0.06 m
+/// for a bowl.
+pub fn reference_radius_m(kind: ObjectKind) -> f64 {
+    match kind {
+        ObjectKind::Block => 0.02,
+        ObjectKind::Bowl => 0.06,
+    }
+}
+
+/// A side relation's target lies `r + SIDE_CLEARANCE_M` from the reference.
+pub const SIDE_CLEARANCE_M: f64 = 0.06;
 
 /// A relation between the picked block and its references.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -88,6 +101,41 @@ impl Relation {
         }
     }
 
+    /// The target place (xy, metres) of RELATIONS_SPEC for references at
+    /// `references` (their centres and kinds, in the instruction's order):
+    /// the midpoint of two for the middle relation, the reference's centre
+    /// for `in` and `on`, and `R + (r_R + 0.06 m) u` beside it. `None` for
+    /// the wrong number of references.
+    ///
+    /// ```
+    /// use ssr_core::{ObjectKind, Relation};
+    ///
+    /// let bowl = ([0.5, 0.1], ObjectKind::Bowl);
+    /// let left = Relation::LeftOf.target_place(&[bowl]).unwrap();
+    /// assert!((left[0] - 0.5).abs() < 1e-12 && (left[1] - 0.22).abs() < 1e-12);
+    /// let block = ([0.3, -0.2], ObjectKind::Block);
+    /// assert_eq!(Relation::Middle.target_place(&[bowl, block]), Some([0.4, -0.05]));
+    /// assert_eq!(Relation::In.target_place(&[bowl, block]), None);
+    /// ```
+    pub fn target_place(self, references: &[([f64; 2], ObjectKind)]) -> Option<[f64; 2]> {
+        if references.len() != self.reference_count() {
+            return None;
+        }
+        let (r, kind) = references[0];
+        Some(match self {
+            Relation::Middle => {
+                let q = references[1].0;
+                [(r[0] + q[0]) / 2.0, (r[1] + q[1]) / 2.0]
+            }
+            Relation::In | Relation::On => r,
+            side => {
+                let u = side.side()?;
+                let reach = reference_radius_m(kind) + SIDE_CLEARANCE_M;
+                [r[0] + reach * u[0], r[1] + reach * u[1]]
+            }
+        })
+    }
+
     /// The words between the block to pick and the reference in the
     /// canonical wording (`to the left of`, `in`, ...).
     pub fn words(self) -> &'static str {
@@ -108,5 +156,43 @@ impl std::str::FromStr for Relation {
 
     fn from_str(s: &str) -> std::result::Result<Self, String> {
         Self::parse(s).map_err(|e| e.to_string())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// RELATIONS_SPEC's target places: `R + (r + 0.06 m) u` beside a block
+    /// (r = 0.02 m) and a bowl (r = 0.06 m) on each side, the centre for
+    /// `in` and `on`, the midpoint for the middle relation.
+    #[test]
+    fn target_places_follow_the_spec() {
+        let r = [0.5, -0.1];
+        let cases = [
+            (Relation::LeftOf, ObjectKind::Block, [0.5, -0.02]),
+            (Relation::RightOf, ObjectKind::Block, [0.5, -0.18]),
+            (Relation::InFrontOf, ObjectKind::Block, [0.42, -0.1]),
+            (Relation::Behind, ObjectKind::Block, [0.58, -0.1]),
+            (Relation::LeftOf, ObjectKind::Bowl, [0.5, 0.02]),
+            (Relation::RightOf, ObjectKind::Bowl, [0.5, -0.22]),
+            (Relation::InFrontOf, ObjectKind::Bowl, [0.38, -0.1]),
+            (Relation::Behind, ObjectKind::Bowl, [0.62, -0.1]),
+            (Relation::In, ObjectKind::Bowl, r),
+            (Relation::On, ObjectKind::Block, r),
+        ];
+        for (relation, kind, want) in cases {
+            let got = relation.target_place(&[(r, kind)]).unwrap();
+            assert!(
+                (got[0] - want[0]).abs() < 1e-12 && (got[1] - want[1]).abs() < 1e-12,
+                "{relation:?} {kind:?}: {got:?} vs {want:?}"
+            );
+        }
+        let two = [(r, ObjectKind::Bowl), ([0.3, 0.1], ObjectKind::Block)];
+        let mid = Relation::Middle.target_place(&two).unwrap();
+        assert!((mid[0] - 0.4).abs() < 1e-12 && mid[1].abs() < 1e-12);
+        assert_eq!(Relation::Middle.target_place(&two[..1]), None);
+        assert_eq!(Relation::Behind.target_place(&two), None);
+        assert_eq!(Relation::In.target_place(&[]), None);
     }
 }

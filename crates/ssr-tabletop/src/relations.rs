@@ -26,17 +26,7 @@ use crate::palette::{Color, ColorSplit};
 use crate::rng::SimRng;
 use crate::scene::{place_object, Direction, Scene, UNAMBIGUITY_MARGIN_M};
 
-/// The reference radius `r` of RELATIONS_SPEC: 0.02 m for a block, 0.06 m
-/// for a bowl.
-pub fn reference_radius_m(kind: ObjectKind) -> f64 {
-    match kind {
-        ObjectKind::Block => 0.02,
-        ObjectKind::Bowl => 0.06,
-    }
-}
-
-/// A side relation's target lies `r + SIDE_CLEARANCE_M` from the reference.
-pub const SIDE_CLEARANCE_M: f64 = 0.06;
+pub use ssr_core::relation::{reference_radius_m, SIDE_CLEARANCE_M};
 /// A side relation succeeds with the offset along `u` in `r +` this range.
 pub const SIDE_ALONG_M: [f64; 2] = [0.02, 0.12];
 /// A side relation's largest sideways offset.
@@ -815,9 +805,8 @@ fn try_draw(
         side => {
             let u = side.side()?;
             let rr = reference_radius_m(r.kind);
-            let reach = rr + SIDE_CLEARANCE_M;
             (
-                [r.position.x + reach * u[0], r.position.y + reach * u[1]],
+                side.target_place(&[([r.position.x, r.position.y], r.kind)])?,
                 SuccessTest::Side {
                     reference_id: r.id,
                     reference: [r.position.x, r.position.y],
