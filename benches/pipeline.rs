@@ -80,6 +80,7 @@ fn bench_pipeline(c: &mut Criterion) {
         exposure: Some(Exposure::default()),
         min_confidence: 0.0,
         guide_pick: false,
+        guide_place_sigma_m: None,
     };
     // The detector does no multiply-accumulates: no throughput.
     group.bench_function("cpu_segmenting_detector_320x160", |b| {

@@ -53,6 +53,7 @@ fn the_cascade_runs_on_an_episode_read_back_from_disk() {
         exposure: Some(Exposure::default()),
         min_confidence: 0.0,
         guide_pick: false,
+        guide_place_sigma_m: None,
     };
     let d = policy.decide(&observation).unwrap();
     assert_eq!(d.objects.len(), 12);
@@ -124,6 +125,7 @@ fn the_oracle_detector_reads_ground_truth_and_refuses_without_it() {
         exposure: Some(Exposure::default()),
         min_confidence: 0.0,
         guide_pick: false,
+        guide_place_sigma_m: None,
     };
     let d = policy.decide(&observation).unwrap();
     let mut selected = d.attention.selected.clone();
@@ -132,4 +134,64 @@ fn the_oracle_detector_reads_ground_truth_and_refuses_without_it() {
     observation.ground_truth = None;
     let e = policy.decide(&observation).unwrap_err().to_string();
     assert!(e.contains("ground-truth"), "{e}");
+}
+
+/// The selected reference guides the place to the spec's target beside
+/// it: with an untrained affordance network (whose place heatmap knows
+/// nothing of the relation), the place lands at `R + (r + 0.06 m) u` of
+/// the reference the reasoner selected, measured from its detected centre.
+#[test]
+fn the_selected_reference_guides_the_place_to_the_relations_target() {
+    use ssr::core::Relation;
+    use ssr::tabletop::{render_view, EpisodeSet, Partition};
+    let grid = HeightmapGrid::ravens();
+    // An untrained network that reads every relation.
+    let mut affordance = untrained_affordance();
+    affordance.meta.run.training = Some(ssr::affordance::TrainConfig {
+        tasks: Relation::ALL.to_vec(),
+        ..ssr::affordance::TrainConfig::cpu()
+    });
+    let mut policy = CascadePolicy {
+        detector: SegmentingDetector::default(),
+        reasoner: reasoner(),
+        affordance,
+        selection: Selection::AboveMean,
+        exposure: Some(Exposure::default()),
+        min_confidence: 0.0,
+        guide_pick: true,
+        guide_place_sigma_m: Some(0.01),
+    };
+    for relation in [Relation::LeftOf, Relation::InFrontOf, Relation::Behind] {
+        let seed = Partition::Validation.first_seed() + 1;
+        let scene = EpisodeSet::Relation(relation)
+            .scene(ColorSplit::Seen, seed)
+            .unwrap();
+        let observation = Observation {
+            instruction: scene.instruction(),
+            heightmap: render_view(&scene.objects, &grid, ssr::core::View::Cameras)
+                .unwrap()
+                .heightmap,
+            ground_truth: None,
+        };
+        policy.guide_place_sigma_m = Some(0.01);
+        let d = policy.decide(&observation).unwrap();
+        let want = scene.target_place_position;
+        let target = d.place_target.expect("one reference selected");
+        let off = |p: [f64; 2]| ((p[0] - want.x).powi(2) + (p[1] - want.y).powi(2)).sqrt();
+        assert!(
+            off(target) < 0.005,
+            "{relation:?}: target {target:?} vs {want:?}"
+        );
+        let place = d.affordance.action.place.position;
+        assert!(
+            off([place.x, place.y]) < 0.02,
+            "{relation:?}: place {place:?} vs target {want:?}"
+        );
+        // Without the guide, the untrained network places elsewhere.
+        policy.guide_place_sigma_m = None;
+        let unguided = policy.decide(&observation).unwrap();
+        assert_eq!(unguided.place_target, None);
+        let place = unguided.affordance.action.place.position;
+        assert!(off([place.x, place.y]) > 0.02, "{relation:?}: {place:?}");
+    }
 }

@@ -6,7 +6,7 @@ use std::borrow::Cow;
 use ssr_core::color_match::{self, ColorGroups};
 use ssr_core::request::{Distance, Referring, Request};
 use ssr_core::{
-    Action, AffordanceModel, AttentionMap, Error, Heightmap, HeightmapGrid, ObjectKind,
+    Action, AffordanceModel, AttentionMap, Error, FloatImage, Heightmap, HeightmapGrid, ObjectKind,
     Observation, ParsedInstruction, PickHeatmap, Pixel, PlaceHeatmap, Policy, Pose, Refusal,
     Result, SceneObject,
 };
@@ -519,7 +519,7 @@ pub fn act_on<M: AffordanceModel + ?Sized>(
     instruction: (ParsedInstruction, String),
     attention: Option<&AttentionMap>,
 ) -> Result<AffordanceDecision> {
-    act_within(model, hm, instruction, attention, None)
+    act_within(model, hm, instruction, attention, None, None)
 }
 
 /// [`act_on`], with the pick restricted to `pick_region` when one is given
@@ -527,12 +527,20 @@ pub fn act_on<M: AffordanceModel + ?Sized>(
 /// heatmap is zeroed outside it and renormalised, so the model still
 /// chooses where on the object to pick, and its peak is the restricted
 /// one. A region with no cell of the heatmap's shape is an error.
+///
+/// `place_weights` (one weight per cell, the heightmap's shape;
+/// [`ssr_fusion::place_prior`]) multiply every rotation's place
+/// probabilities, renormalised, before the argmax: the model still
+/// chooses the cell and rotation, among those the weights leave. Weights
+/// that leave no probability (all zero where the model placed any) leave
+/// the heatmap as the model gave it.
 pub fn act_within<M: AffordanceModel + ?Sized>(
     model: &M,
     hm: &Heightmap,
     (instruction, text): (ParsedInstruction, String),
     attention: Option<&AttentionMap>,
     pick_region: Option<&ssr_core::Mask>,
+    place_weights: Option<&FloatImage>,
 ) -> Result<AffordanceDecision> {
     let mut pick = model.pick(hm, &text, attention)?;
     if let Some(region) = pick_region {
@@ -559,7 +567,10 @@ pub fn act_within<M: AffordanceModel + ?Sized>(
         }
     }
     let pick_cell = pick.argmax();
-    let place = model.place(hm, &text, attention, pick_cell)?;
+    let mut place = model.place(hm, &text, attention, pick_cell)?;
+    if let Some(weights) = place_weights {
+        weigh_place(&mut place, weights)?;
+    }
     let (r, cell) = place.argmax();
     // Crop r is the pick region turned by world yaw -r * bin, so the block
     // turns by -rotation_rad(r) (CLIPort's sign chain).
@@ -576,6 +587,36 @@ pub fn act_within<M: AffordanceModel + ?Sized>(
         instruction,
         text,
     })
+}
+
+/// Multiplies every rotation of `place` by `weights` and renormalises
+/// ([`act_within`]).
+fn weigh_place(place: &mut PlaceHeatmap, weights: &FloatImage) -> Result<()> {
+    let shape = place.probs[0].shape();
+    if weights.shape() != shape {
+        return Err(Error::shape_mismatch(
+            "place weights",
+            format!("{shape:?} (the place heatmap)"),
+            format!("{:?}", weights.shape()),
+        ));
+    }
+    let mut weighted = place.probs.clone();
+    let mut total = 0f64;
+    for map in &mut weighted {
+        for (p, &w) in map.as_mut_slice().iter_mut().zip(weights.as_slice()) {
+            *p *= w;
+            total += f64::from(*p);
+        }
+    }
+    if total > 0.0 && total.is_finite() {
+        for map in &mut weighted {
+            for p in map.as_mut_slice() {
+                *p = (f64::from(*p) / total) as f32;
+            }
+        }
+        place.probs = weighted;
+    }
+    Ok(())
 }
 
 impl<M: AffordanceModel> Policy for AffordancePolicy<M> {
@@ -663,6 +704,38 @@ mod tests {
             kind(&two, "put the red block next to the blue bowl"),
             Err("unknown_relation")
         );
+    }
+
+    /// Place weights choose among the model's cells (a uniform heatmap
+    /// lands on the weights' peak), are renormalised, leave the heatmap as
+    /// it was when they leave no probability, and must have its shape.
+    #[test]
+    fn place_weights_choose_among_the_models_cells() {
+        let model = Uniform(vec![Relation::Middle]);
+        let o = observation("put the red block between the blue bowl and the green block");
+        let parsed = || parse_for(&o.instruction, &model.relations()).unwrap();
+        let hm = &o.heightmap;
+        let (rows, cols) = hm.height().shape();
+        let peak = Pixel::new(200, 37);
+        let weights = Grid::from_fn(rows, cols, |p| {
+            let d2 = (p.row as f32 - 200.0).powi(2) + (p.col as f32 - 37.0).powi(2);
+            (-d2 / 8.0).exp()
+        });
+        let d = act_within(&model, hm, parsed(), None, None, Some(&weights)).unwrap();
+        assert_eq!(d.place_cell, (0, peak));
+        let world = hm.pixel_to_world(peak).unwrap();
+        assert!((d.action.place.position - world).norm() < 1e-12);
+        let total: f32 = d.place.probs[0].as_slice().iter().sum();
+        assert!((total - 1.0).abs() < 1e-4, "{total}");
+        assert!(d.place_peak() > 100.0 / (rows * cols) as f32);
+        // Zero weights: the model's own argmax (its first cell, all equal).
+        let zero = Grid::new(rows, cols, 0.0f32);
+        let d = act_within(&model, hm, parsed(), None, None, Some(&zero)).unwrap();
+        assert_eq!(d.place_cell, (0, Pixel::new(0, 0)));
+        assert!((d.place_peak() - 1.0 / (rows * cols) as f32).abs() < 1e-12);
+        let small = Grid::new(4, 4, 1.0f32);
+        let e = act_within(&model, hm, parsed(), None, None, Some(&small)).unwrap_err();
+        assert!(e.to_string().contains("place weights"), "{e}");
     }
 
     /// A labelled object at world `(x, y)` on the Ravens grid.

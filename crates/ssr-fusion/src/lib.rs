@@ -4,7 +4,9 @@
 //! Select objects from their scores ([`select`]: above the mean, as the
 //! paper deploys it, or a fixed threshold, or the top k), OR their masks,
 //! and keep the RGB heightmap inside that union ([`attention_map`]); black
-//! elsewhere. Pure functions over the core types.
+//! elsewhere. The selected references can also guide the place directly
+//! ([`place_prior`]): weights over the cells around the target place that
+//! RELATIONS_SPEC defines for them. Pure functions over the core types.
 //!
 //! ```
 //! use ssr_core::{Grid, Heightmap, HeightmapGrid, Pixel, Relevance, SceneObject};
@@ -31,7 +33,10 @@
 #![warn(missing_docs)]
 
 use serde::{Deserialize, Serialize};
-use ssr_core::{AttentionMap, Error, Grid, Heightmap, Relevance, Result, SceneObject};
+use ssr_core::{
+    AttentionMap, Error, FloatImage, Grid, Heightmap, HeightmapGrid, ObjectKind, Relation,
+    Relevance, Result, SceneObject,
+};
 
 /// How objects are selected from their scores.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
@@ -142,6 +147,50 @@ pub fn fuse(
     attention_map(heightmap, objects, &select(relevance, rule)?)
 }
 
+/// Weights over the cells of `grid` that guide a place towards the target
+/// place of `relation` for the selected references (`references`: each
+/// one's centre cell and kind; [`Relation::target_place`]): an isotropic
+/// Gaussian of standard deviation `sigma_m` metres about the target, 1 at
+/// its centre. `None` when the references are not the relation's number
+/// (the selection then guides the place through the attention map alone).
+///
+/// A place heatmap multiplied by these weights keeps the network's choice
+/// of cell and rotation near the target and loses its far modes.
+///
+/// ```
+/// use ssr_core::{HeightmapGrid, ObjectKind, Pixel, Relation};
+/// use ssr_fusion::place_prior;
+///
+/// let grid = HeightmapGrid::ravens();
+/// let bowl = (Pixel::new(100, 80), ObjectKind::Bowl);
+/// let weights = place_prior(&grid, Relation::In, &[bowl], 0.02).unwrap();
+/// assert_eq!(weights[(100, 80)], 1.0);
+/// assert!(weights[(100, 100)] < 0.01, "0.0625 m away is three sigmas out");
+/// assert!(place_prior(&grid, Relation::Middle, &[bowl], 0.02).is_none());
+/// ```
+pub fn place_prior(
+    grid: &HeightmapGrid,
+    relation: Relation,
+    references: &[(ssr_core::Pixel, ObjectKind)],
+    sigma_m: f64,
+) -> Option<FloatImage> {
+    let centres: Vec<([f64; 2], ObjectKind)> = references
+        .iter()
+        .map(|&(cell, kind)| {
+            let p = grid.pixel_to_world(cell);
+            ([p.x, p.y], kind)
+        })
+        .collect();
+    let target = relation.target_place(&centres)?;
+    let (rows, cols) = grid.shape();
+    let inv = 1.0 / (2.0 * sigma_m * sigma_m);
+    Some(Grid::from_fn(rows, cols, |cell| {
+        let p = grid.pixel_to_world(cell);
+        let d2 = (p.x - target[0]).powi(2) + (p.y - target[1]).powi(2);
+        (-d2 * inv).exp() as f32
+    }))
+}
+
 #[cfg(test)]
 mod tests {
     #![allow(clippy::unwrap_used)]
@@ -152,6 +201,34 @@ mod tests {
         Relevance {
             scores: scores.to_vec(),
         }
+    }
+
+    /// The prior peaks at the spec's target beside the reference's centre
+    /// cell (0.08 m behind a block is 25.6 cells along +x, the grid's
+    /// columns), and falls to exp(-1/2) one sigma away.
+    #[test]
+    fn the_place_prior_peaks_at_the_target() {
+        let grid = HeightmapGrid::ravens();
+        let block = (Pixel::new(150, 60), ObjectKind::Block);
+        let w = place_prior(&grid, Relation::Behind, &[block], 0.02).unwrap();
+        let (mut best, mut at) = (f32::MIN, Pixel::new(0, 0));
+        for (p, &v) in w.indexed_iter() {
+            if v > best {
+                (best, at) = (v, p);
+            }
+        }
+        let (r, t) = (grid.pixel_to_world(block.0), grid.pixel_to_world(at));
+        assert!(
+            (t.x - r.x - 0.08).abs() <= grid.pixel_size_m(),
+            "{t:?} vs {r:?}"
+        );
+        assert!((t.y - r.y).abs() < 1e-9, "{t:?} vs {r:?}");
+        let one_sigma = grid.pixel_to_world(Pixel::new(at.row + 6, at.col));
+        let target = nalgebra::Point2::new(r.x + 0.08, r.y);
+        let expect = (-((one_sigma - target).norm() / 0.02).powi(2) / 2.0).exp() as f32;
+        assert!((0.5..0.7).contains(&expect), "{expect}");
+        assert!((w[(at.row + 6, at.col)] - expect).abs() < 1e-6);
+        assert!(place_prior(&grid, Relation::Behind, &[block, block], 0.02).is_none());
     }
 
     #[test]

@@ -7,10 +7,10 @@ use ssr_affordance::{
 };
 use ssr_core::request::Request;
 use ssr_core::{
-    Action, AffordanceModel, AttentionMap, Observation, Policy, Reasoner, Refusal, Relation,
-    Relevance, Result, Role, SceneObject,
+    Action, AffordanceModel, AttentionMap, ObjectKind, Observation, Policy, Reasoner, Refusal,
+    Relation, Relevance, Result, Role, SceneObject,
 };
-use ssr_fusion::{fuse, Selection};
+use ssr_fusion::{fuse, place_prior, Selection};
 
 use crate::detect::ObjectSource;
 use crate::exposure::Exposure;
@@ -32,6 +32,11 @@ pub struct CascadeDecision {
     /// The object the reasoner selected to pick, whose cells the pick was
     /// restricted to ([`CascadePolicy::guide_pick`]); `None` without.
     pub pick_object: Option<u32>,
+    /// The target place (world xy, metres) computed from the selected
+    /// references that weighted the place
+    /// ([`CascadePolicy::guide_place_sigma_m`]); `None` when the place was
+    /// not weighted.
+    pub place_target: Option<[f64; 2]>,
 }
 
 impl CascadeDecision {
@@ -108,6 +113,33 @@ fn near(
     (p - q).norm() <= tolerance_m
 }
 
+/// The selected objects as references of the relation (centre cell and
+/// kind): a one-reference relation takes its kind from the instruction's
+/// phrase, else from what the detector measured; `None` when a selected
+/// id is not among `objects`.
+fn selected_references(
+    attention: &AttentionMap,
+    objects: &[SceneObject],
+    request: Option<&Request>,
+) -> Option<Vec<(ssr_core::Pixel, ObjectKind)>> {
+    let phrase_kind = request
+        .filter(|r| r.references.len() == 1)
+        .and_then(|r| r.references[0].kind);
+    attention
+        .selected
+        .iter()
+        .map(|id| {
+            let o = objects.iter().find(|o| o.id == *id)?;
+            let kind = phrase_kind
+                .or(o.appearance.map(|a| a.kind))
+                .or(o.label.as_ref().map(|l| l.kind))
+                // The middle relation's midpoint does not read the kind.
+                .unwrap_or(ObjectKind::Block);
+            Some((o.center, kind))
+        })
+        .collect()
+}
+
 /// The paper's agent: the detector's objects scored by the reasoner
 /// (`place` role), the selected objects fused into the attention map, and
 /// the affordance model's argmax pick and place.
@@ -135,6 +167,16 @@ pub struct CascadePolicy<D, R, A> {
     /// selection guides the place. A reasoner without a pick head leaves
     /// the pick to the affordance model alone.
     pub guide_pick: bool,
+    /// Weight the place heatmap by a Gaussian of this standard deviation
+    /// (metres) about the target place that RELATIONS_SPEC defines for the
+    /// selected references ([`ssr_fusion::place_prior`]: the midpoint of
+    /// two, a bowl's or block's centre, `r + 0.06 m` beside a reference),
+    /// measured from their detected centres: the selection guides the
+    /// place as it guides the pick. Applied only when the reasoner selected
+    /// as many objects as the relation takes references; the affordance
+    /// model still chooses cell and rotation. `None` leaves the place to
+    /// the attention map alone (the paper's cascade).
+    pub guide_place_sigma_m: Option<f64>,
 }
 
 /// The confidence below which the trained cascade refuses
@@ -146,6 +188,14 @@ pub struct CascadePolicy<D, R, A> {
 /// the seven relations (their lowest confidence is 0.00109, the median
 /// 0.0029; refusing 0.5% would take 0.00124).
 pub const DEFAULT_MIN_CONFIDENCE: f32 = 0.0002;
+
+/// How tightly the selected references guide the trained cascade's place
+/// ([`CascadePolicy::guide_place_sigma_m`]), metres. On 50 seen validation
+/// scenes of each of the seven relations through the cameras, success is
+/// 0.940 for every standard deviation from 0.01 to 0.05 m (0.911 without
+/// the guide, 0.929 at 0.08 m; `cargo run --release --example
+/// choose_place_sigma -- 50`); this is the middle of that plateau.
+pub const DEFAULT_PLACE_SIGMA_M: f64 = 0.03;
 
 impl<D, R, A> CascadePolicy<D, R, A> {
     /// The cascade of these stages with the paper's selection rule
@@ -162,6 +212,7 @@ impl<D, R, A> CascadePolicy<D, R, A> {
             exposure: None,
             min_confidence: 0.0,
             guide_pick: false,
+            guide_place_sigma_m: None,
         }
     }
 }
@@ -219,13 +270,28 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
         } else {
             None
         };
+        let relation = request.as_ref().map_or(Relation::Middle, |r| r.relation);
+        let guide = self.guide_place_sigma_m.and_then(|sigma| {
+            let references = selected_references(&attention, &objects, request.as_ref())?;
+            let weights = place_prior(hm.grid(), relation, &references, sigma)?;
+            let centres: Vec<([f64; 2], ObjectKind)> = references
+                .iter()
+                .map(|&(cell, kind)| {
+                    let p = hm.grid().pixel_to_world(cell);
+                    ([p.x, p.y], kind)
+                })
+                .collect();
+            Some((weights, relation.target_place(&centres)?))
+        });
         let affordance = act_within(
             &self.affordance,
             hm,
             instruction,
             Some(&attention),
             pick_object.map(|o| &o.mask),
+            guide.as_ref().map(|(weights, _)| weights),
         )?;
+        let place_target = guide.map(|(_, target)| target);
         let pick_object = pick_object.map(|o| o.id);
         let confidence = affordance.confidence();
         if confidence < self.min_confidence {
@@ -242,6 +308,7 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
             affordance,
             exposure_gain,
             pick_object,
+            place_target,
         })
     }
 }

@@ -56,7 +56,7 @@ pub mod raster;
 pub mod shipped;
 
 pub use appearance::{AppearanceMeter, KindRule, WhiteBalance};
-pub use cascade::{CascadeDecision, CascadePolicy, DEFAULT_MIN_CONFIDENCE};
+pub use cascade::{CascadeDecision, CascadePolicy, DEFAULT_MIN_CONFIDENCE, DEFAULT_PLACE_SIGMA_M};
 pub use detect::{ObjectSource, OracleDetector, SegmentConfig, SegmentingDetector};
 pub use exposure::{Exposure, TABLE_BRIGHTNESS};
 pub use panel::{explanation_panel, viridis, PanelInputs};

@@ -10,7 +10,7 @@ use ssr_core::weights::locate;
 use ssr_core::{Error, Result};
 use ssr_reasoner::{TrainedReasoner, DEFAULT_WEIGHTS_DIR};
 
-use crate::cascade::{CascadePolicy, DEFAULT_MIN_CONFIDENCE};
+use crate::cascade::{CascadePolicy, DEFAULT_MIN_CONFIDENCE, DEFAULT_PLACE_SIGMA_M};
 use crate::detect::{ObjectSource, SegmentingDetector};
 use crate::exposure::Exposure;
 
@@ -20,7 +20,9 @@ pub type TrainedCascade = CascadePolicy<SegmentingDetector, TrainedReasoner, Tra
 impl<D: ObjectSource> CascadePolicy<D, TrainedReasoner, TrainedAffordance> {
     /// The cascade of `detector` (any [`ObjectSource`]: a detector, or
     /// [`crate::OracleDetector`] for the paper's "all mask" agent) and two
-    /// loaded checkpoints, with the paper's above-the-mean selection and
+    /// loaded checkpoints, with the paper's above-the-mean selection, the
+    /// selection guiding the pick and the place
+    /// ([`CascadePolicy::guide_pick`], [`DEFAULT_PLACE_SIGMA_M`]), and
     /// exposure compensation for the task simulator's table (every reasoner
     /// `ssr train reasoner` makes learns from its renders). Fails
     /// when the affordance network was not trained with the attention map
@@ -45,6 +47,7 @@ impl<D: ObjectSource> CascadePolicy<D, TrainedReasoner, TrainedAffordance> {
             exposure: Some(Exposure::default()),
             min_confidence: DEFAULT_MIN_CONFIDENCE,
             guide_pick: true,
+            guide_place_sigma_m: Some(DEFAULT_PLACE_SIGMA_M),
             ..Self::new(detector, reasoner, affordance)
         })
     }
