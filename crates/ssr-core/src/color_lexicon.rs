@@ -59,8 +59,10 @@ pub fn srgb_to_lab(rgb: [u8; 3]) -> [f32; 3] {
 /// colour as a camera sees it: a measured colour's chroma is multiplied by
 /// this before it is compared ([`naming_distance`]). Nominal values are the
 /// most saturated of their name (CSS `blue` is the sRGB blue primary);
-/// painted, lit and shaded surfaces lie well inside them.
-pub const MEASURED_CHROMA_GAIN: f32 = 2.0;
+/// painted, lit and shaded surfaces lie well inside them. Below 2.5 a
+/// rendered cyan lies nearer the green group; above 2.75 a warm gray
+/// nearer the brown one.
+pub const MEASURED_CHROMA_GAIN: f32 = 2.5;
 
 /// The weight of a lightness difference in [`naming_distance`], against 1
 /// for a difference of hue.
@@ -75,16 +77,15 @@ pub const CHROMA_WEIGHT: f32 = 1.0;
 /// lightness, chroma and hue (`sqrt((wL dL)^2 + (wC dC)^2 + dH^2)`), the
 /// measured chroma first scaled by [`MEASURED_CHROMA_GAIN`], with weights
 /// [`LIGHTNESS_WEIGHT`] and [`CHROMA_WEIGHT`]. The three constants were
-/// chosen on renders of the task simulator (the chroma gain among 1.75 to
-/// 3.5, by how often the colour groups name an instruction's objects, on
-/// training-partition scenes of both colour splits); nothing else about
-/// any renderer enters. Nominal values are a coarse model of how a colour
-/// renders: on the task simulator's renders through the cameras, the
-/// nearest of the eleven task colour words is the right one for about 83%
-/// of the training colours' objects and 69% of the others'
-/// (`tests/detector_appearance.rs`); compared with each other in a scene
-/// ([`crate::color_match::ColorGroups`]) they name the instruction's
-/// objects far better.
+/// chosen on renders of the task simulator (the chroma gain among 1.0 to
+/// 3.5, by how often a colour word's [`shades`] name the training
+/// colours' objects, on training-partition scenes); nothing else about any
+/// renderer enters. A colour word names an object by its nearest shade
+/// ([`word_distance`]): on the task simulator's renders through the
+/// cameras, the nearest of the eleven task colour words is the right one
+/// for 0.986 of the training colours' objects and 0.847 of the others'
+/// (rendered pink lies nearer the red group's `lightcoral`;
+/// `tests/detector_appearance.rs`).
 ///
 /// ```
 /// use ssr_core::color_lexicon::{lab, naming_distance, srgb_to_lab};
@@ -102,6 +103,243 @@ pub fn naming_distance(measured: [f32; 3], nominal: [f32; 3]) -> f32 {
     let dc = CHROMA_WEIGHT * (c1 - c2);
     let dh = 2.0 * (c1 * c2).sqrt() * ((hue(measured) - hue(nominal)) / 2.0).sin();
     (dl * dl + dc * dc + dh * dh).sqrt()
+}
+
+/// The basic colour terms and the lexicon names each one covers: the
+/// colour groups of the CSS named colours (W3Schools' "HTML Color Groups",
+/// the grey spellings beside the gray ones). Every lexicon name lies in
+/// exactly one group; a name is a shade of its group's term (`steelblue`
+/// is a blue, `tan` a brown, `gainsboro` a gray).
+pub const FAMILIES: [(&str, &[&str]); 11] = [
+    (
+        "pink",
+        &[
+            "pink",
+            "lightpink",
+            "hotpink",
+            "deeppink",
+            "palevioletred",
+            "mediumvioletred",
+        ],
+    ),
+    (
+        "purple",
+        &[
+            "lavender",
+            "thistle",
+            "plum",
+            "orchid",
+            "violet",
+            "fuchsia",
+            "magenta",
+            "mediumorchid",
+            "darkorchid",
+            "darkviolet",
+            "blueviolet",
+            "darkmagenta",
+            "purple",
+            "mediumpurple",
+            "mediumslateblue",
+            "slateblue",
+            "darkslateblue",
+            "rebeccapurple",
+            "indigo",
+        ],
+    ),
+    (
+        "red",
+        &[
+            "lightsalmon",
+            "salmon",
+            "darksalmon",
+            "lightcoral",
+            "indianred",
+            "crimson",
+            "red",
+            "firebrick",
+            "darkred",
+        ],
+    ),
+    (
+        "orange",
+        &["orange", "darkorange", "coral", "tomato", "orangered"],
+    ),
+    (
+        "yellow",
+        &[
+            "gold",
+            "yellow",
+            "lightyellow",
+            "lemonchiffon",
+            "lightgoldenrodyellow",
+            "papayawhip",
+            "moccasin",
+            "peachpuff",
+            "palegoldenrod",
+            "khaki",
+            "darkkhaki",
+        ],
+    ),
+    (
+        "green",
+        &[
+            "greenyellow",
+            "chartreuse",
+            "lawngreen",
+            "lime",
+            "limegreen",
+            "palegreen",
+            "lightgreen",
+            "mediumspringgreen",
+            "springgreen",
+            "mediumseagreen",
+            "seagreen",
+            "forestgreen",
+            "green",
+            "darkgreen",
+            "yellowgreen",
+            "olivedrab",
+            "darkolivegreen",
+            "mediumaquamarine",
+            "darkseagreen",
+            "lightseagreen",
+            "darkcyan",
+            "teal",
+        ],
+    ),
+    (
+        "cyan",
+        &[
+            "aqua",
+            "cyan",
+            "lightcyan",
+            "paleturquoise",
+            "aquamarine",
+            "turquoise",
+            "mediumturquoise",
+            "darkturquoise",
+        ],
+    ),
+    (
+        "blue",
+        &[
+            "cadetblue",
+            "steelblue",
+            "lightsteelblue",
+            "lightblue",
+            "powderblue",
+            "lightskyblue",
+            "skyblue",
+            "cornflowerblue",
+            "deepskyblue",
+            "dodgerblue",
+            "royalblue",
+            "blue",
+            "mediumblue",
+            "darkblue",
+            "navy",
+            "midnightblue",
+        ],
+    ),
+    (
+        "brown",
+        &[
+            "cornsilk",
+            "blanchedalmond",
+            "bisque",
+            "navajowhite",
+            "wheat",
+            "burlywood",
+            "tan",
+            "rosybrown",
+            "sandybrown",
+            "goldenrod",
+            "darkgoldenrod",
+            "peru",
+            "chocolate",
+            "olive",
+            "saddlebrown",
+            "sienna",
+            "brown",
+            "maroon",
+        ],
+    ),
+    (
+        "white",
+        &[
+            "white",
+            "snow",
+            "honeydew",
+            "mintcream",
+            "azure",
+            "aliceblue",
+            "ghostwhite",
+            "whitesmoke",
+            "seashell",
+            "beige",
+            "oldlace",
+            "floralwhite",
+            "ivory",
+            "antiquewhite",
+            "linen",
+            "lavenderblush",
+            "mistyrose",
+        ],
+    ),
+    (
+        "gray",
+        &[
+            "gainsboro",
+            "lightgray",
+            "lightgrey",
+            "silver",
+            "darkgray",
+            "darkgrey",
+            "dimgray",
+            "dimgrey",
+            "gray",
+            "grey",
+            "lightslategray",
+            "lightslategrey",
+            "slategray",
+            "slategrey",
+            "darkslategray",
+            "darkslategrey",
+            "black",
+        ],
+    ),
+];
+
+/// The basic colour term whose group holds the lexicon name `word`
+/// (`steelblue` -> `blue`; a basic term is its own), or `None` outside
+/// the lexicon.
+pub fn family(word: &str) -> Option<&'static str> {
+    FAMILIES
+        .iter()
+        .find(|(_, names)| names.contains(&word))
+        .map(|(term, _)| *term)
+}
+
+/// The CIELAB coordinates of every shade that `word` names: for a basic
+/// colour term (one of [`FAMILIES`]) every name of its group, for any
+/// other lexicon name that colour alone; empty outside the lexicon.
+pub fn shades(word: &str) -> Vec<[f32; 3]> {
+    match FAMILIES.iter().find(|(term, _)| *term == word) {
+        Some((_, names)) => names.iter().filter_map(|n| lab(n)).collect(),
+        None => lab(word).into_iter().collect(),
+    }
+}
+
+/// How far a measured colour (CIELAB) lies from the colour word `word` as
+/// a name for it: the least [`naming_distance`] to one of its
+/// [`shades`]. A basic term thus names the dull and light shades of its
+/// group as well as its nominal one (a dull blue is nearer `steelblue`
+/// than `slategray`). `None` outside the lexicon.
+pub fn word_distance(measured: [f32; 3], word: &str) -> Option<f32> {
+    shades(word)
+        .into_iter()
+        .map(|n| naming_distance(measured, n))
+        .reduce(f32::min)
 }
 
 /// CIELAB coordinates (D65) of an sRGB colour given as floats in 0-1
@@ -140,6 +378,45 @@ mod tests {
             }
         }
         assert_eq!(hash, 13_030_981_494_046_390_417, "lexicon checksum");
+    }
+
+    /// Every lexicon name lies in exactly one colour group, and a basic
+    /// term names its group's shades: a dull blue is nearer `blue` than
+    /// `gray`, though nominal gray lies nearer than nominal blue.
+    #[test]
+    fn every_name_lies_in_one_group() {
+        for (name, _) in entries() {
+            let groups = FAMILIES
+                .iter()
+                .filter(|(_, names)| names.contains(&name))
+                .count();
+            assert_eq!(groups, 1, "{name} lies in {groups} groups");
+        }
+        let listed: usize = FAMILIES.iter().map(|(_, names)| names.len()).sum();
+        assert_eq!(listed, LEN, "a group lists a name outside the lexicon");
+        for (term, _) in FAMILIES {
+            assert_eq!(family(term), Some(term));
+        }
+        assert_eq!(family("steelblue"), Some("blue"));
+        assert_eq!(family("grey"), Some("gray"));
+        assert_eq!(family("block"), None);
+        assert_eq!(
+            shades("teal").len(),
+            1,
+            "a name outside the terms is its own colour"
+        );
+        assert!(shades("mauve").is_empty());
+        let dull_blue = srgb_to_lab([72, 112, 160]);
+        let nominal = |w: &str| naming_distance(dull_blue, lab(w).unwrap());
+        assert!(nominal("gray") < nominal("blue"));
+        let named = |w: &str| word_distance(dull_blue, w).unwrap();
+        assert!(
+            named("blue") < named("gray"),
+            "{} vs {}",
+            named("blue"),
+            named("gray")
+        );
+        assert_eq!(word_distance(dull_blue, "mauve"), None);
     }
 
     #[test]

@@ -92,11 +92,11 @@ pub struct Appearance {
 
 impl Appearance {
     /// The distance of the object's colour to the colour word `word` of
-    /// the [colour lexicon](crate::color_lexicon)
-    /// ([`color_lexicon::naming_distance`](crate::color_lexicon::naming_distance));
+    /// the [colour lexicon](crate::color_lexicon): to its nearest shade
+    /// ([`color_lexicon::word_distance`](crate::color_lexicon::word_distance));
     /// `None` for a word outside it.
     pub fn color_distance(&self, word: &str) -> Option<f32> {
-        crate::color_lexicon::lab(word).map(|w| crate::color_lexicon::naming_distance(self.lab, w))
+        crate::color_lexicon::word_distance(self.lab, word)
     }
 
     /// The word of `candidates` whose lexicon colour is nearest the
