@@ -82,12 +82,10 @@ fn kind_and_colour_through_the_cameras() {
     );
     assert!(clean.matched >= 12 * 11, "{} matched", clean.matched);
     assert!(clean.kind_rate() >= 0.99, "kind {:.3}", clean.kind_rate());
-    // Measured 0.833 over these scenes: nominal lexicon colours name
-    // rendered ones coarsely (a dull blue lies nearer nominal gray). The
-    // colour groups below, which compare the scene's colours with each
-    // other, are what the cascade uses.
+    // Measured 0.986 over these scenes (0.993-1.000 over each dozen of
+    // seeds 12-60): each word names the shades of its colour group.
     assert!(
-        clean.color_rate() >= 0.80,
+        clean.color_rate() >= 0.95,
         "colour {:.3}: {:?}",
         clean.color_rate(),
         clean.confusions
@@ -134,8 +132,9 @@ fn unseen_colours_are_named_from_the_lexicon() {
         t.confusions
     );
     assert!(t.kind_rate() >= 0.99, "kind {:.3}", t.kind_rate());
-    // Measured 0.688 over these scenes.
-    assert!(t.color_rate() >= 0.65, "colour {:.3}", t.color_rate());
+    // Measured 0.847 over these scenes: rendered pink lies nearer the red
+    // group's `lightcoral` than any pink.
+    assert!(t.color_rate() >= 0.80, "colour {:.3}", t.color_rate());
 }
 
 /// The share of the instruction's colour words (pick, block reference,
@@ -192,7 +191,8 @@ fn colour_groups_name_the_instructions_objects() {
     let seen = groups_right(ColorSplit::Seen, 0..40);
     let unseen = groups_right(ColorSplit::Unseen, 0..40);
     eprintln!("colour groups right: seen {seen:.3}, unseen {unseen:.3}");
-    // Measured 0.992 and 1.000.
-    assert!(seen >= 0.97, "seen {seen:.3}");
-    assert!(unseen >= 0.97, "unseen {unseen:.3}");
+    // Measured 1.000 and 1.000 (0.990 and 0.990 over the first 200 test
+    // scenes of each split).
+    assert!(seen >= 0.98, "seen {seen:.3}");
+    assert!(unseen >= 0.98, "unseen {unseen:.3}");
 }

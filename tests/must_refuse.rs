@@ -136,11 +136,16 @@ fn the_must_refuse_set_is_refused_with_the_right_variant() {
         let (r, n) = right[family];
         assert_eq!(r, n, "{family}: {r} of {n}: {wrong:#?}");
     }
-    // An absent colour or kind is found from nominal lexicon colours, which
-    // name rendered colours coarsely (measured: 3 and 6 of these 12).
+    // An absent colour or kind is found from the lexicon's colour groups
+    // (measured: 9 and 12 of these 12; the three absent greens acted on
+    // were each given an unclaimed group within the naming margin).
     let rate = |family: &str| right[family].0 as f64 / right[family].1 as f64;
-    assert!(rate("absent colour") >= 0.25, "{right:?}");
-    assert!(rate("absent kind") >= 0.5, "{right:?}");
+    assert!(rate("absent colour") >= 0.75, "{right:?}");
+    assert_eq!(rate("absent kind"), 1.0, "{right:?}");
+    assert!(
+        n_right as f64 >= 0.95 * n as f64,
+        "{n_right} of {n}: {right:?}"
+    );
 }
 
 /// The clean instruction of each of those scenes is carried out: the

@@ -1,6 +1,7 @@
 //! Which detected objects an instruction's colour words name, from the
 //! colours a detector measured ([`crate::Appearance`]) and the lexicon's
-//! nominal colours alone.
+//! colours alone (a basic colour word by every shade of its group,
+//! [`crate::color_lexicon::word_distance`]).
 //!
 //! ```
 //! use ssr_core::color_match::ColorGroups;
@@ -25,14 +26,25 @@
 use crate::color_lexicon;
 use crate::object::{ObjectKind, SceneObject};
 
-/// How much farther (in [`crate::color_lexicon::naming_distance`]) the
+/// How much farther (in [`crate::color_lexicon::word_distance`]) the
 /// named colour may lie from an object than the object's own nearest
-/// colour word, for the object to still count as being of that colour. Nominal
-/// lexicon colours are a coarse model of how a colour renders (a dull
-/// blue lies nearer nominal gray than nominal blue), so the check is
-/// loose: 99.5% of the training colours' objects, through the cameras
-/// under every perturbation, lie within it of their own word.
-pub const NAMING_MARGIN: f32 = 60.0;
+/// colour word, for the object to still count as being of that colour.
+/// A colour word that the table lacks is given the nearest unclaimed
+/// group, and this margin is what refuses it. With colour words named by
+/// their groups' shades the nearest word is right for 0.986 of the
+/// training colours' objects, so the margin is tight: from 3 to 10 the
+/// colour groups name exactly the instruction's objects for 1.000 of the
+/// words of 40 seen scenes and 0.98-0.99 of 40 unseen ones, and 9 of the
+/// must-refuse set's 12 absent colours are refused (`tests/must_refuse.rs`);
+/// at 20, 1 of 12. The loosest of that range: a colour shifted by
+/// per-object jitter is refused more often than with a loose margin
+/// (`ssr robustness`, `object-colors`).
+pub const NAMING_MARGIN: f32 = 10.0;
+
+/// Added to every assignment cost (a naming distance less another, at most
+/// a few hundred): the search prunes on partial sums, which needs costs
+/// that never fall.
+const COST_OFFSET: f32 = 1000.0;
 
 /// Objects of one colour measure alike: those whose measured colours lie
 /// within this CIELAB distance of a group's first object join the group
@@ -64,11 +76,15 @@ pub type NamedColor = (String, Option<ObjectKind>);
 /// Objects of one colour measure alike (within [`SAME_COLOR_SPREAD`]), so
 /// they form one group. The instruction's distinct colour words name
 /// distinct groups (a colour word with a kind names a group of that kind):
-/// each goes to its own group so that the sum of
-/// their gaps (a group's distance to the word beyond its distance to its
-/// own nearest word of the vocabulary) is least. Nominal colours are too
-/// coarse to name every group alone (a rendered pink lies nearer nominal
-/// red than nominal pink), but beside a red group the pink one is the
+/// each goes to its own group so that the sum of the words' distances to
+/// their groups, each less the group's distance to its nearest other word
+/// of the vocabulary, is least: a word goes to the group it names most
+/// distinctly (a rendered red and a rendered pink both lie nearest the
+/// red shades, but the red one far more clearly). A word's gap is its
+/// group's distance to it beyond the group's distance to its own nearest
+/// word (0 when the word is that word). Lexicon colours do not
+/// name every group alone (a rendered pink lies nearer the red group's
+/// `lightcoral` than any pink), but beside a red group the pink one is the
 /// better pink. A word whose group's gap exceeds [`NAMING_MARGIN`] names
 /// nothing on the table.
 #[derive(Debug, Clone, PartialEq)]
@@ -117,31 +133,33 @@ impl ColorGroups {
             }
         }
         // gaps[w][g]: how much farther word w lies from group g than g's
-        // own nearest word.
-        let distance = |lab: [f32; 3], w: &str| {
-            color_lexicon::lab(w).map(|n| color_lexicon::naming_distance(lab, n))
+        // own nearest word (0 when w is that word); costs[w][g]: how much
+        // farther w lies from g than the nearest other word does (negative
+        // when w names g best), offset to keep every cost positive.
+        let distance = |lab: [f32; 3], w: &str| color_lexicon::word_distance(lab, w);
+        let nearest = |lab: [f32; 3], skip: Option<&str>| {
+            vocabulary
+                .iter()
+                .filter(|v| Some(**v) != skip)
+                .filter_map(|v| distance(lab, v))
+                .fold(f32::INFINITY, f32::min)
         };
-        let gaps: Vec<Vec<f32>> = words
-            .iter()
-            .map(|(w, kind)| {
-                labs.iter()
-                    .zip(&kinds)
-                    .map(|(&lab, &k)| {
-                        if kind.is_some_and(|kind| kind != k) {
-                            return f32::INFINITY;
-                        }
-                        let own = vocabulary
-                            .iter()
-                            .filter_map(|v| distance(lab, v))
-                            .fold(f32::INFINITY, f32::min);
-                        distance(lab, w).map_or(f32::INFINITY, |d| d - own)
-                    })
-                    .collect()
-            })
-            .collect();
+        let mut gaps = vec![vec![f32::INFINITY; labs.len()]; words.len()];
+        let mut costs = gaps.clone();
+        for (i, (w, kind)) in words.iter().enumerate() {
+            for (g, (&lab, &k)) in labs.iter().zip(&kinds).enumerate() {
+                if kind.is_some_and(|kind| kind != k) {
+                    continue;
+                }
+                if let Some(d) = distance(lab, w) {
+                    gaps[i][g] = d - nearest(lab, None).min(d);
+                    costs[i][g] = COST_OFFSET + d - nearest(lab, Some(w));
+                }
+            }
+        }
         let mut best: (f32, Vec<Option<usize>>) = (f32::INFINITY, vec![None; words.len()]);
         let mut chosen = Vec::with_capacity(words.len());
-        assign(&gaps, labs.len(), &mut chosen, 0.0, &mut best);
+        assign(&costs, labs.len(), &mut chosen, 0.0, &mut best);
         let words = words
             .iter()
             .zip(best.1)
@@ -181,9 +199,9 @@ impl ColorGroups {
 }
 
 /// Exhaustive search of distinct groups for the words (at most a handful
-/// of each), least total gap first; a word without a group left gets none.
+/// of each), least total cost first; a word without a group left gets none.
 fn assign(
-    gaps: &[Vec<f32>],
+    costs: &[Vec<f32>],
     groups: usize,
     chosen: &mut Vec<Option<usize>>,
     cost: f32,
@@ -193,7 +211,7 @@ fn assign(
         return;
     }
     let w = chosen.len();
-    if w == gaps.len() {
+    if w == costs.len() {
         *best = (cost, chosen.clone());
         return;
     }
@@ -204,12 +222,58 @@ fn assign(
         }
         any = true;
         chosen.push(Some(g));
-        assign(gaps, groups, chosen, cost + gaps[w][g], best);
+        assign(costs, groups, chosen, cost + costs[w][g], best);
         chosen.pop();
     }
     if !any {
         chosen.push(None);
-        assign(gaps, groups, chosen, cost + NAMING_MARGIN * 4.0, best);
+        assign(
+            costs,
+            groups,
+            chosen,
+            cost + COST_OFFSET + NAMING_MARGIN * 4.0,
+            best,
+        );
         chosen.pop();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Appearance, Grid, Pixel};
+
+    fn object(id: u32, lab: [f32; 3]) -> SceneObject {
+        SceneObject::new(
+            id,
+            Grid::new(4, 4, true),
+            Pixel::new(1, 1),
+            Grid::new(2, 2, [0u8; 3]),
+        )
+        .unwrap_or_else(|e| panic!("{e}"))
+        .with_appearance(Appearance {
+            kind: ObjectKind::Block,
+            lab,
+            height_m: 0.04,
+            footprint_m2: 0.0017,
+        })
+    }
+
+    /// A salmon pink and a strong red both lie nearest a red shade; the
+    /// word `red` alone names the one it names more distinctly, and an
+    /// absent `green` names neither (its gap exceeds the margin).
+    #[test]
+    fn a_word_names_the_group_it_names_most_distinctly() {
+        let (pink, red) = (object(1, [75.0, 38.0, 10.0]), object(2, [61.0, 64.0, 35.0]));
+        let block = Some(ObjectKind::Block);
+        let vocabulary = crate::instruction::COLOR_WORDS;
+        for order in [[&pink, &red], [&red, &pink]] {
+            let groups = ColorGroups::new(&order, &[("red", block)], &vocabulary);
+            assert_eq!(groups.named("red", block), [2]);
+            assert_eq!(groups.gap("red", block), 0.0);
+            let groups = ColorGroups::new(&order, &[("green", block)], &vocabulary);
+            assert!(groups.named("green", block).is_empty());
+            assert!(groups.gap("green", block) > NAMING_MARGIN);
+        }
     }
 }

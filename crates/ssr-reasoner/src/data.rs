@@ -262,7 +262,7 @@ pub fn masked_colors(text: &str) -> String {
 ///   spec's definition, computed from the measured positions, so that the
 ///   form reads the same whichever phrase it qualifies;
 /// - value `2k + 1`: the object's naming gap to the phrase's colour word
-///   (its [`ssr_core::color_lexicon::naming_distance`] to the word beyond
+///   (its [`ssr_core::color_lexicon::word_distance`] to the word beyond
 ///   that to its own nearest colour word, over 100, clamped to 0-1).
 ///
 /// Nothing here comes from a label: objects without a measured
