@@ -32,13 +32,12 @@ use crate::object::{ObjectKind, SceneObject};
 /// A colour word that the table lacks is given the nearest unclaimed
 /// group, and this margin is what refuses it. With colour words named by
 /// their groups' shades the nearest word is right for 0.986 of the
-/// training colours' objects, so the margin is tight: from 3 to 10 the
-/// colour groups name exactly the instruction's objects for 1.000 of the
-/// words of 40 seen scenes and 0.98-0.99 of 40 unseen ones, and 9 of the
-/// must-refuse set's 12 absent colours are refused (`tests/must_refuse.rs`);
-/// at 20, 1 of 12. The loosest of that range: a colour shifted by
-/// per-object jitter is refused more often than with a loose margin
-/// (`ssr robustness`, `object-colors`).
+/// training colours' objects, so the margin can be tight: at 10 the colour
+/// groups name exactly the instruction's objects for every word of 40 seen
+/// and 40 unseen training scenes, and 9 of the must-refuse set's 12 absent
+/// colours are refused (`tests/must_refuse.rs`); a looser margin refuses
+/// fewer. A colour shifted by per-object jitter is refused more often than
+/// with a loose margin (`ssr robustness`, `object-colors`).
 pub const NAMING_MARGIN: f32 = 10.0;
 
 /// Added to every assignment cost (a naming distance less another, at most

@@ -184,16 +184,17 @@ pub struct CascadePolicy<D, R, A> {
 /// scenes of the middle task through the cameras to refuse at most 0.5% of
 /// them, with the middle task's networks (`cargo run --release --example
 /// choose_min_confidence -- 300 0.005` gave 0.00021). With the shipped
-/// networks of every relation it refuses none of 350 validation scenes of
-/// the seven relations (their lowest confidence is 0.00109, the median
-/// 0.0029; refusing 0.5% would take 0.00124).
+/// cascade of every relation (its place guided by the selected
+/// references) it refuses none of 350 validation scenes of the seven
+/// relations (their lowest confidence is 0.00308, the median 0.00621;
+/// refusing 0.5% would take 0.00352).
 pub const DEFAULT_MIN_CONFIDENCE: f32 = 0.0002;
 
 /// How tightly the selected references guide the trained cascade's place
 /// ([`CascadePolicy::guide_place_sigma_m`]), metres. On 50 seen validation
 /// scenes of each of the seven relations through the cameras, success is
-/// 0.940 for every standard deviation from 0.01 to 0.05 m (0.911 without
-/// the guide, 0.929 at 0.08 m; `cargo run --release --example
+/// 0.997 for every standard deviation from 0.01 to 0.05 m (0.963 without
+/// the guide, 0.986 at 0.08 m; `cargo run --release --example
 /// choose_place_sigma -- 50`); this is the middle of that plateau.
 pub const DEFAULT_PLACE_SIGMA_M: f64 = 0.03;
 

@@ -251,6 +251,14 @@ impl Decision {
         self.decision.pick_object
     }
 
+    /// The target place `(x, y)` (world metres) computed from the selected
+    /// references that weighted the place heatmap, if the cascade guides
+    /// the place and the selection had the relation's number of objects.
+    #[getter]
+    fn place_target(&self) -> Option<(f64, f64)> {
+        self.decision.place_target.map(|[x, y]| (x, y))
+    }
+
     /// The decision's confidence: the lower of the pick and place peaks.
     #[getter]
     fn confidence(&self) -> f32 {

@@ -18,6 +18,11 @@ def test_the_shipped_cascade_succeeds_on_test_scene_0(cascade, scene, observatio
     assert decision.canonical_instruction == scene.instruction
     assert len(decision.selected) == 2
     assert decision.pick_object is not None
+    # The place lies within a few centimetres of the target that the
+    # selected references give (the shipped cascade guides the place).
+    tx, ty = decision.place_target
+    px, py, _ = decision.place.position
+    assert ((px - tx) ** 2 + (py - ty) ** 2) ** 0.5 < 0.05
 
 
 def test_the_decision_carries_its_arrays_and_detections(cascade, scene, observation):

@@ -69,6 +69,7 @@ class Decision:
     selected: list[int]
     """Ids of the objects selected for the place."""
     pick_object: Optional[int]
+    place_target: Optional[Tuple[float, float]]
     """Id of the object the pick was restricted to."""
     confidence: float
     """The lower of the pick and place peaks."""
