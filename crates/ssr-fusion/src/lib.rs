@@ -5,8 +5,8 @@
 //! paper deploys it, or a fixed threshold, or the top k), OR their masks,
 //! and keep the RGB heightmap inside that union ([`attention_map`]); black
 //! elsewhere. The selected references can also guide the place directly
-//! ([`place_prior`]): weights over the cells around the target place that
-//! RELATIONS_SPEC defines for them. Pure functions over the core types.
+//! ([`selected_target`], [`place_prior`]): weights over the cells around
+//! the target place that RELATIONS_SPEC defines for them. Pure functions over the core types.
 //!
 //! ```
 //! use ssr_core::{Grid, Heightmap, HeightmapGrid, Pixel, Relevance, SceneObject};
@@ -147,33 +147,28 @@ pub fn fuse(
     attention_map(heightmap, objects, &select(relevance, rule)?)
 }
 
-/// Weights over the cells of `grid` that guide a place towards the target
-/// place of `relation` for the selected references (`references`: each
-/// one's centre cell and kind; [`Relation::target_place`]): an isotropic
-/// Gaussian of standard deviation `sigma_m` metres about the target, 1 at
-/// its centre. `None` when the references are not the relation's number
-/// (the selection then guides the place through the attention map alone).
-///
-/// A place heatmap multiplied by these weights keeps the network's choice
-/// of cell and rotation near the target and loses its far modes.
+/// The target place (world xy, metres) of `relation` for the selected
+/// references (`references`: each one's centre cell on `grid` and its
+/// kind; [`Relation::target_place`]), or `None` when they are not the
+/// relation's number (the selection then guides the place through the
+/// attention map alone).
 ///
 /// ```
 /// use ssr_core::{HeightmapGrid, ObjectKind, Pixel, Relation};
-/// use ssr_fusion::place_prior;
+/// use ssr_fusion::selected_target;
 ///
 /// let grid = HeightmapGrid::ravens();
 /// let bowl = (Pixel::new(100, 80), ObjectKind::Bowl);
-/// let weights = place_prior(&grid, Relation::In, &[bowl], 0.02).unwrap();
-/// assert_eq!(weights[(100, 80)], 1.0);
-/// assert!(weights[(100, 100)] < 0.01, "0.0625 m away is three sigmas out");
-/// assert!(place_prior(&grid, Relation::Middle, &[bowl], 0.02).is_none());
+/// let centre = grid.pixel_to_world(bowl.0);
+/// let left = selected_target(&grid, Relation::LeftOf, &[bowl]).unwrap();
+/// assert!((left[1] - centre.y - 0.12).abs() < 1e-9);
+/// assert!(selected_target(&grid, Relation::Middle, &[bowl]).is_none());
 /// ```
-pub fn place_prior(
+pub fn selected_target(
     grid: &HeightmapGrid,
     relation: Relation,
     references: &[(ssr_core::Pixel, ObjectKind)],
-    sigma_m: f64,
-) -> Option<FloatImage> {
+) -> Option<[f64; 2]> {
     let centres: Vec<([f64; 2], ObjectKind)> = references
         .iter()
         .map(|&(cell, kind)| {
@@ -181,14 +176,34 @@ pub fn place_prior(
             ([p.x, p.y], kind)
         })
         .collect();
-    let target = relation.target_place(&centres)?;
+    relation.target_place(&centres)
+}
+
+/// Weights over the cells of `grid` that guide a place towards `target`
+/// (world xy, metres; [`selected_target`]): an isotropic Gaussian of
+/// standard deviation `sigma_m` metres about it, 1 at its centre.
+///
+/// A place heatmap multiplied by these weights keeps the network's choice
+/// of cell and rotation near the target and loses its far modes.
+///
+/// ```
+/// use ssr_core::{HeightmapGrid, Pixel};
+/// use ssr_fusion::place_prior;
+///
+/// let grid = HeightmapGrid::ravens();
+/// let centre = grid.pixel_to_world(Pixel::new(100, 80));
+/// let weights = place_prior(&grid, [centre.x, centre.y], 0.02);
+/// assert_eq!(weights[(100, 80)], 1.0);
+/// assert!(weights[(100, 100)] < 0.01, "0.0625 m away is three sigmas out");
+/// ```
+pub fn place_prior(grid: &HeightmapGrid, target: [f64; 2], sigma_m: f64) -> FloatImage {
     let (rows, cols) = grid.shape();
     let inv = 1.0 / (2.0 * sigma_m * sigma_m);
-    Some(Grid::from_fn(rows, cols, |cell| {
+    Grid::from_fn(rows, cols, |cell| {
         let p = grid.pixel_to_world(cell);
         let d2 = (p.x - target[0]).powi(2) + (p.y - target[1]).powi(2);
         (-d2 * inv).exp() as f32
-    }))
+    })
 }
 
 #[cfg(test)]
@@ -210,7 +225,8 @@ mod tests {
     fn the_place_prior_peaks_at_the_target() {
         let grid = HeightmapGrid::ravens();
         let block = (Pixel::new(150, 60), ObjectKind::Block);
-        let w = place_prior(&grid, Relation::Behind, &[block], 0.02).unwrap();
+        let target = selected_target(&grid, Relation::Behind, &[block]).unwrap();
+        let w = place_prior(&grid, target, 0.02);
         let (mut best, mut at) = (f32::MIN, Pixel::new(0, 0));
         for (p, &v) in w.indexed_iter() {
             if v > best {
@@ -228,7 +244,7 @@ mod tests {
         let expect = (-((one_sigma - target).norm() / 0.02).powi(2) / 2.0).exp() as f32;
         assert!((0.5..0.7).contains(&expect), "{expect}");
         assert!((w[(at.row + 6, at.col)] - expect).abs() < 1e-6);
-        assert!(place_prior(&grid, Relation::Behind, &[block, block], 0.02).is_none());
+        assert!(selected_target(&grid, Relation::Behind, &[block, block]).is_none());
     }
 
     #[test]

@@ -10,7 +10,7 @@ use ssr_core::{
     Action, AffordanceModel, AttentionMap, ObjectKind, Observation, Policy, Reasoner, Refusal,
     Relation, Relevance, Result, Role, SceneObject,
 };
-use ssr_fusion::{fuse, place_prior, Selection};
+use ssr_fusion::{fuse, place_prior, selected_target, Selection};
 
 use crate::detect::ObjectSource;
 use crate::exposure::Exposure;
@@ -169,7 +169,8 @@ pub struct CascadePolicy<D, R, A> {
     pub guide_pick: bool,
     /// Weight the place heatmap by a Gaussian of this standard deviation
     /// (metres) about the target place that RELATIONS_SPEC defines for the
-    /// selected references ([`ssr_fusion::place_prior`]: the midpoint of
+    /// selected references ([`ssr_fusion::selected_target`],
+    /// [`ssr_fusion::place_prior`]: the midpoint of
     /// two, a bowl's or block's centre, `r + 0.06 m` beside a reference),
     /// measured from their detected centres: the selection guides the
     /// place as it guides the pick. Applied only when the reasoner selected
@@ -274,15 +275,8 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
         let relation = request.as_ref().map_or(Relation::Middle, |r| r.relation);
         let guide = self.guide_place_sigma_m.and_then(|sigma| {
             let references = selected_references(&attention, &objects, request.as_ref())?;
-            let weights = place_prior(hm.grid(), relation, &references, sigma)?;
-            let centres: Vec<([f64; 2], ObjectKind)> = references
-                .iter()
-                .map(|&(cell, kind)| {
-                    let p = hm.grid().pixel_to_world(cell);
-                    ([p.x, p.y], kind)
-                })
-                .collect();
-            Some((weights, relation.target_place(&centres)?))
+            let target = selected_target(hm.grid(), relation, &references)?;
+            Some((place_prior(hm.grid(), target, sigma), target))
         });
         let affordance = act_within(
             &self.affordance,
