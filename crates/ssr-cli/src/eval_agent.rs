@@ -70,6 +70,11 @@ pub struct EvalArgs {
     /// behind-block.
     #[arg(long, conflicts_with = "task")]
     composition: Option<String>,
+    /// Leave the place to the affordance network and the attention map
+    /// alone, without the weighting about the selected references' target
+    /// place (`CascadePolicy::guide_place_sigma_m`; ssr agents).
+    #[arg(long)]
+    no_place_guide: bool,
 }
 
 /// A set of visual perturbations from the command line.
@@ -176,7 +181,10 @@ pub struct AgentResult {
 /// Success rates of `agent` with the affordance model `model` (and the
 /// reasoner in `reasoner_dir` for the cascades, reading CLIP from `clip`
 /// when it does) on test seeds `0..episodes`; with `panels`, the
-/// explanation panel of each failed episode goes there.
+/// explanation panel of each failed episode goes there. `guide_place`
+/// keeps the trained cascade's place guide
+/// ([`CascadePolicy::guide_place_sigma_m`]); without it the cascades place
+/// by the affordance network alone.
 #[allow(clippy::too_many_arguments)] // one per axis of the evaluation
 pub fn evaluate_agent(
     agent: Agent,
@@ -189,7 +197,17 @@ pub fn evaluate_agent(
     observing: &Observing,
     device: &candle_core::Device,
     panels: Option<&Path>,
+    guide_place: bool,
 ) -> anyhow::Result<AgentResult> {
+    fn guided<D>(
+        mut policy: CascadePolicy<D, TrainedReasoner, TrainedAffordance>,
+        guide_place: bool,
+    ) -> CascadePolicy<D, TrainedReasoner, TrainedAffordance> {
+        if !guide_place {
+            policy.guide_place_sigma_m = None;
+        }
+        policy
+    }
     let seeds = SeedRange::new(Partition::Test, 0, episodes)?;
     let mut by_color = ByColor::new(split);
     let mut tally_error = None;
@@ -238,22 +256,28 @@ pub fn evaluate_agent(
         }
         Agent::SsrAllMask => cascade(
             &mut Counting::new(
-                CascadePolicy::from_trained(
-                    OracleDetector,
-                    load_reasoner(reasoner_dir, clip, device)?,
-                    model,
-                )?,
+                guided(
+                    CascadePolicy::from_trained(
+                        OracleDetector,
+                        load_reasoner(reasoner_dir, clip, device)?,
+                        model,
+                    )?,
+                    guide_place,
+                ),
                 slot,
             ),
             &mut run,
         )?,
         Agent::SsrDetector => cascade(
             &mut Counting::new(
-                CascadePolicy::from_trained(
-                    SegmentingDetector::default(),
-                    load_reasoner(reasoner_dir, clip, device)?,
-                    model,
-                )?,
+                guided(
+                    CascadePolicy::from_trained(
+                        SegmentingDetector::default(),
+                        load_reasoner(reasoner_dir, clip, device)?,
+                        model,
+                    )?,
+                    guide_place,
+                ),
                 slot,
             ),
             &mut run,
@@ -314,6 +338,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         &observing,
         &device,
         args.panels.as_deref(),
+        !args.no_place_guide,
     )?;
     if args.json {
         let mut value = serde_json::to_value(report)?;
@@ -326,6 +351,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
                 let names: Vec<&str> = p.iter().map(|p| p.name()).collect();
                 map.insert("perturbations".into(), names.into());
             }
+            map.insert("place_guide".into(), (!args.no_place_guide).into());
             map.insert("weights".into(), weights.display().to_string().into());
             map.insert("trained_steps".into(), steps.into());
             if let Some(r) = relevance {

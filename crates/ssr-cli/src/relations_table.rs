@@ -118,6 +118,7 @@ pub fn run(
                     &Observing::View(view),
                     device,
                     None,
+                    true,
                 )
             };
             let seen = run(ColorSplit::Seen)?;

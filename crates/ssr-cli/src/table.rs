@@ -237,6 +237,7 @@ pub fn run(args: &TableArgs) -> anyhow::Result<()> {
                 &Observing::View(args.view),
                 &device,
                 None,
+                true,
             )
         };
         let seen = run(ColorSplit::Seen)?;
