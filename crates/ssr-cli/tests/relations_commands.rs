@@ -166,3 +166,38 @@ fn the_shipped_reasoner_selects_the_objects_of_every_form() {
         }
     }
 }
+
+/// `ssr eval --no-place-guide` runs the cascade without the weighting
+/// about the selected references' target and says so; with the guide the
+/// shipped cascade places beside a reference on these episodes at least as
+/// well as without it.
+#[test]
+fn eval_runs_with_and_without_the_place_guide() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "eval",
+            "--agent",
+            "ssr-detector",
+            "--view",
+            "cameras",
+            "--task",
+            "left-of",
+            "--episodes",
+            "20",
+            "--json",
+            "--cpu",
+        ];
+        args.extend_from_slice(extra);
+        let v: serde_json::Value = serde_json::from_str(ssr(&args, dir.path()).trim()).unwrap();
+        (
+            v["place_guide"].as_bool().unwrap(),
+            v["success_at_0.10"].as_f64().unwrap(),
+        )
+    };
+    let (guided, with) = run(&[]);
+    let (unguided, without) = run(&["--no-place-guide"]);
+    assert!(guided && !unguided);
+    assert!(with >= without, "guided {with}, unguided {without}");
+    assert!(with >= 0.9, "guided {with}");
+}
