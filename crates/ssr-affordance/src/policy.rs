@@ -600,21 +600,20 @@ fn weigh_place(place: &mut PlaceHeatmap, weights: &FloatImage) -> Result<()> {
             format!("{:?}", weights.shape()),
         ));
     }
-    let mut weighted = place.probs.clone();
-    let mut total = 0f64;
-    for map in &mut weighted {
-        for (p, &w) in map.as_mut_slice().iter_mut().zip(weights.as_slice()) {
-            *p *= w;
-            total += f64::from(*p);
-        }
-    }
+    // The total first, so that weights leaving nothing leave the heatmap
+    // untouched without a copy of it.
+    let total: f64 = place
+        .probs
+        .iter()
+        .flat_map(|map| map.as_slice().iter().zip(weights.as_slice()))
+        .map(|(&p, &w)| f64::from(p * w))
+        .sum();
     if total > 0.0 && total.is_finite() {
-        for map in &mut weighted {
-            for p in map.as_mut_slice() {
-                *p = (f64::from(*p) / total) as f32;
+        for map in &mut place.probs {
+            for (p, &w) in map.as_mut_slice().iter_mut().zip(weights.as_slice()) {
+                *p = (f64::from(*p * w) / total) as f32;
             }
         }
-        place.probs = weighted;
     }
     Ok(())
 }

@@ -324,10 +324,24 @@ pub fn family(word: &str) -> Option<&'static str> {
 /// colour term (one of [`FAMILIES`]) every name of its group, for any
 /// other lexicon name that colour alone; empty outside the lexicon.
 pub fn shades(word: &str) -> Vec<[f32; 3]> {
-    match FAMILIES.iter().find(|(term, _)| *term == word) {
-        Some((_, names)) => names.iter().filter_map(|n| lab(n)).collect(),
+    match family_shades(word) {
+        Some(labs) => labs.to_vec(),
         None => lab(word).into_iter().collect(),
     }
+}
+
+/// The shades of the basic colour term `word`, converted once (every
+/// naming of every detection reads them); `None` for any other word.
+fn family_shades(word: &str) -> Option<&'static [[f32; 3]]> {
+    static SHADES: std::sync::OnceLock<Vec<Vec<[f32; 3]>>> = std::sync::OnceLock::new();
+    let all = SHADES.get_or_init(|| {
+        FAMILIES
+            .iter()
+            .map(|(_, names)| names.iter().filter_map(|n| lab(n)).collect())
+            .collect()
+    });
+    let i = FAMILIES.iter().position(|(term, _)| *term == word)?;
+    Some(all[i].as_slice())
 }
 
 /// How far a measured colour (CIELAB) lies from the colour word `word` as
@@ -336,10 +350,15 @@ pub fn shades(word: &str) -> Vec<[f32; 3]> {
 /// group as well as its nominal one (a dull blue is nearer `steelblue`
 /// than `slategray`). `None` outside the lexicon.
 pub fn word_distance(measured: [f32; 3], word: &str) -> Option<f32> {
-    shades(word)
-        .into_iter()
-        .map(|n| naming_distance(measured, n))
-        .reduce(f32::min)
+    let nearest = |labs: &[[f32; 3]]| {
+        labs.iter()
+            .map(|&n| naming_distance(measured, n))
+            .reduce(f32::min)
+    };
+    match family_shades(word) {
+        Some(labs) => nearest(labs),
+        None => lab(word).and_then(|n| nearest(&[n])),
+    }
 }
 
 /// CIELAB coordinates (D65) of an sRGB colour given as floats in 0-1

@@ -134,14 +134,22 @@ impl ColorGroups {
         // gaps[w][g]: how much farther word w lies from group g than g's
         // own nearest word (0 when w is that word); costs[w][g]: how much
         // farther w lies from g than the nearest other word does (negative
-        // when w names g best), offset to keep every cost positive.
-        let distance = |lab: [f32; 3], w: &str| color_lexicon::word_distance(lab, w);
-        let nearest = |lab: [f32; 3], skip: Option<&str>| {
-            vocabulary
+        // when w names g best), offset to keep every cost positive. Each
+        // group's distances to the vocabulary are measured once.
+        let to_vocabulary: Vec<Vec<(&str, f32)>> = labs
+            .iter()
+            .map(|&lab| {
+                vocabulary
+                    .iter()
+                    .filter_map(|&v| color_lexicon::word_distance(lab, v).map(|d| (v, d)))
+                    .collect()
+            })
+            .collect();
+        let nearest = |g: usize, skip: Option<&str>| {
+            to_vocabulary[g]
                 .iter()
-                .filter(|v| Some(**v) != skip)
-                .filter_map(|v| distance(lab, v))
-                .fold(f32::INFINITY, f32::min)
+                .filter(|(v, _)| Some(*v) != skip)
+                .fold(f32::INFINITY, |m, &(_, d)| m.min(d))
         };
         let mut gaps = vec![vec![f32::INFINITY; labs.len()]; words.len()];
         let mut costs = gaps.clone();
@@ -150,9 +158,9 @@ impl ColorGroups {
                 if kind.is_some_and(|kind| kind != k) {
                     continue;
                 }
-                if let Some(d) = distance(lab, w) {
-                    gaps[i][g] = d - nearest(lab, None).min(d);
-                    costs[i][g] = COST_OFFSET + d - nearest(lab, Some(w));
+                if let Some(d) = color_lexicon::word_distance(lab, w) {
+                    gaps[i][g] = d - nearest(g, None).min(d);
+                    costs[i][g] = COST_OFFSET + d - nearest(g, Some(w));
                 }
             }
         }

@@ -6,7 +6,8 @@
 //! and keep the RGB heightmap inside that union ([`attention_map`]); black
 //! elsewhere. The selected references can also guide the place directly
 //! ([`selected_target`], [`place_prior`]): weights over the cells around
-//! the target place that RELATIONS_SPEC defines for them. Pure functions over the core types.
+//! the target place that RELATIONS_SPEC defines for them. Pure functions
+//! over the core types.
 //!
 //! ```
 //! use ssr_core::{Grid, Heightmap, HeightmapGrid, Pixel, Relevance, SceneObject};
