@@ -257,6 +257,63 @@ pub enum Refusal {
         /// The words.
         words: Vec<String>,
     },
+    /// Words of the instruction that no rule of the reader takes: the
+    /// instruction is not acted on in a reading its words do not support.
+    #[error("the instruction `{text}` has words that no rule reads: {}", words.iter().map(WordSpan::to_string).collect::<Vec<_>>().join(", "))]
+    UnreadWords {
+        /// The instruction as given.
+        text: String,
+        /// The words, with their positions.
+        words: Vec<WordSpan>,
+    },
+    /// The instruction makes its move depend on a condition (`if`,
+    /// `unless`, `when ... is`): this agent does not test conditions.
+    #[error("the instruction `{text}` is conditional ({word}); say the move to make")]
+    Conditional {
+        /// The instruction as given.
+        text: String,
+        /// The word that opens the condition.
+        word: WordSpan,
+    },
+    /// A word that the sentence's structure leaves with two readings
+    /// (`back` as a direction or as "return", `right` as a direction or
+    /// an intensifier).
+    #[error("the instruction `{text}` is ambiguous: {word} may be {readings}")]
+    AmbiguousWord {
+        /// The instruction as given.
+        text: String,
+        /// The word.
+        word: WordSpan,
+        /// Its readings, in words (`a direction of motion or "to where it was"`).
+        readings: String,
+    },
+    /// A distance or angle that this agent does not honour (`10 cm
+    /// behind`, `by 30 degrees`): its places are those of the relations.
+    #[error("the instruction `{text}` asks for a measure ({phrase}), which this agent does not honour; places are given by relations")]
+    Measure {
+        /// The instruction as given.
+        text: String,
+        /// The number and its unit, with positions.
+        phrase: WordSpan,
+    },
+    /// `top`, `bottom`, `upper` or `lower` used as a direction on the
+    /// table, which has front, back, left and right.
+    #[error("the instruction `{text}` uses {word} as a direction on the table; the table's directions are front, back, left and right")]
+    TableDirection {
+        /// The instruction as given.
+        text: String,
+        /// The word.
+        word: WordSpan,
+    },
+    /// A referent form, place or step that this agent's stages do not
+    /// ground (named), though the reader reads it.
+    #[error("the instruction `{text}` asks for {what}, which this agent does not yet ground")]
+    NotGrounded {
+        /// The instruction (or program) as given.
+        text: String,
+        /// What it asks for (`a place on two blocks`).
+        what: String,
+    },
     /// The decision's confidence lies below the policy's threshold.
     #[error("the decision's confidence {confidence:.4} lies below the threshold {threshold:.4}")]
     LowConfidence {
@@ -272,7 +329,9 @@ impl Refusal {
     /// `empty_instruction`, `unknown_words`, `incomplete`, `uncoloured`,
     /// `no_objects`, `referent_not_found`, `ambiguous`, `unknown_relation`,
     /// `reference_count`, `several_actions`, `negated`, `several_picks`,
-    /// `not_pickable`, `not_understood`, `low_confidence`.
+    /// `not_pickable`, `not_understood`, `unread_words`, `conditional`,
+    /// `ambiguous_word`, `measure`, `table_direction`,
+    /// `not_grounded`, `low_confidence`.
     pub fn kind(&self) -> &'static str {
         match self {
             Self::EmptyInstruction => "empty_instruction",
@@ -291,8 +350,35 @@ impl Refusal {
             Self::SeveralPicks { .. } => "several_picks",
             Self::NotPickable { .. } => "not_pickable",
             Self::NotUnderstood { .. } => "not_understood",
+            Self::UnreadWords { .. } => "unread_words",
+            Self::Conditional { .. } => "conditional",
+            Self::AmbiguousWord { .. } => "ambiguous_word",
+            Self::Measure { .. } => "measure",
+            Self::TableDirection { .. } => "table_direction",
+            Self::NotGrounded { .. } => "not_grounded",
             Self::LowConfidence { .. } => "low_confidence",
         }
+    }
+}
+
+/// A word (or a run of words) of an instruction and where it stands: its
+/// position among the words (0-based) and its byte range in the text, so
+/// that a refusal can mark it under the sentence.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct WordSpan {
+    /// The words as written.
+    pub word: String,
+    /// The position of its first word among the instruction's words, 0-based.
+    pub position: usize,
+    /// Its first byte in the text.
+    pub start: usize,
+    /// One past its last byte in the text.
+    pub end: usize,
+}
+
+impl std::fmt::Display for WordSpan {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "`{}` (word {})", self.word, self.position + 1)
     }
 }
 

@@ -52,7 +52,7 @@ pub mod view;
 pub mod weights;
 
 pub use decision::{Action, AttentionMap, PickHeatmap, PlaceHeatmap, Pose, Relevance};
-pub use error::{Error, Refusal, Result};
+pub use error::{Error, Refusal, Result, WordSpan};
 pub use grid::{FloatImage, Grid, Mask, Pixel, Rgb, RgbImage};
 pub use heightmap::{Heightmap, HeightmapGrid, WorkspaceBounds};
 pub use instruction::{canonical_instruction, ParsedInstruction};
