@@ -59,6 +59,7 @@ pub use ssr_clip as clip;
 pub use ssr_core as core;
 pub use ssr_fusion as fusion;
 pub use ssr_geometry as geometry;
+pub use ssr_language as language;
 pub use ssr_nn as nn;
 pub use ssr_pipeline as pipeline;
 pub use ssr_reasoner as reasoner;

@@ -47,7 +47,9 @@ fn instruction_like() -> impl Strategy<Value = String> {
             "block", "cubes", "bowl", "in", "middle", "of", "between", "halfway", "and",
             "left", "right", "front", "back", "rear", "on", ",", ".", "!", "  ", "'",
             "into", "onto", "top", "stack", "to", "side", "behind", "nearest", "closest",
-            "farthest", "from", "next",
+            "farthest", "from", "next", "then", "rather", "than", "instead", "not", "but",
+            "if", "corner", "table", "second", "all", "every", "10", "cm", "it", "please",
+            "blocks", "centre", "2nd", "anywhere", "after", "that", "first", "(", ")",
             "\u{2019}", "-", "\t",
         ])
         .prop_map(str::to_string),
@@ -89,6 +91,84 @@ proptest! {
             Err(other) => prop_assert!(false, "not a refusal: {other:?}"),
         }
     }
+}
+
+proptest! {
+    #![proptest_config(cases(2000))]
+
+    /// The reader gives a valid program or a refusal, never a panic; the
+    /// marks of a refusal are spans of the text; a program reads back from
+    /// its JSON; and a step's model wording reads as a step of the same
+    /// wording (the stages see a fixed point).
+    #[test]
+    fn the_reader_reads_or_refuses(text in prop_oneof![any::<String>(), instruction_like()]) {
+        match ssr::language::read_marked(&text) {
+            Ok(program) => {
+                prop_assert!(program.validate().is_ok());
+                let back = ssr::language::Program::from_json(&program.to_json()).unwrap();
+                prop_assert_eq!(&back, &program);
+                for step in &program.steps {
+                    if step.grounded().is_ok() {
+                        let wording = step.model_text();
+                        let again = ssr::language::read(&wording).unwrap();
+                        prop_assert_eq!(again.steps.len(), 1);
+                        prop_assert_eq!(again.steps[0].model_text(), wording);
+                    }
+                }
+            }
+            Err(refused) => {
+                for m in &refused.marks {
+                    prop_assert_eq!(text.get(m.start..m.end), Some(m.word.as_str()));
+                }
+                let _ = ssr::language::marked(&text, &refused.marks);
+            }
+        }
+    }
+
+    /// A program's JSON from anywhere: a program or an error naming a
+    /// field, never a panic.
+    #[test]
+    fn programs_from_any_json_validate_or_name_a_field(text in prop_oneof![
+        any::<String>(),
+        program_like(),
+    ]) {
+        match ssr::language::Program::from_json(&text) {
+            Ok(program) => prop_assert!(program.validate().is_ok()),
+            Err(e) => prop_assert!(!e.field.is_empty()),
+        }
+    }
+}
+
+/// JSON close to a program: the format's keys and values, nested at random.
+fn program_like() -> impl Strategy<Value = String> {
+    let leaf = prop_oneof![
+        Just("\"block\"".to_string()),
+        Just("\"bowl\"".to_string()),
+        Just("\"red\"".to_string()),
+        Just("\"left\"".to_string()),
+        Just("\"front\"".to_string()),
+        Just("\"in\"".to_string()),
+        Just("\"on-two\"".to_string()),
+        Just("\"corner\"".to_string()),
+        Just("\"centre\"".to_string()),
+        Just("{}".to_string()),
+        Just("null".to_string()),
+        (0u32..4).prop_map(|k| k.to_string()),
+    ];
+    let keys = prop::sample::select(vec![
+        "version", "steps", "move", "each", "to", "kind", "color", "form", "unique", "extreme",
+        "ordinal", "nearest", "farthest", "moved", "relation", "of", "region", "at", "count",
+    ]);
+    let value = leaf.prop_recursive(4, 48, 6, move |inner| {
+        prop_oneof![
+            prop::collection::vec(inner.clone(), 0..4).prop_map(|v| format!("[{}]", v.join(","))),
+            prop::collection::vec((keys.clone(), inner), 0..4).prop_map(|kv| {
+                let fields: Vec<String> = kv.iter().map(|(k, v)| format!("\"{k}\":{v}")).collect();
+                format!("{{{}}}", fields.join(","))
+            }),
+        ]
+    });
+    value.prop_map(|v| format!("{{\"version\":1,\"steps\":[{{\"move\":{v},\"to\":{v}}}]}}"))
 }
 
 proptest! {

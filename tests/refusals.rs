@@ -39,8 +39,12 @@ fn each_refusal_is_its_own_typed_error() {
 
     let nonsense = policy.decide(&observation(&scene, "zorp blick quux".into()));
     match nonsense {
-        Err(Error::Refused(Refusal::UnknownWords { unknown, .. })) => {
-            assert_eq!(unknown, ["zorp", "blick", "quux"]);
+        Err(Error::Refused(Refusal::UnreadWords { words, .. })) => {
+            let words: Vec<(&str, usize)> = words
+                .iter()
+                .map(|w| (w.word.as_str(), w.position))
+                .collect();
+            assert_eq!(words, [("zorp", 0), ("blick", 1), ("quux", 2)]);
         }
         other => panic!("nonsense instruction: {other:?}"),
     }

@@ -193,7 +193,7 @@ pub fn require_referents(
             anchor: None,
         })
         .collect();
-    require_phrases(&phrases, objects, grid)
+    require_phrases(&phrases, objects, grid).map(|_| ())
 }
 
 /// [`require_referents`] for an instruction of any relation: the pick, each
@@ -233,6 +233,18 @@ pub fn require_request_referents(
     objects: &[SceneObject],
     grid: &HeightmapGrid,
 ) -> Result<()> {
+    resolve_request_referents(request, objects, grid).map(|_| ())
+}
+
+/// [`require_request_referents`], returning the id of the detection each
+/// phrase names: the pick's first, then the references' in order. `None`
+/// when the detections say nothing of what they are (a custom detector's),
+/// so that no phrase can be resolved.
+pub fn resolve_request_referents(
+    request: &Request,
+    objects: &[SceneObject],
+    grid: &HeightmapGrid,
+) -> Result<Option<Vec<u32>>> {
     let phrases: Vec<Referring> = std::iter::once(&request.pick)
         .chain(&request.references)
         .cloned()
@@ -244,7 +256,7 @@ fn require_phrases(
     phrases: &[Referring],
     objects: &[SceneObject],
     grid: &HeightmapGrid,
-) -> Result<()> {
+) -> Result<Option<Vec<u32>>> {
     let Some(identities) = objects
         .iter()
         .map(|o| match (&o.label, &o.appearance) {
@@ -262,7 +274,7 @@ fn require_phrases(
         })
         .collect::<Option<Vec<_>>>()
     else {
-        return Ok(());
+        return Ok(None);
     };
     let mut words: Vec<(&str, Option<ObjectKind>)> = Vec::new();
     for p in phrases {
@@ -281,10 +293,11 @@ fn require_phrases(
         vocabulary: &vocabulary,
         grid,
     };
-    for phrase in phrases {
-        referents.resolve(phrase)?;
-    }
-    Ok(())
+    phrases
+        .iter()
+        .map(|phrase| referents.resolve(phrase).map(|id| id.object.id))
+        .collect::<Result<Vec<u32>>>()
+        .map(Some)
 }
 
 /// The detections a phrase may name, and what naming needs.
@@ -456,32 +469,56 @@ pub fn require_objects(heightmap: &Heightmap) -> Result<()> {
     Ok(())
 }
 
-/// Parses an instruction the way every policy must before acting: it
-/// names something known ([`Refusal::UnknownWords`]) and has an object to
-/// pick and a reference ([`Refusal::Incomplete`]). Returns the parse and
-/// its canonical wording.
-pub fn parse_instruction(text: &str) -> Result<(ParsedInstruction, String)> {
-    let parsed = ParsedInstruction::parse(text)?;
-    let canonical = parsed.canonical()?;
-    Ok((parsed, canonical))
+/// An instruction read for a model: the program the reader made of it
+/// ([`ssr_language::read`]), its one step as the referent checks' request,
+/// and the canonical wording the model reads.
+#[derive(Debug, Clone)]
+pub struct Reading {
+    /// The program read (one step).
+    pub program: ssr_language::Program,
+    /// Its step's relation, pick and references.
+    pub request: Request,
+    /// The canonical wording parsed as the middle task's parser reads it.
+    pub instruction: ParsedInstruction,
+    /// The canonical wording of the step's relation: what the models read.
+    pub text: String,
 }
 
-/// [`parse_instruction`] for a model that grounds `relations`: the middle
-/// task's alone reads exactly as [`parse_instruction`] reads it; with
-/// more, the relations parser ([`ssr_core::request::Request`]) reads the
-/// instruction, and a relation outside `relations` is refused
-/// ([`Refusal::UntrainedRelation`]). The wording returned is the canonical
-/// one of its relation.
+/// Reads an instruction the way every policy must before acting: the
+/// reader ([`ssr_language::read`]) takes every word or refuses; the program
+/// must be one step that the stages ground ([`reading_of`]).
+pub fn parse_instruction(text: &str) -> Result<(ParsedInstruction, String)> {
+    parse_for(text, &[ssr_core::Relation::Middle])
+}
+
+/// [`parse_instruction`] for a model that grounds `relations`: a relation
+/// outside them is refused ([`Refusal::UntrainedRelation`]). Returns the
+/// canonical wording, parsed, and as text.
 pub fn parse_for(
     text: &str,
     relations: &[ssr_core::Relation],
 ) -> Result<(ParsedInstruction, String)> {
-    use ssr_core::request::Request;
-    use ssr_core::Relation;
-    if relations.iter().all(|r| *r == Relation::Middle) {
-        return parse_instruction(text);
-    }
-    let request = Request::parse(text)?;
+    let reading = read_for(text, relations)?;
+    Ok((reading.instruction, reading.text))
+}
+
+/// [`parse_for`] with everything the reading gave.
+pub fn read_for(text: &str, relations: &[ssr_core::Relation]) -> Result<Reading> {
+    reading_of(ssr_language::read(text)?, text, relations)
+}
+
+/// The reading of a program (read from `text`, or given by a caller, with
+/// `text` what refusals quote): one step ([`ssr_language::single_step`])
+/// that the stages ground ([`ssr_language::grounded_request`]), of a
+/// relation in `relations`, every object of it named with a colour
+/// ([`Refusal::Uncoloured`]: on this table colour tells objects apart).
+pub fn reading_of(
+    program: ssr_language::Program,
+    text: &str,
+    relations: &[ssr_core::Relation],
+) -> Result<Reading> {
+    let step = ssr_language::single_step(text, &program)?;
+    let request = ssr_language::grounded_request(text, step)?;
     if !relations.contains(&request.relation) {
         return Err(Refusal::UntrainedRelation {
             text: text.to_string(),
@@ -490,7 +527,24 @@ pub fn parse_for(
         }
         .into());
     }
-    Ok((ParsedInstruction::parse(text)?, request.canonical()))
+    let all = std::iter::once(&request.pick)
+        .chain(&request.references)
+        .flat_map(|r| std::iter::once(r).chain(r.anchor.as_ref().map(|(_, a)| a.as_ref())));
+    if let Some(uncoloured) = all.clone().find(|p| p.color.is_none()) {
+        return Err(Refusal::Uncoloured {
+            text: text.to_string(),
+            phrase: uncoloured.render(),
+            unknown: Vec::new(),
+        }
+        .into());
+    }
+    let instruction = ParsedInstruction::parse(&request.text)?;
+    Ok(Reading {
+        text: request.text.clone(),
+        program,
+        request,
+        instruction,
+    })
 }
 
 /// CLIPort's `act`: pick at the pick heatmap's argmax, place at the place
@@ -508,6 +562,28 @@ pub fn decide<M: AffordanceModel + ?Sized>(
     let instruction = parse_for(&observation.instruction, &model.relations())?;
     require_objects(&observation.heightmap)?;
     act_on(model, &observation.heightmap, instruction, attention)
+}
+
+/// [`decide`] for a program given instead of read from the observation's
+/// instruction ([`reading_of`]; the instruction is only quoted by refusals).
+pub fn decide_program<M: AffordanceModel + ?Sized>(
+    model: &M,
+    observation: &Observation,
+    program: &ssr_language::Program,
+    attention: Option<&AttentionMap>,
+) -> Result<AffordanceDecision> {
+    let reading = reading_of(
+        program.clone(),
+        &observation.instruction,
+        &model.relations(),
+    )?;
+    require_objects(&observation.heightmap)?;
+    act_on(
+        model,
+        &observation.heightmap,
+        (reading.instruction, reading.text),
+        attention,
+    )
 }
 
 /// [`decide`]'s work once its checks have passed: `instruction` is what
@@ -681,9 +757,10 @@ mod tests {
     fn a_model_acts_on_the_relations_it_was_trained_on_and_refuses_the_rest() {
         let left = "Move the red cube left of the blue bowl.";
         let middle = "put the red block between the blue bowl and the green block";
-        // The middle task's model: the middle parser, exactly as before.
+        // The middle task's model reads every relation and refuses those
+        // it was not trained on.
         let plain = Uniform(vec![Relation::Middle]);
-        assert_eq!(kind(&plain, left), Err("unknown_relation"));
+        assert_eq!(kind(&plain, left), Err("untrained_relation"));
         assert_eq!(
             kind(&plain, middle).as_deref(),
             Ok("pick the red block in the middle of green block and blue bowl")

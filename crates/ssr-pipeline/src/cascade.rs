@@ -2,8 +2,8 @@
 //! affordance -> poses.
 
 use ssr_affordance::{
-    act_within, denoised, parse_for, require_detections, require_objects, require_referents,
-    require_request_referents, AffordanceDecision,
+    act_within, denoised, reading_of, require_detections, require_objects,
+    resolve_request_referents, AffordanceDecision,
 };
 use ssr_core::request::Request;
 use ssr_core::{
@@ -11,6 +11,7 @@ use ssr_core::{
     Relation, Relevance, Result, Role, SceneObject,
 };
 use ssr_fusion::{fuse, place_prior, selected_target, Selection};
+use ssr_language::Program;
 
 use crate::detect::ObjectSource;
 use crate::exposure::Exposure;
@@ -236,12 +237,33 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
     /// [`ssr_affordance::require_request_referents`]). The reasoner and the
     /// affordance model read the instruction's canonical wording.
     pub fn decide(&self, observation: &Observation) -> Result<CascadeDecision> {
-        let instruction = parse_for(&observation.instruction, &self.affordance.relations())?;
-        // Another relation than the middle one names its objects as the
-        // relations parser reads them (anchors included).
-        let request = Request::parse(&observation.instruction)
-            .ok()
-            .filter(|r| r.relation != Relation::Middle);
+        let program = ssr_language::read(&observation.instruction)?;
+        self.decide_program(observation, &program)
+    }
+
+    /// [`CascadePolicy::decide`] for a program given instead of read from
+    /// the observation's instruction (a caller's own reader or language
+    /// model wrote it; [`ssr_language::Program::from_json`]). The
+    /// observation's instruction is only quoted by refusals. The program
+    /// must be one step that the stages ground
+    /// ([`ssr_affordance::reading_of`]).
+    pub fn decide_program(
+        &self,
+        observation: &Observation,
+        program: &Program,
+    ) -> Result<CascadeDecision> {
+        let quoted = if observation.instruction.trim().is_empty() {
+            program.to_json()
+        } else {
+            observation.instruction.clone()
+        };
+        let reading = reading_of(program.clone(), &quoted, &self.affordance.relations())?;
+        let resolved_pick = reading.request.pick.direction.is_some()
+            && reading.request.relation == Relation::Middle;
+        // Another relation than the middle one guides the place by the
+        // kind its phrase names.
+        let request = Some(reading.request.clone()).filter(|r| r.relation != Relation::Middle);
+        let instruction = (reading.instruction, reading.text);
         require_objects(&observation.heightmap)?;
         let observation = denoised(observation);
         let hm = &observation.heightmap;
@@ -250,15 +272,21 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
         let exposure_gain = self
             .exposure
             .map_or(1.0, |exposure| exposure.apply(hm, &mut objects));
-        match &request {
-            Some(request) => require_request_referents(request, &objects, hm.grid())?,
-            None => require_referents(&instruction.0, &objects, hm.grid())?,
-        }
+        let resolved = resolve_request_referents(&reading.request, &objects, hm.grid())?;
         let relevance = self
             .reasoner
             .relevance(&instruction.1, &objects, Role::Place)?;
         let attention = fuse(hm, &objects, &relevance, self.selection)?;
-        let pick_object = if self.guide_pick {
+        // The middle template names the block to pick by colour alone; a
+        // direction the person gave it picks the block the referent check
+        // resolved, computed from the detections.
+        let resolved_pick = resolved
+            .as_ref()
+            .filter(|_| resolved_pick)
+            .and_then(|ids| objects.iter().find(|o| o.id == ids[0]));
+        let pick_object = if let Some(object) = resolved_pick {
+            Some(object)
+        } else if self.guide_pick {
             self.reasoner
                 .relevance(&instruction.1, &objects, Role::Pick)
                 .ok()

@@ -454,18 +454,18 @@ impl RelationScene {
     /// other verbs, other words for the relation (`into`, `on top of`, `on
     /// the left side of`), referents worded after the noun (`the red block
     /// on the left`, `closest to`, `furthest from`), and a sentence with
-    /// capitals and a full stop. Each parses to the canonical wording
-    /// (`ssr_core::request::Request`). The middle relation has its own
+    /// capitals and a full stop. Each reads as one step in the canonical
+    /// wording (`ssr_language::read`). The middle relation has its own
     /// families (`crate::Paraphrase`); for it every entry is the canonical
     /// wording.
     ///
     /// ```
-    /// use ssr_core::request::Request;
     /// use ssr_tabletop::{ColorSplit, Relation, RelationScene};
     ///
     /// let scene = RelationScene::sample(Relation::LeftOf, ColorSplit::Seen, 3)?;
     /// for (family, text) in scene.wordings() {
-    ///     assert_eq!(Request::parse(&text)?.canonical(), scene.instruction(), "{family}: {text}");
+    ///     let program = ssr_language::read(&text)?;
+    ///     assert_eq!(program.steps[0].model_text(), scene.instruction(), "{family}: {text}");
     /// }
     /// # Ok::<(), ssr_core::Error>(())
     /// ```

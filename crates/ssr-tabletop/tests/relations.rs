@@ -426,20 +426,22 @@ fn scenes_are_a_pure_function_of_relation_split_and_seed() {
     assert_eq!(Relation::parse("in-front-of").unwrap(), Relation::InFrontOf);
 }
 
-/// The parser reads every generated instruction back into the scene's
-/// structure, and its canonical wording is the generator's.
+/// The reader takes every word of every generated instruction, in every
+/// wording family, and reads it into one step whose objects are the
+/// scene's referents and whose canonical wording is the generator's.
 #[test]
-fn every_generated_instruction_parses_back_into_its_scene() {
-    use ssr_core::request::{Distance, Referring, Request};
+fn every_generated_instruction_reads_back_into_its_scene() {
+    use ssr_language::{Form as Read, Object, Place, PlaceRelation};
 
-    fn matches(phrase: &Referring, referent: &Referent) -> bool {
-        let base = phrase.color.as_deref() == Some(referent.color.name())
-            && phrase.kind == Some(referent.kind);
-        base && match (&referent.form, &phrase.direction, &phrase.anchor) {
-            (Form::Unique, None, None) => true,
-            (Form::Extreme(d), Some(w), None) => w == d.name(),
-            (Form::Nearest(a), None, Some((Distance::Nearest, p)))
-            | (Form::Farthest(a), None, Some((Distance::Farthest, p))) => matches(p, a),
+    fn matches(object: &Object, referent: &Referent) -> bool {
+        let base =
+            object.color.as_deref() == Some(referent.color.name()) && object.kind == referent.kind;
+        base && match (&referent.form, &object.form) {
+            (Form::Unique, Read::Unique) => true,
+            (Form::Extreme(d), Read::Extreme(w)) => w.name() == d.name(),
+            (Form::Nearest(a), Read::Nearest(p)) | (Form::Farthest(a), Read::Farthest(p)) => {
+                matches(p, a)
+            }
             _ => false,
         }
     }
@@ -454,29 +456,28 @@ fn every_generated_instruction_parses_back_into_its_scene() {
     }
     for scene in all {
         let text = scene.instruction();
-        // Every wording family reads as the canonical wording.
         let wordings = scene.wordings();
         assert_eq!(wordings.len(), ssr_tabletop::RELATION_WORDINGS.len());
         for (family, worded) in wordings {
-            let read =
-                Request::parse(&worded).unwrap_or_else(|e| panic!("{family}: {worded}: {e}"));
-            assert_eq!(read.canonical(), text, "{family}: {worded}");
+            let program =
+                ssr_language::read(&worded).unwrap_or_else(|e| panic!("{family}: {worded}: {e}"));
+            assert_eq!(program.steps.len(), 1, "{family}: {worded}");
+            assert_eq!(program.steps[0].model_text(), text, "{family}: {worded}");
         }
-        let request = Request::parse(&text).unwrap_or_else(|e| panic!("{text}: {e}"));
-        assert_eq!(request.relation, scene.relation, "{text}");
-        assert_eq!(request.canonical(), text);
+        let program = ssr_language::read(&text).unwrap_or_else(|e| panic!("{text}: {e}"));
+        let step = &program.steps[0];
+        let Place::Relation { relation, of } = &step.to else {
+            panic!("{text}: {step:?}")
+        };
+        assert_eq!(*relation, PlaceRelation::Spec(scene.relation), "{text}");
+        assert_eq!(step.model_text(), text);
         if scene.relation != Relation::Middle {
             assert!(
-                matches(&request.pick, &scene.pick),
-                "{text}: {:?}",
-                request.pick
+                matches(step.target.object(), &scene.pick),
+                "{text}: {step:?}"
             );
-            assert_eq!(request.references.len(), 1);
-            assert!(
-                matches(&request.references[0], &scene.references[0]),
-                "{text}: {:?}",
-                request.references
-            );
+            assert_eq!(of.len(), 1);
+            assert!(matches(&of[0], &scene.references[0]), "{text}: {of:?}");
         }
     }
 }

@@ -124,8 +124,14 @@ fn check(scene: &Scene) {
     );
     for p in Paraphrase::ALL {
         let text = s.render(p);
-        let canonical = ssr_core::canonical_instruction(&text).unwrap();
-        assert_eq!(canonical, scene.instruction(), "{}: `{text}`", p.name());
+        let program = ssr_language::read(&text).unwrap();
+        assert_eq!(program.steps.len(), 1, "{}: `{text}`", p.name());
+        assert_eq!(
+            program.steps[0].model_text(),
+            scene.instruction(),
+            "{}: `{text}`",
+            p.name()
+        );
     }
 }
 
@@ -193,24 +199,26 @@ fn direction_rewrites_recompute_references_and_keep_the_rules() {
     assert!(total > 300 * 4, "{total}");
 }
 
-/// Every wording family reads as the paper's template, with no unknown
-/// word, on both splits.
+/// Every word of every wording family is taken by a rule of the reader,
+/// and each reads as one step in the paper's template, on both splits.
 #[test]
-fn every_wording_family_parses_to_the_template() {
+fn every_wording_family_reads_as_the_template() {
     for split in [ColorSplit::Seen, ColorSplit::Unseen] {
         for seed in 0..500 {
             let scene = Scene::sample(split, seed).unwrap();
             let paper = scene.slots.render(Paraphrase::Paper);
             for family in Paraphrase::ALL {
                 let text = scene.slots.render(family);
-                let parsed = ssr_core::ParsedInstruction::parse(&text).unwrap();
+                let program = ssr_language::read(&text).unwrap_or_else(|e| {
+                    panic!("{} ({split:?} seed {seed}): `{text}`: {e}", family.name())
+                });
+                assert_eq!(program.steps.len(), 1, "`{text}`");
                 assert_eq!(
-                    parsed.canonical().unwrap(),
+                    program.steps[0].model_text(),
                     paper,
                     "{} ({split:?} seed {seed}): `{text}`",
                     family.name()
                 );
-                assert!(parsed.unknown_words.is_empty(), "`{text}`: {parsed:?}");
             }
         }
     }
