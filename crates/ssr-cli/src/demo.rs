@@ -74,10 +74,6 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
     );
     println!("instruction: {}", observation.instruction);
     println!("read as:     {}", d.affordance.text);
-    let unknown = &d.affordance.instruction.unknown_words;
-    if !unknown.is_empty() {
-        println!("unknown words (ignored): {}", unknown.join(", "));
-    }
     println!(
         "detected {} objects; selected {} as the references of the place",
         d.objects.len(),

@@ -10,6 +10,7 @@ mod export;
 mod failure_panels;
 mod generate;
 mod heightmap;
+mod parse;
 mod predict;
 mod progress;
 mod relations_table;
@@ -64,6 +65,9 @@ enum Command {
     /// One decision on a recorded episode: pick and place poses, detected
     /// objects with scores, and the explanation panel (`--png`).
     Predict(predict::PredictArgs),
+    /// Read an instruction into its program (no scene needed), or say why
+    /// it is refused, marking the words at fault.
+    Parse(parse::ParseArgs),
     /// The paper's Table 1 for the trained weights: every agent on both
     /// splits, beside the paper's numbers (Markdown and JSON).
     Table(table::TableArgs),
@@ -122,6 +126,7 @@ fn main() -> std::process::ExitCode {
         Command::EvalReasoner(args) => eval_reasoner::run(&args),
         Command::Eval(args) => eval_agent::run(&args),
         Command::Predict(args) => predict::run(&args),
+        Command::Parse(args) => parse::run(&args),
         Command::Table(args) => table::run(&args),
         Command::Robustness(args) => robustness::run(&args),
         Command::Soak(args) => soak::run(&args),

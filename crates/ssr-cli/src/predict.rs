@@ -6,10 +6,11 @@ use std::path::PathBuf;
 
 use clap::Args;
 use serde_json::json;
-use ssr_affordance::decide;
+use ssr_affordance::{decide, decide_program};
 use ssr_core::io::write_rgb_png;
 use ssr_core::{select_device, Observation, Pose};
 use ssr_geometry::Episode;
+use ssr_language::Program;
 use ssr_pipeline::{explanation_panel, PanelInputs};
 use ssr_reasoner::DEFAULT_WEIGHTS_DIR;
 
@@ -22,8 +23,13 @@ pub struct PredictArgs {
     #[arg(long)]
     episode: PathBuf,
     /// Replaces the episode's instruction (any wording).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "program")]
     instruction: Option<String>,
+    /// Decide from this program (TASKS_SPEC's JSON, as `ssr parse --json`
+    /// prints it, or as a caller's own language model writes it) instead
+    /// of reading an instruction.
+    #[arg(long)]
+    program: Option<PathBuf>,
     /// The agent: ssr-detector (default) or cliport; the oracle agents
     /// need ground truth, which a recording does not have.
     #[arg(long, value_enum, default_value = "ssr-detector")]
@@ -85,13 +91,20 @@ fn decide_and_print(args: &PredictArgs) -> anyhow::Result<()> {
     }
     let device = select_device(args.cpu)?;
     let episode = Episode::read(&args.episode)?;
+    let given = args.program.as_ref().map(Program::read).transpose()?;
     let observation = Observation {
-        instruction: args
-            .instruction
-            .clone()
-            .unwrap_or_else(|| episode.instruction().to_string()),
+        instruction: match (&given, &args.instruction) {
+            // Refusals quote the program given.
+            (Some(program), _) => program.to_json(),
+            (None, Some(text)) => text.clone(),
+            (None, None) => episode.instruction().to_string(),
+        },
         heightmap: episode.fuse()?.heightmap,
         ground_truth: None,
+    };
+    let program = match given {
+        Some(program) => program,
+        None => ssr_language::read(&observation.instruction)?,
     };
     let hm = &observation.heightmap;
     let (affordance, objects_json, margin, gain, panel) = if args.agent == Agent::SsrDetector {
@@ -105,7 +118,7 @@ fn decide_and_print(args: &PredictArgs) -> anyhow::Result<()> {
             &device,
         )?;
         policy.min_confidence = args.min_confidence;
-        let d = policy.decide(&observation)?;
+        let d = policy.decide_program(&observation, &program)?;
         let objects: Vec<_> = d
             .objects
             .iter()
@@ -143,7 +156,11 @@ fn decide_and_print(args: &PredictArgs) -> anyhow::Result<()> {
         let clip = args.clip.optional()?;
         let (model, _) =
             load_affordance(args.agent, args.weights.as_deref(), clip.as_ref(), &device)?;
-        let d = decide(&model, &observation, None)?;
+        let d = if args.program.is_some() {
+            decide_program(&model, &observation, &program, None)?
+        } else {
+            decide(&model, &observation, None)?
+        };
         let panel = args.png.as_ref().map(|_| {
             explanation_panel(&PanelInputs::from_affordance(
                 &observation.instruction,
@@ -157,7 +174,6 @@ fn decide_and_print(args: &PredictArgs) -> anyhow::Result<()> {
         write_rgb_png(path, panel)?;
     }
     let action = affordance.action;
-    let parsed = &affordance.instruction;
     let canonical = &affordance.text;
     let confidence = json!({
         "relevance_margin": margin,
@@ -169,8 +185,8 @@ fn decide_and_print(args: &PredictArgs) -> anyhow::Result<()> {
         let value = json!({
             "agent": args.agent.name(),
             "instruction": observation.instruction,
+            "program": program.to_value(),
             "canonical_instruction": canonical,
-            "unknown_words": parsed.unknown_words,
             "pick": pose_json(&action.pick),
             "place": pose_json(&action.place),
             "confidence": confidence,
@@ -180,13 +196,10 @@ fn decide_and_print(args: &PredictArgs) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string(&value)?);
     } else {
         println!("instruction: {}", observation.instruction);
-        println!("read as:     {canonical}");
-        if !parsed.unknown_words.is_empty() {
-            println!(
-                "unknown words (ignored): {}",
-                parsed.unknown_words.join(", ")
-            );
+        for (i, step) in program.steps.iter().enumerate() {
+            println!("step {i}:      {}", step.describe());
         }
+        println!("read as:     {canonical}");
         println!(
             "pick  at ({:.3}, {:.3}, {:.3}) m, yaw {:.2} rad",
             action.pick.position.x,

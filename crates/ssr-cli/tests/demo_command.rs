@@ -1,7 +1,7 @@
 //! `ssr demo`, run from outside the repository with a typed instruction:
-//! the shipped weights are found from the executable, the words it could
-//! not read are named rather than dropped in silence, and an object named
-//! by an unknown colour is refused.
+//! the shipped weights are found from the executable, and an instruction
+//! with a word no rule reads (an unknown colour among them) is refused,
+//! naming the word, rather than acted on with the word dropped.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly by design
 
@@ -23,11 +23,11 @@ fn demo(elsewhere: &std::path::Path, instruction: &str) -> std::process::Output 
 }
 
 #[test]
-fn demo_runs_from_another_directory_and_names_the_words_it_ignored() {
+fn demo_runs_from_another_directory_and_refuses_the_words_no_rule_reads() {
     let elsewhere = tempfile::tempdir().unwrap();
     let out = demo(
         elsewhere.path(),
-        "Please move the green cube zorp midway between the cyan bowl on the right and the right blue block",
+        "Please move the green cube midway between the cyan bowl on the right and the right blue block",
     );
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
@@ -35,12 +35,16 @@ fn demo_runs_from_another_directory_and_names_the_words_it_ignored() {
         "{stdout}{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let ignored = stdout
-        .lines()
-        .find(|l| l.starts_with("unknown words (ignored): "))
-        .unwrap_or_else(|| panic!("{stdout}"));
-    assert!(ignored.contains("zorp"), "{ignored}");
+    assert!(stdout.contains("read as:"), "{stdout}");
     assert!(elsewhere.path().join("target/demo/panel.png").is_file());
+
+    let out = demo(
+        elsewhere.path(),
+        "Please move the green cube zorp midway between the cyan bowl on the right and the right blue block",
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{stderr}");
+    assert!(stderr.contains("`zorp` (word 6)"), "{stderr}");
 
     // A colour the lexicon lacks leaves the block unnamed: refused, and
     // the refusal names the word.

@@ -38,7 +38,7 @@ fn predict_exits_non_zero_on_a_refusal_and_reports_confidence_otherwise() {
     );
     // With --json the refusal is one JSON object, and no pose.
     let refusal: serde_json::Value = serde_json::from_slice(&refused.stdout).unwrap();
-    assert_eq!(refusal["refused"]["kind"], "unknown_words", "{refusal}");
+    assert_eq!(refusal["refused"]["kind"], "unread_words", "{refusal}");
     assert!(
         refusal["pick"].is_null(),
         "a refusal prints no pose: {refusal}"
@@ -53,7 +53,12 @@ fn predict_exits_non_zero_on_a_refusal_and_reports_confidence_otherwise() {
     );
     let value: serde_json::Value = serde_json::from_slice(&ok.stdout).unwrap();
     assert_eq!(value["canonical_instruction"], scene.instruction());
-    assert_eq!(value["unknown_words"], serde_json::json!(["kindly"]));
+    // `please` and `kindly` are politeness words: taken, and no slot.
+    assert_eq!(
+        value["program"]["steps"].as_array().unwrap().len(),
+        1,
+        "{value}"
+    );
     for key in ["relevance_margin", "pick_peak", "place_peak", "confidence"] {
         assert!(
             value["confidence"][key].as_f64().unwrap() > 0.0,
@@ -62,6 +67,80 @@ fn predict_exits_non_zero_on_a_refusal_and_reports_confidence_otherwise() {
     }
     // Our own render: the open table is at its reference brightness.
     assert_eq!(value["exposure_gain"].as_f64(), Some(1.0), "{value}");
+}
+
+/// `ssr predict --program` decides from a program as from the words it
+/// was read from, and `ssr parse` prints that program or marks the words a
+/// refusal is about.
+#[test]
+fn predict_decides_from_a_program_that_parse_printed() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = Scene::sample(ColorSplit::Seen, 4).unwrap();
+    scene_episode(&scene, &Camera::ravens_rig(), HeightmapGrid::ravens())
+        .unwrap()
+        .write(tmp.path().join("episode"))
+        .unwrap();
+    let ssr = env!("CARGO_BIN_EXE_ssr");
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+    let typed = scene.slots.render(Paraphrase::Fronted);
+    let parsed = Command::new(ssr)
+        .args(["parse", "--json", &typed])
+        .output()
+        .unwrap();
+    assert!(
+        parsed.status.success(),
+        "{}",
+        String::from_utf8_lossy(&parsed.stderr)
+    );
+    let program = tmp.path().join("program.json");
+    std::fs::write(&program, &parsed.stdout).unwrap();
+    let predict = |extra: &[&std::ffi::OsStr]| {
+        let out = Command::new(ssr)
+            .current_dir(root)
+            .args(["predict", "--cpu", "--json", "--episode"])
+            .arg(tmp.path().join("episode"))
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
+    };
+    let from_words = predict(&["--instruction".as_ref(), typed.as_ref()]);
+    let from_program = predict(&["--program".as_ref(), program.as_os_str()]);
+    assert_eq!(from_words["pick"], from_program["pick"]);
+    assert_eq!(from_words["place"], from_program["place"]);
+    assert_eq!(from_words["program"], from_program["program"]);
+
+    // A program with a bad field is refused naming it.
+    let mut bad: serde_json::Value = serde_json::from_slice(&parsed.stdout).unwrap();
+    bad["steps"][0]["to"]["of"] = serde_json::json!([]);
+    std::fs::write(&program, bad.to_string()).unwrap();
+    let out = Command::new(ssr)
+        .current_dir(root)
+        .args(["predict", "--cpu", "--episode"])
+        .arg(tmp.path().join("episode"))
+        .arg("--program")
+        .arg(&program)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("steps[0].to.of"), "{stderr}");
+
+    // A refusal of the reader marks its words under the sentence.
+    let text = "put the red block 10 cm behind the blue bowl";
+    let out = Command::new(ssr).args(["parse", text]).output().unwrap();
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains(&format!("{text}\n{}^^^^^", " ".repeat(18))),
+        "{stderr}"
+    );
+    assert!(stderr.contains("measure"), "{stderr}");
 }
 
 /// The same episode and weights give the same decision, to the bit, run
