@@ -15,6 +15,7 @@ use ssr_pipeline::TrainedCascade;
 use crate::arrays::{depth_image, rgb_image};
 use crate::decision::Decision;
 use crate::errors::{invalid, OrPyErr, SsrError};
+use crate::program::Program;
 
 /// The trained cascade (detector, reasoner, attention map, affordance
 /// network) on the CPU.
@@ -183,15 +184,20 @@ impl Cascade {
     /// ([[x0, x1], [y0, y1], [z0, z1]]) or `pixel_size` (metres) say
     /// otherwise.
     ///
+    /// `program` (an `ssr.Program`, read by `plan` or written by a
+    /// caller's own language model) decides in place of an instruction;
+    /// the two are not given together.
+    ///
     /// Raises `ssr.Refused` when the instruction or the scene is not one
     /// the cascade understood, and `ssr.InvalidInput` naming a malformed
     /// argument.
-    #[pyo3(signature = (instruction = None, *, episode = None, colors = None, depths = None, cameras = None, workspace_bounds = None, pixel_size = None))]
+    #[pyo3(signature = (instruction = None, *, program = None, episode = None, colors = None, depths = None, cameras = None, workspace_bounds = None, pixel_size = None))]
     #[allow(clippy::too_many_arguments)]
     fn decide(
         &self,
         py: Python<'_>,
         instruction: Option<String>,
+        program: Option<Program>,
         episode: Option<PathBuf>,
         colors: Option<Bound<'_, PyAny>>,
         depths: Option<Bound<'_, PyAny>>,
@@ -211,12 +217,18 @@ impl Cascade {
                 episode
             }
             (None, Some(colors), Some(depths), Some(cameras)) => {
-                let text = instruction
-                    .as_deref()
-                    .ok_or_else(|| invalid("`instruction` is needed with camera arrays"))?;
+                let text = match (&instruction, &program) {
+                    (Some(text), _) => text.clone(),
+                    (None, Some(p)) => p.program.to_json(),
+                    (None, None) => {
+                        return Err(invalid(
+                            "`instruction` or `program` is needed with camera arrays",
+                        ))
+                    }
+                };
                 episode_from_arrays(
                     py,
-                    text,
+                    &text,
                     &colors,
                     &depths,
                     &cameras,
@@ -231,7 +243,19 @@ impl Cascade {
                 ))
             }
         };
-        let instruction = instruction.unwrap_or_else(|| episode.instruction().to_string());
+        if instruction.is_some() && program.is_some() {
+            return Err(invalid("give `instruction` or `program`, not both"));
+        }
+        let instruction = match (&instruction, &program) {
+            (Some(text), _) => text.clone(),
+            // Refusals quote the program given.
+            (None, Some(p)) => p.program.to_json(),
+            (None, None) => episode.instruction().to_string(),
+        };
+        let program = match program {
+            Some(p) => p,
+            None => Program::read(&instruction)?,
+        };
         // The lock is taken without the GIL, so that a thread waiting for
         // the cascade never blocks the interpreter.
         let (decision, heightmap) = py.detach(|| -> PyResult<_> {
@@ -242,10 +266,19 @@ impl Cascade {
                 heightmap,
                 ground_truth: None,
             };
-            let decision = policy.decide(&observation).py_err()?;
+            let decision = policy
+                .decide_program(&observation, &program.program)
+                .py_err()?;
             Ok((decision, observation.heightmap))
         })?;
-        Ok(Decision::new(decision, heightmap, instruction))
+        Ok(Decision::new(decision, heightmap, instruction, program))
+    }
+
+    /// The program `text` reads as (`ssr.Program.read`), with no scene:
+    /// what `decide` would act on. Raises `ssr.Refused` (with `words`)
+    /// when the reader refuses it.
+    fn plan(&self, text: &str) -> PyResult<Program> {
+        Program::read(text)
     }
 
     fn __repr__(&self) -> String {

@@ -9,6 +9,7 @@ use ssr_pipeline::{explanation_panel, CascadeDecision, PanelInputs};
 
 use crate::arrays::{float_array, float_stack, mask_array, rgb_array};
 use crate::errors::OrPyErr;
+use crate::program::Program;
 
 /// Python's repr of a bool.
 pub fn py_bool(b: bool) -> &'static str {
@@ -166,15 +167,23 @@ pub struct Decision {
     decision: CascadeDecision,
     heightmap: Heightmap,
     instruction: String,
+    program: Program,
 }
 
 impl Decision {
-    /// Wraps a cascade decision on `heightmap` for `instruction`.
-    pub fn new(decision: CascadeDecision, heightmap: Heightmap, instruction: String) -> Self {
+    /// Wraps a cascade decision on `heightmap` for `instruction`, read as
+    /// (or given) `program`.
+    pub fn new(
+        decision: CascadeDecision,
+        heightmap: Heightmap,
+        instruction: String,
+        program: Program,
+    ) -> Self {
         Self {
             decision,
             heightmap,
             instruction,
+            program,
         }
     }
 
@@ -210,11 +219,10 @@ impl Decision {
         self.decision.affordance.text.clone()
     }
 
-    /// Words of the instruction that were not understood and carried no
-    /// meaning the cascade needed.
+    /// The program decided on (read from the instruction, or given).
     #[getter]
-    fn unknown_words(&self) -> Vec<String> {
-        self.decision.affordance.instruction.unknown_words.clone()
+    fn program(&self) -> Program {
+        self.program.clone()
     }
 
     /// The detected objects, with the reasoner's scores.

@@ -45,6 +45,7 @@ pub fn to_py(error: Error) -> PyErr {
             // Setting attributes on a fresh exception instance cannot fail.
             let _ = value.setattr("kind", refusal.kind());
             let _ = value.setattr("message", message);
+            let _ = value.setattr("words", pyo3::types::PyList::empty(py));
             err
         }),
         Error::InvalidField { .. }
@@ -55,6 +56,27 @@ pub fn to_py(error: Error) -> PyErr {
         Error::MissingFile { .. } | Error::MissingAsset { .. } => MissingFile::new_err(message),
         _ => SsrError::new_err(message),
     }
+}
+
+/// The Python exception for an instruction the reader refused, with the
+/// words at fault as `words` (dicts of `word`, `position`, `start`, `end`;
+/// positions count words from 0, `start` and `end` are byte offsets).
+pub fn refused_with_words(refused: ssr_language::Refused) -> PyErr {
+    let marks = refused.marks.clone();
+    let err = to_py(refused.into());
+    Python::attach(|py| {
+        let words = pyo3::types::PyList::empty(py);
+        for m in &marks {
+            let d = pyo3::types::PyDict::new(py);
+            let _ = d.set_item("word", &m.word);
+            let _ = d.set_item("position", m.position);
+            let _ = d.set_item("start", m.start);
+            let _ = d.set_item("end", m.end);
+            let _ = words.append(d);
+        }
+        let _ = err.value(py).setattr("words", words);
+    });
+    err
 }
 
 /// An [`InvalidInput`] naming the argument.

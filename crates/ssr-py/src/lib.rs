@@ -22,6 +22,7 @@ mod arrays;
 mod cascade;
 mod decision;
 mod errors;
+mod program;
 mod scene;
 
 use pyo3::prelude::*;
@@ -29,6 +30,7 @@ use pyo3::prelude::*;
 pub use cascade::Cascade;
 pub use decision::{Decision, DetectedObject, Pose};
 pub use errors::{InvalidInput, MissingFile, Refused, SsrError};
+pub use program::Program;
 pub use scene::{Outcome, Scene};
 
 /// The compiled module `ssr._ssr`.
@@ -39,6 +41,7 @@ fn _ssr(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Decision>()?;
     m.add_class::<DetectedObject>()?;
     m.add_class::<Pose>()?;
+    m.add_class::<Program>()?;
     m.add_class::<Scene>()?;
     m.add_class::<Outcome>()?;
     m.add("SsrError", py.get_type::<SsrError>())?;

@@ -16,7 +16,9 @@ import ssr
         ("don't put the gray block between the front yellow block and the right cyan bowl", "negated"),
         ("put the gray block between the yellow block and the cyan bowl, then stack it on the green block", "several_actions"),
         ("pick the cyan bowl in the middle of the front yellow block and the right cyan bowl", "not_pickable"),
-        ("zorp blick quux", "unknown_words"),
+        ("zorp blick quux", "unread_words"),
+        ("if the yellow block is in front, put the gray block in the cyan bowl", "conditional"),
+        ("put the gray block anywhere but in the cyan bowl", "negated"),
     ],
 )
 def test_refusals_raise_refused_with_their_kind(cascade, observation, instruction, kind):

@@ -20,6 +20,8 @@ class Refused(SsrError):
     """The refusal's stable name: ``ambiguous``, ``referent_not_found``, ``low_confidence``, ..."""
     message: str
     """What was wrong, naming the phrase and what was found."""
+    words: list[dict[str, Any]]
+    """The words at fault (``word``, ``position``, ``start``, ``end``), where the reader refused."""
 
 class InvalidInput(SsrError):
     """A malformed argument, array, file or field; the message names it."""
@@ -56,6 +58,23 @@ class DetectedObject:
     mask: npt.NDArray[np.bool_]
     """Its cells, of the heightmap's shape."""
 
+class Program:
+    """An instruction read into steps (TASKS_SPEC's program, JSON version 1)."""
+
+    steps: list[dict[str, Any]]
+    """The steps as dicts of the JSON format."""
+    descriptions: list[str]
+    """Each step in words."""
+    @staticmethod
+    def read(text: str) -> "Program":
+        """Reads an instruction; raises ``Refused`` (with ``words``) when refused."""
+    @staticmethod
+    def from_json(text: str) -> "Program":
+        """Reads a program's JSON; raises ``InvalidInput`` naming the bad field."""
+    def to_json(self, indent: Optional[int] = None) -> str:
+        """The program as JSON text."""
+    def __len__(self) -> int: ...
+
 class Decision:
     """One decision of the cascade and everything it was decided from."""
 
@@ -64,7 +83,8 @@ class Decision:
     instruction: str
     canonical_instruction: str
     """The instruction as the models read it."""
-    unknown_words: list[str]
+    program: Program
+    """The program decided on (read from the instruction, or given)."""
     objects: list[DetectedObject]
     selected: list[int]
     """Ids of the objects selected for the place."""
@@ -105,10 +125,13 @@ class Cascade:
         reasoner: _Path, affordance: _Path, *, min_confidence: Optional[float] = None
     ) -> "Cascade":
         """The cascade from a reasoner and an affordance checkpoint folder."""
+    def plan(self, text: str) -> Program:
+        """The program ``text`` reads as, with no scene."""
     def decide(
         self,
         instruction: Optional[str] = None,
         *,
+        program: Optional[Program] = None,
         episode: Optional[_Path] = None,
         colors: Optional[Sequence[npt.NDArray[np.uint8]]] = None,
         depths: Optional[Sequence[npt.NDArray[np.floating[Any]]]] = None,
