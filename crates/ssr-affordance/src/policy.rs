@@ -191,6 +191,7 @@ pub fn require_referents(
             kind: p.kind,
             direction: p.direction.clone(),
             anchor: None,
+            ordinal: None,
         })
         .collect();
     require_phrases(&phrases, objects, grid).map(|_| ())
@@ -334,6 +335,9 @@ impl<'a> Referents<'a> {
             Some((distance, anchor)) => Some((distance, anchor, self.resolve(anchor)?)),
             None => None,
         };
+        if let (Some((k, side)), false) = (&phrase.ordinal, matches.is_empty()) {
+            return self.ordinal(phrase, &matches, *k, side);
+        }
         match (matches.as_slice(), &phrase.direction, anchor) {
             ([], _, _) => {
                 let mut found: Vec<String> = self
@@ -401,6 +405,65 @@ impl<'a> Referents<'a> {
             }
             (_, None, None) => Err(ambiguous("no direction chooses among them".to_string())),
         }
+    }
+}
+
+impl<'a> Referents<'a> {
+    /// The `k`th (1-based) of `matches` counted from `side`: refused when
+    /// fewer than `k` match ([`Refusal::ReferentNotFound`]), or when the
+    /// `k`th lies within [`MIN_DIRECTION_LEAD_M`] of a neighbour along the
+    /// side's axis, so that the count could go either way
+    /// ([`Refusal::Ambiguous`]).
+    fn ordinal(
+        &self,
+        phrase: &Referring,
+        matches: &[&'a Identity<'a>],
+        k: u32,
+        side: &str,
+    ) -> Result<&'a Identity<'a>> {
+        let key = |id: &Identity| {
+            let p = self.grid.pixel_to_world(id.object.center);
+            match side {
+                "front" => -p.x,
+                "back" => p.x,
+                "left" => p.y,
+                _ => -p.y,
+            }
+        };
+        let mut sorted: Vec<(f64, &'a Identity<'a>)> =
+            matches.iter().map(|id| (key(id), *id)).collect();
+        sorted.sort_by(|a, b| b.0.total_cmp(&a.0));
+        let k = k as usize;
+        if k == 0 || k > sorted.len() {
+            return Err(Refusal::ReferentNotFound {
+                phrase: phrase.render(),
+                detail: format!(
+                    "{} detected object(s) match `{}`",
+                    sorted.len(),
+                    Referring {
+                        ordinal: None,
+                        ..phrase.clone()
+                    }
+                    .render()
+                ),
+            }
+            .into());
+        }
+        let gap_before = (k > 1).then(|| sorted[k - 2].0 - sorted[k - 1].0);
+        let gap_after = sorted.get(k).map(|next| sorted[k - 1].0 - next.0);
+        let closest = gap_before.into_iter().chain(gap_after).fold(f64::INFINITY, f64::min);
+        if closest < MIN_DIRECTION_LEAD_M {
+            return Err(Refusal::Ambiguous {
+                phrase: phrase.render(),
+                matches: sorted.len(),
+                detail: format!(
+                    "counted from the {side}, the object lies {closest:.3} m from its \
+                     neighbour, under {MIN_DIRECTION_LEAD_M} m"
+                ),
+            }
+            .into());
+        }
+        Ok(sorted[k - 1].1)
     }
 }
 

@@ -66,8 +66,8 @@ pub struct EvalArgs {
     /// default), in, on, left-of, right-of, in-front-of or behind.
     #[arg(long)]
     task: Option<String>,
-    /// A held-out composition's test episodes instead: nearest-pick or
-    /// behind-block.
+    /// A held-out composition's test episodes instead: nearest-pick,
+    /// behind-block, ordinal-pick or ordinal-reference.
     #[arg(long, conflicts_with = "task")]
     composition: Option<String>,
     /// Leave the place to the affordance network and the attention map

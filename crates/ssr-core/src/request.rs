@@ -56,6 +56,10 @@ pub struct Referring {
     pub direction: Option<String>,
     /// Nearest to or farthest from another object, if so named.
     pub anchor: Option<(Distance, Box<Referring>)>,
+    /// The Kth (1-based) counted from a side (`left`, `right`, `front`,
+    /// `back`), if so named: `the second red block from the left`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ordinal: Option<(u32, String)>,
 }
 
 impl Referring {
@@ -68,6 +72,17 @@ impl Referring {
             kind: self.kind,
         }
         .render();
+        if let Some((k, side)) = &self.ordinal {
+            const WORDS: [&str; 10] = [
+                "first", "second", "third", "fourth", "fifth", "sixth", "seventh", "eighth",
+                "ninth", "tenth",
+            ];
+            let k = match k {
+                1..=10 => WORDS[*k as usize - 1].to_string(),
+                _ => format!("{k}th"),
+            };
+            return format!("{k} {base} from the {side}");
+        }
         match &self.anchor {
             None => base,
             Some((Distance::Nearest, a)) => format!("{base} nearest the {}", a.render()),
@@ -285,6 +300,7 @@ fn phrases(items: &[Item]) -> Vec<Referring> {
         kind: None,
         direction: None,
         anchor: None,
+        ordinal: None,
     };
     let mut distance: Option<Distance> = None;
     let has_pending = |p: &Referring| p.color.is_some() || p.direction.is_some();
@@ -300,6 +316,7 @@ fn phrases(items: &[Item]) -> Vec<Referring> {
         kind: None,
         direction: None,
         anchor: None,
+        ordinal: None,
     };
     for (k, item) in items.iter().enumerate() {
         match item {
@@ -450,6 +467,7 @@ impl Request {
                 kind: p.kind,
                 direction: p.direction.clone(),
                 anchor: None,
+                ordinal: None,
             };
             return Ok(Self {
                 text: text_s(),

@@ -23,13 +23,15 @@ impl Object {
             kind: Some(self.kind),
             direction: None,
             anchor: None,
+            ordinal: None,
         };
         match &self.form {
             Form::Unique => {}
             Form::Extreme(d) => r.direction = Some(d.name().to_string()),
             Form::Nearest(a) => r.anchor = Some((Distance::Nearest, Box::new(a.referring()?))),
             Form::Farthest(a) => r.anchor = Some((Distance::Farthest, Box::new(a.referring()?))),
-            Form::Ordinal(..) | Form::Moved(_) => return None,
+            Form::Ordinal(k, d) => r.ordinal = Some((*k, d.name().to_string())),
+            Form::Moved(_) => return None,
         }
         Some(r)
     }
@@ -117,10 +119,7 @@ impl Step {
     /// ```
     pub fn model_text(&self) -> String {
         let object = self.target.object();
-        let phrase = |o: &Object| match o.referring() {
-            Some(r) => r.render(),
-            None => plain(o),
-        };
+        let phrase = model_phrase;
         match &self.to {
             Place::Relation {
                 relation: PlaceRelation::Spec(Relation::Middle),
@@ -156,6 +155,19 @@ impl Step {
     }
 }
 
+/// An object as the models read it: colour, kind, an extreme direction
+/// and a distance anchor, as the canonical wordings say them; an ordinal
+/// or an earlier step's block by colour and kind alone (the stages resolve
+/// those from the detections).
+fn model_phrase(o: &Object) -> String {
+    match &o.form {
+        Form::Extreme(d) => format!("{} {}", d.name(), plain(o)),
+        Form::Nearest(a) => format!("{} nearest the {}", plain(o), model_phrase(a)),
+        Form::Farthest(a) => format!("{} farthest from the {}", plain(o), model_phrase(a)),
+        Form::Unique | Form::Ordinal(..) | Form::Moved(_) => plain(o),
+    }
+}
+
 /// `red block`: colour and kind alone.
 fn plain(o: &Object) -> String {
     match &o.color {
@@ -166,7 +178,6 @@ fn plain(o: &Object) -> String {
 
 fn form_grounded(o: &Object) -> Result<(), String> {
     match &o.form {
-        Form::Ordinal(..) => Err(format!("an ordinal referent (`{}`)", o.describe())),
         Form::Moved(k) => Err(format!("the block moved by step {k} as a referent")),
         Form::Nearest(a) | Form::Farthest(a) => form_grounded(a),
         _ => Ok(()),

@@ -258,8 +258,17 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
             observation.instruction.clone()
         };
         let reading = reading_of(program.clone(), &quoted, &self.affordance.relations())?;
-        let resolved_pick = reading.request.pick.direction.is_some()
-            && reading.request.relation == Relation::Middle;
+        // Forms the learned stages do not read (their wording names the
+        // object by colour alone) are resolved from the detections: an
+        // ordinal, and a direction on the middle relation's block.
+        let resolved_pick = reading.request.pick.ordinal.is_some()
+            || (reading.request.pick.direction.is_some()
+                && reading.request.relation == Relation::Middle);
+        let resolved_references = reading
+            .request
+            .references
+            .iter()
+            .any(|r| r.ordinal.is_some());
         // Another relation than the middle one guides the place by the
         // kind its phrase names.
         let request = Some(reading.request.clone()).filter(|r| r.relation != Relation::Middle);
@@ -276,7 +285,20 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
         let relevance = self
             .reasoner
             .relevance(&instruction.1, &objects, Role::Place)?;
-        let attention = fuse(hm, &objects, &relevance, self.selection)?;
+        let attention = match resolved.as_ref().filter(|_| resolved_references) {
+            // The references the detections resolved, in place of the
+            // reasoner's selection.
+            Some(ids) => {
+                let chosen = Relevance {
+                    scores: objects
+                        .iter()
+                        .map(|o| if ids[1..].contains(&o.id) { 1.0 } else { 0.0 })
+                        .collect(),
+                };
+                fuse(hm, &objects, &chosen, ssr_fusion::Selection::Threshold(0.5))?
+            }
+            None => fuse(hm, &objects, &relevance, self.selection)?,
+        };
         // The middle template names the block to pick by colour alone; a
         // direction the person gave it picks the block the referent check
         // resolved, computed from the detections.

@@ -402,6 +402,7 @@ fn color_slots(model_text: &str) -> Option<Vec<ssr_core::request::Referring>> {
                 kind: p.kind,
                 direction: p.direction.clone(),
                 anchor: None,
+                ordinal: None,
             })
             .collect(),
     )

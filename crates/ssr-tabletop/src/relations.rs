@@ -50,6 +50,22 @@ pub enum Form {
     Nearest(Box<Referent>),
     /// "the red block farthest from the blue bowl".
     Farthest(Box<Referent>),
+    /// "the second red block from the left": of two or more, the Kth
+    /// (1-based) counted from a side along its axis, every consecutive pair
+    /// at least [`UNAMBIGUITY_MARGIN_M`] apart along it (TASKS_SPEC).
+    Ordinal(u32, Direction),
+}
+
+/// `first`, `second`, ... (1 to 10), as an instruction says an ordinal.
+pub fn ordinal_word(k: u32) -> &'static str {
+    const WORDS: [&str; 10] = [
+        "first", "second", "third", "fourth", "fifth", "sixth", "seventh", "eighth", "ninth",
+        "tenth",
+    ];
+    WORDS
+        .get((k as usize).wrapping_sub(1))
+        .copied()
+        .unwrap_or("last")
 }
 
 /// The wording families of [`RelationScene::wordings`], in its order.
@@ -77,6 +93,7 @@ impl Referent {
             Form::Extreme(_) => "extreme",
             Form::Nearest(_) => "nearest",
             Form::Farthest(_) => "farthest",
+            Form::Ordinal(..) => "ordinal",
         }
     }
 
@@ -89,6 +106,7 @@ impl Referent {
             Form::Extreme(d) => format!("the {} {noun}", d.name()),
             Form::Nearest(anchor) => format!("the {noun} nearest {}", anchor.phrase()),
             Form::Farthest(anchor) => format!("the {noun} farthest from {}", anchor.phrase()),
+            Form::Ordinal(k, d) => format!("the {} {noun} from the {}", ordinal_word(*k), d.name()),
         }
     }
 
@@ -107,6 +125,7 @@ impl Referent {
             },
             Form::Nearest(anchor) => format!("the {noun} closest to {}", anchor.postposed()),
             Form::Farthest(anchor) => format!("the {noun} furthest from {}", anchor.postposed()),
+            Form::Ordinal(k, d) => format!("the {} {noun} from the {} side", ordinal_word(*k), d.name()),
         }
     }
 
@@ -141,6 +160,18 @@ impl Referent {
                     1.0
                 };
                 leader(&candidates, |o| sign * xy_distance(&o.position, &a)).map(|o| o.id)
+            }
+            Form::Ordinal(k, d) => {
+                let k = *k as usize;
+                if candidates.len() < 2 || k == 0 || k > candidates.len() {
+                    return None;
+                }
+                let mut sorted = candidates.clone();
+                sorted.sort_by(|a, b| d.key(&b.position).total_cmp(&d.key(&a.position)));
+                let spaced = sorted.windows(2).all(|w| {
+                    d.key(&w[0].position) - d.key(&w[1].position) >= UNAMBIGUITY_MARGIN_M
+                });
+                spaced.then(|| sorted[k - 1].id)
             }
         }
     }
@@ -273,17 +304,31 @@ pub enum Composition {
     /// `behind` with a block as its reference (in training `behind` takes
     /// only bowls).
     BehindBlock,
+    /// An ordinal naming the block to pick (`the second red block from
+    /// the left`). No training scene has an ordinal: the cascade resolves
+    /// ordinals from its detections, and nothing of them is learned.
+    OrdinalPick,
+    /// An ordinal naming a reference (`... behind the second blue bowl
+    /// from the left`; TASKS_SPEC's held-out composition).
+    OrdinalReference,
 }
 
 impl Composition {
-    /// Both held-out compositions.
-    pub const ALL: [Composition; 2] = [Composition::NearestPick, Composition::BehindBlock];
+    /// Every held-out composition.
+    pub const ALL: [Composition; 4] = [
+        Composition::NearestPick,
+        Composition::BehindBlock,
+        Composition::OrdinalPick,
+        Composition::OrdinalReference,
+    ];
 
     /// The name on the command line and in labels.
     pub fn name(self) -> &'static str {
         match self {
             Composition::NearestPick => "nearest-pick",
             Composition::BehindBlock => "behind-block",
+            Composition::OrdinalPick => "ordinal-pick",
+            Composition::OrdinalReference => "ordinal-reference",
         }
     }
 
@@ -292,7 +337,10 @@ impl Composition {
         Self::ALL.into_iter().find(|c| c.name() == name).ok_or_else(|| {
             Error::invalid_argument(
                 "composition",
-                format!("`{name}` is not a held-out composition; expected nearest-pick or behind-block"),
+                format!(
+                    "`{name}` is not a held-out composition; expected one of {}",
+                    Self::ALL.map(Self::name).join(", ")
+                ),
             )
         })
     }
@@ -346,7 +394,9 @@ impl RelationScene {
     ) -> Result<Self> {
         let relation = match composition {
             Composition::BehindBlock => Relation::Behind,
-            Composition::NearestPick => {
+            Composition::NearestPick
+            | Composition::OrdinalPick
+            | Composition::OrdinalReference => {
                 // The relation is drawn from the seed, so the set spans them.
                 let mut rng = SimRng::new(seed ^ 0x6e65_6172_6573_7421);
                 *rng.choose(&Relation::ALL[1..])
@@ -660,6 +710,7 @@ fn try_draw(
     // held-out composition).
     let pick_form = match composition {
         Some(Composition::NearestPick) => *rng.choose(&[FormKind::Nearest, FormKind::Farthest]),
+        Some(Composition::OrdinalPick) => FormKind::Ordinal,
         _ => *rng.choose(&[FormKind::Unique, FormKind::Extreme]),
     };
     let ref_kind = match (relation, composition) {
@@ -669,6 +720,7 @@ fn try_draw(
         _ => *rng.choose(&[ObjectKind::Block, ObjectKind::Bowl]),
     };
     let ref_form = match pick_form {
+        _ if composition == Some(Composition::OrdinalReference) => FormKind::Ordinal,
         // One anchor per scene keeps twelve objects enough.
         FormKind::Nearest | FormKind::Farthest => {
             *rng.choose(&[FormKind::Unique, FormKind::Extreme])
@@ -861,6 +913,7 @@ enum FormKind {
     Extreme,
     Nearest,
     Farthest,
+    Ordinal,
 }
 
 impl FormKind {
@@ -897,6 +950,17 @@ fn make_referent(
         }
         FormKind::Nearest => vec![Form::Nearest(Box::new(anchor?.clone()))],
         FormKind::Farthest => vec![Form::Farthest(Box::new(anchor?.clone()))],
+        FormKind::Ordinal => {
+            let n = objects
+                .iter()
+                .filter(|o| o.kind == kind && o.color == color)
+                .count();
+            let k = 1 + rng.below(n.max(1)) as u32;
+            let start = rng.below(4);
+            (0..4)
+                .map(|i| Form::Ordinal(k, Direction::ALL[(start + i) % 4]))
+                .collect()
+        }
     };
     candidates.into_iter().find_map(|f| {
         let r = with(f);

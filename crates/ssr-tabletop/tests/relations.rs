@@ -442,6 +442,7 @@ fn every_generated_instruction_reads_back_into_its_scene() {
             (Form::Nearest(a), Read::Nearest(p)) | (Form::Farthest(a), Read::Farthest(p)) => {
                 matches(p, a)
             }
+            (Form::Ordinal(k, d), Read::Ordinal(k2, d2)) => k == k2 && d.name() == d2.name(),
             _ => false,
         }
     }
