@@ -253,6 +253,18 @@ pub fn resolve_request_referents(
     require_phrases(&phrases, objects, grid)
 }
 
+/// The id of the detection each phrase names (the checks of
+/// [`require_request_referents`]), for phrases that are not a relation's
+/// (the block of a step to a table region); `None` when the detections say
+/// nothing of what they are.
+pub fn resolve_phrases(
+    phrases: &[Referring],
+    objects: &[SceneObject],
+    grid: &HeightmapGrid,
+) -> Result<Option<Vec<u32>>> {
+    require_phrases(phrases, objects, grid)
+}
+
 fn require_phrases(
     phrases: &[Referring],
     objects: &[SceneObject],
@@ -451,7 +463,10 @@ impl<'a> Referents<'a> {
         }
         let gap_before = (k > 1).then(|| sorted[k - 2].0 - sorted[k - 1].0);
         let gap_after = sorted.get(k).map(|next| sorted[k - 1].0 - next.0);
-        let closest = gap_before.into_iter().chain(gap_after).fold(f64::INFINITY, f64::min);
+        let closest = gap_before
+            .into_iter()
+            .chain(gap_after)
+            .fold(f64::INFINITY, f64::min);
         if closest < MIN_DIRECTION_LEAD_M {
             return Err(Refusal::Ambiguous {
                 phrase: phrase.render(),
@@ -665,7 +680,9 @@ pub fn act_on<M: AffordanceModel + ?Sized>(
 /// (the cells of the object a reasoner selected to pick): the pick
 /// heatmap is zeroed outside it and renormalised, so the model still
 /// chooses where on the object to pick, and its peak is the restricted
-/// one. A region with no cell of the heatmap's shape is an error.
+/// one; where the model put no mass on the region at all, the pick is the
+/// region's cell nearest its centroid. A region with no cell of the
+/// heatmap's shape is an error.
 ///
 /// `place_weights` (one weight per cell, the heightmap's shape;
 /// [`ssr_fusion::place_prior`]) multiply every rotation's place
@@ -702,6 +719,25 @@ pub fn act_within<M: AffordanceModel + ?Sized>(
         if inside > 0.0 {
             for p in probs.iter_mut() {
                 *p /= inside;
+            }
+        } else {
+            // The model put no mass on the region (its probabilities there
+            // underflowed): the region's cell nearest its centroid, where a
+            // suction cup on a block's top holds best.
+            let cols = region.shape().1;
+            let cells: Vec<usize> = (0..probs.len()).filter(|&i| region.as_slice()[i]).collect();
+            let n = cells.len() as f64;
+            let (sr, sc) = cells.iter().fold((0.0, 0.0), |(r, c), &i| {
+                (r + (i / cols) as f64, c + (i % cols) as f64)
+            });
+            let (cr, cc) = (sr / n, sc / n);
+            let nearest = cells.iter().copied().min_by(|&a, &b| {
+                let d =
+                    |i: usize| ((i / cols) as f64 - cr).powi(2) + ((i % cols) as f64 - cc).powi(2);
+                d(a).total_cmp(&d(b))
+            });
+            if let Some(i) = nearest {
+                probs[i] = 1.0;
             }
         }
     }

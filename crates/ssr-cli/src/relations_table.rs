@@ -97,6 +97,7 @@ pub fn run(
     let sets: Vec<EpisodeSet> = tasks
         .iter()
         .map(|&r| EpisodeSet::Relation(r))
+        .chain(std::iter::once(EpisodeSet::Region))
         .chain(Composition::ALL.iter().map(|&c| EpisodeSet::Composition(c)))
         .collect();
     let mut cells = Vec::new();
@@ -180,7 +181,7 @@ fn render(cells: &[Cell], sets: &[EpisodeSet], episodes: u64, view: View) -> Str
     };
     let relations: Vec<&EpisodeSet> = sets
         .iter()
-        .filter(|s| matches!(s, EpisodeSet::Relation(_)))
+        .filter(|s| matches!(s, EpisodeSet::Relation(_) | EpisodeSet::Region))
         .collect();
     let compositions: Vec<&EpisodeSet> = sets
         .iter()
@@ -208,7 +209,8 @@ fn render(cells: &[Cell], sets: &[EpisodeSet], episodes: u64, view: View) -> Str
         }
     );
     out += &table(&relations, &bold);
-    out += "\nThe held-out compositions (never in training):\n\n";
+    out += "\nThe held-out compositions (never in training; no training scene holds an \
+            ordinal, which the cascade resolves from its detections):\n\n";
     out += &table(&compositions, &bold);
     out += "\nPick accuracy, seen / unseen:\n\n";
     let all: Vec<&EpisodeSet> = sets.iter().collect();

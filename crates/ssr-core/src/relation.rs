@@ -196,3 +196,80 @@ mod tests {
         assert_eq!(Relation::In.target_place(&[]), None);
     }
 }
+
+/// How far inside the workspace's edges a table region's target lies
+/// (TASKS_SPEC: "0.10 m inside both edges"), metres.
+pub const REGION_INSET_M: f64 = 0.10;
+
+/// A corner's or the centre's success radius (TASKS_SPEC), metres.
+pub const REGION_RADIUS_M: f64 = 0.08;
+
+/// A region of the table (TASKS_SPEC, "New referents and places"), named
+/// by the unit vectors (world xy) of the edges it lies toward: none for the
+/// centre, one for a side, two (of different axes) for a corner.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TableRegion {
+    /// The edges' outward unit vectors (front = -x, back = +x, left = +y,
+    /// right = -y).
+    pub toward: Vec<[f64; 2]>,
+}
+
+impl TableRegion {
+    /// The target place (xy, metres) in `bounds`: the middle of the
+    /// workspace, moved to [`REGION_INSET_M`] inside each edge it lies
+    /// toward. With the task's workspace, the front left corner is (0.35,
+    /// 0.40), the centre (0.50, 0.00), the left side (0.50, 0.40).
+    ///
+    /// ```
+    /// use ssr_core::{relation::TableRegion, WorkspaceBounds};
+    ///
+    /// let ws = WorkspaceBounds::ravens();
+    /// let front_left = TableRegion { toward: vec![[-1.0, 0.0], [0.0, 1.0]] }.target(&ws);
+    /// assert!((front_left[0] - 0.35).abs() < 1e-9 && (front_left[1] - 0.40).abs() < 1e-9);
+    /// assert_eq!(TableRegion { toward: vec![] }.target(&ws), [0.5, 0.0]);
+    /// ```
+    pub fn target(&self, bounds: &crate::WorkspaceBounds) -> [f64; 2] {
+        let mut t = [
+            (bounds.x[0] + bounds.x[1]) / 2.0,
+            (bounds.y[0] + bounds.y[1]) / 2.0,
+        ];
+        for u in &self.toward {
+            if u[0] < 0.0 {
+                t[0] = bounds.x[0] + REGION_INSET_M;
+            } else if u[0] > 0.0 {
+                t[0] = bounds.x[1] - REGION_INSET_M;
+            } else if u[1] > 0.0 {
+                t[1] = bounds.y[1] - REGION_INSET_M;
+            } else if u[1] < 0.0 {
+                t[1] = bounds.y[0] + REGION_INSET_M;
+            }
+        }
+        t
+    }
+
+    /// Where to put a block to be in the region: the target, except for a
+    /// side, whose success band runs from the target's line to the edge:
+    /// there the middle of the band, half [`REGION_INSET_M`] inside the
+    /// edge (a block put on the line itself is in or out by a cell).
+    pub fn aim(&self, bounds: &crate::WorkspaceBounds) -> [f64; 2] {
+        let t = self.target(bounds);
+        match self.toward.as_slice() {
+            [u] => [
+                t[0] + u[0] * REGION_INSET_M / 2.0,
+                t[1] + u[1] * REGION_INSET_M / 2.0,
+            ],
+            _ => t,
+        }
+    }
+
+    /// Whether a block centred at `xy` is in the region (TASKS_SPEC): a
+    /// corner or the centre within [`REGION_RADIUS_M`] of the target, a
+    /// side within [`REGION_INSET_M`] of its edge.
+    pub fn contains(&self, bounds: &crate::WorkspaceBounds, xy: [f64; 2]) -> bool {
+        let t = self.target(bounds);
+        match self.toward.as_slice() {
+            [u] => (xy[0] - t[0]) * u[0] + (xy[1] - t[1]) * u[1] >= 0.0,
+            _ => ((xy[0] - t[0]).powi(2) + (xy[1] - t[1]).powi(2)).sqrt() <= REGION_RADIUS_M,
+        }
+    }
+}

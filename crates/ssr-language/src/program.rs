@@ -237,6 +237,17 @@ pub enum Place {
 }
 
 impl Place {
+    /// The table region this place names, `None` for a relation.
+    pub fn region(&self) -> Option<ssr_core::relation::TableRegion> {
+        let toward = match self {
+            Place::Relation { .. } => return None,
+            Place::Corner(a, b) => vec![a.unit(), b.unit()],
+            Place::Centre => vec![],
+            Place::Side(d) => vec![d.unit()],
+        };
+        Some(ssr_core::relation::TableRegion { toward })
+    }
+
     /// The place in words: `in the blue bowl`, `in the front left corner of
     /// the table`.
     pub fn describe(&self) -> String {

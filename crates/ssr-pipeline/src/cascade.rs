@@ -114,6 +114,28 @@ fn near(
     (p - q).norm() <= tolerance_m
 }
 
+/// The cell of `mask` nearest the centroid of its cells; `None` for an
+/// empty mask.
+fn centroid_cell(mask: &ssr_core::Mask) -> Option<ssr_core::Pixel> {
+    let (rows, cols) = mask.shape();
+    let cells: Vec<(usize, usize)> = (0..rows)
+        .flat_map(|r| (0..cols).map(move |c| (r, c)))
+        .filter(|&(r, c)| mask[(r, c)])
+        .collect();
+    let n = cells.len() as f64;
+    let (sr, sc) = cells
+        .iter()
+        .fold((0.0, 0.0), |(a, b), &(r, c)| (a + r as f64, b + c as f64));
+    let (cr, cc) = (sr / n, sc / n);
+    cells
+        .into_iter()
+        .min_by(|a, b| {
+            let d = |p: (usize, usize)| (p.0 as f64 - cr).powi(2) + (p.1 as f64 - cc).powi(2);
+            d(*a).total_cmp(&d(*b))
+        })
+        .map(|(r, c)| ssr_core::Pixel::new(r, c))
+}
+
 /// The selected objects as references of the relation (centre cell and
 /// kind): a one-reference relation takes its kind from the instruction's
 /// phrase, else from what the detector measured; `None` when a selected
@@ -257,6 +279,10 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
         } else {
             observation.instruction.clone()
         };
+        let step = ssr_language::single_step(&quoted, program)?;
+        if let Some(region) = step.to.region() {
+            return self.decide_region(observation, step, &region, &quoted);
+        }
         let reading = reading_of(program.clone(), &quoted, &self.affordance.relations())?;
         // Forms the learned stages do not read (their wording names the
         // object by colour alone) are resolved from the detections: an
@@ -354,6 +380,105 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
             exposure_gain,
             pick_object,
             place_target,
+        })
+    }
+}
+
+impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
+    /// One move of a block to a table region (TASKS_SPEC): the block is
+    /// the detection its phrase resolves to (computed from the detections,
+    /// as an ordinal is), picked at its cell nearest the centroid of its
+    /// cells, and the place is the region's target (computed from the
+    /// heightmap's workspace: 0.10 m inside the edges it names; for a side,
+    /// the middle of its band, [`ssr_core::relation::TableRegion::aim`]),
+    /// on the observed surface, with no rotation. Nothing of a region is learned;
+    /// the affordance network's heatmaps are kept for the explanation.
+    fn decide_region(
+        &self,
+        observation: &Observation,
+        step: &ssr_language::Step,
+        region: &ssr_core::relation::TableRegion,
+        quoted: &str,
+    ) -> Result<CascadeDecision> {
+        let object = match &step.target {
+            ssr_language::Target::Move(o) => o,
+            ssr_language::Target::Each(_) => {
+                return Err(Refusal::NotGrounded {
+                    text: quoted.to_string(),
+                    what: "a set of blocks moved one per target".into(),
+                }
+                .into())
+            }
+        };
+        let phrase = object.referring().ok_or_else(|| Refusal::NotGrounded {
+            text: quoted.to_string(),
+            what: format!("the block `{}`", object.describe()),
+        })?;
+        if phrase.color.is_none() {
+            return Err(Refusal::Uncoloured {
+                text: quoted.to_string(),
+                phrase: phrase.render(),
+                unknown: Vec::new(),
+            }
+            .into());
+        }
+        require_objects(&observation.heightmap)?;
+        let observation = denoised(observation);
+        let hm = &observation.heightmap;
+        let mut objects = self.detector.objects(&observation)?;
+        require_detections(hm, &objects)?;
+        let exposure_gain = self
+            .exposure
+            .map_or(1.0, |exposure| exposure.apply(hm, &mut objects));
+        let ids =
+            ssr_affordance::resolve_phrases(std::slice::from_ref(&phrase), &objects, hm.grid())?
+                .ok_or_else(|| Refusal::NotGrounded {
+                    text: quoted.to_string(),
+                    what: "a table region with a detector that does not say what it sees".into(),
+                })?;
+        let pick = objects.iter().find(|o| o.id == ids[0]).ok_or_else(|| {
+            ssr_core::Error::invalid_argument("detections", "the resolved block is not among them")
+        })?;
+        // A region has no reference: nothing is selected for the place.
+        let relevance = Relevance {
+            scores: vec![0.0; objects.len()],
+        };
+        let attention = fuse(
+            hm,
+            &objects,
+            &relevance,
+            ssr_fusion::Selection::Threshold(0.5),
+        )?;
+        // The pick: the block's cell nearest the centroid of its cells.
+        let centre = centroid_cell(&pick.mask).ok_or_else(|| {
+            ssr_core::Error::invalid_argument("detections", "the resolved block has no cell")
+        })?;
+        let mut at_centre = ssr_core::Grid::new(pick.mask.shape().0, pick.mask.shape().1, false);
+        at_centre[(centre.row, centre.col)] = true;
+        let text = step.model_text();
+        let instruction = (ssr_core::ParsedInstruction::parse(&text)?, text);
+        let mut affordance = act_within(
+            &self.affordance,
+            hm,
+            instruction,
+            Some(&attention),
+            Some(&at_centre),
+            None,
+        )?;
+        let target = region.aim(hm.grid().bounds());
+        let cell = hm
+            .grid()
+            .world_to_pixel_clamped(&nalgebra::Point2::new(target[0], target[1]));
+        affordance.place_cell = (0, cell);
+        affordance.action.place = ssr_affordance::cell_pose(hm, cell, 0.0)?;
+        Ok(CascadeDecision {
+            objects,
+            relevance,
+            attention,
+            affordance,
+            exposure_gain,
+            pick_object: Some(ids[0]),
+            place_target: Some(target),
         })
     }
 }

@@ -26,6 +26,9 @@ pub enum EpisodeSet {
     Relation(Relation),
     /// A held-out composition's test set ([`RelationScene::sample_composition`]).
     Composition(Composition),
+    /// The `region` family: a block to a corner, the centre or a side of
+    /// the table ([`RelationScene::sample_region`]).
+    Region,
 }
 
 impl EpisodeSet {
@@ -39,6 +42,7 @@ impl EpisodeSet {
             )),
             (None, Some(c)) => Ok(Self::Composition(Composition::parse(c)?)),
             (None | Some("middle"), None) => Ok(Self::Middle),
+            (Some("region"), None) => Ok(Self::Region),
             (Some(t), None) => Ok(Self::Relation(Relation::parse(t)?)),
         }
     }
@@ -49,6 +53,7 @@ impl EpisodeSet {
             Self::Middle => "middle",
             Self::Relation(r) => r.name(),
             Self::Composition(c) => c.name(),
+            Self::Region => "region",
         }
     }
 
@@ -59,6 +64,7 @@ impl EpisodeSet {
             Self::Middle => episode_dir_name(split, seed),
             Self::Relation(r) => format!("{}-{}", r.name(), episode_dir_name(split, seed)),
             Self::Composition(c) => format!("{}-{}", c.name(), episode_dir_name(split, seed)),
+            Self::Region => format!("region-{}", episode_dir_name(split, seed)),
         }
     }
 
@@ -68,6 +74,7 @@ impl EpisodeSet {
             Self::Middle => Ok(RelationScene::from_middle(&Scene::sample(split, seed)?)),
             Self::Relation(r) => RelationScene::sample(r, split, seed),
             Self::Composition(c) => RelationScene::sample_composition(c, split, seed),
+            Self::Region => RelationScene::sample_region(split, seed),
         }
     }
 

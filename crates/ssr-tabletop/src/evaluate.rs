@@ -413,7 +413,7 @@ mod tests {
             .into_iter()
             .map(EpisodeSet::Relation)
             .chain(Composition::ALL.into_iter().map(EpisodeSet::Composition))
-            .chain([EpisodeSet::Middle]);
+            .chain([EpisodeSet::Middle, EpisodeSet::Region]);
         for set in sets {
             let mut oracle = SetOracle {
                 set,

@@ -125,7 +125,9 @@ impl Referent {
             },
             Form::Nearest(anchor) => format!("the {noun} closest to {}", anchor.postposed()),
             Form::Farthest(anchor) => format!("the {noun} furthest from {}", anchor.postposed()),
-            Form::Ordinal(k, d) => format!("the {} {noun} from the {} side", ordinal_word(*k), d.name()),
+            Form::Ordinal(k, d) => {
+                format!("the {} {noun} from the {} side", ordinal_word(*k), d.name())
+            }
         }
     }
 
@@ -168,9 +170,9 @@ impl Referent {
                 }
                 let mut sorted = candidates.clone();
                 sorted.sort_by(|a, b| d.key(&b.position).total_cmp(&d.key(&a.position)));
-                let spaced = sorted.windows(2).all(|w| {
-                    d.key(&w[0].position) - d.key(&w[1].position) >= UNAMBIGUITY_MARGIN_M
-                });
+                let spaced = sorted
+                    .windows(2)
+                    .all(|w| d.key(&w[0].position) - d.key(&w[1].position) >= UNAMBIGUITY_MARGIN_M);
                 spaced.then(|| sorted[k - 1].id)
             }
         }
@@ -230,6 +232,14 @@ pub enum SuccessTest {
         /// The largest sideways offset, metres.
         sideways: f64,
     },
+    /// Past a line toward an edge of the table: `(P - point) . direction
+    /// >= 0` (a side of the table, TASKS_SPEC).
+    Beyond {
+        /// A point of the line, xy metres.
+        point: [f64; 2],
+        /// The unit vector toward the edge.
+        direction: [f64; 2],
+    },
 }
 
 impl SuccessTest {
@@ -257,6 +267,10 @@ impl SuccessTest {
                 let t = (d[0] * -u[1] + d[1] * u[0]).abs();
                 along[0] <= s && s <= along[1] && t <= sideways
             }
+            SuccessTest::Beyond {
+                point,
+                direction: u,
+            } => (p[0] - point[0]) * u[0] + (p[1] - point[1]) * u[1] >= 0.0,
         }
     }
 
@@ -287,6 +301,9 @@ impl SuccessTest {
                 "along": along,
                 "sideways": sideways,
             }),
+            SuccessTest::Beyond { point, direction } => {
+                json!({"kind": "beyond", "point": point, "direction": direction})
+            }
         }
     }
 }
@@ -334,15 +351,90 @@ impl Composition {
 
     /// The composition named `name`.
     pub fn parse(name: &str) -> Result<Self> {
-        Self::ALL.into_iter().find(|c| c.name() == name).ok_or_else(|| {
-            Error::invalid_argument(
-                "composition",
-                format!(
-                    "`{name}` is not a held-out composition; expected one of {}",
-                    Self::ALL.map(Self::name).join(", ")
-                ),
-            )
-        })
+        Self::ALL
+            .into_iter()
+            .find(|c| c.name() == name)
+            .ok_or_else(|| {
+                Error::invalid_argument(
+                    "composition",
+                    format!(
+                        "`{name}` is not a held-out composition; expected one of {}",
+                        Self::ALL.map(Self::name).join(", ")
+                    ),
+                )
+            })
+    }
+}
+
+/// A region of the table a block is put in (TASKS_SPEC's `region`
+/// family): a corner, the centre, or a side.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Region {
+    /// The corner of a front/back edge and a left/right edge.
+    Corner(Direction, Direction),
+    /// The centre of the table.
+    Centre,
+    /// The middle of one edge.
+    Side(Direction),
+}
+
+impl Region {
+    /// Every region: four corners, the centre, four sides.
+    pub const ALL: [Region; 9] = [
+        Region::Corner(Direction::Front, Direction::Left),
+        Region::Corner(Direction::Front, Direction::Right),
+        Region::Corner(Direction::Back, Direction::Left),
+        Region::Corner(Direction::Back, Direction::Right),
+        Region::Centre,
+        Region::Side(Direction::Left),
+        Region::Side(Direction::Right),
+        Region::Side(Direction::Front),
+        Region::Side(Direction::Back),
+    ];
+
+    /// The region in the canonical wording: `in the front left corner of
+    /// the table`, `in the centre of the table`, `on the left side of the
+    /// table`.
+    pub fn words(self) -> String {
+        match self {
+            Region::Corner(a, b) => format!("in the {} {} corner of the table", a.name(), b.name()),
+            Region::Centre => "in the centre of the table".to_string(),
+            Region::Side(d) => format!("on the {} side of the table", d.name()),
+        }
+    }
+
+    /// The region as geometry ([`ssr_core::relation::TableRegion`]).
+    pub fn table_region(self) -> ssr_core::relation::TableRegion {
+        let unit = |d: Direction| match d {
+            Direction::Left => [0.0, 1.0],
+            Direction::Right => [0.0, -1.0],
+            Direction::Front => [-1.0, 0.0],
+            Direction::Back => [1.0, 0.0],
+        };
+        let toward = match self {
+            Region::Corner(a, b) => vec![unit(a), unit(b)],
+            Region::Centre => vec![],
+            Region::Side(d) => vec![unit(d)],
+        };
+        ssr_core::relation::TableRegion { toward }
+    }
+
+    /// The success test of a block put in it: a corner or the centre
+    /// within [`ssr_core::relation::REGION_RADIUS_M`] of the target, a side
+    /// past the line [`ssr_core::relation::REGION_INSET_M`] inside its edge.
+    pub fn success(self) -> SuccessTest {
+        let region = self.table_region();
+        let target = region.target(&WorkspaceBounds::ravens());
+        match region.toward.as_slice() {
+            [u] => SuccessTest::Beyond {
+                point: target,
+                direction: *u,
+            },
+            _ => SuccessTest::Radius {
+                center: target,
+                radius: ssr_core::relation::REGION_RADIUS_M,
+            },
+        }
     }
 }
 
@@ -368,6 +460,10 @@ pub struct RelationScene {
     pub target_place_position: Point3<f64>,
     /// The success test.
     pub success: SuccessTest,
+    /// The table region the block goes to, in a scene of the `region`
+    /// family (then `references` is empty, and `relation` is only the
+    /// relation whose layout the table was drawn with).
+    pub region: Option<Region>,
 }
 
 /// Draws before a seed is given up.
@@ -394,9 +490,7 @@ impl RelationScene {
     ) -> Result<Self> {
         let relation = match composition {
             Composition::BehindBlock => Relation::Behind,
-            Composition::NearestPick
-            | Composition::OrdinalPick
-            | Composition::OrdinalReference => {
+            Composition::NearestPick | Composition::OrdinalPick | Composition::OrdinalReference => {
                 // The relation is drawn from the seed, so the set spans them.
                 let mut rng = SimRng::new(seed ^ 0x6e65_6172_6573_7421);
                 *rng.choose(&Relation::ALL[1..])
@@ -440,7 +534,49 @@ impl RelationScene {
                 center: [t.x, t.y],
                 radius: MIDDLE_RADIUS_M,
             },
+            region: None,
         }
+    }
+
+    /// The scene of `seed` of the `region` family: one block, named in any
+    /// referent form (unique, extreme, ordinal), to a corner, the centre or
+    /// a side of the table, whose target no other object covers. The table
+    /// is laid out as a relation scene's (its reference a distractor).
+    pub fn sample_region(split: ColorSplit, seed: u64) -> Result<Self> {
+        let mut rng = SimRng::new(seed ^ 0x7265_6769_6f6e_2121);
+        for _ in 0..MAX_DRAWS {
+            let relation = *rng.choose(&Relation::ALL[1..]);
+            let composition = *rng.choose(&[None, Some(Composition::OrdinalPick)]);
+            let region = *rng.choose(&Region::ALL);
+            let Some(mut scene) = try_draw(relation, split, seed, composition, &mut rng) else {
+                continue;
+            };
+            // Where the block should end up: the region's target (for a
+            // side, the middle of its band).
+            let target = region.table_region().aim(&WorkspaceBounds::ravens());
+            let target = Point3::new(target[0], target[1], BLOCK_SIZE_M / 2.0);
+            let success = region.success();
+            let pick = scene.pick.id;
+            let free = scene.objects.iter().filter(|o| o.id != pick).all(|o| {
+                xy_distance(&o.position, &target) >= 0.02 + reference_radius_m(o.kind) + 0.01
+            });
+            let already = scene
+                .object(pick)
+                .is_some_and(|p| success.passes(&p.position));
+            if !free || already {
+                continue;
+            }
+            scene.composition = None;
+            scene.references.clear();
+            scene.target_place_position = target;
+            scene.success = success;
+            scene.region = Some(region);
+            return Ok(scene);
+        }
+        Err(Error::invalid_argument(
+            "scene seed",
+            format!("no valid region scene for seed {seed} after {MAX_DRAWS} draws"),
+        ))
     }
 
     fn draw(
@@ -474,6 +610,9 @@ impl RelationScene {
     /// to the left of the blue bowl`, `stack the green block on the yellow
     /// block`; the middle relation in the paper's template.
     pub fn instruction(&self) -> String {
+        if let Some(region) = self.region {
+            return format!("put {} {}", self.pick.phrase(), region.words());
+        }
         match self.relation {
             Relation::Middle => {
                 let [a, b] = [&self.references[0], &self.references[1]];
@@ -521,6 +660,38 @@ impl RelationScene {
     /// ```
     pub fn wordings(&self) -> Vec<(&'static str, String)> {
         let canonical = self.instruction();
+        if let Some(region) = self.region {
+            let p = &self.pick;
+            let (to, synonym) = match region {
+                Region::Corner(a, b) => (
+                    format!("to the {} {} corner", a.name(), b.name()),
+                    format!("into the {} {} corner of the table", b.name(), a.name()),
+                ),
+                Region::Centre => (
+                    "to the center of the table".to_string(),
+                    "in the middle of the table".to_string(),
+                ),
+                Region::Side(d) => (
+                    format!("to the {} side of the table", d.name()),
+                    match d {
+                        Direction::Front | Direction::Back => {
+                            format!("at the {} of the table", d.name())
+                        }
+                        _ => format!("on the {} hand side of the table", d.name()),
+                    },
+                ),
+            };
+            let mut sentence = format!("Place {} {}.", p.phrase(), region.words());
+            sentence[..1].make_ascii_uppercase();
+            let families = [
+                canonical.clone(),
+                format!("move {} {to}", p.phrase()),
+                format!("put {} {synonym}", p.phrase()),
+                format!("put {} {}", p.postposed(), region.words()),
+                sentence,
+            ];
+            return RELATION_WORDINGS.iter().copied().zip(families).collect();
+        }
         if self.relation == Relation::Middle {
             return RELATION_WORDINGS
                 .iter()
@@ -622,7 +793,15 @@ impl RelationScene {
             .collect();
         let forms: Vec<&str> = self.referents().iter().map(|r| r.form_name()).collect();
         let mut m = Map::new();
-        m.insert("task".into(), json!(self.relation.name()));
+        match self.region {
+            Some(region) => {
+                m.insert("task".into(), json!("region"));
+                m.insert("region".into(), json!(region.words()));
+            }
+            None => {
+                m.insert("task".into(), json!(self.relation.name()));
+            }
+        }
         m.insert("split".into(), json!(self.split));
         m.insert("seed".into(), json!(self.seed));
         if let Some(c) = self.composition {
@@ -903,6 +1082,7 @@ fn try_draw(
         references: vec![reference],
         target_place_position: target,
         success,
+        region: None,
     })
 }
 

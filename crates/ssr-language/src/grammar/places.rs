@@ -175,7 +175,12 @@ impl Reader<'_> {
                             vec![self.span(k)],
                         ));
                     }
-                    return Ok(Place::Corner(a, b));
+                    // Front or back first, as the format writes a corner.
+                    return Ok(if matches!(a, Dir::Left | Dir::Right) {
+                        Place::Corner(b, a)
+                    } else {
+                        Place::Corner(a, b)
+                    });
                 }
                 if self.word() == Some("corner") {
                     return Err(self.refuse(
