@@ -7,6 +7,8 @@
 //!
 //! - [`core`]: the shared types (heightmaps, objects, heatmaps, poses), the
 //!   stage traits and the error type;
+//! - [`language`]: the instruction reader (words into a program of steps,
+//!   or a refusal naming the words), the program's JSON;
 //! - [`geometry`]: cameras, RGB-D -> fused heightmap, pixel <-> world,
 //!   patch cropping and rotation, the external episode format;
 //! - [`nn`]: the GEMM convolution, the FFT correlation, seeded

@@ -35,11 +35,12 @@ pub struct DemoArgs {
     #[arg(long)]
     cpu: bool,
     /// A scene of this relation: middle (the paper's task, the default),
-    /// in, on, left-of, right-of, in-front-of or behind.
+    /// in, on, left-of, right-of, in-front-of, behind, or region (a block to a
+    /// corner, the centre or a side of the table).
     #[arg(long)]
     task: Option<String>,
-    /// A scene of a held-out composition instead: nearest-pick or
-    /// behind-block.
+    /// A scene of a held-out composition instead: nearest-pick,
+    /// behind-block, ordinal-pick or ordinal-reference.
     #[arg(long, conflicts_with = "task")]
     composition: Option<String>,
 }

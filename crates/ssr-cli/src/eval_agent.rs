@@ -63,7 +63,8 @@ pub struct EvalArgs {
     #[command(flatten)]
     clip: crate::clip_files::ClipArgs,
     /// The relation's test episodes: middle (the paper's task, the
-    /// default), in, on, left-of, right-of, in-front-of or behind.
+    /// default), in, on, left-of, right-of, in-front-of, behind, or region (a
+    /// block to a corner, the centre or a side of the table).
     #[arg(long)]
     task: Option<String>,
     /// A held-out composition's test episodes instead: nearest-pick,

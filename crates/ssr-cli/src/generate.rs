@@ -29,11 +29,14 @@ pub struct GenerateArgs {
     #[arg(long, default_value = "0/1")]
     shard: String,
     /// The relation: middle (the paper's task, the default), in, on,
-    /// left-of, right-of, in-front-of or behind.
+    /// left-of, right-of, in-front-of, behind, or region (a block to a corner,
+    /// the centre or a side of the table).
     #[arg(long)]
     task: Option<String>,
     /// A held-out composition's episodes instead: nearest-pick (a nearest or
-    /// farthest block to pick) or behind-block (`behind` a block).
+    /// farthest block to pick), behind-block (`behind` a block),
+    /// ordinal-pick (`the second red block from the left` to pick) or
+    /// ordinal-reference (an ordinal naming the reference).
     #[arg(long, conflicts_with = "task")]
     composition: Option<String>,
 }

@@ -25,9 +25,14 @@ pub fn run(args: &ParseArgs) -> anyhow::Result<()> {
             } else {
                 for (i, step) in program.steps.iter().enumerate() {
                     println!("step {i}: {}", step.describe());
-                    match step.grounded() {
-                        Ok(()) => println!("        the models read: {}", step.model_text()),
-                        Err(what) => println!("        not grounded yet: {what}"),
+                    match (step.grounded(), step.to.region()) {
+                        (Ok(()), None) => {
+                            println!("        the models read: {}", step.model_text())
+                        }
+                        (Ok(()), Some(_)) => println!(
+                            "        computed: the block from the detections, the place at the region's target"
+                        ),
+                        (Err(what), _) => println!("        not grounded yet: {what}"),
                     }
                 }
             }

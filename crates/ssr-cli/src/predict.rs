@@ -195,7 +195,12 @@ fn decide_and_print(args: &PredictArgs) -> anyhow::Result<()> {
         });
         println!("{}", serde_json::to_string(&value)?);
     } else {
-        println!("instruction: {}", observation.instruction);
+        let given = if args.program.is_some() {
+            "program:    "
+        } else {
+            "instruction:"
+        };
+        println!("{given} {}", observation.instruction);
         for (i, step) in program.steps.iter().enumerate() {
             println!("step {i}:      {}", step.describe());
         }

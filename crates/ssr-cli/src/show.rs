@@ -29,10 +29,12 @@ pub struct ShowArgs {
     #[arg(long, value_delimiter = ',')]
     perturb: Vec<Perturbation>,
     /// The relation: middle (the default), in, on, left-of, right-of,
-    /// in-front-of or behind.
+    /// in-front-of, behind, or region (a block to a corner, the centre or a
+    /// side of the table).
     #[arg(long)]
     task: Option<String>,
-    /// A held-out composition's scene instead: nearest-pick or behind-block.
+    /// A held-out composition's scene instead: nearest-pick, behind-block,
+    /// ordinal-pick or ordinal-reference.
     #[arg(long, conflicts_with = "task")]
     composition: Option<String>,
 }

@@ -85,11 +85,21 @@ pub fn single_step<'p>(text: &str, program: &'p Program) -> Result<&'p Step> {
     }
 }
 
-/// The step's [`ssr_core::request::Request`] for the cascade's stages, or
-/// the refusal naming what they do not ground ([`Refusal::NotGrounded`]).
+/// The step's [`ssr_core::request::Request`] for the cascade's learned
+/// stages, or the refusal naming what they do not ground
+/// ([`Refusal::NotGrounded`]; a region step, which the cascade computes
+/// whole, has none).
 pub fn grounded_request(text: &str, step: &Step) -> Result<ssr_core::request::Request> {
     step.grounded()
         .map_err(|what| wording::not_grounded(text, what))?;
+    if step.to.region().is_some() {
+        return Err(wording::not_grounded(
+            text,
+            "a table region through a relation's stages (the cascade computes a region step)"
+                .into(),
+        )
+        .into());
+    }
     step.request().ok_or_else(|| {
         wording::not_grounded(text, format!("the step `{}`", step.describe())).into()
     })

@@ -38,11 +38,12 @@ impl Object {
 }
 
 impl Step {
-    /// What of this step the cascade's stages cannot ground, in words, or
-    /// `Ok` when they ground all of it: one block (not a set) moved to a
-    /// relation of RELATIONS_SPEC, every object named by colour, kind,
-    /// direction or distance (the middle relation's references by colour,
-    /// kind and direction, as its template says them).
+    /// What of this step the cascade cannot ground, in words, or `Ok` when
+    /// it grounds all of it: one block (not a set) moved to a relation of
+    /// RELATIONS_SPEC or to a table region, every object named by colour,
+    /// kind, direction, distance or ordinal (the middle relation's
+    /// references by colour, kind, direction or ordinal). A region step has
+    /// no [`Step::request`]: the cascade computes it whole.
     pub fn grounded(&self) -> Result<(), String> {
         let object = match &self.target {
             Target::Move(o) => o,
@@ -54,9 +55,8 @@ impl Step {
                 of,
             } => (*r, of),
             Place::Relation { .. } => return Err("a place on two blocks".into()),
-            Place::Corner(..) => return Err("a corner of the table".into()),
-            Place::Centre => return Err("the centre of the table".into()),
-            Place::Side(_) => return Err("a side of the table".into()),
+            // A region is computed whole (the cascade's region step).
+            Place::Corner(..) | Place::Centre | Place::Side(_) => return form_grounded(object),
         };
         for o in std::iter::once(object).chain(of) {
             form_grounded(o)?;
@@ -77,8 +77,8 @@ impl Step {
 
     /// The step as a [`Request`] (relation, pick and references as the
     /// referent checks read them), its `text` the model wording
-    /// ([`Step::model_text`]); `None` when the stages do not ground the step
-    /// ([`Step::grounded`]).
+    /// ([`Step::model_text`]); `None` for a region step, and when the
+    /// stages do not ground the step ([`Step::grounded`]).
     pub fn request(&self) -> Option<Request> {
         self.grounded().ok()?;
         let Place::Relation {

@@ -62,7 +62,8 @@ pub use randomize::{
     render_cameras_perturbed, render_perturbed, Perturbation,
 };
 pub use relations::{
-    Composition, Form, Referent, Relation, RelationScene, SuccessTest, RELATION_WORDINGS,
+    ordinal_word, Composition, Form, Referent, Region, Relation, RelationScene, SuccessTest,
+    RELATION_WORDINGS,
 };
 pub use render::{
     fuse_object_ids, render_camera, render_camera_lit, render_cameras, render_cameras_lit,

@@ -455,23 +455,51 @@ fn every_generated_instruction_reads_back_into_its_scene() {
             (0..40).map(|s| RelationScene::sample_composition(c, ColorSplit::Seen, s).unwrap()),
         );
     }
+    all.extend((0..60).map(|s| RelationScene::sample_region(ColorSplit::Seen, s).unwrap()));
     for scene in all {
         let text = scene.instruction();
+        if let Some(region) = scene.region {
+            // A region scene: one step to the region, its block the pick.
+            for (family, worded) in scene.wordings() {
+                let program = ssr_language::read(&worded)
+                    .unwrap_or_else(|e| panic!("{family}: {worded}: {e}"));
+                let step = &program.steps[0];
+                assert_eq!(
+                    step.to.region(),
+                    Some(region.table_region()),
+                    "{family}: {worded}"
+                );
+                assert!(
+                    matches(step.target.object(), &scene.pick),
+                    "{family}: {worded}"
+                );
+                assert_eq!(step.describe(), text, "{family}: {worded}");
+            }
+            continue;
+        }
+        // Every wording family reads as the canonical wording's program.
+        let program = ssr_language::read(&text).unwrap_or_else(|e| panic!("{text}: {e}"));
         let wordings = scene.wordings();
         assert_eq!(wordings.len(), ssr_tabletop::RELATION_WORDINGS.len());
         for (family, worded) in wordings {
-            let program =
+            let read =
                 ssr_language::read(&worded).unwrap_or_else(|e| panic!("{family}: {worded}: {e}"));
-            assert_eq!(program.steps.len(), 1, "{family}: {worded}");
-            assert_eq!(program.steps[0].model_text(), text, "{family}: {worded}");
+            assert_eq!(read, program, "{family}: {worded}");
         }
-        let program = ssr_language::read(&text).unwrap_or_else(|e| panic!("{text}: {e}"));
         let step = &program.steps[0];
         let Place::Relation { relation, of } = &step.to else {
             panic!("{text}: {step:?}")
         };
         assert_eq!(*relation, PlaceRelation::Spec(scene.relation), "{text}");
-        assert_eq!(step.model_text(), text);
+        // The models read the generator's wording; an ordinal they read by
+        // colour and kind alone (the cascade resolves it).
+        let ordinal = scene
+            .referents()
+            .iter()
+            .any(|r| matches!(r.form, Form::Ordinal(..)));
+        if !ordinal {
+            assert_eq!(step.model_text(), text);
+        }
         if scene.relation != Relation::Middle {
             assert!(
                 matches(step.target.object(), &scene.pick),

@@ -117,7 +117,9 @@ impl Reader<'_> {
             return self.place();
         }
         // The middle relation, or the centre of the table.
-        const MIDDLE: [&[&str]; 18] = [
+        const MIDDLE: [&[&str]; 20] = [
+            &["to", "the", "middle", "of"],
+            &["to", "the", "center", "of"],
             &["in", "the", "center", "between"],
             &["at", "the", "center", "between"],
             &["in", "the", "middle", "of"],
