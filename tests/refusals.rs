@@ -1,5 +1,5 @@
 //! The cascade refuses instead of acting blindly: each refusal is its own
-//! typed error. Wordings of one request decide alike.
+//! typed error. Wordings of one request read as one program.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly by design
 
@@ -115,47 +115,42 @@ fn a_named_object_missing_from_labelled_detections_is_refused() {
     }
 }
 
+/// Every wording family of a scene reads as the program of its canonical
+/// wording (the reader, not the models, carries the wording), and the
+/// decision on that wording is one the models are sure of: peaks far above
+/// a uniform spread.
 #[test]
-fn every_wording_family_selects_the_same_objects_and_poses() {
-    let policy = shipped();
-    for seed in [0, 5] {
+fn every_wording_family_reads_as_the_canonical_program() {
+    for seed in 0..40 {
         let scene = Scene::sample(ColorSplit::Seen, seed).unwrap();
-        let paper = policy
-            .decide(&observation(&scene, scene.instruction()))
-            .unwrap();
+        let canonical = ssr::language::read(&scene.instruction()).unwrap();
         for family in Paraphrase::ALL {
-            let d = policy
-                .decide(&observation(&scene, scene.slots.render(family)))
-                .unwrap();
-            assert_eq!(
-                d.attention.selected,
-                paper.attention.selected,
-                "{}",
-                family.name()
-            );
-            assert_eq!(
-                d.affordance.action,
-                paper.affordance.action,
-                "{}",
-                family.name()
-            );
-            assert!(d.relevance_margin() > 0.0, "{}", family.name());
-            // A model that saw what it knows puts its mass on a block's top
-            // and a place: peaks far above a uniform spread over the cells.
-            let cells = d.affordance.pick.probs.as_slice().len();
-            let uniform = 1.0 / cells as f32;
-            assert!(
-                d.affordance.pick_peak() > 50.0 * uniform,
-                "{}",
-                family.name()
-            );
-            let rotations = d.affordance.place.probs.len() as f32;
-            assert!(
-                d.affordance.place_peak() > 50.0 * uniform / rotations,
-                "{}",
-                family.name()
-            );
-            assert_eq!(d.affordance.confidence(), paper.affordance.confidence());
+            let text = scene.slots.render(family);
+            let read = ssr::language::read(&text).unwrap_or_else(|e| panic!("{text}: {e}"));
+            assert_eq!(read.steps.len(), 1, "{}: {text}", family.name());
+            // The program is the canonical one, but for a direction the
+            // family may give the block to pick (the template has none).
+            let mut step = read.steps[0].clone();
+            if let ssr::language::Target::Move(o) = &mut step.target {
+                o.form = ssr::language::Form::Unique;
+            }
+            // The middle of two is the same whichever is named first.
+            if let ssr::language::Place::Relation { of, .. } = &mut step.to {
+                of.sort_by_key(|o| o.kind != ssr::core::ObjectKind::Block);
+            }
+            assert_eq!(step, canonical.steps[0], "{}: {text}", family.name());
+            assert_eq!(read.steps[0].model_text(), scene.instruction(), "{text}");
         }
     }
+    let policy = shipped();
+    let scene = Scene::sample(ColorSplit::Seen, 0).unwrap();
+    let d = policy
+        .decide(&observation(&scene, scene.instruction()))
+        .unwrap();
+    assert!(d.relevance_margin() > 0.0);
+    let cells = d.affordance.pick.probs.as_slice().len();
+    let uniform = 1.0 / cells as f32;
+    assert!(d.affordance.pick_peak() > 50.0 * uniform);
+    let rotations = d.affordance.place.probs.len() as f32;
+    assert!(d.affordance.place_peak() > 50.0 * uniform / rotations);
 }

@@ -77,7 +77,7 @@ def test_malformed_arrays_raise_invalid_input_naming_them(cascade, scene, observ
 def test_argument_mistakes_are_named(cascade, scene, observation, tmp_path):
     with pytest.raises(ssr.InvalidInput, match="either `episode`"):
         cascade.decide(scene.instruction)
-    with pytest.raises(ssr.InvalidInput, match="`instruction` is needed"):
+    with pytest.raises(ssr.InvalidInput, match="`instruction` or `program` is needed"):
         cascade.decide(**observation)
     with pytest.raises(ssr.MissingFile, match="episode.json"):
         cascade.decide(episode=tmp_path)
