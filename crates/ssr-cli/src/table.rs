@@ -98,9 +98,9 @@ pub struct TableArgs {
     #[arg(long, value_delimiter = ',', value_parser = ["light", "lexicon", "clip"])]
     encoders: Vec<String>,
     /// Instead of the paper's table: every agent on the test episodes of
-    /// these relations (comma-separated, or `all`) and of each held-out
-    /// composition, both splits (with the first network of each attention
-    /// and the first reasoner given or found).
+    /// these relations (comma-separated, or `all`), of the region family
+    /// and of each held-out composition, both splits (with the first
+    /// network of each attention and the first reasoner given or found).
     #[arg(long, value_parser = crate::train_affordance::relation_list)]
     tasks: Option<crate::train_affordance::Relations>,
     /// Output prefix: writes PREFIX.md and PREFIX.json (default

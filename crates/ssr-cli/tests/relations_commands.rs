@@ -125,7 +125,14 @@ fn table_covers_every_agent_relation_and_composition() {
     seen.sort();
     let mut want = Vec::new();
     for agent in ["cliport", "cliport-oracle", "ssr-all-mask", "ssr-detector"] {
-        for set in ["on", "nearest-pick", "behind-block"] {
+        for set in [
+            "on",
+            "region",
+            "nearest-pick",
+            "behind-block",
+            "ordinal-pick",
+            "ordinal-reference",
+        ] {
             want.push((agent.to_string(), set.to_string()));
         }
     }

@@ -299,14 +299,8 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
         // kind its phrase names.
         let request = Some(reading.request.clone()).filter(|r| r.relation != Relation::Middle);
         let instruction = (reading.instruction, reading.text);
-        require_objects(&observation.heightmap)?;
-        let observation = denoised(observation);
+        let (observation, objects, exposure_gain) = self.detect_objects(observation)?;
         let hm = &observation.heightmap;
-        let mut objects = self.detector.objects(&observation)?;
-        require_detections(hm, &objects)?;
-        let exposure_gain = self
-            .exposure
-            .map_or(1.0, |exposure| exposure.apply(hm, &mut objects));
         let resolved = resolve_request_referents(&reading.request, &objects, hm.grid())?;
         let relevance = self
             .reasoner
@@ -385,6 +379,24 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
 }
 
 impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
+    /// The observation as every decision reads it (a noisy sensor's table
+    /// re-levelled), its detected objects (their patches scaled by
+    /// [`CascadePolicy::exposure`]) and the gain; refuses an empty table
+    /// and a table with no detection.
+    fn detect_objects<'o>(
+        &self,
+        observation: &'o Observation,
+    ) -> Result<(std::borrow::Cow<'o, Observation>, Vec<SceneObject>, f32)> {
+        require_objects(&observation.heightmap)?;
+        let observation = denoised(observation);
+        let mut objects = self.detector.objects(&observation)?;
+        require_detections(&observation.heightmap, &objects)?;
+        let gain = self.exposure.map_or(1.0, |exposure| {
+            exposure.apply(&observation.heightmap, &mut objects)
+        });
+        Ok((observation, objects, gain))
+    }
+
     /// One move of a block to a table region (TASKS_SPEC): the block is
     /// the detection its phrase resolves to (computed from the detections,
     /// as an ordinal is), picked at its cell nearest the centroid of its
@@ -422,14 +434,8 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
             }
             .into());
         }
-        require_objects(&observation.heightmap)?;
-        let observation = denoised(observation);
+        let (observation, objects, exposure_gain) = self.detect_objects(observation)?;
         let hm = &observation.heightmap;
-        let mut objects = self.detector.objects(&observation)?;
-        require_detections(hm, &objects)?;
-        let exposure_gain = self
-            .exposure
-            .map_or(1.0, |exposure| exposure.apply(hm, &mut objects));
         let ids =
             ssr_affordance::resolve_phrases(std::slice::from_ref(&phrase), &objects, hm.grid())?
                 .ok_or_else(|| Refusal::NotGrounded {
