@@ -359,6 +359,9 @@ pub fn is_known(w: &str) -> bool {
                 | "farther"
                 | "further"
                 | "also"
+                | "over"
+                | "off"
+                | "its"
         )
         || CONDITIONS.contains(&w)
         || NEGATIONS.contains(&w)

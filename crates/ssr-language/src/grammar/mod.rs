@@ -271,7 +271,7 @@ impl Reader<'_> {
             }
             let before = self.pos;
             if !self.separator() {
-                return Err(self.stop("a separator between moves"));
+                return Err(self.stop("separator between moves"));
             }
             if self.done() {
                 if (before..self.pos).any(|k| self.word_at(k).is_some()) {
@@ -348,7 +348,7 @@ impl Reader<'_> {
             self.eat_punct_any();
             match self.word().and_then(lexicon::verb) {
                 Some(Verb::Put | Verb::Take | Verb::Stack) => self.pos += 1,
-                _ => return Err(self.stop("a verb")),
+                _ => return Err(self.stop("verb")),
             }
             self.eat("up");
             self.eat("down");
@@ -356,18 +356,21 @@ impl Reader<'_> {
             self.eat("down");
             return self.steps_of(mover, place);
         }
-        if self.last_verb.is_some() && self.np_starts(self.pos) {
+        // `red block in the blue bowl, please`: a move said without a verb
+        // (the first clause), or with the verb of the clause before.
+        if self.np_starts(self.pos) && (self.last_verb.is_some() || self.steps.is_empty()) {
             // `..., and the green block in the yellow bowl`: the verb of
             // the clause before.
             return self.put_body();
         }
-        Err(self.stop("a verb"))
+        Err(self.stop("verb"))
     }
 
     fn take_clause(&mut self) -> R<Vec<Step>> {
         self.eat("up");
         let mover = self.mover()?;
         self.eat("up");
+        self.off_the_table();
         self.comma_before_place();
         if self.place_starts(self.pos) {
             let place = self.place()?;
@@ -406,6 +409,15 @@ impl Reader<'_> {
         let place = self.place()?;
         self.eat("again");
         self.steps_of(mover, place)
+    }
+
+    /// `take the red block from the table`, `... off the table`: where it is
+    /// taken from, which adds nothing.
+    fn off_the_table(&mut self) {
+        let _ = self.eat_seq(&["from", "the", "table"])
+            || self.eat_seq(&["off", "the", "table"])
+            || self.eat_seq(&["up", "from", "the", "table"])
+            || self.eat_seq(&["up", "off", "the", "table"]);
     }
 
     /// `put the red block, in the blue bowl`: a comma between the block and

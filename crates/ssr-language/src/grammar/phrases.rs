@@ -224,6 +224,32 @@ impl Reader<'_> {
                 trailing_direction = Some(k);
                 continue;
             }
+            // `the red block that is on the left`: a direction in a
+            // relative clause.
+            {
+                let save = self.pos;
+                let relative = self.eat_seq(&["that", "is"])
+                    || self.eat_seq(&["which", "is"])
+                    || self.eat("thats")
+                    || self.eat_seq(&["that", "s"]);
+                if relative {
+                    if let Some((d, k)) = self.post_direction() {
+                        if direction.is_some() {
+                            return Err(self.refuse(
+                                Refusal::NotGrounded {
+                                    text: self.text(),
+                                    what: "an object named by two directions".into(),
+                                },
+                                vec![self.span(k)],
+                            ));
+                        }
+                        direction = Some((d, k));
+                        trailing_direction = Some(k);
+                        continue;
+                    }
+                }
+                self.pos = save;
+            }
             if ordinal.is_some() && side.is_none() && self.at("from") {
                 let save = self.pos;
                 self.pos += 1;
@@ -244,7 +270,7 @@ impl Reader<'_> {
             }
             if let Some(a) = self.anchor()? {
                 if anchor.is_some() {
-                    return Err(self.stop("one distance per object"));
+                    return Err(self.stop("second distance for the same object (one per object)"));
                 }
                 anchor = Some(a);
                 trailing_direction = None;
@@ -409,7 +435,7 @@ impl Reader<'_> {
         };
         let np = self.np()?;
         if np.pronoun || np.objects.len() != 1 {
-            return Err(self.stop("one object to measure from"));
+            return Err(self.stop("single object to measure from"));
         }
         let mut a = np.objects[0].clone();
         if np.kind_unsaid {

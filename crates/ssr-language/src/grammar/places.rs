@@ -15,8 +15,9 @@ impl Reader<'_> {
         match w {
             "in" | "into" | "inside" | "on" | "onto" | "upon" | "atop" | "between" | "behind"
             | "halfway" | "midway" | "equidistant" | "centered" | "not" => true,
-            "to" | "at" => self.word_at(k + 1) == Some("the"),
-            "so" => matches!(self.word_at(k + 1), Some("that" | "it")),
+            "to" | "at" => matches!(self.word_at(k + 1), Some("the" | "a" | "an")),
+            "over" => self.word_at(k + 1) == Some("to"),
+            "so" => matches!(self.word_at(k + 1), Some("that" | "it" | "its" | "thats")),
             "left" | "right" => {
                 self.word_at(k + 1) == Some("of")
                     || self.at_seq(k + 1, &["side", "of"])
@@ -91,7 +92,7 @@ impl Reader<'_> {
                 self.references(None)?;
             } else {
                 self.pos = save;
-                return Err(self.stop("the place ruled out"));
+                return Err(self.stop("place ruled out"));
             }
         }
         Ok(place)
@@ -109,6 +110,10 @@ impl Reader<'_> {
 
     pub(super) fn core_place(&mut self) -> R<Place> {
         let start = self.pos;
+        // `so it's between ...`: `it is` said in one word.
+        if self.eat_seq(&["so", "that", "its"]) || self.eat_seq(&["so", "its"]) {
+            return self.place();
+        }
         if self.eat_seq(&["so", "that", "it"]) || self.eat_seq(&["so", "it"]) {
             if !lexicon::RESULT_VERBS.iter().any(|w| self.eat(w)) {
                 return Err(self.stop("place"));
@@ -271,7 +276,20 @@ impl Reader<'_> {
                 vec![self.span_range(self.pos, self.pos + 3)],
             ));
         }
+        // `move the red block (over) to the blue bowl`: into it. To a
+        // block says no relation (on it? beside it?), and is refused.
+        if self.at_seq(self.pos, &["over", "to"]) {
+            self.pos += 1;
+        }
         if self.at("to") && self.np_starts(self.pos + 1) {
+            let save = self.pos;
+            self.pos += 1;
+            if let Ok(of) = self.references(None) {
+                if of.len() == 1 && of[0].kind == ObjectKind::Bowl {
+                    return self.relation_place(PlaceRelation::Spec(Relation::In), of, start);
+                }
+            }
+            self.pos = save;
             let span = self.span(self.pos);
             return Err(self.refuse(
                 Refusal::UnknownRelation {
@@ -292,6 +310,9 @@ impl Reader<'_> {
         let save = self.pos;
         if self.eat("behind") {
             return Some(Dir::Back);
+        }
+        if self.eat_seq(&["in", "the", "front", "of"]) {
+            return Some(Dir::Front);
         }
         if self.eat_seq(&["in", "front", "of"]) || self.eat_seq(&["in", "back", "of"]) {
             return Some(if self.toks[self.pos - 2].text == "front" {
