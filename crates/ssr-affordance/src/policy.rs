@@ -625,6 +625,26 @@ pub fn reading_of(
     })
 }
 
+/// The cell of `mask` nearest the centroid of its cells (a block's top
+/// centre for a block's mask); `None` for an empty mask.
+pub fn centroid_cell(mask: &ssr_core::Mask) -> Option<Pixel> {
+    let (rows, cols) = mask.shape();
+    let cells: Vec<(usize, usize)> = (0..rows)
+        .flat_map(|r| (0..cols).map(move |c| (r, c)))
+        .filter(|&(r, c)| mask[(r, c)])
+        .collect();
+    let n = cells.len() as f64;
+    let (sr, sc) = cells
+        .iter()
+        .fold((0.0, 0.0), |(a, b), &(r, c)| (a + r as f64, b + c as f64));
+    let (cr, cc) = (sr / n, sc / n);
+    let d = |p: &(usize, usize)| (p.0 as f64 - cr).powi(2) + (p.1 as f64 - cc).powi(2);
+    cells
+        .into_iter()
+        .min_by(|a, b| d(a).total_cmp(&d(b)))
+        .map(|(r, c)| Pixel::new(r, c))
+}
+
 /// CLIPort's `act`: pick at the pick heatmap's argmax, place at the place
 /// heatmap's argmax given that pick.
 ///
@@ -724,20 +744,8 @@ pub fn act_within<M: AffordanceModel + ?Sized>(
             // The model put no mass on the region (its probabilities there
             // underflowed): the region's cell nearest its centroid, where a
             // suction cup on a block's top holds best.
-            let cols = region.shape().1;
-            let cells: Vec<usize> = (0..probs.len()).filter(|&i| region.as_slice()[i]).collect();
-            let n = cells.len() as f64;
-            let (sr, sc) = cells.iter().fold((0.0, 0.0), |(r, c), &i| {
-                (r + (i / cols) as f64, c + (i % cols) as f64)
-            });
-            let (cr, cc) = (sr / n, sc / n);
-            let nearest = cells.iter().copied().min_by(|&a, &b| {
-                let d =
-                    |i: usize| ((i / cols) as f64 - cr).powi(2) + ((i % cols) as f64 - cc).powi(2);
-                d(a).total_cmp(&d(b))
-            });
-            if let Some(i) = nearest {
-                probs[i] = 1.0;
+            if let Some(c) = centroid_cell(region) {
+                probs[c.row * region.shape().1 + c.col] = 1.0;
             }
         }
     }

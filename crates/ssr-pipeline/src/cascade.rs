@@ -114,28 +114,6 @@ fn near(
     (p - q).norm() <= tolerance_m
 }
 
-/// The cell of `mask` nearest the centroid of its cells; `None` for an
-/// empty mask.
-fn centroid_cell(mask: &ssr_core::Mask) -> Option<ssr_core::Pixel> {
-    let (rows, cols) = mask.shape();
-    let cells: Vec<(usize, usize)> = (0..rows)
-        .flat_map(|r| (0..cols).map(move |c| (r, c)))
-        .filter(|&(r, c)| mask[(r, c)])
-        .collect();
-    let n = cells.len() as f64;
-    let (sr, sc) = cells
-        .iter()
-        .fold((0.0, 0.0), |(a, b), &(r, c)| (a + r as f64, b + c as f64));
-    let (cr, cc) = (sr / n, sc / n);
-    cells
-        .into_iter()
-        .min_by(|a, b| {
-            let d = |p: (usize, usize)| (p.0 as f64 - cr).powi(2) + (p.1 as f64 - cc).powi(2);
-            d(*a).total_cmp(&d(*b))
-        })
-        .map(|(r, c)| ssr_core::Pixel::new(r, c))
-}
-
 /// The selected objects as references of the relation (centre cell and
 /// kind): a one-reference relation takes its kind from the instruction's
 /// phrase, else from what the detector measured; `None` when a selected
@@ -456,7 +434,7 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
             ssr_fusion::Selection::Threshold(0.5),
         )?;
         // The pick: the block's cell nearest the centroid of its cells.
-        let centre = centroid_cell(&pick.mask).ok_or_else(|| {
+        let centre = ssr_affordance::centroid_cell(&pick.mask).ok_or_else(|| {
             ssr_core::Error::invalid_argument("detections", "the resolved block has no cell")
         })?;
         let mut at_centre = ssr_core::Grid::new(pick.mask.shape().0, pick.mask.shape().1, false);

@@ -177,13 +177,7 @@ impl Reader<'_> {
                     break;
                 }
                 if direction.is_some() {
-                    return Err(self.refuse(
-                        Refusal::NotGrounded {
-                            text: self.text(),
-                            what: "an object named by two directions".into(),
-                        },
-                        vec![self.span(self.pos)],
-                    ));
+                    return Err(self.two_directions(self.pos));
                 }
                 direction = Some((d, self.pos));
                 self.pos += 1;
@@ -210,46 +204,22 @@ impl Reader<'_> {
         let mut trailing_direction = None;
         let mut side: Option<Dir> = None;
         loop {
+            // `the red block on the left`, or in a relative clause: `the
+            // red block that is on the left`.
+            let save = self.pos;
+            let _ = self.eat_seq(&["that", "is"])
+                || self.eat_seq(&["which", "is"])
+                || self.eat("thats")
+                || self.eat_seq(&["that", "s"]);
             if let Some((d, k)) = self.post_direction() {
                 if direction.is_some() {
-                    return Err(self.refuse(
-                        Refusal::NotGrounded {
-                            text: self.text(),
-                            what: "an object named by two directions".into(),
-                        },
-                        vec![self.span(k)],
-                    ));
+                    return Err(self.two_directions(k));
                 }
                 direction = Some((d, k));
                 trailing_direction = Some(k);
                 continue;
             }
-            // `the red block that is on the left`: a direction in a
-            // relative clause.
-            {
-                let save = self.pos;
-                let relative = self.eat_seq(&["that", "is"])
-                    || self.eat_seq(&["which", "is"])
-                    || self.eat("thats")
-                    || self.eat_seq(&["that", "s"]);
-                if relative {
-                    if let Some((d, k)) = self.post_direction() {
-                        if direction.is_some() {
-                            return Err(self.refuse(
-                                Refusal::NotGrounded {
-                                    text: self.text(),
-                                    what: "an object named by two directions".into(),
-                                },
-                                vec![self.span(k)],
-                            ));
-                        }
-                        direction = Some((d, k));
-                        trailing_direction = Some(k);
-                        continue;
-                    }
-                }
-                self.pos = save;
-            }
+            self.pos = save;
             if ordinal.is_some() && side.is_none() && self.at("from") {
                 let save = self.pos;
                 self.pos += 1;
@@ -332,6 +302,17 @@ impl Reader<'_> {
             trailing_direction,
             start,
         })
+    }
+
+    /// The refusal of an object named by a second direction, at token `k`.
+    fn two_directions(&self, k: usize) -> Box<super::Refused> {
+        self.refuse(
+            Refusal::NotGrounded {
+                text: self.text(),
+                what: "an object named by two directions".into(),
+            },
+            vec![self.span(k)],
+        )
     }
 
     /// Whether, from `k`, a colour or a noun comes before anything else
