@@ -228,14 +228,14 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
     /// as observed.
     ///
     /// Refuses ([`ssr_core::Error::Refused`]) instead of acting blindly: an
-    /// instruction that names nothing known or lacks a pick or a reference,
-    /// a relation the affordance model was not trained on
-    /// ([`ssr_affordance::parse_for`]), a table with nothing on it, no
+    /// instruction the reader refuses ([`ssr_language::read`]), a program
+    /// of more than one step or one the stages do not ground, a relation
+    /// the affordance model was not trained on
+    /// ([`ssr_affordance::reading_of`]), a table with nothing on it, no
     /// detected object, and (when the detector reports kinds and colours) a
     /// pick, reference or anchor that names no single detection
-    /// ([`ssr_affordance::require_referents`],
-    /// [`ssr_affordance::require_request_referents`]). The reasoner and the
-    /// affordance model read the instruction's canonical wording.
+    /// ([`ssr_affordance::resolve_request_referents`]). The reasoner and the
+    /// affordance model read the step's canonical wording.
     pub fn decide(&self, observation: &Observation) -> Result<CascadeDecision> {
         let program = ssr_language::read(&observation.instruction)?;
         self.decide_program(observation, &program)
