@@ -110,6 +110,10 @@ impl Reader<'_> {
 
     pub(super) fn core_place(&mut self) -> R<Place> {
         let start = self.pos;
+        // `over to the blue bowl`, `over to the front left corner`: `to`.
+        if self.at_seq(self.pos, &["over", "to"]) {
+            self.pos += 1;
+        }
         // `so it's between ...`: `it is` said in one word.
         if self.eat_seq(&["so", "that", "its"]) || self.eat_seq(&["so", "its"]) {
             return self.place();
@@ -278,9 +282,6 @@ impl Reader<'_> {
         }
         // `move the red block (over) to the blue bowl`: into it. To a
         // block says no relation (on it? beside it?), and is refused.
-        if self.at_seq(self.pos, &["over", "to"]) {
-            self.pos += 1;
-        }
         if self.at("to") && self.np_starts(self.pos + 1) {
             let save = self.pos;
             self.pos += 1;
