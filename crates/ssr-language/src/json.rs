@@ -9,6 +9,7 @@
 //! Form     {"unique": {}} | {"extreme": DIR} | {"ordinal": [K, DIR]}
 //!          | {"nearest": Object} | {"farthest": Object} | {"moved": K}
 //! Place    {"relation": REL, "of": [Object, ...]}
+//!          | {"relation": "next-to", "of": [Object], "at": DIR}
 //!          | {"region": "corner", "at": [DIR, DIR]} | {"region": "centre"} | {"region": "side", "at": DIR}
 //! ```
 
@@ -140,6 +141,14 @@ fn object_value(o: &Object) -> Value {
 
 fn place_value(p: &Place) -> Value {
     match p {
+        Place::Relation {
+            relation: PlaceRelation::NextTo(d),
+            of,
+        } => json!({
+            "relation": "next-to",
+            "of": of.iter().map(object_value).collect::<Vec<_>>(),
+            "at": d.name(),
+        }),
         Place::Relation { relation, of } => json!({
             "relation": relation.name(),
             "of": of.iter().map(object_value).collect::<Vec<_>>(),
@@ -303,18 +312,29 @@ fn decode_form(value: &Value, field: &str) -> Result<Form, ProgramError> {
 fn decode_place(value: &Value, field: &str) -> Result<Place, ProgramError> {
     let map = object_of(value, field)?;
     if let Some(relation) = map.get("relation") {
-        only_keys(map, field, &["relation", "of"])?;
         let at = join(field, "relation");
-        let relation = relation
-            .as_str()
-            .and_then(PlaceRelation::from_name)
-            .ok_or_else(|| {
-                let names: Vec<&str> = PlaceRelation::all().map(PlaceRelation::name).collect();
-                ProgramError::new(
-                    at,
-                    format!("expected one of {}, found {relation}", names.join(", ")),
-                )
+        let relation = if relation.as_str() == Some("next-to") {
+            only_keys(map, field, &["relation", "of", "at"])?;
+            let at_field = join(field, "at");
+            let dir = map.get("at").ok_or_else(|| {
+                ProgramError::new(&at_field, "missing (`next-to` takes a direction)")
             })?;
+            PlaceRelation::NextTo(decode_dir(dir, &at_field)?)
+        } else {
+            only_keys(map, field, &["relation", "of"])?;
+            relation
+                .as_str()
+                .and_then(PlaceRelation::from_name)
+                .ok_or_else(|| {
+                    let mut names: Vec<&str> =
+                        PlaceRelation::all().map(PlaceRelation::name).collect();
+                    names.dedup();
+                    ProgramError::new(
+                        at,
+                        format!("expected one of {}, found {relation}", names.join(", ")),
+                    )
+                })?
+        };
         let of_field = join(field, "of");
         let of = map
             .get("of")

@@ -92,6 +92,8 @@ pub enum Verb {
     Put,
     /// `stack`: on a block, or a list of blocks on each other.
     Stack,
+    /// `build`: a pyramid of named blocks, row by row.
+    Build,
 }
 
 /// The verb `w` is, if it is one.
@@ -103,16 +105,16 @@ pub fn verb(w: &str) -> Option<Verb> {
         | "return" | "insert" | "load" | "park" | "plop" | "stick" | "pop" | "rest" | "sit"
         | "stand" => Verb::Put,
         "stack" | "pile" => Verb::Stack,
+        "build" | "make" | "assemble" => Verb::Build,
         _ => return None,
     })
 }
 
 /// Verbs of other actions than moving a block where a relation puts it:
 /// refused as words this agent does not understand.
-pub const OTHER_ACTIONS: [&str; 22] = [
+pub const OTHER_ACTIONS: [&str; 21] = [
     "rotate", "turn", "flip", "spin", "throw", "toss", "remove", "hide", "swap", "sort", "shake",
-    "tilt", "build", "arrange", "line", "align", "clean", "empty", "fill", "knock", "pour",
-    "separate",
+    "tilt", "arrange", "line", "align", "clean", "empty", "fill", "knock", "pour", "separate",
 ];
 
 /// Words that keep the relation after them (`right behind`, `just left
@@ -337,6 +339,9 @@ pub fn is_known(w: &str) -> bool {
         || matches!(
             w,
             "next"
+                | "pyramid"
+                | "row"
+                | "with"
                 | "close"
                 | "closer"
                 | "most"

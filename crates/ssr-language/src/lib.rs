@@ -51,7 +51,8 @@ pub mod wording;
 
 pub use grammar::{read_marked, Refused, KNOWN_PLACES};
 pub use program::{
-    Dir, Form, Object, Place, PlaceRelation, Program, ProgramError, Step, Target, PROGRAM_VERSION,
+    Dir, Form, Object, Place, PlaceRelation, Program, ProgramError, Step, Target, NEXT_TO_M,
+    PROGRAM_VERSION,
 };
 
 use ssr_core::{Refusal, Result};

@@ -158,36 +158,51 @@ pub fn ordinal_word(k: u32) -> String {
     }
 }
 
-/// The relation of a [`Place`]: RELATIONS_SPEC's seven, and `on-two` (on
-/// two blocks at once, TASKS_SPEC).
+/// The relation of a [`Place`]: RELATIONS_SPEC's seven, `on-two` (on two
+/// blocks at once) and `next-to` (a pyramid's bottom row, TASKS_SPEC).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum PlaceRelation {
     /// One of RELATIONS_SPEC's relations.
     Spec(Relation),
     /// Resting on two blocks, at the midpoint of their centres.
     OnTwo,
+    /// On the surface the reference block stands on, [`NEXT_TO_M`] from its
+    /// centre in the direction: the next block of a pyramid's row.
+    NextTo(Dir),
 }
 
+/// How far apart (centre to centre) [`PlaceRelation::NextTo`] sets two
+/// blocks: a block's width and a 0.01 m gap, as Ravens lays out a
+/// pyramid's bottom row.
+pub const NEXT_TO_M: f64 = 0.05;
+
 impl PlaceRelation {
-    /// Every relation, RELATIONS_SPEC's first.
+    /// Every relation, RELATIONS_SPEC's first (`next-to` toward each
+    /// direction).
     pub fn all() -> impl Iterator<Item = PlaceRelation> {
         Relation::ALL
             .into_iter()
             .map(PlaceRelation::Spec)
             .chain(std::iter::once(PlaceRelation::OnTwo))
+            .chain(Dir::ALL.into_iter().map(PlaceRelation::NextTo))
     }
 
-    /// Its JSON name (`middle`, `in`, ..., `on-two`).
+    /// Its JSON name (`middle`, `in`, ..., `on-two`, `next-to`; the
+    /// direction of `next-to` is the place's `at` field).
     pub fn name(self) -> &'static str {
         match self {
             PlaceRelation::Spec(r) => r.name(),
             PlaceRelation::OnTwo => "on-two",
+            PlaceRelation::NextTo(_) => "next-to",
         }
     }
 
-    /// The relation named `name`.
+    /// The relation named `name`, other than `next-to` (which needs its
+    /// direction).
     pub fn from_name(name: &str) -> Option<PlaceRelation> {
-        PlaceRelation::all().find(|r| r.name() == name)
+        PlaceRelation::all()
+            .filter(|r| !matches!(r, PlaceRelation::NextTo(_)))
+            .find(|r| r.name() == name)
     }
 
     /// How many references it takes.
@@ -195,6 +210,7 @@ impl PlaceRelation {
         match self {
             PlaceRelation::Spec(r) => r.reference_count(),
             PlaceRelation::OnTwo => 2,
+            PlaceRelation::NextTo(_) => 1,
         }
     }
 
@@ -202,17 +218,20 @@ impl PlaceRelation {
     pub fn reference_kind(self) -> Option<ObjectKind> {
         match self {
             PlaceRelation::Spec(Relation::In) => Some(ObjectKind::Bowl),
-            PlaceRelation::Spec(Relation::On) | PlaceRelation::OnTwo => Some(ObjectKind::Block),
+            PlaceRelation::Spec(Relation::On) | PlaceRelation::OnTwo | PlaceRelation::NextTo(_) => {
+                Some(ObjectKind::Block)
+            }
             PlaceRelation::Spec(_) => None,
         }
     }
 
     /// The words a canonical instruction says it with (`in front of`,
-    /// `on`).
+    /// `on`, `next to`).
     pub fn words(self) -> &'static str {
         match self {
             PlaceRelation::Spec(r) => r.words(),
             PlaceRelation::OnTwo => "on",
+            PlaceRelation::NextTo(_) => "next to",
         }
     }
 }
@@ -255,7 +274,12 @@ impl Place {
             Place::Relation { relation, of } => {
                 let refs: Vec<String> =
                     of.iter().map(|o| format!("the {}", o.describe())).collect();
-                format!("{} {}", relation.words(), refs.join(" and "))
+                match relation {
+                    PlaceRelation::NextTo(d) => {
+                        format!("next to {} on its {}", refs.join(" and "), d.name())
+                    }
+                    _ => format!("{} {}", relation.words(), refs.join(" and ")),
+                }
             }
             Place::Corner(a, b) => format!("in the {} {} corner of the table", a.name(), b.name()),
             Place::Centre => "in the centre of the table".to_string(),

@@ -54,7 +54,11 @@ impl Step {
                 relation: PlaceRelation::Spec(r),
                 of,
             } => (*r, of),
-            Place::Relation { .. } => return Err("a place on two blocks".into()),
+            Place::Relation {
+                relation: PlaceRelation::OnTwo,
+                ..
+            } => return Err("a place on two blocks".into()),
+            Place::Relation { .. } => return Err("a place next to a block".into()),
             // A region is computed whole (the cascade's region step).
             Place::Corner(..) | Place::Centre | Place::Side(_) => return form_grounded(object),
         };

@@ -100,8 +100,13 @@ fn a_bad_program_names_its_field() {
         "steps[1].to.of[0].form.moved"
     );
     assert_eq!(
-        field(&|v| v["steps"][1]["to"]["relation"] = json!("next-to")),
+        field(&|v| v["steps"][1]["to"]["relation"] = json!("beside")),
         "steps[1].to.relation"
+    );
+    // A place next to a block names the side it is on.
+    assert_eq!(
+        field(&|v| v["steps"][1]["to"]["relation"] = json!("next-to")),
+        "steps[1].to.at"
     );
     assert_eq!(
         field(&|v| v["steps"][1]["to"] = json!({"region": "corner", "at": ["left", "right"]})),

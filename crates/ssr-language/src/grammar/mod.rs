@@ -340,6 +340,7 @@ impl Reader<'_> {
                 Verb::Take => self.take_clause(),
                 Verb::Put => self.put_body(),
                 Verb::Stack => self.stack_clause(),
+                Verb::Build => self.pyramid_clause(),
             };
         }
         if self.place_starts(self.pos) {
@@ -348,6 +349,7 @@ impl Reader<'_> {
             self.eat_punct_any();
             match self.word().and_then(lexicon::verb) {
                 Some(Verb::Put | Verb::Take | Verb::Stack) => self.pos += 1,
+                Some(Verb::Build) => return Err(self.stop("a moving verb")),
                 _ => return Err(self.stop("verb")),
             }
             self.eat("up");
@@ -547,6 +549,120 @@ impl Reader<'_> {
             ));
         }
         Ok(steps)
+    }
+
+    /// `build a pyramid with the {a}, {b} and {c} blocks at the bottom, the
+    /// {d} and {e} blocks in the middle and the {f} block on top`
+    /// (TASKS_SPEC's pyramid; the rows in any order): `a` stays where it
+    /// stands, `b` goes next to it on its right and `c` next to `b`, then
+    /// `d` on `a` and `b`, `e` on `b` and `c`, `f` on `d` and `e`.
+    fn pyramid_clause(&mut self) -> R<Vec<Step>> {
+        let _ = self.eat("a") || self.eat("the");
+        if !self.eat("pyramid") {
+            return Err(self.stop("`pyramid` (the one structure this agent builds)"));
+        }
+        if !(self.eat("with") || self.eat("of") || self.eat("from")) {
+            return Err(self.stop("`with` and the pyramid's rows"));
+        }
+        const ROWS: [(&str, usize); 3] = [("bottom", 3), ("middle", 2), ("top", 1)];
+        let mut rows: [Option<Vec<Object>>; 3] = [None, None, None];
+        loop {
+            let start = self.pos;
+            let list = self.mover()?;
+            let row = if self.eat_seq(&["at", "the", "bottom"])
+                || self.eat_seq(&["on", "the", "bottom"])
+                || self.eat_seq(&["in", "the", "bottom", "row"])
+            {
+                0
+            } else if self.eat_seq(&["in", "the", "middle", "row"])
+                || self.eat_seq(&["in", "the", "middle"])
+            {
+                1
+            } else if self.eat_seq(&["on", "top"])
+                || self.eat_seq(&["at", "the", "top"])
+                || self.eat_seq(&["on", "the", "top"])
+            {
+                2
+            } else {
+                return Err(self.stop("row of the pyramid (at the bottom, in the middle, on top)"));
+            };
+            let (name, count) = ROWS[row];
+            let span = self.span_range(start, self.pos);
+            if rows[row].is_some() || list.objects.len() != count || list.pronoun || list.set {
+                let found = if rows[row].is_some() {
+                    "a second time".to_string()
+                } else {
+                    format!("with {} block(s)", list.objects.len())
+                };
+                return Err(self.refuse(
+                    Refusal::NotGrounded {
+                        text: self.text(),
+                        what: format!(
+                            "a pyramid whose {name} row is named {found} (it takes {count}: 3 at the bottom, 2 in the middle, 1 on top)"
+                        ),
+                    },
+                    vec![span],
+                ));
+            }
+            let mut objects = list.objects;
+            for o in &mut objects {
+                o.kind = ObjectKind::Block;
+            }
+            rows[row] = Some(objects);
+            if rows.iter().all(Option::is_some) {
+                break;
+            }
+            let save = self.pos;
+            self.eat_punct_any();
+            self.eat("and");
+            if self.pos == save {
+                return Err(self.stop("the pyramid's next row"));
+            }
+        }
+        let [Some(bottom), Some(middle), Some(top)] = rows else {
+            return Err(self.stop("the pyramid's rows"));
+        };
+        let all: Vec<&Object> = bottom.iter().chain(&middle).chain(&top).collect();
+        for (i, o) in all.iter().enumerate() {
+            if o.color.is_none()
+                || all[..i]
+                    .iter()
+                    .any(|p| p.color == o.color && p.form == o.form)
+            {
+                return Err(self.refuse(
+                    Refusal::NotGrounded {
+                        text: self.text(),
+                        what: format!(
+                            "a pyramid of blocks not told apart (`{}`): each of the six is named by its own colour",
+                            o.describe()
+                        ),
+                    },
+                    vec![],
+                ));
+            }
+        }
+        let base = self.steps.len();
+        let moved = |k: usize, o: &Object| Object {
+            form: Form::Moved(base + k),
+            ..o.clone()
+        };
+        let (a, b, c) = (&bottom[0], &bottom[1], &bottom[2]);
+        let (d, e, f) = (&middle[0], &middle[1], &top[0]);
+        let on_two = |x: Object, y: Object| Place::Relation {
+            relation: PlaceRelation::OnTwo,
+            of: vec![x, y],
+        };
+        let next_to = |x: Object| Place::Relation {
+            relation: PlaceRelation::NextTo(Dir::Right),
+            of: vec![x],
+        };
+        Ok(vec![
+            Step::move_to(b.clone(), next_to(a.clone())),
+            Step::move_to(c.clone(), next_to(moved(0, b))),
+            Step::move_to(d.clone(), on_two(a.clone(), moved(0, b))),
+            Step::move_to(e.clone(), on_two(moved(0, b), moved(1, c))),
+            Step::move_to(f.clone(), on_two(moved(2, d), moved(3, e))),
+        ])
     }
 
     fn several_picks(&self, mover: &Np) -> Box<Refused> {

@@ -141,6 +141,18 @@ impl Reader<'_> {
                 .ok()
                 .and_then(|k| self.word_at(k))
         };
+        // A pyramid's rows: `at the bottom`, `on top`, `at the top`.
+        let pyramid = (0..self.toks.len()).any(|k| self.word_at(k) == Some("pyramid"));
+        if pyramid
+            && w(-1) == Some("the")
+            && matches!(w(-2), Some("at" | "on" | "in"))
+            && matches!(w(0), Some("top" | "bottom"))
+        {
+            return true;
+        }
+        if pyramid && w(-1) == Some("on") && w(0) == Some("top") {
+            return true;
+        }
         match w(0) {
             Some("top") => {
                 (w(-1) == Some("on") && w(1) == Some("of"))
