@@ -270,6 +270,72 @@ fn require_phrases(
     objects: &[SceneObject],
     grid: &HeightmapGrid,
 ) -> Result<Option<Vec<u32>>> {
+    with_referents(phrases, objects, grid, |referents| {
+        phrases
+            .iter()
+            .map(|phrase| referents.resolve(phrase).map(|id| id.object.id))
+            .collect::<Result<Vec<u32>>>()
+    })
+}
+
+/// Every detection whose kind and colour `phrase` names, whatever its form
+/// (a set step's blocks, the bowls they may go in), in the order of
+/// `objects`; the colours named as [`resolve_phrases`] names them for the
+/// words of `context` (every phrase of the step, `phrase` among them).
+/// `None` when a detection does not say what it is.
+///
+/// ```
+/// use ssr_affordance::detections_named;
+/// use ssr_core::request::Referring;
+/// use ssr_core::{Grid, HeightmapGrid, ObjectKind, ObjectLabel, Pixel, RgbImage, SceneObject};
+///
+/// let grid = HeightmapGrid::ravens();
+/// let object = |id: u32, color: &str, col: usize| -> ssr_core::Result<SceneObject> {
+///     let mut mask = Grid::new(160, 320, false);
+///     mask[(80, col)] = true;
+///     let label = ObjectLabel { kind: ObjectKind::Block, color: color.into(), roles: vec![] };
+///     let patch = RgbImage::new(8, 8, [0, 0, 0]);
+///     Ok(SceneObject::new(id, mask, Pixel { row: 80, col }, patch)?.with_label(label))
+/// };
+/// let objects = [object(1, "red", 40)?, object(2, "blue", 120)?, object(3, "red", 200)?];
+/// let red = Referring {
+///     color: Some("red".into()),
+///     kind: Some(ObjectKind::Block),
+///     direction: None,
+///     anchor: None,
+///     ordinal: None,
+/// };
+/// assert_eq!(detections_named(&red, &[red.clone()], &objects, &grid)?, Some(vec![1, 3]));
+/// # Ok::<(), ssr_core::Error>(())
+/// ```
+pub fn detections_named(
+    phrase: &Referring,
+    context: &[Referring],
+    objects: &[SceneObject],
+    grid: &HeightmapGrid,
+) -> Result<Option<Vec<u32>>> {
+    with_referents(context, objects, grid, |referents| {
+        let of_kind: Vec<&Identity> = referents
+            .identities
+            .iter()
+            .filter(|id| phrase.kind.is_none_or(|k| k == id.kind))
+            .collect();
+        let named = match &phrase.color {
+            None => of_kind,
+            Some(color) => color_matches(color, phrase.kind, &of_kind, &referents.groups),
+        };
+        Ok(named.iter().map(|id| id.object.id).collect())
+    })
+}
+
+/// Runs `f` on the referents of `objects` named for the colour words of
+/// `phrases`; `None` when a detection does not say what it is.
+fn with_referents<T>(
+    phrases: &[Referring],
+    objects: &[SceneObject],
+    grid: &HeightmapGrid,
+    f: impl FnOnce(&Referents) -> Result<T>,
+) -> Result<Option<T>> {
     let Some(identities) = objects
         .iter()
         .map(|o| match (&o.label, &o.appearance) {
@@ -306,11 +372,7 @@ fn require_phrases(
         vocabulary: &vocabulary,
         grid,
     };
-    phrases
-        .iter()
-        .map(|phrase| referents.resolve(phrase).map(|id| id.object.id))
-        .collect::<Result<Vec<u32>>>()
-        .map(Some)
+    f(&referents).map(Some)
 }
 
 /// The detections a phrase may name, and what naming needs.

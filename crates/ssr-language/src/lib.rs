@@ -38,18 +38,21 @@
 //! The layers, each importing only those above it: [`token`] (words with
 //! their places in the text), [`lexicon`] (the closed word lists),
 //! [`program`] (the steps, and their validation), [`json`] (the program's
-//! JSON), [`grammar`] (the reader), [`wording`] (a step in the canonical
+//! JSON), [`next_move`] (a program carried out one move per observation),
+//! [`grammar`] (the reader), [`wording`] (a step in the canonical
 //! wording the learned stages read, and as the referent checks'
 //! [`ssr_core::request::Request`]).
 
 pub mod grammar;
 pub mod json;
 pub mod lexicon;
+pub mod next_move;
 pub mod program;
 pub mod token;
 pub mod wording;
 
 pub use grammar::{read_marked, Refused, KNOWN_PLACES};
+pub use next_move::{NextMove, ProgramPolicy};
 pub use program::{
     Dir, Form, Object, Place, PlaceRelation, Program, ProgramError, Step, Target, NEXT_TO_M,
     PROGRAM_VERSION,

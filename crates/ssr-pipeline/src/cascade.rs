@@ -252,34 +252,103 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
         observation: &Observation,
         program: &Program,
     ) -> Result<CascadeDecision> {
-        let quoted = if observation.instruction.trim().is_empty() {
-            program.to_json()
-        } else {
-            observation.instruction.clone()
-        };
+        let quoted = quoted(observation, program);
         let step = ssr_language::single_step(&quoted, program)?;
+        let prepared = self.prepare(step, &quoted)?;
+        let detected = self.detect_objects(observation)?;
+        self.serve(&detected, step, &prepared, &quoted, None)
+    }
+
+    /// What a step needs before anything is detected, with the refusals
+    /// that need no detection: a region's or a computed place's phrases,
+    /// or the learned stages' reading of the step.
+    pub(crate) fn prepare(&self, step: &ssr_language::Step, quoted: &str) -> Result<Prepared> {
         if let Some(region) = step.to.region() {
-            return self.decide_region(observation, step, &region, &quoted);
+            let phrase = coloured_phrase(quoted, moved_object(step))?;
+            return Ok(Prepared::Region(region, phrase));
         }
-        let reading = reading_of(program.clone(), &quoted, &self.affordance.relations())?;
+        if let ssr_language::Place::Relation { relation, of } = &step.to {
+            if matches!(
+                relation,
+                ssr_language::PlaceRelation::OnTwo | ssr_language::PlaceRelation::NextTo(_)
+            ) {
+                let mut phrases = vec![coloured_phrase(quoted, moved_object(step))?];
+                for o in of {
+                    phrases.push(coloured_phrase(quoted, Some(o))?);
+                }
+                return Ok(Prepared::Computed(*relation, phrases));
+            }
+        }
+        let program = Program::new(vec![step.clone()]);
+        Ok(Prepared::Learned(Box::new(reading_of(
+            program,
+            quoted,
+            &self.affordance.relations(),
+        )?)))
+    }
+
+    /// One move of `step` on the detections: a region or a computed place
+    /// ([`CascadePolicy::decide_region`], [`CascadePolicy::decide_computed`]),
+    /// else the learned stages. `forced` gives the ids of the block to pick
+    /// and of the references (a set step's block and bowl, chosen from the
+    /// detections) in place of the referent check's.
+    pub(crate) fn serve(
+        &self,
+        detected: &Detected<'_>,
+        step: &ssr_language::Step,
+        prepared: &Prepared,
+        quoted: &str,
+        forced: Option<&[u32]>,
+    ) -> Result<CascadeDecision> {
+        match prepared {
+            Prepared::Region(region, phrase) => {
+                self.decide_region(detected, step, region, phrase, quoted)
+            }
+            Prepared::Computed(relation, phrases) => {
+                self.decide_computed(detected, *relation, phrases, quoted)
+            }
+            Prepared::Learned(reading) => self.decide_learned(detected, reading, forced),
+        }
+    }
+
+    /// One move through the learned stages: the reasoner's selection (or
+    /// the references the detections resolve) fused into the attention
+    /// map, the affordance network's pick and place.
+    fn decide_learned(
+        &self,
+        detected: &Detected<'_>,
+        reading: &ssr_affordance::Reading,
+        forced: Option<&[u32]>,
+    ) -> Result<CascadeDecision> {
+        let reading = reading.clone();
         // Forms the learned stages do not read (their wording names the
         // object by colour alone) are resolved from the detections: an
         // ordinal, and a direction on the middle relation's block.
-        let resolved_pick = reading.request.pick.ordinal.is_some()
+        let resolved_pick = forced.is_some()
+            || reading.request.pick.ordinal.is_some()
             || (reading.request.pick.direction.is_some()
                 && reading.request.relation == Relation::Middle);
-        let resolved_references = reading
-            .request
-            .references
-            .iter()
-            .any(|r| r.ordinal.is_some());
+        let resolved_references = forced.is_some()
+            || reading
+                .request
+                .references
+                .iter()
+                .any(|r| r.ordinal.is_some());
         // Another relation than the middle one guides the place by the
         // kind its phrase names.
         let request = Some(reading.request.clone()).filter(|r| r.relation != Relation::Middle);
         let instruction = (reading.instruction, reading.text);
-        let (observation, objects, exposure_gain) = self.detect_objects(observation)?;
+        let Detected {
+            observation,
+            objects,
+            gain: exposure_gain,
+        } = detected;
+        let (objects, exposure_gain) = (objects.clone(), *exposure_gain);
         let hm = &observation.heightmap;
-        let resolved = resolve_request_referents(&reading.request, &objects, hm.grid())?;
+        let resolved = match forced {
+            Some(ids) => Some(ids.to_vec()),
+            None => resolve_request_referents(&reading.request, &objects, hm.grid())?,
+        };
         let relevance = self
             .reasoner
             .relevance(&instruction.1, &objects, Role::Place)?;
@@ -361,10 +430,7 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
     /// re-levelled), its detected objects (their patches scaled by
     /// [`CascadePolicy::exposure`]) and the gain; refuses an empty table
     /// and a table with no detection.
-    fn detect_objects<'o>(
-        &self,
-        observation: &'o Observation,
-    ) -> Result<(std::borrow::Cow<'o, Observation>, Vec<SceneObject>, f32)> {
+    pub(crate) fn detect_objects<'o>(&self, observation: &'o Observation) -> Result<Detected<'o>> {
         require_objects(&observation.heightmap)?;
         let observation = denoised(observation);
         let mut objects = self.detector.objects(&observation)?;
@@ -372,7 +438,11 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
         let gain = self.exposure.map_or(1.0, |exposure| {
             exposure.apply(&observation.heightmap, &mut objects)
         });
-        Ok((observation, objects, gain))
+        Ok(Detected {
+            observation,
+            objects,
+            gain,
+        })
     }
 
     /// One move of a block to a table region (TASKS_SPEC): the block is
@@ -385,37 +455,21 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
     /// the affordance network's heatmaps are kept for the explanation.
     fn decide_region(
         &self,
-        observation: &Observation,
+        detected: &Detected<'_>,
         step: &ssr_language::Step,
         region: &ssr_core::relation::TableRegion,
+        phrase: &ssr_core::request::Referring,
         quoted: &str,
     ) -> Result<CascadeDecision> {
-        let object = match &step.target {
-            ssr_language::Target::Move(o) => o,
-            ssr_language::Target::Each(_) => {
-                return Err(Refusal::NotGrounded {
-                    text: quoted.to_string(),
-                    what: "a set of blocks moved one per target".into(),
-                }
-                .into())
-            }
-        };
-        let phrase = object.referring().ok_or_else(|| Refusal::NotGrounded {
-            text: quoted.to_string(),
-            what: format!("the block `{}`", object.describe()),
-        })?;
-        if phrase.color.is_none() {
-            return Err(Refusal::Uncoloured {
-                text: quoted.to_string(),
-                phrase: phrase.render(),
-                unknown: Vec::new(),
-            }
-            .into());
-        }
-        let (observation, objects, exposure_gain) = self.detect_objects(observation)?;
+        let Detected {
+            observation,
+            objects,
+            gain: exposure_gain,
+        } = detected;
+        let (objects, exposure_gain) = (objects.clone(), *exposure_gain);
         let hm = &observation.heightmap;
         let ids =
-            ssr_affordance::resolve_phrases(std::slice::from_ref(&phrase), &objects, hm.grid())?
+            ssr_affordance::resolve_phrases(std::slice::from_ref(phrase), &objects, hm.grid())?
                 .ok_or_else(|| Refusal::NotGrounded {
                     text: quoted.to_string(),
                     what: "a table region with a detector that does not say what it sees".into(),
@@ -465,6 +519,77 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
             place_target: Some(target),
         })
     }
+}
+
+/// An observation as the stages read it, with its detected objects.
+pub(crate) struct Detected<'o> {
+    /// The observation (a noisy sensor's table re-levelled).
+    pub(crate) observation: std::borrow::Cow<'o, Observation>,
+    /// The detections, their patches scaled by the exposure gain.
+    pub(crate) objects: Vec<SceneObject>,
+    /// That gain (1 without compensation).
+    pub(crate) gain: f32,
+}
+
+/// A step ready to be served: what [`CascadePolicy::prepare`] checked.
+pub(crate) enum Prepared {
+    /// A table region and the phrase of the block to move there.
+    Region(ssr_core::relation::TableRegion, ssr_core::request::Referring),
+    /// A place computed from the detections (on two blocks, next to one):
+    /// the phrases of the block and of its references.
+    Computed(
+        ssr_language::PlaceRelation,
+        Vec<ssr_core::request::Referring>,
+    ),
+    /// The learned stages' reading of the step.
+    Learned(Box<ssr_affordance::Reading>),
+}
+
+/// What refusals quote: the observation's instruction, or the program's
+/// JSON when the observation has none.
+pub(crate) fn quoted(observation: &Observation, program: &Program) -> String {
+    if observation.instruction.trim().is_empty() {
+        program.to_json()
+    } else {
+        observation.instruction.clone()
+    }
+}
+
+/// The one block a step moves; `None` for a set step.
+fn moved_object(step: &ssr_language::Step) -> Option<&ssr_language::Object> {
+    match &step.target {
+        ssr_language::Target::Move(o) => Some(o),
+        ssr_language::Target::Each(_) => None,
+    }
+}
+
+/// The referent checks' phrase of `object` (a step's block or reference),
+/// refused when the stages cannot resolve its form (a set, an earlier
+/// step's block) or it names no colour.
+fn coloured_phrase(
+    quoted: &str,
+    object: Option<&ssr_language::Object>,
+) -> Result<ssr_core::request::Referring> {
+    let Some(object) = object else {
+        return Err(Refusal::NotGrounded {
+            text: quoted.to_string(),
+            what: "a set of blocks moved one per target".into(),
+        }
+        .into());
+    };
+    let phrase = object.referring().ok_or_else(|| Refusal::NotGrounded {
+        text: quoted.to_string(),
+        what: format!("the block `{}`", object.describe()),
+    })?;
+    if phrase.color.is_none() {
+        return Err(Refusal::Uncoloured {
+            text: quoted.to_string(),
+            phrase: phrase.render(),
+            unknown: Vec::new(),
+        }
+        .into());
+    }
+    Ok(phrase)
 }
 
 impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> Policy for CascadePolicy<D, R, A> {

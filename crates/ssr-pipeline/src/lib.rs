@@ -49,6 +49,7 @@
 
 pub use ssr_geometry::appearance;
 pub mod cascade;
+pub mod closed_loop;
 pub mod detect;
 pub mod exposure;
 pub mod panel;
@@ -57,6 +58,7 @@ pub mod shipped;
 
 pub use appearance::{AppearanceMeter, KindRule, WhiteBalance};
 pub use cascade::{CascadeDecision, CascadePolicy, DEFAULT_MIN_CONFIDENCE, DEFAULT_PLACE_SIGMA_M};
+pub use closed_loop::{square_yaw, LoopDecision, BLOCK_HEIGHT_M, IN_BOWL_RADIUS_M};
 pub use detect::{ObjectSource, OracleDetector, SegmentConfig, SegmentingDetector};
 pub use exposure::{Exposure, TABLE_BRIGHTNESS};
 pub use panel::{explanation_panel, viridis, PanelInputs};

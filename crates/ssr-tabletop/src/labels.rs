@@ -40,7 +40,7 @@ pub fn relation_ground_truth_objects(
     labelled_objects(&scene.objects, &roles, topdown)
 }
 
-fn labelled_objects(
+pub(crate) fn labelled_objects(
     objects: &[TableObject],
     roles: &dyn Fn(u32) -> Vec<Role>,
     topdown: &TopDown,

@@ -42,6 +42,8 @@ pub mod render;
 pub mod rng;
 pub mod scene;
 pub mod surroundings;
+pub mod task_loop;
+pub mod tasks;
 pub mod view;
 
 pub use dataset::{Partition, ProceduralDataset, Sample, SeedRange, TEST_EPISODES};
@@ -71,4 +73,8 @@ pub use render::{
 };
 pub use rng::SimRng;
 pub use scene::{Direction, InstructionSlots, Paraphrase, Scene, UNAMBIGUITY_MARGIN_M};
+pub use task_loop::{
+    observe_table, run_task_episode, run_task_episodes, PlanReplay, TaskEpisode, TaskReport,
+};
+pub use tasks::{Goal, PlannedMove, Task, TaskScene};
 pub use view::render_view;
