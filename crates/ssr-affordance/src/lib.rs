@@ -69,10 +69,10 @@ pub use input::Planes;
 pub use metrics::{evaluate_demos, DemoMetrics};
 pub use model::{AffordanceNet, SentenceEncoder};
 pub use policy::{
-    act_on, act_within, cell_pose, centroid_cell, decide, decide_program, denoised, detections_named, parse_for,
-    parse_instruction, read_for, reading_of, require_detections, require_objects,
-    require_referents, require_request_referents, resolve_phrases, resolve_request_referents,
-    AffordanceDecision, AffordancePolicy, Reading, SURFACE_MIN_HEIGHT_M,
+    act_on, act_within, cell_pose, centroid_cell, decide, decide_program, denoised,
+    detections_named, parse_for, parse_instruction, read_for, reading_of, require_detections,
+    require_objects, require_referents, require_request_referents, resolve_phrases,
+    resolve_request_referents, AffordanceDecision, AffordancePolicy, Reading, SURFACE_MIN_HEIGHT_M,
 };
 pub use ssr_nn::correlation::{correlate, correlate_direct};
 pub use ssr_nn::run::{Recipe, Run, RunRecord, RunState};

@@ -64,9 +64,15 @@ pub struct EvalArgs {
     clip: crate::clip_files::ClipArgs,
     /// The relation's test episodes: middle (the paper's task, the
     /// default), in, on, left-of, right-of, in-front-of, behind, or region (a
-    /// block to a corner, the centre or a side of the table).
+    /// block to a corner, the centre or a side of the table); or a task of
+    /// several moves, run in the closed loop: blocks-in-bowls, sequence,
+    /// stack, pyramid, or the held-out sequence-of-three and stack-of-four.
     #[arg(long)]
     task: Option<String>,
+    /// With a task of several moves: list each failed episode (seed, goals
+    /// met, moves, refusal) on stderr.
+    #[arg(long)]
+    list_failures: bool,
     /// A held-out composition's test episodes instead: nearest-pick,
     /// behind-block, ordinal-pick or ordinal-reference.
     #[arg(long, conflicts_with = "task")]
@@ -320,6 +326,50 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
     let clip = args.clip.optional()?;
     let (model, weights) =
         load_affordance(args.agent, args.weights.as_deref(), clip.as_ref(), &device)?;
+    if let Some(task) = args
+        .task
+        .as_deref()
+        .and_then(|t| ssr_tabletop::Task::parse(t).ok())
+    {
+        if args.perturb.is_some() || args.panels.is_some() || args.no_place_guide {
+            anyhow::bail!(
+                "--perturb, --panels and --no-place-guide are for one-move tasks; `{}` runs \
+                 the closed loop as shipped",
+                task.name()
+            );
+        }
+        let mut each = |e: &ssr_tabletop::TaskEpisode| {
+            if args.list_failures && !e.success {
+                eprintln!(
+                    "seed {}: {} of {} goals, {} moves{}{}",
+                    e.seed,
+                    e.goals_met,
+                    e.goals,
+                    e.moves,
+                    if e.done { ", done" } else { "" },
+                    e.refusal
+                        .as_ref()
+                        .map(|r| format!(", refused: {r}"))
+                        .unwrap_or_default()
+                );
+            }
+        };
+        let report = crate::eval_tasks::evaluate_task(
+            args.agent,
+            model,
+            &args.reasoner_weights,
+            clip.as_ref(),
+            task,
+            args.split,
+            args.episodes,
+            args.view,
+            &device,
+            &mut each,
+        )?;
+        return crate::eval_tasks::print_report(
+            &report, args.agent, task, args.split, args.view, args.json,
+        );
+    }
     let steps = model.meta.run.step;
     let observing = Observing::new(args.view, args.perturb.as_ref())?;
     let set = EpisodeSet::from_names(args.task.as_deref(), args.composition.as_deref())?;

@@ -6,6 +6,7 @@ mod clip_files;
 mod demo;
 mod eval_agent;
 mod eval_reasoner;
+mod eval_tasks;
 mod export;
 mod failure_panels;
 mod generate;

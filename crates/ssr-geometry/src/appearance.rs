@@ -182,13 +182,26 @@ impl AppearanceMeter {
     /// The appearance of the object made of `cells` (row-major indices of
     /// `heightmap`, holes filled) whose centre is cell `center`.
     pub fn measure(&self, heightmap: &Heightmap, cells: &[usize], center: usize) -> Appearance {
+        self.measure_colored_by(heightmap, cells, &|_| true, center)
+    }
+
+    /// [`AppearanceMeter::measure`] with the colour taken only from the
+    /// cells that `own` accepts (a bowl's own cells, not those of a block
+    /// lying in it); the kind, height and footprint from all of `cells`.
+    pub fn measure_colored_by(
+        &self,
+        heightmap: &Heightmap,
+        cells: &[usize],
+        own: &dyn Fn(usize) -> bool,
+        center: usize,
+    ) -> Appearance {
         let color = heightmap.color().as_slice();
         let height = heightmap.height().as_slice();
         let mut channels: [Vec<f32>; 3] = Default::default();
         let mut heights: Vec<f32> = Vec::with_capacity(cells.len());
         for &i in cells {
             heights.push(height[i]);
-            if color[i] != [0, 0, 0] {
+            if color[i] != [0, 0, 0] && own(i) {
                 let c = self.balance.apply(color[i]);
                 for (k, v) in c.into_iter().enumerate() {
                     channels[k].push(v);

@@ -147,7 +147,10 @@ mod tests {
         let green = Object::new(ObjectKind::Block, Some("green"), Form::Unique);
         let rest = program.after_move(0, &green).unwrap();
         assert_eq!(rest.steps.len(), 2);
-        assert_eq!(rest.steps[0].describe(), "put the blue block on the green block");
+        assert_eq!(
+            rest.steps[0].describe(),
+            "put the blue block on the green block"
+        );
         assert_eq!(
             rest.steps[1].describe(),
             "put the yellow block on the blue block moved by step 0"
@@ -155,23 +158,27 @@ mod tests {
         rest.validate().unwrap();
         let blue = Object::new(ObjectKind::Block, Some("blue"), Form::Unique);
         let last = rest.after_move(0, &blue).unwrap();
-        assert_eq!(last.steps[0].describe(), "put the yellow block on the blue block");
+        assert_eq!(
+            last.steps[0].describe(),
+            "put the yellow block on the blue block"
+        );
         assert!(last.after_move(0, &blue).unwrap().steps.is_empty());
     }
 
     #[test]
     fn a_set_step_stays_until_it_is_done() {
-        let program =
-            read("put all the red blocks in the blue bowls, then put the green block in the yellow bowl")
-                .unwrap();
+        let program = read(
+            "put all the red blocks in the blue bowls, then put the green block in the yellow bowl",
+        )
+        .unwrap();
         assert_eq!(program.from_step(0).unwrap(), program);
         assert_eq!(program.from_step(1).unwrap().steps, program.steps[1..]);
     }
 
     #[test]
     fn a_reference_to_a_step_no_longer_held_is_an_error_naming_it() {
-        let program = read("put the red block in the blue bowl, then stack the green block on it")
-            .unwrap();
+        let program =
+            read("put the red block in the blue bowl, then stack the green block on it").unwrap();
         let err = program.from_step(1).unwrap_err();
         assert_eq!(err.field, "steps[1]");
         assert!(err.reason.contains("step 0"), "{err}");

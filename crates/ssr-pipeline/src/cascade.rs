@@ -534,7 +534,10 @@ pub(crate) struct Detected<'o> {
 /// A step ready to be served: what [`CascadePolicy::prepare`] checked.
 pub(crate) enum Prepared {
     /// A table region and the phrase of the block to move there.
-    Region(ssr_core::relation::TableRegion, ssr_core::request::Referring),
+    Region(
+        ssr_core::relation::TableRegion,
+        ssr_core::request::Referring,
+    ),
     /// A place computed from the detections (on two blocks, next to one):
     /// the phrases of the block and of its references.
     Computed(

@@ -28,8 +28,8 @@
 
 use ssr_core::request::Referring;
 use ssr_core::{
-    Error, HeightmapGrid, Mask, ObjectKind, Observation, Reasoner, Refusal, Relation, Relevance,
-    Result, SceneObject, AffordanceModel,
+    AffordanceModel, Error, HeightmapGrid, Mask, ObjectKind, Observation, Reasoner, Refusal,
+    Relation, Relevance, Result, SceneObject,
 };
 use ssr_language::{
     Dir, Form, NextMove, Object, Place, PlaceRelation, Program, ProgramPolicy, Step, Target,
@@ -97,7 +97,11 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
     /// blocks than bowls or another number of blocks than the words said,
     /// and a later reference to a moved block that no phrase can name
     /// after the move.
-    pub fn decide_next(&self, observation: &Observation, program: &Program) -> Result<LoopDecision> {
+    pub fn decide_next(
+        &self,
+        observation: &Observation,
+        program: &Program,
+    ) -> Result<LoopDecision> {
         program.validate().map_err(|e| e.in_file("program"))?;
         let quoted = quoted(observation, program);
         let mut detected: Option<Detected<'_>> = None;
@@ -221,23 +225,17 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
             Ok(d.objects.iter().filter(|o| ids.contains(&o.id)).collect())
         };
         let (blocks, bowls) = (named(&block_phrase)?, named(&bowl_phrase)?);
-        let detail = |what: &str| {
-            let kinds: Vec<String> = d
-                .objects
-                .iter()
-                .filter_map(|o| o.appearance.map(|a| a.kind.noun().to_string()))
-                .collect();
-            format!("{what} ({} objects detected: {})", d.objects.len(), kinds.len())
-        };
         if blocks.is_empty() || bowls.is_empty() {
             let phrase = if blocks.is_empty() {
                 &block_phrase
             } else {
                 &bowl_phrase
             };
+            // The referent checks' own refusal, naming what was detected.
+            ssr_affordance::resolve_phrases(std::slice::from_ref(phrase), &d.objects, grid)?;
             return Err(Refusal::ReferentNotFound {
                 phrase: phrase.render(),
-                detail: detail("no detected object matches"),
+                detail: format!("none of the {} detected objects", d.objects.len()),
             }
             .into());
         }
@@ -266,7 +264,8 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
             }
         }
         pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let (mut block_placed, mut bowl_taken) = (vec![false; blocks.len()], vec![false; bowls.len()]);
+        let (mut block_placed, mut bowl_taken) =
+            (vec![false; blocks.len()], vec![false; bowls.len()]);
         for &(dist, i, j) in &pairs {
             if dist <= IN_BOWL_RADIUS_M && !block_placed[i] && !bowl_taken[j] {
                 block_placed[i] = true;
@@ -281,7 +280,9 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
         let holds_block = |w: &SceneObject| {
             d.objects.iter().any(|o| {
                 o.id != w.id
-                    && o.appearance.map(|a| a.kind).or(o.label.as_ref().map(|l| l.kind))
+                    && o.appearance
+                        .map(|a| a.kind)
+                        .or(o.label.as_ref().map(|l| l.kind))
                         == Some(ObjectKind::Block)
                     && (at(o) - at(w)).norm() <= IN_BOWL_RADIUS_M
             })
@@ -292,7 +293,10 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
             })
         };
         let Some(&(_, i, j)) = choice(false).or_else(|| choice(true)) else {
-            return Err(not_grounded(detail("every bowl of the set holds a block")));
+            return Err(not_grounded(format!(
+                "a move of the set: every {} holds a block",
+                bowl_phrase.render()
+            )));
         };
         Ok(Some((blocks[i].id, bowls[j].id)))
     }
@@ -331,8 +335,13 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
             })
         };
         let pick = find(ids[0])?;
-        let references = ids[1..].iter().map(|&id| find(id)).collect::<Result<Vec<_>>>()?;
-        let centre = |o: &SceneObject| grid.pixel_to_world(o.center);
+        let references = ids[1..]
+            .iter()
+            .map(|&id| find(id))
+            .collect::<Result<Vec<_>>>()?;
+        // Centres to a fraction of a cell: the mean of each object's cells.
+        let centre =
+            |o: &SceneObject| mask_centroid(&o.mask, grid).unwrap_or(grid.pixel_to_world(o.center));
         let target = match relation {
             PlaceRelation::OnTwo => {
                 let (a, b) = (references[0], references[1]);
@@ -366,7 +375,9 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
             }
         };
         let bounds = grid.bounds();
-        let inside = |v: f64, [lo, hi]: [f64; 2]| lo + BLOCK_HEIGHT_M / 2.0 <= v && v <= hi - BLOCK_HEIGHT_M / 2.0;
+        let inside = |v: f64, [lo, hi]: [f64; 2]| {
+            lo + BLOCK_HEIGHT_M / 2.0 <= v && v <= hi - BLOCK_HEIGHT_M / 2.0
+        };
         if !(inside(target.x, bounds.x) && inside(target.y, bounds.y)) {
             return Err(not_grounded(format!(
                 "a place off the table: ({:.3}, {:.3}) m",
@@ -405,6 +416,9 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
         let turn = -square_yaw(&pick.mask, grid).unwrap_or(0.0);
         affordance.place_cell = (0, place_cell);
         affordance.action.pick = ssr_affordance::cell_pose(hm, pick_cell, 0.0)?;
+        let grip = centre(pick);
+        affordance.action.pick.position.x = grip.x;
+        affordance.action.pick.position.y = grip.y;
         affordance.action.place = ssr_affordance::cell_pose(hm, place_cell, turn)?;
         affordance.action.place.position.x = target.x;
         affordance.action.place.position.y = target.y;
@@ -454,9 +468,34 @@ fn proxy_wording(relation: PlaceRelation, phrases: &[Referring]) -> String {
         _ => Relation::On,
     };
     match side {
-        Relation::On => format!("stack the {} on the {}", plain(&phrases[0]), plain(&phrases[1])),
-        r => format!("put the {} {} the {}", plain(&phrases[0]), r.words(), plain(&phrases[1])),
+        Relation::On => format!(
+            "stack the {} on the {}",
+            plain(&phrases[0]),
+            plain(&phrases[1])
+        ),
+        r => format!(
+            "put the {} {} the {}",
+            plain(&phrases[0]),
+            r.words(),
+            plain(&phrases[1])
+        ),
     }
+}
+
+/// The mean of `mask`'s cells on the table (world xy, metres); `None` for
+/// an empty mask.
+fn mask_centroid(mask: &Mask, grid: &HeightmapGrid) -> Option<nalgebra::Point2<f64>> {
+    let (rows, cols) = mask.shape();
+    let (mut sum, mut n) = (nalgebra::Vector2::zeros(), 0usize);
+    for r in 0..rows {
+        for c in 0..cols {
+            if mask[(r, c)] {
+                sum += grid.pixel_to_world(ssr_core::Pixel::new(r, c)).coords;
+                n += 1;
+            }
+        }
+    }
+    (n > 0).then(|| nalgebra::Point2::from(sum / n as f64))
 }
 
 /// The highest observed height (metres) among `mask`'s cells: a block's
@@ -489,10 +528,12 @@ pub fn square_yaw(mask: &Mask, grid: &HeightmapGrid) -> Option<f64> {
         return None;
     }
     let extent = |u: [f64; 2]| {
-        let (lo, hi) = points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
-            let s = p.x * u[0] + p.y * u[1];
-            (lo.min(s), hi.max(s))
-        });
+        let (lo, hi) = points
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                let s = p.x * u[0] + p.y * u[1];
+                (lo.min(s), hi.max(s))
+            });
         hi - lo
     };
     (-45..45)

@@ -80,6 +80,14 @@ pub struct SegmentConfig {
     /// two objects. 0 turns the split and that join off.
     #[serde(default = "default_neck_cells")]
     pub neck_cells: usize,
+    /// Neighbouring cells whose heights differ by more than this (metres)
+    /// belong to different objects, and a fragment joins a neighbour only
+    /// across cells level within it: a block resting on others (a
+    /// pyramid's upper row) is not one object with the blocks it covers,
+    /// whatever their colours. A bowl's wall rises a few millimetres per
+    /// cell. `f32::INFINITY` turns it off.
+    #[serde(default = "default_max_height_step_m")]
+    pub max_height_step_m: f32,
     /// At most this many objects are kept, the largest (the reasoner reads
     /// at most 16; misaligned views or clutter can add fringe components).
     pub max_objects: usize,
@@ -99,10 +107,16 @@ impl Default for SegmentConfig {
             min_cells: 50,
             fragment_cells: default_fragment_cells(),
             neck_cells: default_neck_cells(),
+            max_height_step_m: default_max_height_step_m(),
             max_objects: 16,
             kind_rule: KindRule::default(),
         }
     }
+}
+
+/// A third of a block's 0.04 m height.
+fn default_max_height_step_m() -> f32 {
+    0.013
 }
 
 /// Half the task's smallest object (a block covers about 250 cells of
@@ -147,6 +161,7 @@ impl SegmentingDetector {
             balance: WhiteBalance::from_table(heightmap, threshold),
             kind_rule: cfg.kind_rule,
         };
+        let level = |a: usize, b: usize| (height[a] - height[b]).abs() <= cfg.max_height_step_m;
         let chroma = |i: usize| {
             let [r, g, b] = color[i].map(f32::from);
             let s = (r + g + b).max(1.0);
@@ -156,7 +171,7 @@ impl SegmentingDetector {
             let ((ca, sa), (cb, sb)) = (chroma(a), chroma(b));
             let dc: f32 = ca.iter().zip(cb).map(|(x, y)| (x - y).abs()).sum();
             let db = (sa - sb).abs() / sa.max(sb);
-            dc <= cfg.max_chroma_step && db <= cfg.max_brightness_step
+            dc <= cfg.max_chroma_step && db <= cfg.max_brightness_step && level(a, b)
         };
         let mut label = vec![0u32; rows * cols];
         let mut components: Vec<Vec<usize>> = Vec::new();
@@ -194,7 +209,7 @@ impl SegmentingDetector {
             components.push(cells);
             next += 1;
         }
-        let components = merge_fragments(components, rows, cols, cfg.fragment_cells);
+        let components = merge_fragments(components, rows, cols, cfg.fragment_cells, &level);
         let chroma_of = |i: usize| chroma(i).0;
         let components = merge_same_hue(components, rows, cols, cfg, &chroma_of);
         let mut components: Vec<Vec<usize>> = components
@@ -213,20 +228,31 @@ impl SegmentingDetector {
             let mut kept: Vec<Option<Vec<usize>>> = components.into_iter().map(Some).collect();
             components = order.iter().filter_map(|&i| kept[i].take()).collect();
         }
+        // Which component owns each cell: an object's colour is measured on
+        // its own cells, not on another object's inside its outline (a
+        // block lying in a bowl).
+        let mut owner = vec![0u32; rows * cols];
+        for (k, cells) in components.iter().enumerate() {
+            for &i in cells {
+                owner[i] = k as u32 + 1;
+            }
+        }
         components
             .iter()
             .enumerate()
-            .map(|(k, cells)| object(k as u32 + 1, cells, heightmap, &meter))
+            .map(|(k, cells)| object(k as u32 + 1, cells, heightmap, &meter, &owner))
             .collect()
     }
 }
 
-/// The object of `cells`, with its appearance measured by `meter`.
+/// The object of `cells`, with its appearance measured by `meter`, its
+/// colour on the cells of its outline that `owner` gives no other object.
 fn object(
     id: u32,
     cells: &[usize],
     heightmap: &Heightmap,
     meter: &AppearanceMeter,
+    owner: &[u32],
 ) -> Result<SceneObject> {
     let (rows, cols) = heightmap.color().shape();
     let n = cells.len() as f64;
@@ -248,7 +274,9 @@ fn object(
     );
     let patch = crop_patch(heightmap.color(), center, PATCH_SIZE)?;
     let filled: Vec<usize> = (0..rows * cols).filter(|&i| mask.as_slice()[i]).collect();
-    let appearance = meter.measure(heightmap, &filled, center.row * cols + center.col);
+    let own = |i: usize| owner[i] == 0 || owner[i] == id;
+    let appearance =
+        meter.measure_colored_by(heightmap, &filled, &own, center.row * cols + center.col);
     Ok(SceneObject::new(id, mask, center, patch)?.with_appearance(appearance))
 }
 
@@ -261,6 +289,7 @@ fn merge_fragments(
     rows: usize,
     cols: usize,
     fragment_cells: usize,
+    level: &dyn Fn(usize, usize) -> bool,
 ) -> Vec<Vec<usize>> {
     // Each cell's component index plus one (0: not occupied).
     let mut label = vec![0u32; rows * cols];
@@ -278,7 +307,7 @@ fn merge_fragments(
         for &i in &components[k] {
             for j in neighbours(i, rows, cols) {
                 let l = label[j];
-                if l == 0 || l == k as u32 + 1 {
+                if l == 0 || l == k as u32 + 1 || !level(i, j) {
                     continue;
                 }
                 match border.iter_mut().find(|(m, _)| *m == l) {

@@ -877,38 +877,41 @@ impl RelationScene {
 /// The target place (xy) of a block put in `relation` to the reference `r`
 /// where it stands, and the success test of RELATIONS_SPEC for it (the
 /// middle relation, of two references, is not one of these: `None`).
-pub(crate) fn relation_target(relation: Relation, r: &TableObject) -> Option<([f64; 2], SuccessTest)> {
-Some(match relation {
-    Relation::In => (
-        [r.position.x, r.position.y],
-        SuccessTest::Radius {
-            center: [r.position.x, r.position.y],
-            radius: IN_RADIUS_M,
-        },
-    ),
-    Relation::On => (
-        [r.position.x, r.position.y],
-        SuccessTest::On {
-            reference_id: r.id,
-            center: [r.position.x, r.position.y],
-            radius: ON_RADIUS_M,
-        },
-    ),
-    side => {
-        let u = side.side()?;
-        let rr = reference_radius_m(r.kind);
-        (
-            side.target_place(&[([r.position.x, r.position.y], r.kind)])?,
-            SuccessTest::Side {
-                reference_id: r.id,
-                reference: [r.position.x, r.position.y],
-                direction: u,
-                along: [rr + SIDE_ALONG_M[0], rr + SIDE_ALONG_M[1]],
-                sideways: SIDE_SIDEWAYS_M,
+pub(crate) fn relation_target(
+    relation: Relation,
+    r: &TableObject,
+) -> Option<([f64; 2], SuccessTest)> {
+    Some(match relation {
+        Relation::In => (
+            [r.position.x, r.position.y],
+            SuccessTest::Radius {
+                center: [r.position.x, r.position.y],
+                radius: IN_RADIUS_M,
             },
-        )
-    }
-})
+        ),
+        Relation::On => (
+            [r.position.x, r.position.y],
+            SuccessTest::On {
+                reference_id: r.id,
+                center: [r.position.x, r.position.y],
+                radius: ON_RADIUS_M,
+            },
+        ),
+        side => {
+            let u = side.side()?;
+            let rr = reference_radius_m(r.kind);
+            (
+                side.target_place(&[([r.position.x, r.position.y], r.kind)])?,
+                SuccessTest::Side {
+                    reference_id: r.id,
+                    reference: [r.position.x, r.position.y],
+                    direction: u,
+                    along: [rr + SIDE_ALONG_M[0], rr + SIDE_ALONG_M[1]],
+                    sideways: SIDE_SIDEWAYS_M,
+                },
+            )
+        }
+    })
 }
 
 /// What one draw lays out before placing: for each referent of the scene,

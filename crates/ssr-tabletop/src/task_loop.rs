@@ -76,7 +76,10 @@ impl TaskReport {
         };
         let goals: usize = episodes.iter().map(|e| e.goals).sum();
         let met: usize = episodes.iter().map(|e| e.goals_met).sum();
-        let mut ms: Vec<f64> = episodes.iter().flat_map(|e| e.decision_ms.clone()).collect();
+        let mut ms: Vec<f64> = episodes
+            .iter()
+            .flat_map(|e| e.decision_ms.clone())
+            .collect();
         ms.sort_by(f64::total_cmp);
         let all: Vec<&TaskEpisode> = episodes.iter().collect();
         Self {
@@ -151,7 +154,9 @@ pub fn run_task_episode(
         let observation = observe_table(&objects, &scene.instruction, &grid, view)?;
         let start = Instant::now();
         let next = policy.next_move(&observation, &current);
-        episode.decision_ms.push(start.elapsed().as_secs_f64() * 1e3);
+        episode
+            .decision_ms
+            .push(start.elapsed().as_secs_f64() * 1e3);
         match next {
             Ok(NextMove::Done) => episode.done = true,
             Ok(NextMove::Move {

@@ -69,13 +69,19 @@ impl Task {
 
     /// The task named `name` ([`Task::name`]).
     pub fn parse(name: &str) -> Result<Task> {
-        Task::ALL.into_iter().find(|t| t.name() == name).ok_or_else(|| {
-            let names: Vec<&str> = Task::ALL.iter().map(|t| t.name()).collect();
-            Error::invalid_argument(
-                "task",
-                format!("`{name}` is not a task of several moves; expected one of {}", names.join(", ")),
-            )
-        })
+        Task::ALL
+            .into_iter()
+            .find(|t| t.name() == name)
+            .ok_or_else(|| {
+                let names: Vec<&str> = Task::ALL.iter().map(|t| t.name()).collect();
+                Error::invalid_argument(
+                    "task",
+                    format!(
+                        "`{name}` is not a task of several moves; expected one of {}",
+                        names.join(", ")
+                    ),
+                )
+            })
     }
 
     /// True for a held-out composition (never in training or validation).
@@ -185,15 +191,21 @@ impl Goal {
     fn check(&self, objects: &[TableObject]) -> Option<bool> {
         Some(match self {
             Goal::InDistinctBowls { blocks, bowls } => {
-                let blocks: Vec<&TableObject> =
-                    blocks.iter().map(|&b| find(objects, b)).collect::<Option<_>>()?;
-                let bowls: Vec<&TableObject> =
-                    bowls.iter().map(|&b| find(objects, b)).collect::<Option<_>>()?;
+                let blocks: Vec<&TableObject> = blocks
+                    .iter()
+                    .map(|&b| find(objects, b))
+                    .collect::<Option<_>>()?;
+                let bowls: Vec<&TableObject> = bowls
+                    .iter()
+                    .map(|&b| find(objects, b))
+                    .collect::<Option<_>>()?;
                 distinct_assignment(&blocks, &bowls, &mut vec![false; bowls.len()])
             }
             Goal::InBowl { block, bowl } => {
-                xy_distance(&find(objects, *block)?.position, &find(objects, *bowl)?.position)
-                    < IN_RADIUS_M
+                xy_distance(
+                    &find(objects, *block)?.position,
+                    &find(objects, *bowl)?.position,
+                ) < IN_RADIUS_M
             }
             Goal::On { block, lower } => {
                 let (b, l) = (find(objects, *block)?, find(objects, *lower)?);
@@ -258,20 +270,30 @@ impl Goal {
                 block,
                 reference,
                 offset,
-            } => json!({"kind": "beside", "block": block, "reference": reference, "offset": offset, "radius": ON_RADIUS_M}),
+            } => {
+                json!({"kind": "beside", "block": block, "reference": reference, "offset": offset, "radius": ON_RADIUS_M})
+            }
             Goal::Relation {
                 block,
                 relation,
                 reference,
-            } => json!({"kind": "relation", "block": block, "relation": relation.name(), "reference": reference}),
-            Goal::Test { block, test } => json!({"kind": "test", "block": block, "test": test.to_json()}),
+            } => {
+                json!({"kind": "relation", "block": block, "relation": relation.name(), "reference": reference})
+            }
+            Goal::Test { block, test } => {
+                json!({"kind": "test", "block": block, "test": test.to_json()})
+            }
         }
     }
 }
 
 /// True when each of `blocks` can be given a different bowl of `bowls`
 /// (not yet `taken`) within [`IN_RADIUS_M`] of it.
-fn distinct_assignment(blocks: &[&TableObject], bowls: &[&TableObject], taken: &mut [bool]) -> bool {
+fn distinct_assignment(
+    blocks: &[&TableObject],
+    bowls: &[&TableObject],
+    taken: &mut [bool],
+) -> bool {
     let Some((first, rest)) = blocks.split_first() else {
         return true;
     };
@@ -371,7 +393,10 @@ impl TaskScene {
         }
         Err(Error::invalid_argument(
             "scene seed",
-            format!("no valid {} scene for seed {seed} after {MAX_DRAWS} draws", task.name()),
+            format!(
+                "no valid {} scene for seed {seed} after {MAX_DRAWS} draws",
+                task.name()
+            ),
         ))
     }
 
@@ -380,7 +405,11 @@ impl TaskScene {
     fn open_goals_at_start(&self) -> bool {
         self.goals
             .iter()
-            .filter(|g| g.blocks().iter().any(|b| self.plan.iter().any(|m| m.block == *b)))
+            .filter(|g| {
+                g.blocks()
+                    .iter()
+                    .any(|b| self.plan.iter().any(|m| m.block == *b))
+            })
             .all(|g| !g.holds(&self.objects))
     }
 
@@ -407,7 +436,10 @@ impl TaskScene {
         let mut actions = Vec::with_capacity(self.plan.len());
         for planned in &self.plan {
             let block = find(&objects, planned.block).ok_or_else(|| {
-                Error::invalid_argument("plan", format!("block {} is not on the table", planned.block))
+                Error::invalid_argument(
+                    "plan",
+                    format!("block {} is not on the table", planned.block),
+                )
             })?;
             let action = oracle_move(block, &planned.target);
             objects = crate::executor::execute_on(&objects, &action)?.objects;
@@ -524,7 +556,9 @@ fn draw_blocks_in_bowls(split: ColorSplit, rng: &mut SimRng) -> Option<Drawn> {
         .iter()
         .zip(&bowls)
         .map(|(&block, &bowl)| {
-            let b = find(&objects, bowl).map(|o| o.position).unwrap_or_else(Point3::origin);
+            let b = find(&objects, bowl)
+                .map(|o| o.position)
+                .unwrap_or_else(Point3::origin);
             PlannedMove {
                 block,
                 target: Point3::new(b.x, b.y, BLOCK_SIZE_M / 2.0),
@@ -555,7 +589,8 @@ fn draw_stack(split: ColorSplit, n: usize, rng: &mut SimRng) -> Option<Drawn> {
     let mut colors = split.colors();
     rng.shuffle(&mut colors);
     let stack: Vec<Color> = colors[..n].to_vec();
-    let mut specs: Vec<(ObjectKind, Color)> = stack.iter().map(|&c| (ObjectKind::Block, c)).collect();
+    let mut specs: Vec<(ObjectKind, Color)> =
+        stack.iter().map(|&c| (ObjectKind::Block, c)).collect();
     for _ in n..6 {
         specs.push((ObjectKind::Block, *rng.choose(&colors[n..])));
     }
@@ -629,9 +664,13 @@ fn draw_pyramid(split: ColorSplit, rng: &mut SimRng) -> Option<Drawn> {
         if t.y < ws.y[0] + half {
             return None;
         }
-        let clear = objects.iter().filter(|o| o.id != mover && o.id != ids[0]).all(|o| {
-            xy_distance(&o.position, &t) >= BLOCK_SIZE_M / 2.0 + reference_radius_m(o.kind) + TARGET_CLEARANCE_M
-        });
+        let clear = objects
+            .iter()
+            .filter(|o| o.id != mover && o.id != ids[0])
+            .all(|o| {
+                xy_distance(&o.position, &t)
+                    >= BLOCK_SIZE_M / 2.0 + reference_radius_m(o.kind) + TARGET_CLEARANCE_M
+            });
         if !clear {
             return None;
         }
@@ -731,8 +770,13 @@ fn draw_sequence(
         block: first.pick.id,
         target: first.target_place_position,
     }];
-    let first_move = oracle_move(find(&objects_now, first.pick.id)?, &first.target_place_position);
-    objects_now = crate::executor::execute_on(&objects_now, &first_move).ok()?.objects;
+    let first_move = oracle_move(
+        find(&objects_now, first.pick.id)?,
+        &first.target_place_position,
+    );
+    objects_now = crate::executor::execute_on(&objects_now, &first_move)
+        .ok()?
+        .objects;
     let mut goals = vec![match first.region {
         Some(_) => Goal::Test {
             block: first.pick.id,
@@ -752,7 +796,9 @@ fn draw_sequence(
         fixed.push(previous);
         let (clause, goal, target, block) = next_clause(&objects_now, previous, &fixed, rng)?;
         let action = oracle_move(find(&objects_now, block)?, &target);
-        objects_now = crate::executor::execute_on(&objects_now, &action).ok()?.objects;
+        objects_now = crate::executor::execute_on(&objects_now, &action)
+            .ok()?
+            .objects;
         plan.push(PlannedMove { block, target });
         goals.push(goal);
         clauses.push(clause);
@@ -778,7 +824,13 @@ fn next_clause(
     fixed: &[u32],
     rng: &mut SimRng,
 ) -> Option<(String, Goal, Point3<f64>, u32)> {
-    let unique = |o: &TableObject| objects.iter().filter(|p| p.kind == o.kind && p.color == o.color).count() == 1;
+    let unique = |o: &TableObject| {
+        objects
+            .iter()
+            .filter(|p| p.kind == o.kind && p.color == o.color)
+            .count()
+            == 1
+    };
     let movers: Vec<&TableObject> = objects
         .iter()
         .filter(|o| o.kind == ObjectKind::Block && !fixed.contains(&o.id) && unique(o))
@@ -788,7 +840,8 @@ fn next_clause(
     let name = mover.color.name();
     let clear_of = |t: &Point3<f64>, exempt: &[u32]| {
         objects.iter().filter(|o| !exempt.contains(&o.id)).all(|o| {
-            xy_distance(&o.position, t) >= BLOCK_SIZE_M / 2.0 + reference_radius_m(o.kind) + TARGET_CLEARANCE_M
+            xy_distance(&o.position, t)
+                >= BLOCK_SIZE_M / 2.0 + reference_radius_m(o.kind) + TARGET_CLEARANCE_M
         })
     };
     match rng.below(3) {
@@ -842,7 +895,8 @@ fn next_clause(
                         && !fixed.contains(&o.id)
                         && objects.iter().all(|b| {
                             b.kind != ObjectKind::Block
-                                || xy_distance(&b.position, &o.position) >= reference_radius_m(ObjectKind::Bowl)
+                                || xy_distance(&b.position, &o.position)
+                                    >= reference_radius_m(ObjectKind::Bowl)
                         })
                 })
                 .collect();
@@ -902,9 +956,21 @@ mod tests {
             for split in [ColorSplit::Seen, ColorSplit::Unseen] {
                 for seed in 0..20 {
                     let scene = TaskScene::sample(task, split, seed).unwrap();
-                    assert!(scene.plan.len() < scene.move_limit, "{} seed {seed}", task.name());
-                    assert!(scene.succeeded(&run_plan(&scene)), "{} seed {seed}", task.name());
-                    assert!(!scene.succeeded(&scene.objects), "{} seed {seed}", task.name());
+                    assert!(
+                        scene.plan.len() < scene.move_limit,
+                        "{} seed {seed}",
+                        task.name()
+                    );
+                    assert!(
+                        scene.succeeded(&run_plan(&scene)),
+                        "{} seed {seed}",
+                        task.name()
+                    );
+                    assert!(
+                        !scene.succeeded(&scene.objects),
+                        "{} seed {seed}",
+                        task.name()
+                    );
                 }
             }
         }

@@ -555,7 +555,8 @@ impl Reader<'_> {
     /// {d} and {e} blocks in the middle and the {f} block on top`
     /// (TASKS_SPEC's pyramid; the rows in any order): `a` stays where it
     /// stands, `b` goes next to it on its right and `c` next to `b`, then
-    /// `d` on `a` and `b`, `e` on `b` and `c`, `f` on `d` and `e`.
+    /// `d` on `a` and `b`, `e` next to `d` on its right (so on `b` and
+    /// `c`), `f` on `d` and `e`.
     fn pyramid_clause(&mut self) -> R<Vec<Step>> {
         let _ = self.eat("a") || self.eat("the");
         if !self.eat("pyramid") {
@@ -660,7 +661,10 @@ impl Reader<'_> {
             Step::move_to(b.clone(), next_to(a.clone())),
             Step::move_to(c.clone(), next_to(moved(0, b))),
             Step::move_to(d.clone(), on_two(a.clone(), moved(0, b))),
-            Step::move_to(e.clone(), on_two(moved(0, b), moved(1, c))),
+            // `e` rests on `b` and `c`: it goes next to `d`, the bottom
+            // row's spacing to its right, where `d` (on top, in full view)
+            // fixes the place better than `b`, half hidden under `d`.
+            Step::move_to(e.clone(), next_to(moved(2, d))),
             Step::move_to(f.clone(), on_two(moved(2, d), moved(3, e))),
         ])
     }
