@@ -36,7 +36,10 @@ pub struct DemoArgs {
     cpu: bool,
     /// A scene of this relation: middle (the paper's task, the default),
     /// in, on, left-of, right-of, in-front-of, behind, or region (a block to a
-    /// corner, the centre or a side of the table).
+    /// corner, the centre or a side of the table); or a task of several
+    /// moves (blocks-in-bowls, sequence, stack, pyramid, sequence-of-three,
+    /// stack-of-four), played in the closed loop: one panel per move
+    /// beside `--png`, and `--png` the contact sheet of them.
     #[arg(long)]
     task: Option<String>,
     /// A scene of a held-out composition instead: nearest-pick,
@@ -52,6 +55,13 @@ pub fn run(args: &DemoArgs) -> anyhow::Result<()> {
         .seeds()
         .start;
     let set = EpisodeSet::from_names(args.task.as_deref(), args.composition.as_deref())?;
+    if let EpisodeSet::Task(task) = set {
+        if args.instruction.is_some() {
+            anyhow::bail!("--instruction replaces a one-move scene's words; a task keeps its own");
+        }
+        let (policy, _) = ssr_detector(&args.cascade, &device)?;
+        return crate::demo_task::run(&policy, task, args.split, seed, args.scene, &args.png);
+    }
     let scene = set.scene(args.split, seed)?;
     let grid = HeightmapGrid::ravens();
     let observation = Observation {

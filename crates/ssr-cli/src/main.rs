@@ -4,6 +4,7 @@ mod agents;
 mod by_color;
 mod clip_files;
 mod demo;
+mod demo_task;
 mod eval_agent;
 mod eval_reasoner;
 mod eval_tasks;

@@ -62,6 +62,27 @@ pub struct PredictArgs {
     min_confidence: f32,
 }
 
+/// Prints that nothing is left to do: the program, and no poses.
+fn print_done(args: &PredictArgs, instruction: &str, program: &Program) {
+    if args.json {
+        let value = json!({
+            "agent": args.agent.name(),
+            "instruction": instruction,
+            "program": program.to_value(),
+            "step": null,
+            "remaining": Program::default().to_value(),
+            "done": true,
+        });
+        println!("{value}");
+    } else {
+        println!("instruction: {instruction}");
+        for (i, s) in program.steps.iter().enumerate() {
+            println!("step {i}:      {}", s.describe());
+        }
+        println!("done: nothing is left to do on this table");
+    }
+}
+
 fn pose_json(p: &Pose) -> serde_json::Value {
     json!({"position": [p.position.x, p.position.y, p.position.z], "yaw": p.yaw_rad})
 }
@@ -107,6 +128,8 @@ fn decide_and_print(args: &PredictArgs) -> anyhow::Result<()> {
         None => ssr_language::read(&observation.instruction)?,
     };
     let hm = &observation.heightmap;
+    // One-move agents serve the program's only step.
+    let (mut step, mut remaining) = (Some(0), Program::default());
     let (affordance, objects_json, margin, gain, panel) = if args.agent == Agent::SsrDetector {
         let (mut policy, _) = ssr_detector(
             &CascadeWeights {
@@ -118,7 +141,13 @@ fn decide_and_print(args: &PredictArgs) -> anyhow::Result<()> {
             &device,
         )?;
         policy.min_confidence = args.min_confidence;
-        let d = policy.decide_program(&observation, &program)?;
+        let decided = policy.decide_next(&observation, &program)?;
+        let Some(d) = decided.decision else {
+            print_done(args, &observation.instruction, &program);
+            return Ok(());
+        };
+        step = decided.step;
+        remaining = decided.remaining;
         let objects: Vec<_> = d
             .objects
             .iter()
@@ -186,6 +215,9 @@ fn decide_and_print(args: &PredictArgs) -> anyhow::Result<()> {
             "agent": args.agent.name(),
             "instruction": observation.instruction,
             "program": program.to_value(),
+            "step": step,
+            "remaining": remaining.to_value(),
+            "done": false,
             "canonical_instruction": canonical,
             "pick": pose_json(&action.pick),
             "place": pose_json(&action.place),
@@ -201,10 +233,22 @@ fn decide_and_print(args: &PredictArgs) -> anyhow::Result<()> {
             "instruction:"
         };
         println!("{given} {}", observation.instruction);
-        for (i, step) in program.steps.iter().enumerate() {
-            println!("step {i}:      {}", step.describe());
+        for (i, s) in program.steps.iter().enumerate() {
+            let serving = if Some(i) == step {
+                "  <- this move"
+            } else {
+                ""
+            };
+            println!("step {i}:      {}{serving}", s.describe());
         }
         println!("read as:     {canonical}");
+        if !remaining.steps.is_empty() {
+            println!(
+                "remaining:   {} step(s), for the next call: --program FILE with {}",
+                remaining.steps.len(),
+                remaining.to_json()
+            );
+        }
         println!(
             "pick  at ({:.3}, {:.3}, {:.3}) m, yaw {:.2} rad",
             action.pick.position.x,

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 use ssr_affordance::{AttentionSource, TrainedAffordance};
 use ssr_core::{Relation, View};
-use ssr_tabletop::{ColorSplit, Composition, EpisodeReport, EpisodeSet};
+use ssr_tabletop::{ColorSplit, Composition, EpisodeReport, EpisodeSet, Task, TaskReport};
 
 use crate::agents::Agent;
 use crate::eval_agent::{evaluate_agent, Observing};
@@ -25,6 +25,17 @@ struct Cell {
     unseen: EpisodeReport,
     seen_relevance_exact: Option<f64>,
     unseen_relevance_exact: Option<f64>,
+}
+
+/// One cascade on one task of several moves, both splits, in the closed
+/// loop.
+#[derive(Debug, Serialize)]
+struct TaskCell {
+    agent: &'static str,
+    task: &'static str,
+    held_out: bool,
+    seen: TaskReport,
+    unseen: TaskReport,
 }
 
 /// The weights each agent of the table runs on.
@@ -143,13 +154,58 @@ pub fn run(
             });
         }
     }
-    let markdown = render(&cells, &sets, episodes, view);
+    // The tasks of several moves: the cascades in the closed loop (a
+    // one-move agent has no loop).
+    let mut task_cells = Vec::new();
+    for (agent, dir, reasoner) in plan
+        .iter()
+        .filter(|(a, ..)| matches!(a, Agent::SsrAllMask | Agent::SsrDetector))
+    {
+        let reasoner = reasoner
+            .clone()
+            .unwrap_or_else(|| PathBuf::from(ssr_reasoner::DEFAULT_WEIGHTS_DIR));
+        for task in Task::ALL {
+            let run = |split| -> anyhow::Result<TaskReport> {
+                let model = TrainedAffordance::load(dir, clip, device)?;
+                crate::eval_tasks::evaluate_task(
+                    *agent,
+                    model,
+                    &reasoner,
+                    clip,
+                    task,
+                    split,
+                    episodes,
+                    view,
+                    device,
+                    &mut |_| {},
+                )
+            };
+            let (seen, unseen) = (run(ColorSplit::Seen)?, run(ColorSplit::Unseen)?);
+            eprintln!(
+                "{} on {}: seen {:.2}, unseen {:.2}",
+                agent.name(),
+                task.name(),
+                seen.success,
+                unseen.success
+            );
+            task_cells.push(TaskCell {
+                agent: agent.name(),
+                task: task.name(),
+                held_out: task.held_out(),
+                seen,
+                unseen,
+            });
+        }
+    }
+    let mut markdown = render(&cells, &sets, episodes, view);
+    markdown += &render_tasks(&task_cells, episodes);
     print!("{markdown}");
     let value = serde_json::json!({
         "episodes_per_split": episodes,
         "view": view.name(),
         "metric": "success (each episode's own test)",
         "cells": cells,
+        "tasks": task_cells,
     });
     let (md, json) = write_report(out, &markdown, &serde_json::to_string_pretty(&value)?)?;
     println!("\nwritten: {} and {}", md.display(), json.display());
@@ -217,6 +273,72 @@ fn render(cells: &[Cell], sets: &[EpisodeSet], episodes: u64, view: View) -> Str
     out += &table(&all, &pair(|r| r.pick_accuracy));
     out += "\nRefused, seen / unseen (every test instruction can be carried out):\n\n";
     out += &table(&all, &pair(|r| r.refused));
+    out
+}
+
+/// The tasks of several moves: success per cascade, then the shipped
+/// cascade's step success, moves and refusals beside the oracle's moves.
+fn render_tasks(cells: &[TaskCell], episodes: u64) -> String {
+    if cells.is_empty() {
+        return String::new();
+    }
+    let mut agents: Vec<&str> = cells.iter().map(|c| c.agent).collect();
+    agents.dedup();
+    let tasks: Vec<&str> = Task::ALL.iter().map(|t| t.name()).collect();
+    let header = |first: &str| {
+        let mut t = format!("| {first} |");
+        for task in &tasks {
+            let held = Task::parse(task).is_ok_and(Task::held_out);
+            t += &format!(" {task}{} |", if held { " (held out)" } else { "" });
+        }
+        t + "\n|---|" + &"---|".repeat(tasks.len()) + "\n"
+    };
+    let cell = |agent: &str, task: &str| cells.iter().find(|c| c.agent == agent && c.task == task);
+    let mut out = format!(
+        "\nTasks of several moves, in the closed loop (decide, execute, render every camera \
+         again, until done, a refusal or the move limit): task success, seen / unseen, \
+         {episodes} test episodes per task and split. A one-move agent has no loop.\n\n"
+    );
+    out += &header("agent");
+    for a in &agents {
+        out += &format!("| {a} |");
+        for task in &tasks {
+            out += &match cell(a, task) {
+                Some(c) if c.agent == Agent::SsrDetector.name() => {
+                    format!(" **{:.2} / {:.2}** |", c.seen.success, c.unseen.success)
+                }
+                Some(c) => format!(" {:.2} / {:.2} |", c.seen.success, c.unseen.success),
+                None => " - |".to_string(),
+            };
+        }
+        out += "\n";
+    }
+    let detector = Agent::SsrDetector.name();
+    if cells.iter().any(|c| c.agent == detector) {
+        out += &format!("\n{detector}: step success, moves per successful episode (the oracle's), refused; seen / unseen:\n\n");
+        out += &header("measure");
+        type Measure = fn(&TaskReport) -> String;
+        let rows: [(&str, Measure); 3] = [
+            ("step success", |r| format!("{:.3}", r.step_success)),
+            ("moves per success", |r| {
+                format!(
+                    "{:.2} ({:.2})",
+                    r.moves_per_success, r.oracle_moves_per_success
+                )
+            }),
+            ("refused", |r| format!("{:.2}", r.refused)),
+        ];
+        for (name, value) in rows {
+            out += &format!("| {name} |");
+            for task in &tasks {
+                out += &match cell(detector, task) {
+                    Some(c) => format!(" {} / {} |", value(&c.seen), value(&c.unseen)),
+                    None => " - |".to_string(),
+                };
+            }
+            out += "\n";
+        }
+    }
     out
 }
 

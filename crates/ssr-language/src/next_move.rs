@@ -111,11 +111,11 @@ fn renumber(
     moved: Option<(usize, &Object)>,
     field: &str,
 ) -> std::result::Result<Object, ProgramError> {
-    let form = match &object.form {
-        Form::Moved(k) if moved.is_some_and(|(m, _)| m == *k) => {
-            let (_, description) = moved.expect("checked above");
-            return Ok(description.clone());
-        }
+    let form = match (&object.form, moved) {
+        (Form::Moved(k), Some((m, description))) if m == *k => return Ok(description.clone()),
+        (form, _) => form,
+    };
+    let form = match form {
         Form::Moved(k) if *k >= first => Form::Moved(k - first),
         Form::Moved(k) => {
             return Err(ProgramError::new(

@@ -13,16 +13,20 @@
 //!   detections), and the step stays in the program handed back, so a
 //!   failed move is tried again;
 //! - a **single-move step** is served: through the learned stages for a
-//!   relation of RELATIONS_SPEC, computed for a table region, for a place
+//!   relation of RELATIONS_SPEC (its block and references those the
+//!   referent checks resolve on the detections), computed for a table
+//!   region, for a place
 //!   on two blocks and for a place next to a block
 //!   ([`CascadePolicy::decide_computed`]). The program handed back starts
 //!   after it, a later `moved` reference to its block rewritten as a phrase
 //!   that names that block where the move leaves it (its colour alone, or
 //!   nearest its reference, or its extreme direction).
 //!
-//! What is learned and what computed: the reasoner and the affordance
-//! network choose the pick and place of a relation step, as for one move;
-//! the set's bookkeeping, the choice of block and bowl, a place on two
+//! What is learned and what computed: the affordance network chooses the
+//! pick and place cells of a relation step, its place weighted about the
+//! target of the references resolved from the detections; the set's
+//! bookkeeping, the choice of block and bowl, which objects a step names, a
+//! place on two
 //! blocks or next to one, and the heights of the poses are computed from
 //! the detections and the heightmap.
 
@@ -36,7 +40,7 @@ use ssr_language::{
     NEXT_TO_M,
 };
 
-use crate::cascade::{quoted, CascadeDecision, CascadePolicy, Detected};
+use crate::cascade::{quoted, CascadeDecision, CascadePolicy, Detected, Prepared};
 use crate::detect::ObjectSource;
 
 /// A block of a set is in a bowl when its centre lies within this of the
@@ -136,7 +140,21 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
                 Target::Move(object) => {
                     let prepared = self.prepare(step, &quoted)?;
                     let d = self.detected(&mut detected, observation)?;
-                    let mut decision = self.serve(d, step, &prepared, &quoted, None)?;
+                    // The block and references of a relation step are those
+                    // the referent checks resolve on the detections: a later
+                    // step names its earlier blocks by where they now stand
+                    // (`the red block nearest the blue bowl`), which the
+                    // referent checks read and the reasoner was not trained on.
+                    let forced = match &prepared {
+                        Prepared::Learned(reading) => ssr_affordance::resolve_request_referents(
+                            &reading.request,
+                            &d.objects,
+                            d.observation.heightmap.grid(),
+                        )?,
+                        _ => None,
+                    };
+                    let mut decision =
+                        self.serve(d, step, &prepared, &quoted, forced.as_deref())?;
                     set_place_height(d, &mut decision);
                     let description = after_move(d, &decision, object, step, i, &quoted)?;
                     let remaining = program
@@ -546,11 +564,17 @@ pub fn square_yaw(mask: &Mask, grid: &HeightmapGrid) -> Option<f64> {
         .map(|(a, _)| a)
 }
 
+/// How far inside a block's footprint (metres) [`support_height`] looks:
+/// two cells, so that a neighbour's edge, which the fused views blur over
+/// a cell or two, does not count as support.
+const FOOTPRINT_INSET_M: f64 = 0.00625;
+
 /// The highest observed surface (metres) under a block's footprint
-/// centred at `xy` (a square of [`BLOCK_HEIGHT_M`] a side, axis-aligned).
+/// centred at `xy` (a square of [`BLOCK_HEIGHT_M`] a side, axis-aligned,
+/// inset by [`FOOTPRINT_INSET_M`]).
 fn support_height(hm: &ssr_core::Heightmap, xy: nalgebra::Point2<f64>) -> f64 {
     let grid = hm.grid();
-    let h = BLOCK_HEIGHT_M / 2.0;
+    let h = BLOCK_HEIGHT_M / 2.0 - FOOTPRINT_INSET_M;
     let (lo, hi) = (
         grid.world_to_pixel_clamped(&nalgebra::Point2::new(xy.x - h, xy.y - h)),
         grid.world_to_pixel_clamped(&nalgebra::Point2::new(xy.x + h, xy.y + h)),
@@ -572,11 +596,16 @@ fn set_place_height(d: &Detected<'_>, decision: &mut CascadeDecision) {
     place.position.z = support_height(&d.observation.heightmap, xy) + BLOCK_HEIGHT_M;
 }
 
+/// How many of the objects nearest a move's place [`after_move`] tries as
+/// the anchor of a phrase naming the moved block.
+const MAX_LANDMARKS: usize = 6;
+
 /// The phrase that names the block `decision` moves as the move leaves it
 /// (its centre at the place), for the later steps' `moved` references:
 /// its colour alone when no other detected block shares it, else nearest
-/// the step's first reference, else its extreme direction; each checked
-/// by the referent checks on the detections with the block at the place.
+/// the step's first reference, else its extreme direction, else nearest
+/// one of the [`MAX_LANDMARKS`] objects nearest the place; each checked by
+/// the referent checks on the detections with the block at the place.
 fn after_move(
     d: &Detected<'_>,
     decision: &CascadeDecision,
@@ -625,6 +654,32 @@ fn after_move(
         form: Form::Extreme(dir),
         ..plain.clone()
     }));
+    // Nearest another object, those nearest the place first.
+    let target = nalgebra::Point2::new(action.place.position.x, action.place.position.y);
+    let mut landmarks: Vec<(f64, Object)> = d
+        .objects
+        .iter()
+        .filter(|o| Some(o.id) != picked)
+        .filter_map(|o| {
+            let (kind, color) = match (&o.label, &o.appearance) {
+                (Some(l), _) => (l.kind, Some(l.color.as_str())),
+                (None, Some(a)) => (a.kind, a.nearest_color(ssr_core::instruction::COLOR_WORDS)),
+                (None, None) => return None,
+            };
+            let distance = (grid.pixel_to_world(o.center) - target).norm();
+            Some((distance, Object::new(kind, Some(color?), Form::Unique)))
+        })
+        .collect();
+    landmarks.sort_by(|a, b| a.0.total_cmp(&b.0));
+    candidates.extend(
+        landmarks
+            .into_iter()
+            .take(MAX_LANDMARKS)
+            .map(|(_, o)| Object {
+                form: Form::Nearest(Box::new(o)),
+                ..plain.clone()
+            }),
+    );
     for candidate in candidates {
         let Some(phrase) = candidate.referring() else {
             continue;

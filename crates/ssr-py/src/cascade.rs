@@ -258,7 +258,7 @@ impl Cascade {
         };
         // The lock is taken without the GIL, so that a thread waiting for
         // the cascade never blocks the interpreter.
-        let (decision, heightmap) = py.detach(|| -> PyResult<_> {
+        let (decided, heightmap) = py.detach(|| -> PyResult<_> {
             let policy = self.lock()?;
             let heightmap = episode.fuse().py_err()?.heightmap;
             let observation = Observation {
@@ -266,12 +266,12 @@ impl Cascade {
                 heightmap,
                 ground_truth: None,
             };
-            let decision = policy
-                .decide_program(&observation, &program.program)
+            let decided = policy
+                .decide_next(&observation, &program.program)
                 .py_err()?;
-            Ok((decision, observation.heightmap))
+            Ok((decided, observation.heightmap))
         })?;
-        Ok(Decision::new(decision, heightmap, instruction, program))
+        Ok(Decision::new(decided, heightmap, instruction))
     }
 
     /// The program `text` reads as (`ssr.Program.read`), with no scene:

@@ -5,10 +5,10 @@ use numpy::{PyArray2, PyArray3};
 use pyo3::prelude::*;
 use ssr_core::instruction::COLOR_WORDS;
 use ssr_core::{Heightmap, SceneObject};
-use ssr_pipeline::{explanation_panel, CascadeDecision, PanelInputs};
+use ssr_pipeline::{explanation_panel, CascadeDecision, LoopDecision, PanelInputs};
 
 use crate::arrays::{float_array, float_stack, mask_array, rgb_array};
-use crate::errors::OrPyErr;
+use crate::errors::{OrPyErr, SsrError};
 use crate::program::Program;
 
 /// Python's repr of a bool.
@@ -164,32 +164,44 @@ impl DetectedObject {
 #[pyclass(module = "ssr", frozen)]
 #[derive(Debug, Clone)]
 pub struct Decision {
-    decision: CascadeDecision,
+    decision: Option<CascadeDecision>,
     heightmap: Heightmap,
     instruction: String,
     program: Program,
+    step: Option<usize>,
+    remaining: Program,
 }
 
 impl Decision {
-    /// Wraps a cascade decision on `heightmap` for `instruction`, read as
-    /// (or given) `program`.
-    pub fn new(
-        decision: CascadeDecision,
-        heightmap: Heightmap,
-        instruction: String,
-        program: Program,
-    ) -> Self {
+    /// Wraps a closed-loop decision on `heightmap` for `instruction`, read
+    /// as (or given) `program`.
+    pub fn new(decided: LoopDecision, heightmap: Heightmap, instruction: String) -> Self {
         Self {
-            decision,
+            decision: decided.decision,
             heightmap,
             instruction,
-            program,
+            program: Program {
+                program: decided.program,
+            },
+            step: decided.step,
+            remaining: Program {
+                program: decided.remaining,
+            },
         }
     }
 
+    /// The move, or the error a done decision raises when asked for one.
+    fn made(&self) -> PyResult<&CascadeDecision> {
+        self.decision.as_ref().ok_or_else(|| {
+            SsrError::new_err(
+                "this decision is done: nothing is left to do on the table, so it has no move",
+            )
+        })
+    }
+
     /// The poses as the crates give them.
-    pub fn action(&self) -> ssr_core::Action {
-        self.decision.affordance.action
+    pub fn action(&self) -> PyResult<ssr_core::Action> {
+        Ok(self.made()?.affordance.action)
     }
 }
 
@@ -197,14 +209,14 @@ impl Decision {
 impl Decision {
     /// Where to pick.
     #[getter]
-    fn pick(&self) -> Pose {
-        self.action().pick.into()
+    fn pick(&self) -> PyResult<Pose> {
+        Ok(self.action()?.pick.into())
     }
 
     /// Where to place the picked block.
     #[getter]
-    fn place(&self) -> Pose {
-        self.action().place.into()
+    fn place(&self) -> PyResult<Pose> {
+        Ok(self.action()?.place.into())
     }
 
     /// The instruction as given.
@@ -215,8 +227,8 @@ impl Decision {
 
     /// The instruction as the models read it (the paper's wording).
     #[getter]
-    fn canonical_instruction(&self) -> String {
-        self.decision.affordance.text.clone()
+    fn canonical_instruction(&self) -> PyResult<String> {
+        Ok(self.made()?.affordance.text.clone())
     }
 
     /// The program decided on (read from the instruction, or given).
@@ -225,11 +237,32 @@ impl Decision {
         self.program.clone()
     }
 
+    /// True when nothing is left to do on the table (the program is empty,
+    /// or its set steps are all in place): the decision has no move, and
+    /// asking for one raises `ssr.SsrError`.
+    #[getter]
+    fn done(&self) -> bool {
+        self.decision.is_none()
+    }
+
+    /// The index of the program's step this move serves; `None` when done.
+    #[getter]
+    fn step(&self) -> Option<usize> {
+        self.step
+    }
+
+    /// The program still to do after this move: pass it as `program` to
+    /// the next `decide`, on the table as the move left it.
+    #[getter]
+    fn remaining(&self) -> Program {
+        self.remaining.clone()
+    }
+
     /// The detected objects, with the reasoner's scores.
     #[getter]
-    fn objects(&self) -> Vec<DetectedObject> {
-        let d = &self.decision;
-        d.objects
+    fn objects(&self) -> PyResult<Vec<DetectedObject>> {
+        let d = self.made()?;
+        Ok(d.objects
             .iter()
             .zip(&d.relevance.scores)
             .map(|(o, &score)| {
@@ -243,86 +276,86 @@ impl Decision {
                     selected: d.attention.selected.contains(&o.id),
                 }
             })
-            .collect()
+            .collect())
     }
 
     /// Ids of the objects the selection kept for the place.
     #[getter]
-    fn selected(&self) -> Vec<u32> {
-        self.decision.attention.selected.clone()
+    fn selected(&self) -> PyResult<Vec<u32>> {
+        Ok(self.made()?.attention.selected.clone())
     }
 
     /// Id of the object the pick was restricted to, if the cascade guides
     /// the pick.
     #[getter]
-    fn pick_object(&self) -> Option<u32> {
-        self.decision.pick_object
+    fn pick_object(&self) -> PyResult<Option<u32>> {
+        Ok(self.made()?.pick_object)
     }
 
     /// The target place `(x, y)` (world metres) computed from the selected
     /// references that weighted the place heatmap, if the cascade guides
     /// the place and the selection had the relation's number of objects.
     #[getter]
-    fn place_target(&self) -> Option<(f64, f64)> {
-        self.decision.place_target.map(|[x, y]| (x, y))
+    fn place_target(&self) -> PyResult<Option<(f64, f64)>> {
+        Ok(self.made()?.place_target.map(|[x, y]| (x, y)))
     }
 
     /// The decision's confidence: the lower of the pick and place peaks.
     #[getter]
-    fn confidence(&self) -> f32 {
-        self.decision.affordance.confidence()
+    fn confidence(&self) -> PyResult<f32> {
+        Ok(self.made()?.affordance.confidence())
     }
 
     /// The pick heatmap's peak probability.
     #[getter]
-    fn pick_peak(&self) -> f32 {
-        self.decision.affordance.pick_peak()
+    fn pick_peak(&self) -> PyResult<f32> {
+        Ok(self.made()?.affordance.pick_peak())
     }
 
     /// The place heatmap's peak probability.
     #[getter]
-    fn place_peak(&self) -> f32 {
-        self.decision.affordance.place_peak()
+    fn place_peak(&self) -> PyResult<f32> {
+        Ok(self.made()?.affordance.place_peak())
     }
 
     /// The lowest score of a selected object minus the highest of an
     /// unselected one.
     #[getter]
-    fn relevance_margin(&self) -> f32 {
-        self.decision.relevance_margin()
+    fn relevance_margin(&self) -> PyResult<f32> {
+        Ok(self.made()?.relevance_margin())
     }
 
     /// The chosen pick cell, `(row, col)` of the heightmap.
     #[getter]
-    fn pick_cell(&self) -> (usize, usize) {
-        let p = self.decision.affordance.pick_cell;
-        (p.row, p.col)
+    fn pick_cell(&self) -> PyResult<(usize, usize)> {
+        let p = self.made()?.affordance.pick_cell;
+        Ok((p.row, p.col))
     }
 
     /// The chosen place, `(rotation index, row, col)`.
     #[getter]
-    fn place_cell(&self) -> (usize, usize, usize) {
-        let (r, p) = self.decision.affordance.place_cell;
-        (r, p.row, p.col)
+    fn place_cell(&self) -> PyResult<(usize, usize, usize)> {
+        let (r, p) = self.made()?.affordance.place_cell;
+        Ok((r, p.row, p.col))
     }
 
     /// Pick probabilities, `float32` of the heightmap's shape `(H, W)`.
     #[getter]
     fn pick_heatmap<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f32>>> {
-        float_array(py, &self.decision.affordance.pick.probs)
+        float_array(py, &self.made()?.affordance.pick.probs)
     }
 
     /// Place probabilities, `float32` of shape `(rotations, H, W)`.
     #[getter]
     fn place_heatmap<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray3<f32>>> {
-        float_stack(py, &self.decision.affordance.place.probs)
+        float_stack(py, &self.made()?.affordance.place.probs)
     }
 
     /// The attention map the affordance network read: the selected objects'
     /// colours, `uint8` of shape `(H, W, 3)`.
     #[getter]
     fn attention<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray3<u8>>> {
-        rgb_array(py, &self.decision.attention.image)
+        rgb_array(py, &self.made()?.attention.image)
     }
 
     /// Heights above the table in metres, `float32` of shape `(H, W)`
@@ -344,7 +377,7 @@ impl Decision {
         let image = explanation_panel(&PanelInputs::from_cascade(
             &self.instruction,
             &self.heightmap,
-            &self.decision,
+            self.made()?,
         ));
         rgb_array(py, &image)
     }
@@ -354,18 +387,22 @@ impl Decision {
         let image = explanation_panel(&PanelInputs::from_cascade(
             &self.instruction,
             &self.heightmap,
-            &self.decision,
+            self.made()?,
         ));
         ssr_core::io::write_rgb_png(&path, &image).py_err()
     }
 
     fn __repr__(&self) -> String {
-        format!(
-            "Decision(pick={}, place={}, selected={:?}, confidence={:.4})",
-            self.pick().__repr__(),
-            self.place().__repr__(),
-            self.decision.attention.selected,
-            self.confidence()
-        )
+        match (&self.decision, self.step) {
+            (Some(d), Some(step)) => format!(
+                "Decision(step={step}, pick={}, place={}, selected={:?}, confidence={:.4}, remaining={} step(s))",
+                Pose::from(d.affordance.action.pick).__repr__(),
+                Pose::from(d.affordance.action.place).__repr__(),
+                d.attention.selected,
+                d.affordance.confidence(),
+                self.remaining.program.steps.len()
+            ),
+            _ => "Decision(done=True)".to_string(),
+        }
     }
 }

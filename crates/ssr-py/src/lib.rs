@@ -24,6 +24,7 @@ mod decision;
 mod errors;
 mod program;
 mod scene;
+mod task_scene;
 
 use pyo3::prelude::*;
 
@@ -44,6 +45,7 @@ fn _ssr(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Program>()?;
     m.add_class::<Scene>()?;
     m.add_class::<Outcome>()?;
+    m.add_class::<task_scene::TaskScene>()?;
     m.add("SsrError", py.get_type::<SsrError>())?;
     m.add("Refused", py.get_type::<Refused>())?;
     m.add("InvalidInput", py.get_type::<InvalidInput>())?;

@@ -17,7 +17,8 @@ use crate::arrays::{float_array, rgb_array};
 use crate::decision::{py_bool, Decision, Pose};
 use crate::errors::{invalid, OrPyErr};
 
-fn split_of(name: &str) -> PyResult<ColorSplit> {
+/// The colour split named `name`.
+pub(crate) fn split_of(name: &str) -> PyResult<ColorSplit> {
     match name {
         "seen" => Ok(ColorSplit::Seen),
         "unseen" => Ok(ColorSplit::Unseen),
@@ -25,6 +26,28 @@ fn split_of(name: &str) -> PyResult<ColorSplit> {
             "`split` must be \"seen\" or \"unseen\", found {other:?}"
         ))),
     }
+}
+
+/// `objects` rendered through the Ravens rig's three RGB-D cameras, as the
+/// keyword arguments of `Cascade.decide`: `colors`, `depths`, `cameras`.
+pub(crate) fn cameras_dict<'py>(
+    py: Python<'py>,
+    objects: &[ssr_tabletop::TableObject],
+) -> PyResult<Bound<'py, PyDict>> {
+    let cameras = Camera::ravens_rig();
+    let views = py.detach(|| render_cameras(objects, &cameras));
+    let (colors, depths, entries) = (PyList::empty(py), PyList::empty(py), PyList::empty(py));
+    let loads = py.import("json")?.getattr("loads")?;
+    for (i, (view, camera)) in views.iter().zip(&cameras).enumerate() {
+        colors.append(rgb_array(py, &view.frame.color)?)?;
+        depths.append(float_array(py, &view.frame.depth)?)?;
+        entries.append(loads.call1((camera_entry_json(&format!("cam{i}"), camera),))?)?;
+    }
+    let out = PyDict::new(py);
+    out.set_item("colors", colors)?;
+    out.set_item("depths", depths)?;
+    out.set_item("cameras", entries)?;
+    Ok(out)
 }
 
 /// A scene of the task: six blocks and six bowls on the table, an
@@ -184,20 +207,7 @@ impl Scene {
     /// metres, H x W each) and `cameras` (dicts of the episode format), the
     /// keyword arguments of `Cascade.decide`.
     fn render_cameras<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let cameras = Camera::ravens_rig();
-        let views = py.detach(|| render_cameras(&self.scene.objects, &cameras));
-        let (colors, depths, entries) = (PyList::empty(py), PyList::empty(py), PyList::empty(py));
-        let loads = py.import("json")?.getattr("loads")?;
-        for (i, (view, camera)) in views.iter().zip(&cameras).enumerate() {
-            colors.append(rgb_array(py, &view.frame.color)?)?;
-            depths.append(float_array(py, &view.frame.depth)?)?;
-            entries.append(loads.call1((camera_entry_json(&format!("cam{i}"), camera),))?)?;
-        }
-        let out = PyDict::new(py);
-        out.set_item("colors", colors)?;
-        out.set_item("depths", depths)?;
-        out.set_item("cameras", entries)?;
-        Ok(out)
+        cameras_dict(py, &self.scene.objects)
     }
 
     /// The direct top-down render: heights above the table in metres,
@@ -236,7 +246,7 @@ impl Scene {
     /// rests on it) and scores it by the task's success test.
     fn execute(&self, decision: &Bound<'_, PyAny>) -> PyResult<Outcome> {
         let action = if let Ok(d) = decision.cast::<Decision>() {
-            d.get().action()
+            d.get().action()?
         } else if let Ok((pick, place)) = decision.extract::<(Pose, Pose)>() {
             ssr_core::Action {
                 pick: pick.into(),

@@ -14,7 +14,6 @@ import ssr
     [
         ("pick the purple block in the middle of the front yellow block and the right cyan bowl", "referent_not_found"),
         ("don't put the gray block between the front yellow block and the right cyan bowl", "negated"),
-        ("put the gray block between the yellow block and the cyan bowl, then stack it on the green block", "several_actions"),
         ("pick the cyan bowl in the middle of the front yellow block and the right cyan bowl", "not_pickable"),
         ("zorp blick quux", "unread_words"),
         ("if the yellow block is in front, put the gray block in the cyan bowl", "conditional"),

@@ -52,11 +52,14 @@ def test_decide_from_a_program_as_from_its_words(cascade, scene, observation):
     assert scene.execute(from_program).success
 
 
-def test_a_program_of_two_steps_is_refused_by_one_decision(cascade, observation):
-    program = cascade.plan("put the gray block in the cyan bowl and the yellow block behind it")
-    with pytest.raises(ssr.Refused) as info:
-        cascade.decide(program=program, **observation)
-    assert info.value.kind == "several_actions"
+def test_a_program_of_two_steps_is_decided_one_step_at_a_time(cascade, observation):
+    program = cascade.plan(
+        "put the gray block in the right cyan bowl and the red block behind it"
+    )
+    decision = cascade.decide(program=program, **observation)
+    assert decision.step == 0 and not decision.done
+    # The second step is handed back, its "it" now the gray block by colour.
+    assert decision.remaining.descriptions == ["put the red block behind the gray block"]
 
 
 def test_instruction_and_program_together_are_refused(cascade, scene, observation):

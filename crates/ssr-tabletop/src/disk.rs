@@ -14,6 +14,7 @@ use crate::palette::ColorSplit;
 use crate::relations::{Composition, Relation, RelationScene};
 use crate::render::render_cameras;
 use crate::scene::Scene;
+use crate::tasks::{Task, TaskScene};
 
 /// Which scenes a dataset holds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -29,6 +30,9 @@ pub enum EpisodeSet {
     /// The `region` family: a block to a corner, the centre or a side of
     /// the table ([`RelationScene::sample_region`]).
     Region,
+    /// A task of several moves ([`TaskScene::sample`]): its episodes hold
+    /// the starting table; the closed loop (`ssr eval --task`) runs it.
+    Task(Task),
 }
 
 impl EpisodeSet {
@@ -43,7 +47,18 @@ impl EpisodeSet {
             (None, Some(c)) => Ok(Self::Composition(Composition::parse(c)?)),
             (None | Some("middle"), None) => Ok(Self::Middle),
             (Some("region"), None) => Ok(Self::Region),
-            (Some(t), None) => Ok(Self::Relation(Relation::parse(t)?)),
+            (Some(t), None) => match Task::parse(t) {
+                Ok(task) => Ok(Self::Task(task)),
+                Err(_) => Relation::parse(t).map(Self::Relation).map_err(|_| {
+                    let mut names: Vec<&str> = vec!["middle", "region"];
+                    names.extend(Relation::ALL[1..].iter().map(|r| r.name()));
+                    names.extend(Task::ALL.iter().map(|t| t.name()));
+                    Error::invalid_argument(
+                        "task",
+                        format!("`{t}` is not a task; expected one of {}", names.join(", ")),
+                    )
+                }),
+            },
         }
     }
 
@@ -54,6 +69,7 @@ impl EpisodeSet {
             Self::Relation(r) => r.name(),
             Self::Composition(c) => c.name(),
             Self::Region => "region",
+            Self::Task(t) => t.name(),
         }
     }
 
@@ -65,6 +81,7 @@ impl EpisodeSet {
             Self::Relation(r) => format!("{}-{}", r.name(), episode_dir_name(split, seed)),
             Self::Composition(c) => format!("{}-{}", c.name(), episode_dir_name(split, seed)),
             Self::Region => format!("region-{}", episode_dir_name(split, seed)),
+            Self::Task(t) => format!("{}-{}", t.name(), episode_dir_name(split, seed)),
         }
     }
 
@@ -75,6 +92,15 @@ impl EpisodeSet {
             Self::Relation(r) => RelationScene::sample(r, split, seed),
             Self::Composition(c) => RelationScene::sample_composition(c, split, seed),
             Self::Region => RelationScene::sample_region(split, seed),
+            Self::Task(t) => Err(Error::invalid_argument(
+                "task",
+                format!(
+                    "`{}` is a task of several moves, not one move: its scenes are \
+                     ssr_tabletop::TaskScene, run by `ssr eval --task {}`",
+                    t.name(),
+                    t.name()
+                ),
+            )),
         }
     }
 
@@ -88,6 +114,7 @@ impl EpisodeSet {
     ) -> Result<Episode> {
         match self {
             Self::Middle => scene_episode(&Scene::sample(split, seed)?, cameras, grid),
+            Self::Task(t) => task_episode(&TaskScene::sample(t, split, seed)?, cameras, grid),
             _ => relation_episode(&self.scene(split, seed)?, cameras, grid),
         }
     }
@@ -202,6 +229,30 @@ pub fn relation_episode(
         .collect();
     let mut episode = Episode::from_cameras(scene.instruction(), cameras, frames, grid)?;
     episode.extra = scene.labels();
+    Ok(episode)
+}
+
+/// Renders a task's starting table into the rig's cameras as an external
+/// episode with its labels ([`TaskScene::labels`]: goals, plan, move limit).
+pub fn task_episode(scene: &TaskScene, cameras: &[Camera], grid: HeightmapGrid) -> Result<Episode> {
+    let frames = render_cameras(&scene.objects, cameras)
+        .into_iter()
+        .map(|v| v.frame)
+        .collect();
+    let mut episode = Episode::from_cameras(scene.instruction.clone(), cameras, frames, grid)?;
+    let mut extra = match scene.labels() {
+        Value::Object(m) => m,
+        _ => Map::new(),
+    };
+    let objects: Vec<Value> = scene
+        .objects
+        .iter()
+        .map(|o| Value::Object(object_labels(o)))
+        .collect();
+    extra.insert("objects".into(), Value::Array(objects));
+    // The episode's own field holds it.
+    extra.remove("instruction");
+    episode.extra = extra;
     Ok(episode)
 }
 

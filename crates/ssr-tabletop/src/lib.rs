@@ -48,8 +48,8 @@ pub mod view;
 
 pub use dataset::{Partition, ProceduralDataset, Sample, SeedRange, TEST_EPISODES};
 pub use disk::{
-    relation_episode, scene_episode, write_episodes, write_set_episodes, EpisodeSet, Shard,
-    WriteSummary,
+    relation_episode, scene_episode, task_episode, write_episodes, write_set_episodes, EpisodeSet,
+    Shard, WriteSummary,
 };
 pub use evaluate::{
     observe, observe_perturbed, observe_set_perturbed, run_episodes, run_perturbed_episodes,

@@ -687,7 +687,8 @@ fn draw_pyramid(split: ColorSplit, rng: &mut SimRng) -> Option<Drawn> {
         format!("the {nd} and {ne} blocks in the middle"),
         format!("the {nf} block on top"),
     ];
-    let order: &[usize] = *rng.choose(&[&[0, 1, 2][..], &[2, 1, 0][..], &[0, 2, 1][..]]);
+    const ORDERS: [[usize; 3]; 3] = [[0, 1, 2], [2, 1, 0], [0, 2, 1]];
+    let order = rng.choose(&ORDERS);
     let said: Vec<&str> = order.iter().map(|&k| rows[k].as_str()).collect();
     let instruction = format!(
         "{} a pyramid with {}, {} and {}",

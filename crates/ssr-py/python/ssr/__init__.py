@@ -11,6 +11,18 @@ arrays in and out::
     scene = ssr.Scene.test("seen", 0)
     decision = cascade.decide(scene.instruction, **scene.render_cameras())
     print(decision.pick, decision.place, scene.execute(decision).success)
+
+A task of several moves, one decision per look at the table::
+
+    task = ssr.TaskScene.test("stack", "seen", 0)
+    program = cascade.plan(task.instruction)
+    while task.moves < task.move_limit:
+        decision = cascade.decide(program=program, **task.render_cameras())
+        if decision.done:
+            break
+        task.execute(decision)
+        program = decision.remaining
+    print(task.succeeded())
 """
 
 from ._ssr import (
@@ -25,6 +37,7 @@ from ._ssr import (
     Refused,
     Scene,
     SsrError,
+    TaskScene,
     __version__,
 )
 
@@ -40,5 +53,6 @@ __all__ = [
     "Refused",
     "Scene",
     "SsrError",
+    "TaskScene",
     "__version__",
 ]

@@ -85,6 +85,12 @@ class Decision:
     """The instruction as the models read it."""
     program: Program
     """The program decided on (read from the instruction, or given)."""
+    done: bool
+    """Nothing is left to do on the table; the move's members raise."""
+    step: Optional[int]
+    """The index of the program's step this move serves (None when done)."""
+    remaining: Program
+    """The program still to do after this move: the next decide's ``program``."""
     objects: list[DetectedObject]
     selected: list[int]
     """Ids of the objects selected for the place."""
@@ -155,6 +161,30 @@ class Outcome:
     picked_target: bool
     distance_m: Optional[float]
     final_position: Optional[Tuple[float, float, float]]
+
+class TaskScene:
+    """A task of several moves, played in the closed loop."""
+
+    task: str
+    instruction: str
+    move_limit: int
+    oracle_moves: int
+    moves: int
+    """Moves made so far."""
+    @staticmethod
+    def sample(task: str, split: str, seed: int) -> "TaskScene":
+        """The scene of ``seed`` of ``task`` in ``split``."""
+    @staticmethod
+    def test(task: str, split: str, index: int) -> "TaskScene":
+        """Test episode ``index`` (0 to 99) of ``task`` in ``split``."""
+    def render_cameras(self) -> dict[str, Any]:
+        """The table as it stands, as ``Cascade.decide``'s keyword arguments."""
+    def execute(self, decision: Decision) -> Optional[int]:
+        """Makes the decision's move; the id of the block moved."""
+    def goals_met(self) -> Tuple[int, int]:
+        """Goals the table meets, of how many."""
+    def succeeded(self) -> bool:
+        """True when the table meets every goal."""
 
 class Scene:
     """A scene of the task, a pure function of (split, seed) and its task."""
