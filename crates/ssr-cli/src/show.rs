@@ -53,9 +53,14 @@ const HEIGHT_SCALE_M: f32 = 0.05;
 /// Runs the command.
 pub fn run(args: &ShowArgs) -> anyhow::Result<()> {
     let set = EpisodeSet::from_names(args.task.as_deref(), args.composition.as_deref())?;
-    let scene = set.scene(args.split, args.seed)?;
+    let shown = match set {
+        EpisodeSet::Task(task) => Shown::of_task(&ssr_tabletop::TaskScene::sample(
+            task, args.split, args.seed,
+        )?),
+        _ => Shown::of_relation(&set.scene(args.split, args.seed)?),
+    };
     let grid = HeightmapGrid::ravens();
-    let (views, cameras) = render_cameras_perturbed(&scene.objects, &args.perturb, args.seed)?;
+    let (views, cameras) = render_cameras_perturbed(&shown.objects, &args.perturb, args.seed)?;
     let mut written = Vec::new();
     for (i, (view, name)) in views.iter().zip(["front", "left", "right"]).enumerate() {
         let path = args.out.join(format!("cam{i}_{name}.png"));
@@ -69,26 +74,18 @@ pub fn run(args: &ShowArgs) -> anyhow::Result<()> {
     write_rgb_png(&height_path, &height_image(fused.heightmap.height()))?;
     written.extend([color_path, height_path]);
 
-    // The labelled view: top-down colours, references outlined, target marked.
-    let top = render_topdown(&scene.objects, &grid);
+    // The labelled view: top-down colours, referents outlined, targets marked.
+    let top = render_topdown(&shown.objects, &grid);
     let mut labelled = top.heightmap.color().clone();
-    for object in &scene.objects {
-        let roles = scene.roles(object.id);
-        let outline = if roles.contains(&"pick") {
-            PICK_OUTLINE
-        } else if roles.contains(&"place") {
-            PLACE_OUTLINE
-        } else if roles.contains(&"anchor") {
-            ANCHOR_OUTLINE
-        } else {
-            continue;
-        };
-        draw_outline(&mut labelled, &top.mask(object.id), outline);
+    for &(id, outline) in &shown.outlines {
+        draw_outline(&mut labelled, &top.mask(id), outline);
     }
-    let target = grid.world_to_pixel_clamped(&scene.target_place_position.xy());
-    draw_cross(&mut labelled, target.row, target.col, 5, TARGET_MARK);
+    for target in &shown.targets {
+        let target = grid.world_to_pixel_clamped(target);
+        draw_cross(&mut labelled, target.row, target.col, 5, TARGET_MARK);
+    }
     let labelled = upscale(&labelled, 2);
-    let caption = scene.instruction().replace(' ', "_");
+    let caption = shown.instruction.replace(' ', "_");
     let labelled_path = args.out.join(format!(
         "labelled_{}_{}_{caption}.png",
         args.split.name(),
@@ -97,29 +94,88 @@ pub fn run(args: &ShowArgs) -> anyhow::Result<()> {
     write_rgb_png(&labelled_path, &labelled)?;
     written.push(labelled_path);
     let text_path = args.out.join("instruction.txt");
-    ssr_core::io::write_atomic(&text_path, format!("{}\n", scene.instruction()).as_bytes())?;
+    ssr_core::io::write_atomic(&text_path, format!("{}\n", shown.instruction).as_bytes())?;
     written.push(text_path);
 
-    println!("{}", scene.instruction());
-    let ids = |role: &str| -> Vec<u32> {
-        scene
-            .objects
-            .iter()
-            .filter(|o| scene.roles(o.id).contains(&role))
-            .map(|o| o.id)
-            .collect()
-    };
-    println!(
-        "{}: white outline: references {:?}; magenta: block to pick ({}); yellow: anchors {:?}; cyan cross: target",
-        scene.relation.name(),
-        ids("place"),
-        scene.pick.id,
-        ids("anchor")
-    );
+    println!("{}", shown.instruction);
+    println!("{}", shown.legend);
     for p in &written {
         println!("wrote {}", display(p));
     }
     Ok(())
+}
+
+/// What the labelled view shows of a scene.
+struct Shown {
+    objects: Vec<ssr_tabletop::TableObject>,
+    instruction: String,
+    /// Objects outlined, and in which colour.
+    outlines: Vec<(u32, Rgb)>,
+    /// Targets marked (world xy).
+    targets: Vec<nalgebra::Point2<f64>>,
+    /// What the outlines and marks mean.
+    legend: String,
+}
+
+impl Shown {
+    /// A one-move scene: the block to pick, its references and anchors,
+    /// the target place.
+    fn of_relation(scene: &ssr_tabletop::RelationScene) -> Self {
+        let mut outlines = Vec::new();
+        for object in &scene.objects {
+            let roles = scene.roles(object.id);
+            let outline = if roles.contains(&"pick") {
+                PICK_OUTLINE
+            } else if roles.contains(&"place") {
+                PLACE_OUTLINE
+            } else if roles.contains(&"anchor") {
+                ANCHOR_OUTLINE
+            } else {
+                continue;
+            };
+            outlines.push((object.id, outline));
+        }
+        let ids = |role: &str| -> Vec<u32> {
+            scene
+                .objects
+                .iter()
+                .filter(|o| scene.roles(o.id).contains(&role))
+                .map(|o| o.id)
+                .collect()
+        };
+        Self {
+            objects: scene.objects.clone(),
+            instruction: scene.instruction(),
+            outlines,
+            targets: vec![scene.target_place_position.xy()],
+            legend: format!(
+                "{}: white outline: references {:?}; magenta: block to pick ({}); yellow: anchors {:?}; cyan cross: target",
+                scene.relation.name(),
+                ids("place"),
+                scene.pick.id,
+                ids("anchor")
+            ),
+        }
+    }
+
+    /// A task of several moves: the blocks the oracle's plan moves, and
+    /// where it puts each.
+    fn of_task(scene: &ssr_tabletop::TaskScene) -> Self {
+        let moved: Vec<u32> = scene.plan.iter().map(|m| m.block).collect();
+        Self {
+            objects: scene.objects.clone(),
+            instruction: scene.instruction.clone(),
+            outlines: moved.iter().map(|&id| (id, PICK_OUTLINE)).collect(),
+            targets: scene.plan.iter().map(|m| m.target.xy()).collect(),
+            legend: format!(
+                "{}: magenta: the blocks the oracle moves, in order {:?}; cyan crosses: where each goes ({} moves, limit {})",
+                scene.task.name(),
+                moved,
+                scene.plan.len(),
+                scene.move_limit
+            ),
+        }
+    }
 }
 
 fn display(p: &Path) -> String {
