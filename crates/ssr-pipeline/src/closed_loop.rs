@@ -627,9 +627,24 @@ fn after_move(
         action.place.position.x,
         action.place.position.y,
     ));
+    // The table as the move leaves it: the block at the place, and a block
+    // it comes to rest on hidden under it (a bowl it lies in stays in
+    // view), so that no phrase names the block by what can no longer be
+    // seen.
+    let target = nalgebra::Point2::new(action.place.position.x, action.place.position.y);
+    let covered = |o: &SceneObject| {
+        let kind = o
+            .label
+            .as_ref()
+            .map(|l| l.kind)
+            .or(o.appearance.map(|a| a.kind));
+        kind == Some(ObjectKind::Block)
+            && (grid.pixel_to_world(o.center) - target).norm() < BLOCK_HEIGHT_M
+    };
     let after: Vec<SceneObject> = d
         .objects
         .iter()
+        .filter(|o| Some(o.id) == picked || !covered(o))
         .map(|o| {
             let mut o = o.clone();
             if Some(o.id) == picked {
@@ -643,21 +658,39 @@ fn after_move(
         count: None,
         ..object.clone()
     };
-    let mut candidates = vec![plain.clone()];
+    // Each candidate, and the object its anchor must name on the table
+    // the move leaves (a phrase must not lean on a hidden object, nor on
+    // another that the colour words happen to name once it is gone).
+    let mut candidates: Vec<(Object, Option<u32>)> = vec![(plain.clone(), None)];
+    let resolve = |phrase: &Referring, objects: &[SceneObject]| {
+        ssr_affordance::resolve_phrases(std::slice::from_ref(phrase), objects, grid)
+            .ok()
+            .flatten()
+            .and_then(|ids| ids.first().copied())
+    };
     if let Place::Relation { of, .. } = &step.to {
-        candidates.push(Object {
-            form: Form::Nearest(Box::new(of[0].clone())),
-            ..plain.clone()
-        });
+        let anchor = of[0].referring().and_then(|p| resolve(&p, &d.objects));
+        if let Some(anchor) = anchor.filter(|id| after.iter().any(|o| o.id == *id)) {
+            candidates.push((
+                Object {
+                    form: Form::Nearest(Box::new(of[0].clone())),
+                    ..plain.clone()
+                },
+                Some(anchor),
+            ));
+        }
     }
-    candidates.extend(Dir::ALL.map(|dir| Object {
-        form: Form::Extreme(dir),
-        ..plain.clone()
+    candidates.extend(Dir::ALL.map(|dir| {
+        (
+            Object {
+                form: Form::Extreme(dir),
+                ..plain.clone()
+            },
+            None,
+        )
     }));
-    // Nearest another object, those nearest the place first.
-    let target = nalgebra::Point2::new(action.place.position.x, action.place.position.y);
-    let mut landmarks: Vec<(f64, Object)> = d
-        .objects
+    // Nearest another object in view, those nearest the place first.
+    let mut landmarks: Vec<(f64, Object, u32)> = after
         .iter()
         .filter(|o| Some(o.id) != picked)
         .filter_map(|o| {
@@ -667,27 +700,33 @@ fn after_move(
                 (None, None) => return None,
             };
             let distance = (grid.pixel_to_world(o.center) - target).norm();
-            Some((distance, Object::new(kind, Some(color?), Form::Unique)))
+            Some((
+                distance,
+                Object::new(kind, Some(color?), Form::Unique),
+                o.id,
+            ))
         })
         .collect();
     landmarks.sort_by(|a, b| a.0.total_cmp(&b.0));
-    candidates.extend(
-        landmarks
-            .into_iter()
-            .take(MAX_LANDMARKS)
-            .map(|(_, o)| Object {
+    candidates.extend(landmarks.into_iter().take(MAX_LANDMARKS).map(|(_, o, id)| {
+        (
+            Object {
                 form: Form::Nearest(Box::new(o)),
                 ..plain.clone()
-            }),
-    );
-    for candidate in candidates {
+            },
+            Some(id),
+        )
+    }));
+    for (candidate, anchor) in candidates {
         let Some(phrase) = candidate.referring() else {
             continue;
         };
-        let names = ssr_affordance::resolve_phrases(std::slice::from_ref(&phrase), &after, grid)
-            .ok()
-            .flatten();
-        if picked.is_some() && names.as_deref() == picked.map(|id| vec![id]).as_deref() {
+        let anchored = match (&phrase.anchor, anchor) {
+            (Some((_, a)), Some(id)) => resolve(a, &after) == Some(id),
+            (None, _) => true,
+            (Some(_), None) => false,
+        };
+        if anchored && picked.is_some() && resolve(&phrase, &after) == picked {
             return Ok(candidate);
         }
     }
