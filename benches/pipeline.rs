@@ -1,7 +1,8 @@
 //! One full decision of the cascade on the CPU, detection to poses: the
 //! `ssr-detector` agent (segmenting detector, the shipped reasoner with its
 //! light encoders, fusion, the compact affordance preset) on a heightmap
-//! fused from the three cameras; and the parts of the compact affordance
+//! fused from the three cameras; one move of the closed loop on a task of
+//! several moves (`decide_next`); and the parts of the compact affordance
 //! network (pick forward, place forward, one training step at batch 8).
 //!
 //! Each row's throughput is its counted multiply-accumulates
@@ -22,13 +23,16 @@ use ssr::affordance::{
     AffordanceConfig, AffordanceMeta, AffordanceNet, AffordanceTrainer, DemoSource,
     ProceduralDemos, TrainConfig, TrainedAffordance,
 };
-use ssr::core::{HeightmapGrid, Observation, Pixel};
+use ssr::core::{HeightmapGrid, Observation, Pixel, View};
 use ssr::fusion::Selection;
 use ssr::geometry::{fuse_heightmap, Camera};
 use ssr::nn::{macs, peak, threads};
-use ssr::pipeline::{CascadePolicy, Exposure, SegmentConfig, SegmentingDetector};
+use ssr::pipeline::{CascadePolicy, Exposure, SegmentConfig, SegmentingDetector, TrainedCascade};
 use ssr::reasoner::TrainedReasoner;
-use ssr::tabletop::{render_cameras, ColorSplit, Partition, ProceduralDataset, Scene, SeedRange};
+use ssr::tabletop::{
+    observe_table, render_cameras, ColorSplit, Partition, ProceduralDataset, Scene, SeedRange,
+    Task, TaskScene,
+};
 
 /// As in the `ssr` program: large tensors on transparent huge pages.
 #[global_allocator]
@@ -116,6 +120,27 @@ fn bench_pipeline(c: &mut Criterion) {
     group.bench_function("cpu_ssr_detector_decision_compact_320x160", |b| {
         b.iter(|| black_box(policy.decide(&observation).expect("decision")))
     });
+    // The shipped cascade (the trained networks of every relation): one
+    // move, and one move of a task of several moves (the closed loop's
+    // decision): a set step judged on the detections and served through
+    // the networks, and a pyramid's first move (a place computed next to a
+    // block).
+    let shipped = TrainedCascade::shipped(&Device::Cpu).expect("shipped cascade");
+    group.bench_function("cpu_shipped_decision_320x160", |b| {
+        b.iter(|| black_box(shipped.decide(&observation).expect("decision")))
+    });
+    for (name, task) in [
+        ("cpu_shipped_next_move_set_320x160", Task::BlocksInBowls),
+        ("cpu_shipped_next_move_pyramid_320x160", Task::Pyramid),
+    ] {
+        let scene = TaskScene::sample(task, ColorSplit::Seen, 3).expect("task scene");
+        let seen = observe_table(&scene.objects, &scene.instruction, &grid, View::Cameras)
+            .expect("observation");
+        let program = ssr::language::read(&scene.instruction).expect("program");
+        group.bench_function(name, |b| {
+            b.iter(|| black_box(shipped.decide_next(&seen, &program).expect("decision")))
+        });
+    }
     group.finish();
 
     let mut group = c.benchmark_group("affordance_compact");
