@@ -236,7 +236,13 @@ fn eval_runs_a_relation_with_every_shipped_agent() {
         .output()
         .unwrap();
     assert!(!bad.status.success());
-    assert!(String::from_utf8_lossy(&bad.stderr).contains("`under` is not a relation"));
+    let stderr = String::from_utf8_lossy(&bad.stderr);
+    assert!(stderr.contains("`under` is not a task"), "{stderr}");
+    // The message lists the relations and the tasks of several moves.
+    assert!(
+        stderr.contains("left-of") && stderr.contains("pyramid"),
+        "{stderr}"
+    );
 }
 
 /// A network trained on relations (`--tasks`) records them, and the CLIPort

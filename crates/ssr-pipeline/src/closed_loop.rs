@@ -15,12 +15,12 @@
 //! - a **single-move step** is served: through the learned stages for a
 //!   relation of RELATIONS_SPEC (its block and references those the
 //!   referent checks resolve on the detections), computed for a table
-//!   region, for a place
-//!   on two blocks and for a place next to a block
-//!   ([`CascadePolicy::decide_computed`]). The program handed back starts
-//!   after it, a later `moved` reference to its block rewritten as a phrase
-//!   that names that block where the move leaves it (its colour alone, or
-//!   nearest its reference, or its extreme direction).
+//!   region, for a place on two blocks and for a place next to a block
+//!   (the midpoint of the two, or [`NEXT_TO_M`] to a side). The program
+//!   handed back starts after it, a later `moved` reference to its block
+//!   rewritten as a phrase that names that block where the move leaves it
+//!   (its colour alone, nearest its reference, its extreme direction, or
+//!   nearest an object in view near the place).
 //!
 //! What is learned and what computed: the affordance network chooses the
 //! pick and place cells of a relation step, its place weighted about the

@@ -354,7 +354,7 @@ impl TaskScene {
     /// use ssr_tabletop::{execute_on, ColorSplit, Task, TaskScene};
     ///
     /// let scene = TaskScene::sample(Task::Pyramid, ColorSplit::Seen, 7)?;
-    /// assert!(scene.instruction.starts_with("build a pyramid"));
+    /// assert!(scene.instruction.contains("a pyramid with"));
     /// let mut objects = scene.objects.clone();
     /// for action in scene.oracle_actions()? {
     ///     objects = execute_on(&objects, &action)?.objects;
