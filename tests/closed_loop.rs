@@ -234,3 +234,46 @@ fn every_family_is_carried_out_on_validation_scenes() {
         );
     }
 }
+
+#[test]
+fn a_place_on_two_blocks_that_no_block_can_rest_on_is_refused() {
+    let policy = shipped();
+    let grid = HeightmapGrid::ravens();
+    let scene = validation(Task::Pyramid, 2);
+    let color = |id: u32| {
+        scene
+            .objects
+            .iter()
+            .find(|o| o.id == id)
+            .unwrap()
+            .color
+            .name()
+    };
+    // The first middle block on the first two of the bottom row, before
+    // the second has been put beside the first: they stand apart.
+    let (b, d) = (scene.plan[0].block, scene.plan[2].block);
+    let a = scene.goals[0].blocks()[0];
+    let block = |id: u32| {
+        format!(
+            r#"{{"kind": "block", "color": "{}", "form": {{"unique": {{}}}}}}"#,
+            color(id)
+        )
+    };
+    let json = format!(
+        r#"{{"version": 1, "steps": [{{"move": {}, "to": {{"relation": "on-two", "of": [{}, {}]}}}}]}}"#,
+        block(d),
+        block(a),
+        block(b)
+    );
+    let program = Program::from_json(&json).unwrap();
+    let observation = observe_table(&scene.objects, "", &grid, View::Cameras).unwrap();
+    match policy.decide_next(&observation, &program) {
+        Err(Error::Refused(Refusal::WrongReference {
+            relation, expected, ..
+        })) => {
+            assert_eq!(relation, "on-two");
+            assert!(expected.contains("m apart"), "{expected}");
+        }
+        other => panic!("{other:?}"),
+    }
+}

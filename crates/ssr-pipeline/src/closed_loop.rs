@@ -370,14 +370,19 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
                     || span > hi + MEASURE_TOLERANCE_M
                     || (ha - hb).abs() > ON_TWO_LEVEL_M
                 {
-                    return Err(not_grounded(format!(
-                        "a place no block can rest on: `{}` and `{}` stand {span:.3} m apart \
-                         (a block rests on two {lo} to {hi} m apart) with tops {:.3} m apart in \
-                         height (at most {ON_TWO_LEVEL_M} m)",
-                        phrases[1].render(),
-                        phrases[2].render(),
-                        (ha - hb).abs()
-                    )));
+                    // A place no block can rest on.
+                    return Err(Refusal::WrongReference {
+                        text: quoted.to_string(),
+                        relation: relation.name().to_string(),
+                        phrase: format!("{} and {}", phrases[1].render(), phrases[2].render()),
+                        expected: format!(
+                            "two blocks {lo} to {hi} m apart with tops level within \
+                             {ON_TWO_LEVEL_M} m for a block to rest on both (these stand \
+                             {span:.3} m apart, their tops {:.3} m apart in height)",
+                            (ha - hb).abs()
+                        ),
+                    }
+                    .into());
                 }
                 nalgebra::center(&centre(a), &centre(b))
             }
