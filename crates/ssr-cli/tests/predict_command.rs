@@ -8,7 +8,7 @@ use std::process::Command;
 use ssr_core::HeightmapGrid;
 use ssr_geometry::Camera;
 
-use ssr_tabletop::{scene_episode, ColorSplit, Paraphrase, Scene};
+use ssr_tabletop::{scene_episode, task_episode, ColorSplit, Paraphrase, Scene, Task, TaskScene};
 
 #[test]
 fn predict_exits_non_zero_on_a_refusal_and_reports_confidence_otherwise() {
@@ -141,6 +141,57 @@ fn predict_decides_from_a_program_that_parse_printed() {
         "{stderr}"
     );
     assert!(stderr.contains("measure"), "{stderr}");
+}
+
+/// `ssr predict` in the closed loop: a program of several steps makes its
+/// first move and prints the program still to do, which `--program` takes
+/// back; with nothing left it prints `done` and no pose, and exits 0.
+#[test]
+fn predict_hands_back_the_program_still_to_do_and_says_done() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = TaskScene::sample(Task::Stack, ColorSplit::Seen, 1_000_000_004).unwrap();
+    task_episode(&scene, &Camera::ravens_rig(), HeightmapGrid::ravens())
+        .unwrap()
+        .write(tmp.path().join("episode"))
+        .unwrap();
+    let ssr = env!("CARGO_BIN_EXE_ssr");
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+    let predict = |extra: &[&std::ffi::OsStr]| {
+        let out = Command::new(ssr)
+            .current_dir(root)
+            .args(["predict", "--cpu", "--json", "--episode"])
+            .arg(tmp.path().join("episode"))
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
+    };
+    let first = predict(&[]);
+    let steps = first["program"]["steps"].as_array().unwrap().len();
+    assert_eq!(steps, scene.plan.len(), "{first}");
+    assert_eq!(first["step"], 0, "{first}");
+    assert_eq!(first["done"], false, "{first}");
+    assert!(
+        first["place"]["position"][2].as_f64().unwrap() > 0.07,
+        "{first}"
+    );
+    let remaining = tmp.path().join("remaining.json");
+    std::fs::write(&remaining, first["remaining"].to_string()).unwrap();
+    let next = predict(&["--program".as_ref(), remaining.as_os_str()]);
+    assert_eq!(
+        next["program"]["steps"].as_array().unwrap().len(),
+        steps - 1,
+        "{next}"
+    );
+    std::fs::write(&remaining, r#"{"version": 1, "steps": []}"#).unwrap();
+    let done = predict(&["--program".as_ref(), remaining.as_os_str()]);
+    assert_eq!(done["done"], true, "{done}");
+    assert!(done["step"].is_null() && done["pick"].is_null(), "{done}");
 }
 
 /// The same episode and weights give the same decision, to the bit, run

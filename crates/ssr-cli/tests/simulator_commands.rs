@@ -469,3 +469,60 @@ fn write_failures_name_the_path_and_leave_nothing_half_written() {
         ssr_geometry::Episode::read(p).unwrap();
     }
 }
+
+/// `ssr eval --task T` runs the closed loop on a task of several moves and
+/// reports task and step success, moves beside the oracle's, refusals;
+/// `generate` and `show` take the task too.
+#[test]
+fn a_task_of_several_moves_is_evaluated_generated_and_shown() {
+    let v = json_of(&[
+        "eval",
+        "--agent",
+        "ssr-detector",
+        "--view",
+        "cameras",
+        "--task",
+        "stack",
+        "--episodes",
+        "3",
+        "--json",
+    ]);
+    assert_eq!(v["task"], "stack", "{v}");
+    assert_eq!(v["episodes"].as_u64(), Some(3), "{v}");
+    assert!(v["success"].as_f64().unwrap() > 0.5, "{v}");
+    assert!(v["step_success"].as_f64().unwrap() >= v["success"].as_f64().unwrap());
+    assert_eq!(v["moves_per_success"], v["oracle_moves_per_success"], "{v}");
+    let tmp = tempfile::tempdir().unwrap();
+    let eps = tmp.path().join("eps");
+    let out = ssr(
+        &[
+            "generate",
+            "--task",
+            "pyramid",
+            "--partition",
+            "test",
+            "--episodes",
+            "1",
+        ],
+        &eps,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let episode = eps.join("pyramid-seen-2000000000/episode.json");
+    let labels: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(episode).unwrap()).unwrap();
+    assert_eq!(labels["task"], "pyramid");
+    assert_eq!(labels["goals"].as_array().unwrap().len(), 6, "{labels}");
+    assert_eq!(labels["move_limit"], 6);
+    let shown = tmp.path().join("show");
+    let out = ssr(&["show", "--task", "pyramid", "--seed", "7"], &shown);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(shown.join("fused_color.png").is_file());
+}
