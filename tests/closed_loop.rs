@@ -5,8 +5,6 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)] // tests fail loudly by design
 
-use std::path::Path;
-
 use candle_core::Device;
 use ssr::core::{Error, HeightmapGrid, Refusal, View};
 use ssr::language::{read, Form, Place, Program};
@@ -16,13 +14,7 @@ use ssr::tabletop::{
 };
 
 fn shipped() -> TrainedCascade {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("weights");
-    TrainedCascade::from_dirs(
-        &root.join("reasoner"),
-        &root.join("cliport-oracle"),
-        &Device::Cpu,
-    )
-    .unwrap()
+    TrainedCascade::shipped(&Device::Cpu).unwrap()
 }
 
 /// A validation scene of `task` (no test episode enters a test's choice).

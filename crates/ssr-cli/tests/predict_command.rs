@@ -10,6 +10,24 @@ use ssr_geometry::Camera;
 
 use ssr_tabletop::{scene_episode, task_episode, ColorSplit, Paraphrase, Scene, Task, TaskScene};
 
+/// `ssr predict --cpu --json --episode DIR EXTRA...` from the repository
+/// root, which must succeed, and the JSON object it prints.
+fn predict_json(episode: &std::path::Path, extra: &[&std::ffi::OsStr]) -> serde_json::Value {
+    let out = Command::new(env!("CARGO_BIN_EXE_ssr"))
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
+        .args(["predict", "--cpu", "--json", "--episode"])
+        .arg(episode)
+        .args(extra)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
+}
+
 #[test]
 fn predict_exits_non_zero_on_a_refusal_and_reports_confidence_otherwise() {
     let tmp = tempfile::tempdir().unwrap();
@@ -94,21 +112,7 @@ fn predict_decides_from_a_program_that_parse_printed() {
     );
     let program = tmp.path().join("program.json");
     std::fs::write(&program, &parsed.stdout).unwrap();
-    let predict = |extra: &[&std::ffi::OsStr]| {
-        let out = Command::new(ssr)
-            .current_dir(root)
-            .args(["predict", "--cpu", "--json", "--episode"])
-            .arg(tmp.path().join("episode"))
-            .args(extra)
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
-    };
+    let predict = |extra: &[&std::ffi::OsStr]| predict_json(&tmp.path().join("episode"), extra);
     let from_words = predict(&["--instruction".as_ref(), typed.as_ref()]);
     let from_program = predict(&["--program".as_ref(), program.as_os_str()]);
     assert_eq!(from_words["pick"], from_program["pick"]);
@@ -154,23 +158,7 @@ fn predict_hands_back_the_program_still_to_do_and_says_done() {
         .unwrap()
         .write(tmp.path().join("episode"))
         .unwrap();
-    let ssr = env!("CARGO_BIN_EXE_ssr");
-    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
-    let predict = |extra: &[&std::ffi::OsStr]| {
-        let out = Command::new(ssr)
-            .current_dir(root)
-            .args(["predict", "--cpu", "--json", "--episode"])
-            .arg(tmp.path().join("episode"))
-            .args(extra)
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
-    };
+    let predict = |extra: &[&std::ffi::OsStr]| predict_json(&tmp.path().join("episode"), extra);
     let first = predict(&[]);
     let steps = first["program"]["steps"].as_array().unwrap().len();
     assert_eq!(steps, scene.plan.len(), "{first}");

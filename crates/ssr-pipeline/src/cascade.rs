@@ -355,15 +355,7 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
         let attention = match resolved.as_ref().filter(|_| resolved_references) {
             // The references the detections resolved, in place of the
             // reasoner's selection.
-            Some(ids) => {
-                let chosen = Relevance {
-                    scores: objects
-                        .iter()
-                        .map(|o| if ids[1..].contains(&o.id) { 1.0 } else { 0.0 })
-                        .collect(),
-                };
-                fuse(hm, &objects, &chosen, ssr_fusion::Selection::Threshold(0.5))?
-            }
+            Some(ids) => fuse_chosen(hm, &objects, &ids[1..])?.1,
             None => fuse(hm, &objects, &relevance, self.selection)?,
         };
         // The middle template names the block to pick by colour alone; a
@@ -461,15 +453,9 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
         phrase: &ssr_core::request::Referring,
         quoted: &str,
     ) -> Result<CascadeDecision> {
-        let Detected {
-            observation,
-            objects,
-            gain: exposure_gain,
-        } = detected;
-        let (objects, exposure_gain) = (objects.clone(), *exposure_gain);
-        let hm = &observation.heightmap;
+        let (hm, objects) = (&detected.observation.heightmap, &detected.objects);
         let ids =
-            ssr_affordance::resolve_phrases(std::slice::from_ref(phrase), &objects, hm.grid())?
+            ssr_affordance::resolve_phrases(std::slice::from_ref(phrase), objects, hm.grid())?
                 .ok_or_else(|| Refusal::NotGrounded {
                     text: quoted.to_string(),
                     what: "a table region with a detector that does not say what it sees".into(),
@@ -478,22 +464,40 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
             ssr_core::Error::invalid_argument("detections", "the resolved block is not among them")
         })?;
         // A region has no reference: nothing is selected for the place.
-        let relevance = Relevance {
-            scores: vec![0.0; objects.len()],
-        };
-        let attention = fuse(
-            hm,
-            &objects,
-            &relevance,
-            ssr_fusion::Selection::Threshold(0.5),
-        )?;
-        // The pick: the block's cell nearest the centroid of its cells.
+        let target = region.aim(hm.grid().bounds());
+        let cell = hm
+            .grid()
+            .world_to_pixel_clamped(&nalgebra::Point2::new(target[0], target[1]));
+        let mut decision = self.computed_move(detected, pick, &[], step.model_text(), cell, 0.0)?;
+        decision.place_target = Some(target);
+        Ok(decision)
+    }
+}
+
+impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
+    /// A move whose place is computed (a table region, a place on two
+    /// blocks or next to one): `references` fused into the attention map
+    /// (none for a region), the affordance network's heatmaps for `text`
+    /// with the pick restricted to `pick`'s cell nearest the centroid of
+    /// its cells, kept for the explanation, and the place set to
+    /// `place_cell` turned by `place_yaw`. The caller sets the place
+    /// target.
+    pub(crate) fn computed_move(
+        &self,
+        detected: &Detected<'_>,
+        pick: &SceneObject,
+        references: &[u32],
+        text: String,
+        place_cell: ssr_core::Pixel,
+        place_yaw: f64,
+    ) -> Result<CascadeDecision> {
+        let (hm, objects) = (&detected.observation.heightmap, &detected.objects);
+        let (relevance, attention) = fuse_chosen(hm, objects, references)?;
         let centre = ssr_affordance::centroid_cell(&pick.mask).ok_or_else(|| {
             ssr_core::Error::invalid_argument("detections", "the resolved block has no cell")
         })?;
         let mut at_centre = ssr_core::Grid::new(pick.mask.shape().0, pick.mask.shape().1, false);
         at_centre[(centre.row, centre.col)] = true;
-        let text = step.model_text();
         let instruction = (ssr_core::ParsedInstruction::parse(&text)?, text);
         let mut affordance = act_within(
             &self.affordance,
@@ -503,22 +507,35 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
             Some(&at_centre),
             None,
         )?;
-        let target = region.aim(hm.grid().bounds());
-        let cell = hm
-            .grid()
-            .world_to_pixel_clamped(&nalgebra::Point2::new(target[0], target[1]));
-        affordance.place_cell = (0, cell);
-        affordance.action.place = ssr_affordance::cell_pose(hm, cell, 0.0)?;
+        affordance.place_cell = (0, place_cell);
+        affordance.action.place = ssr_affordance::cell_pose(hm, place_cell, place_yaw)?;
         Ok(CascadeDecision {
-            objects,
+            objects: objects.clone(),
             relevance,
             attention,
             affordance,
-            exposure_gain,
-            pick_object: Some(ids[0]),
-            place_target: Some(target),
+            exposure_gain: detected.gain,
+            pick_object: Some(pick.id),
+            place_target: None,
         })
     }
+}
+
+/// `chosen` (object ids) as the selection, scored 1 and the rest 0, fused
+/// into the attention map.
+fn fuse_chosen(
+    hm: &ssr_core::Heightmap,
+    objects: &[SceneObject],
+    chosen: &[u32],
+) -> Result<(Relevance, AttentionMap)> {
+    let relevance = Relevance {
+        scores: objects
+            .iter()
+            .map(|o| if chosen.contains(&o.id) { 1.0 } else { 0.0 })
+            .collect(),
+    };
+    let attention = fuse(hm, objects, &relevance, Selection::Threshold(0.5))?;
+    Ok((relevance, attention))
 }
 
 /// An observation as the stages read it, with its detected objects.

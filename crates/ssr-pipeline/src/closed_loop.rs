@@ -33,7 +33,7 @@
 use ssr_core::request::Referring;
 use ssr_core::{
     AffordanceModel, Error, HeightmapGrid, Mask, ObjectKind, Observation, Reasoner, Refusal,
-    Relation, Relevance, Result, SceneObject,
+    Relation, Result, SceneObject,
 };
 use ssr_language::{
     Dir, Form, NextMove, Object, Place, PlaceRelation, Program, ProgramPolicy, Step, Target,
@@ -407,53 +407,18 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
                 target.x, target.y
             )));
         }
-        let relevance = Relevance {
-            scores: d
-                .objects
-                .iter()
-                .map(|o| if ids[1..].contains(&o.id) { 1.0 } else { 0.0 })
-                .collect(),
-        };
-        let attention = ssr_fusion::fuse(
-            hm,
-            &d.objects,
-            &relevance,
-            ssr_fusion::Selection::Threshold(0.5),
-        )?;
-        let pick_cell = ssr_affordance::centroid_cell(&pick.mask).ok_or_else(|| {
-            Error::invalid_argument("detections", "the resolved block has no cell")
-        })?;
-        let mut at_centre = Mask::new(pick.mask.shape().0, pick.mask.shape().1, false);
-        at_centre[(pick_cell.row, pick_cell.col)] = true;
-        let text = proxy_wording(relation, phrases);
-        let instruction = (ssr_core::ParsedInstruction::parse(&text)?, text);
-        let mut affordance = ssr_affordance::act_within(
-            &self.affordance,
-            hm,
-            instruction,
-            Some(&attention),
-            Some(&at_centre),
-            None,
-        )?;
         let place_cell = grid.world_to_pixel_clamped(&target);
         let turn = -square_yaw(&pick.mask, grid).unwrap_or(0.0);
-        affordance.place_cell = (0, place_cell);
-        affordance.action.pick = ssr_affordance::cell_pose(hm, pick_cell, 0.0)?;
+        let text = proxy_wording(relation, phrases);
+        let mut decision = self.computed_move(d, pick, &ids[1..], text, place_cell, turn)?;
+        // The grip at the block's centroid and the place at the target, to a
+        // fraction of a cell; the heights stay the heightmap's.
+        let action = &mut decision.affordance.action;
         let grip = centre(pick);
-        affordance.action.pick.position.x = grip.x;
-        affordance.action.pick.position.y = grip.y;
-        affordance.action.place = ssr_affordance::cell_pose(hm, place_cell, turn)?;
-        affordance.action.place.position.x = target.x;
-        affordance.action.place.position.y = target.y;
-        Ok(CascadeDecision {
-            objects: d.objects.clone(),
-            relevance,
-            attention,
-            affordance,
-            exposure_gain: d.gain,
-            pick_object: Some(pick.id),
-            place_target: Some([target.x, target.y]),
-        })
+        (action.pick.position.x, action.pick.position.y) = (grip.x, grip.y);
+        (action.place.position.x, action.place.position.y) = (target.x, target.y);
+        decision.place_target = Some([target.x, target.y]);
+        Ok(decision)
     }
 }
 

@@ -165,3 +165,20 @@ fn support_height(others: &[&TableObject], block: &TableObject) -> f64 {
     }
     best
 }
+
+/// The suction action that takes `block` at its top face's centre and
+/// releases it with its centre over `target` (the cup a block's half
+/// height above it), turned by `turn` radians.
+pub(crate) fn top_to_top(block: &TableObject, target: &Point3<f64>, turn: f64) -> Action {
+    let up = nalgebra::Vector3::new(0.0, 0.0, BLOCK_SIZE_M / 2.0);
+    Action {
+        pick: Pose {
+            position: block.position + up,
+            yaw_rad: 0.0,
+        },
+        place: Pose {
+            position: target + up,
+            yaw_rad: turn,
+        },
+    }
+}

@@ -17,7 +17,7 @@
 use nalgebra::Point3;
 use serde_json::{json, Map, Value};
 pub use ssr_core::Relation;
-use ssr_core::{Action, Error, ObjectKind, Pose, Result, WorkspaceBounds};
+use ssr_core::{Action, Error, ObjectKind, Result, WorkspaceBounds};
 
 use crate::disk::object_labels;
 use crate::executor::{execute_on, Executed, Outcome, SUCCESS_RADII_M};
@@ -831,21 +831,11 @@ impl RelationScene {
                 format!("block {} is not in the scene", self.pick.id),
             )
         })?;
-        let t = self.target_place_position;
-        Ok(Action {
-            pick: Pose {
-                position: Point3::new(
-                    block.position.x,
-                    block.position.y,
-                    block.position.z + BLOCK_SIZE_M / 2.0,
-                ),
-                yaw_rad: 0.0,
-            },
-            place: Pose {
-                position: Point3::new(t.x, t.y, t.z + BLOCK_SIZE_M / 2.0),
-                yaw_rad: 0.0,
-            },
-        })
+        Ok(crate::executor::top_to_top(
+            block,
+            &self.target_place_position,
+            0.0,
+        ))
     }
 
     /// Executes `action` with the suction executor and scores it with the

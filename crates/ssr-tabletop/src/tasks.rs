@@ -16,7 +16,7 @@
 use nalgebra::Point3;
 use serde_json::{json, Value};
 use ssr_core::relation::reference_radius_m;
-use ssr_core::{Action, Error, ObjectKind, Pose, Relation, Result, WorkspaceBounds};
+use ssr_core::{Action, Error, ObjectKind, Relation, Result, WorkspaceBounds};
 
 use crate::objects::{TableObject, BLOCK_SIZE_M};
 use crate::palette::{Color, ColorSplit};
@@ -473,26 +473,12 @@ impl TaskScene {
     }
 }
 
-/// The oracle's action moving `block` to `target`.
+/// The oracle's action moving `block` to `target`, turning it square to
+/// the table's axes (its yaw to the nearest multiple of a quarter turn).
 fn oracle_move(block: &TableObject, target: &Point3<f64>) -> Action {
-    // Turn the block square to the table's axes: its yaw to the nearest
-    // multiple of a quarter turn.
     let quarter = std::f64::consts::FRAC_PI_2;
     let turn = -(block.yaw_rad - (block.yaw_rad / quarter).round() * quarter);
-    Action {
-        pick: Pose {
-            position: Point3::new(
-                block.position.x,
-                block.position.y,
-                block.position.z + BLOCK_SIZE_M / 2.0,
-            ),
-            yaw_rad: 0.0,
-        },
-        place: Pose {
-            position: Point3::new(target.x, target.y, target.z + BLOCK_SIZE_M / 2.0),
-            yaw_rad: turn,
-        },
-    }
+    crate::executor::top_to_top(block, target, turn)
 }
 
 /// A drawn scene before its checks.
