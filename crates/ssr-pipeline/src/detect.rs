@@ -114,7 +114,11 @@ impl Default for SegmentConfig {
     }
 }
 
-/// A third of a block's 0.04 m height.
+/// A third of a block's 0.04 m height. On 30 seen validation scenes each
+/// of the middle task, the pyramid and the stack, every step from 0.008 to
+/// 0.020 m succeeds on all of them, and without a step the pyramid fails
+/// on all (`cargo run --release --example choose_height_step -- 30`,
+/// `results/choose-height-step.md`); this is the middle of that plateau.
 fn default_max_height_step_m() -> f32 {
     0.013
 }
