@@ -54,11 +54,16 @@ impl Tally {
     }
 }
 
+/// Validation scene `i`'s seed.
+fn validation(i: u64) -> u64 {
+    ssr::tabletop::Partition::Validation.first_seed() + i
+}
+
 fn tally(split: ColorSplit, seeds: std::ops::Range<u64>, perturbations: &[Perturbation]) -> Tally {
     let grid = HeightmapGrid::ravens();
     let detector = SegmentingDetector::default();
     let mut tally = Tally::default();
-    for seed in seeds {
+    for seed in seeds.map(validation) {
         let scene = Scene::sample(split, seed).unwrap();
         let observation = observe_perturbed(&scene, &grid, perturbations).unwrap();
         let detections = detector.detect(&observation.heightmap).unwrap();
@@ -82,18 +87,17 @@ fn kind_and_colour_through_the_cameras() {
     );
     assert!(clean.matched >= 12 * 11, "{} matched", clean.matched);
     assert!(clean.kind_rate() >= 0.99, "kind {:.3}", clean.kind_rate());
-    // Measured 0.986 over these scenes (0.993-1.000 over each dozen of
-    // seeds 12-60): each word names the shades of its colour group.
+    // Each word names the shades of its colour group.
     assert!(
-        clean.color_rate() >= 0.95,
+        clean.color_rate() >= 0.98,
         "colour {:.3}: {:?}",
         clean.color_rate(),
         clean.confusions
     );
 }
 
-/// White balance against the table keeps the names under a tinted,
-/// brighter or darker light, a recoloured table, and shadows.
+/// The bounded white balance against the table keeps the names under a
+/// tinted, brighter or darker light, a recoloured table, and shadows.
 #[test]
 fn kind_and_colour_under_each_perturbation() {
     let mut failures = Vec::new();
@@ -107,8 +111,16 @@ fn kind_and_colour_under_each_perturbation() {
             t.color_rate(),
             t.confusions
         );
-        // Per-object colour jitter and a recoloured table cost the most.
-        if t.kind_rate() < 0.99 || t.color_rate() < 0.65 {
+        // Per-object colour jitter (up to 10% per channel) moves a grey
+        // or a cyan across its nearest word's border (0.83 measured); a
+        // tinted light moves one or two of 72 (0.97); every other
+        // perturbation keeps every name.
+        let floor = match p {
+            Perturbation::ObjectColors => 0.75,
+            Perturbation::Lighting => 0.95,
+            _ => 0.99,
+        };
+        if t.kind_rate() < 0.99 || t.color_rate() < floor {
             failures.push(format!(
                 "{}: kind {:.3}, colour {:.3}",
                 p.name(),
@@ -120,10 +132,12 @@ fn kind_and_colour_under_each_perturbation() {
     assert!(failures.is_empty(), "{failures:?}");
 }
 
-/// The colours never trained on are named from the lexicon alone.
+/// The colours never trained on are named from the lexicon alone, pink as
+/// pink (its saturation is measured against what sRGB holds at its
+/// lightness, where a rendered pink is a saturated light red).
 #[test]
 fn unseen_colours_are_named_from_the_lexicon() {
-    let t = tally(ColorSplit::Unseen, 0..12, &[]);
+    let t = tally(ColorSplit::Unseen, 0..24, &[]);
     eprintln!(
         "clean unseen: {} matched, kind {:.3}, colour {:.3} {:?}",
         t.matched,
@@ -132,35 +146,45 @@ fn unseen_colours_are_named_from_the_lexicon() {
         t.confusions
     );
     assert!(t.kind_rate() >= 0.99, "kind {:.3}", t.kind_rate());
-    // Measured 0.847 over these scenes: rendered pink lies nearer the red
-    // group's `lightcoral` than any pink.
-    assert!(t.color_rate() >= 0.80, "colour {:.3}", t.color_rate());
+    assert!(
+        t.color_rate() >= 0.95,
+        "colour {:.3}: {:?}",
+        t.color_rate(),
+        t.confusions
+    );
 }
 
 /// The share of the instruction's colour words (pick, block reference,
 /// bowl reference) whose colour group is exactly the detections of that
 /// colour and kind, over `seeds` through the clean cameras.
 fn groups_right(split: ColorSplit, seeds: std::ops::Range<u64>) -> f64 {
-    use ssr::core::color_match::ColorGroups;
+    use ssr::core::color_match::{ColorGroups, Naming};
     let grid = HeightmapGrid::ravens();
     let detector = SegmentingDetector::default();
     let (mut right, mut n) = (0usize, 0usize);
-    for seed in seeds {
+    for seed in seeds.map(validation) {
         let scene = Scene::sample(split, seed).unwrap();
         let observation = observe_perturbed(&scene, &grid, &[]).unwrap();
         let detections = detector.detect(&observation.heightmap).unwrap();
         let truth = observation.ground_truth.unwrap();
         let s = &scene.slots;
-        let words = [
+        // The instruction's distinct colour words with their kinds, as the
+        // referent checks gather them.
+        let mut words = Vec::new();
+        for word in [
             (s.pick_color.name(), Some(ssr::core::ObjectKind::Block)),
             (s.block_color.name(), Some(ssr::core::ObjectKind::Block)),
             (s.bowl_color.name(), Some(ssr::core::ObjectKind::Bowl)),
-        ];
+        ] {
+            if !words.contains(&word) {
+                words.push(word);
+            }
+        }
         let all: Vec<&SceneObject> = detections.iter().collect();
-        let groups = ColorGroups::new(&all, &words, &COLOR_WORDS);
-        for (word, kind) in words {
+        let groups = ColorGroups::new(&all, &words, &COLOR_WORDS, &Naming::default());
+        for &(word, kind) in &words {
             n += 1;
-            let mut named: Vec<_> = groups
+            let named: Vec<_> = groups
                 .named(word, kind)
                 .iter()
                 .map(|id| detections.iter().find(|d| d.id == *id).unwrap().center)
@@ -174,13 +198,16 @@ fn groups_right(split: ColorSplit, seeds: std::ops::Range<u64>) -> f64 {
                 })
                 .map(|t| grid.pixel_to_world(t.center))
                 .collect();
-            let key = |p: &nalgebra::Point2<f64>| (p.x * 1e3) as i64;
-            named.sort_by_key(key);
-            want.sort_by_key(key);
-            right += usize::from(
-                named.len() == want.len()
-                    && named.iter().zip(&want).all(|(a, b)| (a - b).norm() < 0.02),
-            );
+            // The same objects: as many, each named one within 2 cm of a
+            // wanted one not yet matched.
+            let same = named.len() == want.len()
+                && named.iter().all(|a| {
+                    want.iter()
+                        .position(|b| (a - b).norm() < 0.02)
+                        .map(|i| want.swap_remove(i))
+                        .is_some()
+                });
+            right += usize::from(same);
         }
     }
     right as f64 / n as f64
@@ -191,8 +218,6 @@ fn colour_groups_name_the_instructions_objects() {
     let seen = groups_right(ColorSplit::Seen, 0..40);
     let unseen = groups_right(ColorSplit::Unseen, 0..40);
     eprintln!("colour groups right: seen {seen:.3}, unseen {unseen:.3}");
-    // Measured 1.000 and 1.000 (0.990 and 0.990 over the first 200 test
-    // scenes of each split).
     assert!(seen >= 0.98, "seen {seen:.3}");
     assert!(unseen >= 0.98, "unseen {unseen:.3}");
 }

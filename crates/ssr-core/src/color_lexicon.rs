@@ -56,36 +56,166 @@ pub fn srgb_to_lab(rgb: [u8; 3]) -> [f32; 3] {
 }
 
 /// How much more saturated a nominal colour is than a surface of that
-/// colour as a camera sees it: a measured colour's chroma is multiplied by
-/// this before it is compared ([`naming_distance`]). Nominal values are the
-/// most saturated of their name (CSS `blue` is the sRGB blue primary);
-/// painted, lit and shaded surfaces lie well inside them. Below 2.5 a
-/// rendered cyan lies nearer the green group; above 2.75 a warm gray
-/// nearer the brown one.
-pub const MEASURED_CHROMA_GAIN: f32 = 2.5;
+/// colour as a camera sees it: a measured colour's [`saturation`] is
+/// multiplied by this (and capped at 1) before it is compared
+/// ([`naming_distance`]). Nominal values are the most saturated of their
+/// name (CSS `blue` is the sRGB blue primary); painted, lit and shaded
+/// surfaces lie inside them. Chosen with [`LIGHTNESS_WEIGHT`] on
+/// validation scenes of both colour splits, by how often the nearest task
+/// word is the right one (`cargo run --release --example choose_naming`,
+/// `results/choose-naming.md`).
+pub const MEASURED_SATURATION_GAIN: f32 = 1.5;
+
+/// The least chroma a colour's saturation is measured against
+/// ([`saturation`]): near white and black sRGB holds almost no chroma, and
+/// a near-white surface under a faintly tinted light would otherwise read
+/// as saturated. Chosen with the gain on validation scenes (`cargo run
+/// --release --example choose_naming`).
+pub const SATURATION_CHROMA_FLOOR: f32 = 30.0;
 
 /// The weight of a lightness difference in [`naming_distance`], against 1
-/// for a difference of hue.
-pub const LIGHTNESS_WEIGHT: f32 = 1.0;
+/// for a difference of hue (both in CIELAB units).
+pub const LIGHTNESS_WEIGHT: f32 = 0.5;
 
-/// The weight of a chroma difference in [`naming_distance`], against 1 for
-/// a difference of hue.
-pub const CHROMA_WEIGHT: f32 = 1.0;
+/// The weight of a saturation difference in [`naming_distance`] (on a
+/// 0-100 scale), against 1 for a difference of hue.
+pub const SATURATION_WEIGHT: f32 = 1.0;
+
+/// CIELAB (D65) to linear sRGB.
+fn lab_to_linear_srgb(lab: [f32; 3]) -> [f32; 3] {
+    let fy = (lab[0] + 16.0) / 116.0;
+    let (fx, fz) = (fy + lab[1] / 500.0, fy - lab[2] / 200.0);
+    let inverse = |t: f32| {
+        if t.powi(3) > 216.0 / 24_389.0 {
+            t.powi(3)
+        } else {
+            (116.0 * t - 16.0) * 27.0 / 24_389.0
+        }
+    };
+    let (x, y, z) = (0.950_47 * inverse(fx), inverse(fy), 1.088_83 * inverse(fz));
+    [
+        3.240_6 * x - 1.537_2 * y - 0.498_6 * z,
+        -0.968_9 * x + 1.875_8 * y + 0.041_5 * z,
+        0.055_7 * x - 0.204_0 * y + 1.057_0 * z,
+    ]
+}
+
+/// The most chroma an sRGB colour of lightness `l` and hue `hue` (radians,
+/// CIELAB) can have: the edge of the display's gamut, by bisection.
+fn gamut_chroma(l: f32, hue: f32) -> f32 {
+    let (cos, sin) = (hue.cos(), hue.sin());
+    let inside = |c: f32| {
+        lab_to_linear_srgb([l, c * cos, c * sin])
+            .iter()
+            .all(|v| (-1e-4..=1.0 + 1e-4).contains(v))
+    };
+    let (mut lo, mut hi) = (0.0f32, 200.0f32);
+    for _ in 0..20 {
+        let mid = 0.5 * (lo + hi);
+        if inside(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    lo.max(1e-3)
+}
+
+/// A CIELAB colour's saturation: its chroma over the most that sRGB holds
+/// at its lightness and hue, or [`SATURATION_CHROMA_FLOOR`] where that is
+/// less (0 for a grey, 1 on the gamut's edge), and its hue (radians). Relative to the gamut, a light colour is as saturated as
+/// a dark one of the same paint: sRGB holds far less chroma at pink's
+/// lightness than at red's, so a rendered pink is a saturated light red
+/// (pink), not a dull red.
+///
+/// ```
+/// use ssr_core::color_lexicon::{lab, saturation};
+///
+/// let (red, _) = saturation(lab("red").unwrap());
+/// let (gray, _) = saturation(lab("gray").unwrap());
+/// assert!(red > 0.99 && gray < 0.01);
+/// ```
+pub fn saturation(lab: [f32; 3]) -> (f32, f32) {
+    saturation_with(lab, SATURATION_CHROMA_FLOOR)
+}
+
+/// [`saturation`] with another chroma floor (to choose one).
+pub fn saturation_with(lab: [f32; 3], chroma_floor: f32) -> (f32, f32) {
+    let l = lab[0].clamp(0.5, 99.5);
+    let hue = lab[2].atan2(lab[1]);
+    let chroma = lab[1].hypot(lab[2]);
+    let most = gamut_chroma(l, hue).max(chroma_floor);
+    ((chroma / most).min(1.0), hue)
+}
+
+/// A colour as naming compares it: lightness, [`saturation`] and hue.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NamingCoordinates {
+    /// CIELAB lightness.
+    pub lightness: f32,
+    /// Chroma over the gamut's at this lightness and hue (0-1).
+    pub saturation: f32,
+    /// CIELAB hue angle (radians).
+    pub hue: f32,
+}
+
+impl NamingCoordinates {
+    /// The coordinates of a nominal (lexicon) colour.
+    pub fn nominal(lab: [f32; 3]) -> Self {
+        Self::with(lab, 1.0, SATURATION_CHROMA_FLOOR)
+    }
+
+    /// The coordinates of a measured colour: its saturation scaled by
+    /// [`MEASURED_SATURATION_GAIN`] (capped at 1).
+    pub fn measured(lab: [f32; 3]) -> Self {
+        Self::with(lab, MEASURED_SATURATION_GAIN, SATURATION_CHROMA_FLOOR)
+    }
+
+    /// The coordinates with another saturation gain (1 for a nominal
+    /// colour) and chroma floor (to choose them).
+    pub fn with(lab: [f32; 3], saturation_gain: f32, chroma_floor: f32) -> Self {
+        let (saturation, hue) = saturation_with(lab, chroma_floor);
+        Self {
+            lightness: lab[0],
+            saturation: (saturation_gain * saturation).min(1.0),
+            hue,
+        }
+    }
+
+    /// The naming distance between two colours' coordinates:
+    /// `sqrt((wL dL)^2 + (100 wS dS)^2 + (100 dH)^2)`, `dH` the hue
+    /// difference on the mean saturation's circle, with the weights
+    /// [`LIGHTNESS_WEIGHT`] and [`SATURATION_WEIGHT`].
+    pub fn distance(self, other: Self) -> f32 {
+        self.distance_weighted(other, LIGHTNESS_WEIGHT, SATURATION_WEIGHT)
+    }
+
+    /// [`NamingCoordinates::distance`] with other weights (to choose them).
+    pub fn distance_weighted(
+        self,
+        other: Self,
+        lightness_weight: f32,
+        saturation_weight: f32,
+    ) -> f32 {
+        let dl = lightness_weight * (self.lightness - other.lightness);
+        let ds = 100.0 * saturation_weight * (self.saturation - other.saturation);
+        let dh = 200.0
+            * (self.saturation * other.saturation).sqrt()
+            * ((self.hue - other.hue) / 2.0).sin();
+        (dl * dl + ds * ds + dh * dh).sqrt()
+    }
+}
 
 /// How far a measured colour `measured` (CIELAB) lies from a lexicon
-/// colour `nominal` (CIELAB) as a name for it: a CIELAB distance in
-/// lightness, chroma and hue (`sqrt((wL dL)^2 + (wC dC)^2 + dH^2)`), the
-/// measured chroma first scaled by [`MEASURED_CHROMA_GAIN`], with weights
-/// [`LIGHTNESS_WEIGHT`] and [`CHROMA_WEIGHT`]. The three constants were
-/// chosen on renders of the task simulator (the chroma gain among 1.0 to
-/// 3.5, by how often a colour word's [`shades`] name the training
-/// colours' objects, on training-partition scenes); nothing else about any
-/// renderer enters. A colour word names an object by its nearest shade
-/// ([`word_distance`]): on the task simulator's renders through the
-/// cameras, the nearest of the eleven task colour words is the right one
-/// for 0.986 of the training colours' objects and 0.847 of the others'
-/// (rendered pink lies nearer the red group's `lightcoral`;
-/// `tests/detector_appearance.rs`).
+/// colour `nominal` (CIELAB) as a name for it: a distance in lightness,
+/// gamut-relative saturation and hue ([`NamingCoordinates::distance`]),
+/// the measured saturation first scaled by [`MEASURED_SATURATION_GAIN`].
+/// The constants were chosen on validation renders of the task simulator
+/// of both colour splits; nothing else about any renderer enters. A colour
+/// word names an object by its nearest shade ([`word_distance`]): on the
+/// task simulator's renders through the cameras, the nearest of the eleven
+/// task colour words is the right one for 0.99 of either split's objects
+/// (`tests/detector_appearance.rs`).
 ///
 /// ```
 /// use ssr_core::color_lexicon::{lab, naming_distance, srgb_to_lab};
@@ -96,13 +226,7 @@ pub const CHROMA_WEIGHT: f32 = 1.0;
 /// assert!(d("red") < d("pink") && d("red") < d("orange") && d("red") < d("brown"));
 /// ```
 pub fn naming_distance(measured: [f32; 3], nominal: [f32; 3]) -> f32 {
-    let chroma = |l: [f32; 3]| l[1].hypot(l[2]);
-    let hue = |l: [f32; 3]| l[2].atan2(l[1]);
-    let (c1, c2) = (MEASURED_CHROMA_GAIN * chroma(measured), chroma(nominal));
-    let dl = LIGHTNESS_WEIGHT * (measured[0] - nominal[0]);
-    let dc = CHROMA_WEIGHT * (c1 - c2);
-    let dh = 2.0 * (c1 * c2).sqrt() * ((hue(measured) - hue(nominal)) / 2.0).sin();
-    (dl * dl + dc * dc + dh * dh).sqrt()
+    NamingCoordinates::measured(measured).distance(NamingCoordinates::nominal(nominal))
 }
 
 /// The basic colour terms and the lexicon names each one covers: the
@@ -324,20 +448,27 @@ pub fn family(word: &str) -> Option<&'static str> {
 /// colour term (one of [`FAMILIES`]) every name of its group, for any
 /// other lexicon name that colour alone; empty outside the lexicon.
 pub fn shades(word: &str) -> Vec<[f32; 3]> {
-    match family_shades(word) {
-        Some(labs) => labs.to_vec(),
+    match FAMILIES.iter().find(|(term, _)| *term == word) {
+        Some((_, names)) => names.iter().filter_map(|n| lab(n)).collect(),
         None => lab(word).into_iter().collect(),
     }
 }
 
-/// The shades of the basic colour term `word`, converted once (every
-/// naming of every detection reads them); `None` for any other word.
-fn family_shades(word: &str) -> Option<&'static [[f32; 3]]> {
-    static SHADES: std::sync::OnceLock<Vec<Vec<[f32; 3]>>> = std::sync::OnceLock::new();
+/// The shades of the basic colour term `word` in naming coordinates,
+/// converted once (every naming of every detection reads them); `None`
+/// for any other word.
+fn family_shades(word: &str) -> Option<&'static [NamingCoordinates]> {
+    static SHADES: std::sync::OnceLock<Vec<Vec<NamingCoordinates>>> = std::sync::OnceLock::new();
     let all = SHADES.get_or_init(|| {
         FAMILIES
             .iter()
-            .map(|(_, names)| names.iter().filter_map(|n| lab(n)).collect())
+            .map(|(_, names)| {
+                names
+                    .iter()
+                    .filter_map(|n| lab(n))
+                    .map(NamingCoordinates::nominal)
+                    .collect()
+            })
             .collect()
     });
     let i = FAMILIES.iter().position(|(term, _)| *term == word)?;
@@ -350,14 +481,10 @@ fn family_shades(word: &str) -> Option<&'static [[f32; 3]]> {
 /// group as well as its nominal one (a dull blue is nearer `steelblue`
 /// than `slategray`). `None` outside the lexicon.
 pub fn word_distance(measured: [f32; 3], word: &str) -> Option<f32> {
-    let nearest = |labs: &[[f32; 3]]| {
-        labs.iter()
-            .map(|&n| naming_distance(measured, n))
-            .reduce(f32::min)
-    };
+    let m = NamingCoordinates::measured(measured);
     match family_shades(word) {
-        Some(labs) => nearest(labs),
-        None => lab(word).and_then(|n| nearest(&[n])),
+        Some(shades) => shades.iter().map(|&n| m.distance(n)).reduce(f32::min),
+        None => lab(word).map(|n| m.distance(NamingCoordinates::nominal(n))),
     }
 }
 
