@@ -81,10 +81,11 @@ fn bench_pipeline(c: &mut Criterion) {
         reasoner: TrainedReasoner::load(&reasoner_dir, None, &Device::Cpu).expect("reasoner"),
         affordance: compact_affordance(),
         selection: Selection::AboveMean,
-        exposure: Some(Exposure::default()),
+        exposure: Some(Exposure::new(147.0)),
         min_confidence: 0.0,
         guide_pick: false,
         guide_place_sigma_m: None,
+        naming: ssr::core::color_match::Naming::default(),
     };
     // The detector does no multiply-accumulates: no throughput.
     group.bench_function("cpu_segmenting_detector_320x160", |b| {

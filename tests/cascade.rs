@@ -50,10 +50,11 @@ fn the_cascade_runs_on_an_episode_read_back_from_disk() {
         reasoner: reasoner(),
         affordance: untrained_affordance(),
         selection: Selection::AboveMean,
-        exposure: Some(Exposure::default()),
+        exposure: Some(Exposure::new(147.0)),
         min_confidence: 0.0,
         guide_pick: false,
         guide_place_sigma_m: None,
+        naming: ssr::core::color_match::Naming::default(),
     };
     let d = policy.decide(&observation).unwrap();
     assert_eq!(d.objects.len(), 12);
@@ -122,10 +123,11 @@ fn the_oracle_detector_reads_ground_truth_and_refuses_without_it() {
         reasoner: reasoner(),
         affordance: untrained_affordance(),
         selection: Selection::AboveMean,
-        exposure: Some(Exposure::default()),
+        exposure: Some(Exposure::new(147.0)),
         min_confidence: 0.0,
         guide_pick: false,
         guide_place_sigma_m: None,
+        naming: ssr::core::color_match::Naming::default(),
     };
     let d = policy.decide(&observation).unwrap();
     let mut selected = d.attention.selected.clone();
@@ -156,10 +158,11 @@ fn the_selected_reference_guides_the_place_to_the_relations_target() {
         reasoner: reasoner(),
         affordance,
         selection: Selection::AboveMean,
-        exposure: Some(Exposure::default()),
+        exposure: Some(Exposure::new(147.0)),
         min_confidence: 0.0,
         guide_pick: true,
         guide_place_sigma_m: Some(0.01),
+        naming: ssr::core::color_match::Naming::default(),
     };
     for relation in [Relation::LeftOf, Relation::InFrontOf, Relation::Behind] {
         let seed = Partition::Validation.first_seed() + 1;

@@ -3,7 +3,7 @@
 
 use std::borrow::Cow;
 
-use ssr_core::color_match::{self, ColorGroups};
+use ssr_core::color_match::{self, ColorGroups, Naming};
 use ssr_core::request::{Distance, Referring, Request};
 use ssr_core::{
     Action, AffordanceModel, AttentionMap, Error, FloatImage, Heightmap, HeightmapGrid, ObjectKind,
@@ -174,13 +174,14 @@ struct Identity<'a> {
 ///
 /// A label names its object's colour exactly. A measured colour is
 /// compared with the lexicon colour of the phrase's word
-/// ([`ssr_core::Appearance::color_distance`]; see [`ssr_core::color_match::NAMING_MARGIN`] and
-/// [`ssr_core::color_match::SAME_COLOR_SPREAD`]). An object that says nothing of what it is (a
+/// ([`ssr_core::Appearance::color_distance`]) under `naming`'s margin and
+/// spread ([`ssr_core::color_match::Naming`]). An object that says nothing of what it is (a
 /// custom detector's) passes the check for every phrase.
 pub fn require_referents(
     instruction: &ParsedInstruction,
     objects: &[SceneObject],
     grid: &HeightmapGrid,
+    naming: &Naming,
 ) -> Result<()> {
     let phrases: Vec<Referring> = instruction
         .pick
@@ -194,7 +195,7 @@ pub fn require_referents(
             ordinal: None,
         })
         .collect();
-    require_phrases(&phrases, objects, grid).map(|_| ())
+    require_phrases(&phrases, objects, grid, naming).map(|_| ())
 }
 
 /// [`require_referents`] for an instruction of any relation: the pick, each
@@ -206,6 +207,7 @@ pub fn require_referents(
 ///
 /// ```
 /// use ssr_affordance::require_request_referents;
+/// use ssr_core::color_match::Naming;
 /// use ssr_core::request::Request;
 /// use ssr_core::{Grid, HeightmapGrid, ObjectKind, ObjectLabel, SceneObject};
 ///
@@ -223,7 +225,7 @@ pub fn require_referents(
 ///     labelled(3, ObjectKind::Bowl, "red", 0.45, 0.05),
 ///     labelled(4, ObjectKind::Block, "green", 0.55, -0.20),
 /// ];
-/// let ask = |text: &str| require_request_referents(&Request::parse(text).unwrap(), &objects, &grid);
+/// let ask = |text: &str| require_request_referents(&Request::parse(text).unwrap(), &objects, &grid, &Naming::default());
 /// ask("put the brown block nearest the red bowl behind the green block").unwrap();
 /// // Two brown blocks and nothing to choose between them.
 /// let refused = ask("put the brown block behind the green block").unwrap_err();
@@ -233,8 +235,9 @@ pub fn require_request_referents(
     request: &Request,
     objects: &[SceneObject],
     grid: &HeightmapGrid,
+    naming: &Naming,
 ) -> Result<()> {
-    resolve_request_referents(request, objects, grid).map(|_| ())
+    resolve_request_referents(request, objects, grid, naming).map(|_| ())
 }
 
 /// [`require_request_referents`], returning the id of the detection each
@@ -245,12 +248,13 @@ pub fn resolve_request_referents(
     request: &Request,
     objects: &[SceneObject],
     grid: &HeightmapGrid,
+    naming: &Naming,
 ) -> Result<Option<Vec<u32>>> {
     let phrases: Vec<Referring> = std::iter::once(&request.pick)
         .chain(&request.references)
         .cloned()
         .collect();
-    require_phrases(&phrases, objects, grid)
+    require_phrases(&phrases, objects, grid, naming)
 }
 
 /// The id of the detection each phrase names (the checks of
@@ -261,16 +265,18 @@ pub fn resolve_phrases(
     phrases: &[Referring],
     objects: &[SceneObject],
     grid: &HeightmapGrid,
+    naming: &Naming,
 ) -> Result<Option<Vec<u32>>> {
-    require_phrases(phrases, objects, grid)
+    require_phrases(phrases, objects, grid, naming)
 }
 
 fn require_phrases(
     phrases: &[Referring],
     objects: &[SceneObject],
     grid: &HeightmapGrid,
+    naming: &Naming,
 ) -> Result<Option<Vec<u32>>> {
-    with_referents(phrases, objects, grid, |referents| {
+    with_referents(phrases, objects, grid, naming, |referents| {
         phrases
             .iter()
             .map(|phrase| referents.resolve(phrase).map(|id| id.object.id))
@@ -286,6 +292,7 @@ fn require_phrases(
 ///
 /// ```
 /// use ssr_affordance::detections_named;
+/// use ssr_core::color_match::Naming;
 /// use ssr_core::request::Referring;
 /// use ssr_core::{Grid, HeightmapGrid, ObjectKind, ObjectLabel, Pixel, RgbImage, SceneObject};
 ///
@@ -305,7 +312,7 @@ fn require_phrases(
 ///     anchor: None,
 ///     ordinal: None,
 /// };
-/// assert_eq!(detections_named(&red, &[red.clone()], &objects, &grid)?, Some(vec![1, 3]));
+/// assert_eq!(detections_named(&red, &[red.clone()], &objects, &grid, &Naming::default())?, Some(vec![1, 3]));
 /// # Ok::<(), ssr_core::Error>(())
 /// ```
 pub fn detections_named(
@@ -313,8 +320,9 @@ pub fn detections_named(
     context: &[Referring],
     objects: &[SceneObject],
     grid: &HeightmapGrid,
+    naming: &Naming,
 ) -> Result<Option<Vec<u32>>> {
-    with_referents(context, objects, grid, |referents| {
+    with_referents(context, objects, grid, naming, |referents| {
         let of_kind: Vec<&Identity> = referents
             .identities
             .iter()
@@ -334,6 +342,7 @@ fn with_referents<T>(
     phrases: &[Referring],
     objects: &[SceneObject],
     grid: &HeightmapGrid,
+    naming: &Naming,
     f: impl FnOnce(&Referents) -> Result<T>,
 ) -> Result<Option<T>> {
     let Some(identities) = objects
@@ -368,9 +377,10 @@ fn with_referents<T>(
         .collect();
     let referents = Referents {
         identities: &identities,
-        groups: ColorGroups::new(&unlabelled, &words, &vocabulary),
+        groups: ColorGroups::new(&unlabelled, &words, &vocabulary, naming),
         vocabulary: &vocabulary,
         grid,
+        margin: naming.margin,
     };
     f(&referents).map(Some)
 }
@@ -381,6 +391,7 @@ struct Referents<'a> {
     groups: ColorGroups,
     vocabulary: &'a [&'a str],
     grid: &'a HeightmapGrid,
+    margin: f32,
 }
 
 impl<'a> Referents<'a> {
@@ -421,10 +432,27 @@ impl<'a> Referents<'a> {
                     .collect();
                 found.sort();
                 found.dedup();
+                // The group the colour word came nearest to naming.
+                let nearest = phrase
+                    .color
+                    .as_deref()
+                    .and_then(|c| self.groups.word(c, phrase.kind).map(|w| (c, w)))
+                    .and_then(|(c, w)| {
+                        let first = *self.groups.members.get(w.candidate?)?.first()?;
+                        let id = self.identities.iter().find(|id| id.object.id == first)?;
+                        Some(format!(
+                            "; the nearest is the {}, {:.1} farther from {c} than from its \
+                             own colour word (the naming margin is {})",
+                            id.describe(self.vocabulary),
+                            w.gap,
+                            self.margin
+                        ))
+                    })
+                    .unwrap_or_default();
                 Err(Refusal::ReferentNotFound {
                     phrase: phrase.render(),
                     detail: format!(
-                        "the {} detected objects are: {}",
+                        "the {} detected objects are: {}{nearest}",
                         self.identities.len(),
                         found.join(", ")
                     ),
@@ -1003,7 +1031,12 @@ mod tests {
 
     fn referents(text: &str, objects: &[SceneObject]) -> std::result::Result<(), String> {
         let request = Request::parse(text).unwrap_or_else(|e| panic!("{text}: {e}"));
-        match require_request_referents(&request, objects, &HeightmapGrid::ravens()) {
+        match require_request_referents(
+            &request,
+            objects,
+            &HeightmapGrid::ravens(),
+            &Naming::default(),
+        ) {
             Ok(()) => Ok(()),
             Err(Error::Refused(r)) => Err(format!("{}: {r}", r.kind())),
             Err(e) => panic!("{text}: {e}"),

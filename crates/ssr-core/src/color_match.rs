@@ -4,7 +4,7 @@
 //! [`crate::color_lexicon::word_distance`]).
 //!
 //! ```
-//! use ssr_core::color_match::ColorGroups;
+//! use ssr_core::color_match::{ColorGroups, Naming};
 //! use ssr_core::{Appearance, Grid, ObjectKind, Pixel, SceneObject};
 //!
 //! let object = |id: u32, lab: [f32; 3]| {
@@ -18,7 +18,7 @@
 //! let (pink, red) = (object(1, [75.0, 38.0, 10.0]), object(2, [61.0, 64.0, 35.0]));
 //! let vocabulary = ssr_core::instruction::COLOR_WORDS;
 //! let words = [("pink", Some(ObjectKind::Block)), ("red", Some(ObjectKind::Block))];
-//! let groups = ColorGroups::new(&[&pink, &red], &words, &vocabulary);
+//! let groups = ColorGroups::new(&[&pink, &red], &words, &vocabulary, &Naming::default());
 //! assert_eq!(groups.named("pink", Some(ObjectKind::Block)), [1]);
 //! assert_eq!(groups.named("red", Some(ObjectKind::Block)), [2]);
 //! ```
@@ -26,32 +26,65 @@
 use crate::color_lexicon;
 use crate::object::{ObjectKind, SceneObject};
 
-/// How much farther (in [`crate::color_lexicon::word_distance`]) the
-/// named colour may lie from an object than the object's own nearest
-/// colour word, for the object to still count as being of that colour.
-/// A colour word that the table lacks is given the nearest unclaimed
-/// group, and this margin is what refuses it. With colour words named by
-/// their groups' shades the nearest word is right for 0.986 of the
-/// training colours' objects, so the margin can be tight: at 10 the colour
-/// groups name exactly the instruction's objects for every word of 40 seen
-/// and 40 unseen training scenes, and 9 of the must-refuse set's 12 absent
-/// colours are refused (`tests/must_refuse.rs`); a looser margin refuses
-/// fewer. A colour shifted by per-object jitter is refused more often than
-/// with a loose margin (`ssr robustness`, `object-colors`).
-pub const NAMING_MARGIN: f32 = 10.0;
+/// How measured colours are matched to an instruction's colour words: the
+/// two settings of [`ColorGroups`], each chosen on validation scenes of
+/// both colour splits (`cargo run --release --example choose_naming`,
+/// which records what it tried in `results/choose-naming.md`).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Naming {
+    /// How much farther (in [`crate::color_lexicon::word_distance`]) the
+    /// named colour may lie from a group than the group's own nearest
+    /// colour word, for the group to still count as being of that colour.
+    /// A colour word that the table lacks is given the nearest unclaimed
+    /// group, and this margin is what refuses it: a tighter margin refuses
+    /// more absent colours and more present ones whose colour a light or a
+    /// paint has shifted.
+    pub margin: f32,
+    /// Objects of one colour measure alike: those whose measured colours
+    /// lie within this CIELAB distance of a group's first object join the
+    /// group (the candidates a direction chooses among).
+    pub same_color_spread: f32,
+}
+
+/// [`Naming::margin`]'s default.
+pub const DEFAULT_NAMING_MARGIN: f32 = 5.0;
+
+/// [`Naming::same_color_spread`]'s default.
+pub const DEFAULT_SAME_COLOR_SPREAD: f32 = 20.0;
+
+impl Default for Naming {
+    /// [`DEFAULT_NAMING_MARGIN`] and [`DEFAULT_SAME_COLOR_SPREAD`].
+    fn default() -> Self {
+        Self {
+            margin: DEFAULT_NAMING_MARGIN,
+            same_color_spread: DEFAULT_SAME_COLOR_SPREAD,
+        }
+    }
+}
+
+impl Naming {
+    /// Checks that both settings are finite and not negative, naming the
+    /// one that is not.
+    pub fn validate(&self) -> crate::Result<()> {
+        for (name, v) in [
+            ("naming margin", self.margin),
+            ("same-colour spread", self.same_color_spread),
+        ] {
+            if !v.is_finite() || v < 0.0 {
+                return Err(crate::Error::invalid_argument(
+                    name,
+                    format!("expected a finite distance of at least 0, found {v}"),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
 
 /// Added to every assignment cost (a naming distance less another, at most
 /// a few hundred): the search prunes on partial sums, which needs costs
 /// that never fall.
 const COST_OFFSET: f32 = 1000.0;
-
-/// Objects of one colour measure alike: those whose measured colours lie
-/// within this CIELAB distance of a group's first object join the group
-/// (the candidates a direction chooses among). Per-object colour jitter of
-/// up to 10% per channel spreads one colour's objects over about 15; the
-/// task's neighbouring colours (brown and gray, pink and red) lie 25 or
-/// more apart.
-pub const SAME_COLOR_SPREAD: f32 = 20.0;
 
 /// The words a measured colour is named among: the task's colour words
 /// ([`crate::instruction::COLOR_WORDS`]) and `words` (an instruction's
@@ -72,7 +105,7 @@ pub type NamedColor = (String, Option<ObjectKind>);
 /// The measured objects grouped by colour, and the instruction's colour
 /// words assigned to the groups.
 ///
-/// Objects of one colour measure alike (within [`SAME_COLOR_SPREAD`]), so
+/// Objects of one colour measure alike (within [`Naming::same_color_spread`]), so
 /// they form one group. The instruction's distinct colour words name
 /// distinct groups (a colour word with a kind names a group of that kind):
 /// each goes to its own group so that the sum of the words' distances to
@@ -84,25 +117,45 @@ pub type NamedColor = (String, Option<ObjectKind>);
 /// word (0 when the word is that word). Lexicon colours do not
 /// name every group alone (a rendered pink lies nearer the red group's
 /// `lightcoral` than any pink), but beside a red group the pink one is the
-/// better pink. A word whose group's gap exceeds [`NAMING_MARGIN`] names
+/// better pink. A word whose group's gap exceeds [`Naming::margin`] names
 /// nothing on the table.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ColorGroups {
     /// Object ids of each group.
     pub members: Vec<Vec<u32>>,
-    /// Each colour word and kind, its group, and that group's gap.
-    pub words: Vec<(NamedColor, Option<usize>, f32)>,
+    /// Each colour word and kind, the group it names (none beyond the
+    /// margin), and the group the assignment gave it, named or not, with
+    /// that group's gap.
+    pub words: Vec<WordGroup>,
+}
+
+/// One colour word of [`ColorGroups`]: what it names, and the nearest it
+/// came to naming something.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WordGroup {
+    /// The colour word and the kind its phrase names.
+    pub word: NamedColor,
+    /// The group it names: its candidate, when within the margin.
+    pub group: Option<usize>,
+    /// The group the assignment gave it (none when every group of its
+    /// kind went to other words).
+    pub candidate: Option<usize>,
+    /// How much farther the candidate lies from the word than from its own
+    /// nearest word (infinite without a candidate).
+    pub gap: f32,
 }
 
 impl ColorGroups {
     /// Groups `objects` (those without an [`crate::Appearance`] are left
     /// out) and assigns them `words`, each a colour word and the kind its
     /// phrase names; the gaps are measured against `vocabulary` (the
-    /// task's colour words and the instruction's).
+    /// task's colour words and the instruction's), under `naming`'s
+    /// margin and spread.
     pub fn new(
         objects: &[&SceneObject],
         words: &[(&str, Option<ObjectKind>)],
         vocabulary: &[&str],
+        naming: &Naming,
     ) -> Self {
         let mut labs: Vec<[f32; 3]> = Vec::new();
         let mut kinds: Vec<ObjectKind> = Vec::new();
@@ -120,7 +173,7 @@ impl ColorGroups {
                     .zip(labs[g])
                     .map(|(x, y)| (x - y).powi(2))
                     .sum();
-                kinds[g] == a.kind && d2.sqrt() <= SAME_COLOR_SPREAD
+                kinds[g] == a.kind && d2.sqrt() <= naming.same_color_spread
             };
             match (0..labs.len()).position(near) {
                 Some(g) => members[g].push(object.id),
@@ -166,27 +219,42 @@ impl ColorGroups {
         }
         let mut best: (f32, Vec<Option<usize>>) = (f32::INFINITY, vec![None; words.len()]);
         let mut chosen = Vec::with_capacity(words.len());
-        assign(&costs, labs.len(), &mut chosen, 0.0, &mut best);
+        assign(
+            &costs,
+            labs.len(),
+            naming.margin,
+            &mut chosen,
+            0.0,
+            &mut best,
+        );
         let words = words
             .iter()
             .zip(best.1)
             .enumerate()
-            .map(|(i, (&(w, kind), g))| {
-                let gap = g.map_or(f32::INFINITY, |g| gaps[i][g]);
-                let g = g.filter(|_| gap <= NAMING_MARGIN);
-                ((w.to_string(), kind), g, gap)
+            .map(|(i, (&(w, kind), candidate))| {
+                let gap = candidate.map_or(f32::INFINITY, |g| gaps[i][g]);
+                WordGroup {
+                    word: (w.to_string(), kind),
+                    group: candidate.filter(|_| gap <= naming.margin),
+                    candidate,
+                    gap,
+                }
             })
             .collect();
         Self { members, words }
     }
 
     /// The group assigned to `word` with `kind`, if one is (within
-    /// [`NAMING_MARGIN`]).
+    /// [`Naming::margin`]).
     pub fn assigned(&self, word: &str, kind: Option<ObjectKind>) -> Option<usize> {
+        self.word(word, kind).and_then(|w| w.group)
+    }
+
+    /// What `word` with `kind` was given, if it is one of the words.
+    pub fn word(&self, word: &str, kind: Option<ObjectKind>) -> Option<&WordGroup> {
         self.words
             .iter()
-            .find(|((w, k), _, _)| w == word && *k == kind)
-            .and_then(|(_, g, _)| *g)
+            .find(|w| w.word.0 == word && w.word.1 == kind)
     }
 
     /// The ids of the objects `word` with `kind` names (empty when none).
@@ -198,10 +266,7 @@ impl ColorGroups {
     /// The gap of the group assigned to `word` with `kind`, assigned or
     /// not (infinite without a group).
     pub fn gap(&self, word: &str, kind: Option<ObjectKind>) -> f32 {
-        self.words
-            .iter()
-            .find(|((w, k), _, _)| w == word && *k == kind)
-            .map_or(f32::INFINITY, |(_, _, gap)| *gap)
+        self.word(word, kind).map_or(f32::INFINITY, |w| w.gap)
     }
 }
 
@@ -210,6 +275,7 @@ impl ColorGroups {
 fn assign(
     costs: &[Vec<f32>],
     groups: usize,
+    margin: f32,
     chosen: &mut Vec<Option<usize>>,
     cost: f32,
     best: &mut (f32, Vec<Option<usize>>),
@@ -229,7 +295,7 @@ fn assign(
         }
         any = true;
         chosen.push(Some(g));
-        assign(costs, groups, chosen, cost + costs[w][g], best);
+        assign(costs, groups, margin, chosen, cost + costs[w][g], best);
         chosen.pop();
     }
     if !any {
@@ -237,8 +303,9 @@ fn assign(
         assign(
             costs,
             groups,
+            margin,
             chosen,
-            cost + COST_OFFSET + NAMING_MARGIN * 4.0,
+            cost + COST_OFFSET + margin * 4.0,
             best,
         );
         chosen.pop();
@@ -275,12 +342,14 @@ mod tests {
         let block = Some(ObjectKind::Block);
         let vocabulary = crate::instruction::COLOR_WORDS;
         for order in [[&pink, &red], [&red, &pink]] {
-            let groups = ColorGroups::new(&order, &[("red", block)], &vocabulary);
+            let groups =
+                ColorGroups::new(&order, &[("red", block)], &vocabulary, &Naming::default());
             assert_eq!(groups.named("red", block), [2]);
             assert_eq!(groups.gap("red", block), 0.0);
-            let groups = ColorGroups::new(&order, &[("green", block)], &vocabulary);
+            let groups =
+                ColorGroups::new(&order, &[("green", block)], &vocabulary, &Naming::default());
             assert!(groups.named("green", block).is_empty());
-            assert!(groups.gap("green", block) > NAMING_MARGIN);
+            assert!(groups.gap("green", block) > DEFAULT_NAMING_MARGIN);
         }
     }
 }

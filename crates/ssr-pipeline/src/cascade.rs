@@ -5,6 +5,7 @@ use ssr_affordance::{
     act_within, denoised, reading_of, require_detections, require_objects,
     resolve_request_referents, AffordanceDecision,
 };
+use ssr_core::color_match::Naming;
 use ssr_core::request::Request;
 use ssr_core::{
     Action, AffordanceModel, AttentionMap, ObjectKind, Observation, Policy, Reasoner, Refusal,
@@ -179,6 +180,11 @@ pub struct CascadePolicy<D, R, A> {
     /// model still chooses cell and rotation. `None` leaves the place to
     /// the attention map alone (the paper's cascade).
     pub guide_place_sigma_m: Option<f64>,
+    /// How measured colours are matched to the instruction's colour words
+    /// in the referent checks: which detections a word names, and which
+    /// words name none and are refused. The reasoner's colour-match
+    /// features keep the naming it was trained with.
+    pub naming: Naming,
 }
 
 /// The confidence below which the trained cascade refuses
@@ -216,6 +222,7 @@ impl<D, R, A> CascadePolicy<D, R, A> {
             min_confidence: 0.0,
             guide_pick: false,
             guide_place_sigma_m: None,
+            naming: Naming::default(),
         }
     }
 }
@@ -347,7 +354,7 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
         let hm = &observation.heightmap;
         let resolved = match forced {
             Some(ids) => Some(ids.to_vec()),
-            None => resolve_request_referents(&reading.request, &objects, hm.grid())?,
+            None => resolve_request_referents(&reading.request, &objects, hm.grid(), &self.naming)?,
         };
         let relevance = self
             .reasoner
@@ -454,12 +461,16 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
         quoted: &str,
     ) -> Result<CascadeDecision> {
         let (hm, objects) = (&detected.observation.heightmap, &detected.objects);
-        let ids =
-            ssr_affordance::resolve_phrases(std::slice::from_ref(phrase), objects, hm.grid())?
-                .ok_or_else(|| Refusal::NotGrounded {
-                    text: quoted.to_string(),
-                    what: "a table region with a detector that does not say what it sees".into(),
-                })?;
+        let ids = ssr_affordance::resolve_phrases(
+            std::slice::from_ref(phrase),
+            objects,
+            hm.grid(),
+            &self.naming,
+        )?
+        .ok_or_else(|| Refusal::NotGrounded {
+            text: quoted.to_string(),
+            what: "a table region with a detector that does not say what it sees".into(),
+        })?;
         let pick = objects.iter().find(|o| o.id == ids[0]).ok_or_else(|| {
             ssr_core::Error::invalid_argument("detections", "the resolved block is not among them")
         })?;

@@ -30,6 +30,7 @@
 //! blocks or next to one, and the heights of the poses are computed from
 //! the detections and the heightmap.
 
+use ssr_core::color_match::Naming;
 use ssr_core::request::Referring;
 use ssr_core::{
     AffordanceModel, Error, HeightmapGrid, Mask, ObjectKind, Observation, Reasoner, Refusal,
@@ -150,13 +151,15 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
                             &reading.request,
                             &d.objects,
                             d.observation.heightmap.grid(),
+                            &self.naming,
                         )?,
                         _ => None,
                     };
                     let mut decision =
                         self.serve(d, step, &prepared, &quoted, forced.as_deref())?;
                     set_place_height(d, &mut decision);
-                    let description = after_move(d, &decision, object, step, i, &quoted)?;
+                    let description =
+                        after_move(d, &decision, object, step, i, &quoted, &self.naming)?;
                     let remaining = program
                         .after_move(i, &description)
                         .map_err(|e| e.in_file("program"))?;
@@ -236,10 +239,11 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
         let grid = d.observation.heightmap.grid();
         let context = [block_phrase.clone(), bowl_phrase.clone()];
         let named = |phrase: &Referring| -> Result<Vec<&SceneObject>> {
-            let ids = ssr_affordance::detections_named(phrase, &context, &d.objects, grid)?
-                .ok_or_else(|| {
-                    not_grounded("a set with a detector that does not say what it sees".into())
-                })?;
+            let ids =
+                ssr_affordance::detections_named(phrase, &context, &d.objects, grid, &self.naming)?
+                    .ok_or_else(|| {
+                        not_grounded("a set with a detector that does not say what it sees".into())
+                    })?;
             Ok(d.objects.iter().filter(|o| ids.contains(&o.id)).collect())
         };
         let (blocks, bowls) = (named(&block_phrase)?, named(&bowl_phrase)?);
@@ -250,7 +254,12 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
                 &bowl_phrase
             };
             // The referent checks' own refusal, naming what was detected.
-            ssr_affordance::resolve_phrases(std::slice::from_ref(phrase), &d.objects, grid)?;
+            ssr_affordance::resolve_phrases(
+                std::slice::from_ref(phrase),
+                &d.objects,
+                grid,
+                &self.naming,
+            )?;
             return Err(Refusal::ReferentNotFound {
                 phrase: phrase.render(),
                 detail: format!("none of the {} detected objects", d.objects.len()),
@@ -344,9 +353,12 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
         };
         let hm = &d.observation.heightmap;
         let grid = hm.grid();
-        let ids = ssr_affordance::resolve_phrases(phrases, &d.objects, grid)?.ok_or_else(|| {
-            not_grounded("a computed place with a detector that does not say what it sees".into())
-        })?;
+        let ids = ssr_affordance::resolve_phrases(phrases, &d.objects, grid, &self.naming)?
+            .ok_or_else(|| {
+                not_grounded(
+                    "a computed place with a detector that does not say what it sees".into(),
+                )
+            })?;
         let find = |id: u32| {
             d.objects.iter().find(|o| o.id == id).ok_or_else(|| {
                 Error::invalid_argument("detections", "a resolved object is not among them")
@@ -583,6 +595,7 @@ fn after_move(
     step: &Step,
     index: usize,
     quoted: &str,
+    naming: &Naming,
 ) -> Result<Object> {
     let grid = d.observation.heightmap.grid();
     let action = &decision.affordance.action;
@@ -633,7 +646,7 @@ fn after_move(
     // another that the colour words happen to name once it is gone).
     let mut candidates: Vec<(Object, Option<u32>)> = vec![(plain.clone(), None)];
     let resolve = |phrase: &Referring, objects: &[SceneObject]| {
-        ssr_affordance::resolve_phrases(std::slice::from_ref(phrase), objects, grid)
+        ssr_affordance::resolve_phrases(std::slice::from_ref(phrase), objects, grid, naming)
             .ok()
             .flatten()
             .and_then(|ids| ids.first().copied())

@@ -250,6 +250,16 @@ pub fn masked_colors(text: &str) -> String {
         .join(" ")
 }
 
+/// The naming of the colour-match features ([`color_match_features`]): the
+/// margin and spread the shipped reasoner was trained with. Its features
+/// are its input, whatever naming a cascade refuses by
+/// (`CascadePolicy::naming`); a looser margin than a cascade's names a
+/// shifted colour's objects for the model rather than none.
+pub const FEATURE_NAMING: ssr_core::color_match::Naming = ssr_core::color_match::Naming {
+    margin: 10.0,
+    same_color_spread: 20.0,
+};
+
 /// Each object's colour-match feature for the model text `model_text` (an
 /// instruction's canonical wording): for slot `k` (the pick's phrase, then
 /// each reference's, [`COLOR_SLOTS`] in all):
@@ -283,7 +293,8 @@ pub fn color_match_features(
     }
     let vocabulary = ssr_core::color_match::vocabulary(words.iter().map(|(c, _)| *c));
     let all: Vec<&SceneObject> = objects.iter().collect();
-    let groups = ssr_core::color_match::ColorGroups::new(&all, &words, &vocabulary);
+    let groups =
+        ssr_core::color_match::ColorGroups::new(&all, &words, &vocabulary, &FEATURE_NAMING);
     let named: Vec<Vec<u32>> = slots
         .iter()
         .map(|slot| match &slot.anchor {
