@@ -197,6 +197,19 @@ impl TrainReasonerArgs {
     }
 }
 
+/// The open table's brightness in the renders the reasoner trains on (the
+/// task simulator's first training scene, top down: its table and light
+/// are the same in every scene and both views), recorded in the checkpoint
+/// as the reference of exposure compensation.
+fn training_table_brightness() -> anyhow::Result<f32> {
+    let scene = ssr_tabletop::Scene::sample(ColorSplit::Seen, Partition::Train.first_seed())?;
+    let grid = ssr_core::HeightmapGrid::ravens();
+    let seen = ssr_tabletop::render_view(&scene.objects, &grid, ssr_core::View::TopDown)?;
+    ssr_pipeline::Exposure::new(0.0)
+        .table_brightness(&seen.heightmap)
+        .context("the training render shows no open table")
+}
+
 fn train_source(config: &TrainConfig) -> anyhow::Result<Box<dyn ExampleSource>> {
     let topdown = ProceduralExamples {
         dataset: ProceduralDataset::new(
@@ -296,6 +309,7 @@ pub fn run(args: &TrainReasonerArgs) -> anyhow::Result<()> {
             train.init_from = Some(found);
         }
         ReasonerTrainer::new(model, &encoder, train, clip_files.as_ref(), &device)?
+            .with_table_brightness(training_table_brightness()?)
     };
     let config = trainer.state().config().clone();
     let train = train_source(&config)?;

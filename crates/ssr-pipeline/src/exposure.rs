@@ -11,20 +11,24 @@
 //! default strength 0.5 is the geometric mean of the two explanations
 //! (gain 1 when the table changed, full gain when the light did).
 //!
-//! On 100 seen test episodes through the cameras, with every visual
-//! perturbation at once and the reasoner trained on top-down renders
-//! only, exact selection rose from 0.76 to 0.83 at strength 0.5 (0.82 at
-//! full strength, which cost the unseen split 0.15 under a recoloured
-//! table); see the README's robustness table.
+//! The reference brightness belongs to the reasoner's checkpoint (the
+//! renders it was trained on, [`ssr_reasoner::ReasonerMeta::table_brightness`]);
+//! the default strength [`DEFAULT_EXPOSURE_STRENGTH`] was chosen on
+//! validation scenes (`cargo run --release --example choose_naming`,
+//! `results/choose-naming.md`).
 
 use serde::{Deserialize, Serialize};
 use ssr_core::{Heightmap, SceneObject};
 use ssr_geometry::appearance::open_table_colors;
 
-/// Brightness (channel sum, 0-765) of the task simulator's open table in
-/// its own renders: RGB 51 under its fixed light gives 49 per channel, in
-/// the top-down path and through the fused cameras alike.
-pub const TABLE_BRIGHTNESS: f32 = 147.0;
+/// [`Exposure::strength`]'s default: chosen on seen and unseen validation
+/// scenes under a changed light and a recoloured table, among 0 to 1
+/// (`cargo run --release --example choose_naming`).
+pub const DEFAULT_EXPOSURE_STRENGTH: f32 = 0.5;
+
+/// [`Exposure::max_table_height_m`]'s default: the segmenting detector's
+/// object threshold.
+pub const DEFAULT_MAX_TABLE_HEIGHT_M: f32 = 0.004;
 
 /// Exposure compensation: one gain on every object patch, from the open
 /// table's median brightness.
@@ -39,7 +43,8 @@ pub const TABLE_BRIGHTNESS: f32 = 147.0;
 /// let color = Grid::new(rows, cols, [12u8, 12, 13]);
 /// let height = Grid::new(rows, cols, 0.001f32);
 /// let heightmap = Heightmap::new(grid, color, height)?;
-/// let exposure = Exposure::default();
+/// // The reasoner was trained on renders whose table measures 147.
+/// let exposure = Exposure::new(147.0);
 /// assert_eq!(exposure.table_brightness(&heightmap), Some(37.0));
 /// let gain = exposure.gain(&heightmap);
 /// assert!((gain - (147.0f32 / 37.0).sqrt()).abs() < 1e-5);
@@ -48,7 +53,8 @@ pub const TABLE_BRIGHTNESS: f32 = 147.0;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Exposure {
     /// The table's brightness (channel sum) in the renders the reasoner
-    /// was trained on ([`TABLE_BRIGHTNESS`] for the task simulator's).
+    /// was trained on (its checkpoint's
+    /// [`ssr_reasoner::ReasonerMeta::table_brightness`]).
     pub reference: f32,
     /// How much of the measured change to undo, in log space: 0 leaves the
     /// patches as they are, 1 restores the table's reference brightness.
@@ -58,18 +64,17 @@ pub struct Exposure {
     pub max_table_height_m: f32,
 }
 
-impl Default for Exposure {
-    /// The task simulator's table, strength 0.5, table cells below 4 mm.
-    fn default() -> Self {
+impl Exposure {
+    /// Compensation toward a table of brightness `reference`, with
+    /// [`DEFAULT_EXPOSURE_STRENGTH`] and [`DEFAULT_MAX_TABLE_HEIGHT_M`].
+    pub fn new(reference: f32) -> Self {
         Self {
-            reference: TABLE_BRIGHTNESS,
-            strength: 0.5,
-            max_table_height_m: 0.004,
+            reference,
+            strength: DEFAULT_EXPOSURE_STRENGTH,
+            max_table_height_m: DEFAULT_MAX_TABLE_HEIGHT_M,
         }
     }
-}
 
-impl Exposure {
     /// The median brightness (channel sum) of the open table's cells:
     /// observed cells (not black) below [`Exposure::max_table_height_m`].
     /// `None` when no cell is open table.
@@ -123,6 +128,9 @@ mod tests {
     use ssr_core::{HeightmapGrid, View};
     use ssr_tabletop::{render_perturbed, render_view, ColorSplit, Perturbation, Scene};
 
+    /// The shipped reasoner's recorded reference.
+    const TABLE_BRIGHTNESS: f32 = 147.0;
+
     fn scene() -> Scene {
         Scene::sample(ColorSplit::Seen, 2_000_000_003).unwrap()
     }
@@ -130,9 +138,14 @@ mod tests {
     #[test]
     fn the_reference_is_the_simulators_table_in_both_views() {
         let grid = HeightmapGrid::ravens();
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../weights/reasoner");
+        let recorded = ssr_reasoner::ReasonerMeta::read(&dir)
+            .unwrap()
+            .table_brightness;
+        assert_eq!(recorded, Some(TABLE_BRIGHTNESS));
         for view in [View::TopDown, View::Cameras] {
             let seen = render_view(&scene().objects, &grid, view).unwrap();
-            let exposure = Exposure::default();
+            let exposure = Exposure::new(TABLE_BRIGHTNESS);
             assert_eq!(
                 exposure.table_brightness(&seen.heightmap),
                 Some(TABLE_BRIGHTNESS),
@@ -150,9 +163,14 @@ mod tests {
         let dark = (0..50)
             .map(|seed| render_perturbed(&s.objects, &grid, &[Perturbation::Lighting], seed))
             .map(Result::unwrap)
-            .find(|r| Exposure::default().table_brightness(&r.heightmap).unwrap() < 130.0)
+            .find(|r| {
+                Exposure::new(TABLE_BRIGHTNESS)
+                    .table_brightness(&r.heightmap)
+                    .unwrap()
+                    < 130.0
+            })
             .expect("a darkening draw");
-        let exposure = Exposure::default();
+        let exposure = Exposure::new(TABLE_BRIGHTNESS);
         let table = exposure.table_brightness(&dark.heightmap).unwrap();
         let gain = exposure.gain(&dark.heightmap);
         assert!(gain > 1.0 && gain < TABLE_BRIGHTNESS / table);
@@ -188,7 +206,10 @@ mod tests {
             ssr_core::Grid::new(rows, cols, 0f32),
         )
         .unwrap();
-        assert_eq!(Exposure::default().table_brightness(&heightmap), None);
-        assert_eq!(Exposure::default().gain(&heightmap), 1.0);
+        assert_eq!(
+            Exposure::new(TABLE_BRIGHTNESS).table_brightness(&heightmap),
+            None
+        );
+        assert_eq!(Exposure::new(TABLE_BRIGHTNESS).gain(&heightmap), 1.0);
     }
 }

@@ -60,6 +60,6 @@ pub use appearance::{AppearanceMeter, KindRule, WhiteBalance};
 pub use cascade::{CascadeDecision, CascadePolicy, DEFAULT_MIN_CONFIDENCE, DEFAULT_PLACE_SIGMA_M};
 pub use closed_loop::{square_yaw, LoopDecision, BLOCK_HEIGHT_M, IN_BOWL_RADIUS_M};
 pub use detect::{ObjectSource, OracleDetector, SegmentConfig, SegmentingDetector};
-pub use exposure::{Exposure, TABLE_BRIGHTNESS};
+pub use exposure::{Exposure, DEFAULT_EXPOSURE_STRENGTH, DEFAULT_MAX_TABLE_HEIGHT_M};
 pub use panel::{explanation_panel, viridis, PanelInputs};
 pub use shipped::TrainedCascade;

@@ -23,8 +23,9 @@ impl<D: ObjectSource> CascadePolicy<D, TrainedReasoner, TrainedAffordance> {
     /// loaded checkpoints, with the paper's above-the-mean selection, the
     /// selection guiding the pick and the place
     /// ([`CascadePolicy::guide_pick`], [`DEFAULT_PLACE_SIGMA_M`]), and
-    /// exposure compensation for the task simulator's table (every reasoner
-    /// `ssr train reasoner` makes learns from its renders). Fails
+    /// exposure compensation toward the table the reasoner's checkpoint
+    /// records ([`ssr_reasoner::ReasonerMeta::table_brightness`]; none when
+    /// it records none). Fails
     /// when the affordance network was not trained with the attention map
     /// the cascade gives it.
     pub fn from_trained(
@@ -44,10 +45,11 @@ impl<D: ObjectSource> CascadePolicy<D, TrainedReasoner, TrainedAffordance> {
             });
         }
         Ok(Self {
-            exposure: Some(Exposure::default()),
+            exposure: reasoner.meta.table_brightness.map(Exposure::new),
             min_confidence: DEFAULT_MIN_CONFIDENCE,
             guide_pick: true,
             guide_place_sigma_m: Some(DEFAULT_PLACE_SIGMA_M),
+            naming: ssr_core::color_match::Naming::default(),
             ..Self::new(detector, reasoner, affordance)
         })
     }

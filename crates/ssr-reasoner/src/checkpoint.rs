@@ -62,6 +62,13 @@ pub struct ReasonerMeta {
     /// `history` sit at the file's top level).
     #[serde(flatten)]
     pub run: RunRecord<TrainConfig, std::collections::BTreeMap<Role, f64>>,
+    /// The open table's median brightness (channel sum, 0-765) in the
+    /// renders the reasoner was trained on: the reference that exposure
+    /// compensation restores a scene's patches toward. `None` in a
+    /// checkpoint that does not record it (a cascade then reads the
+    /// patches as observed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub table_brightness: Option<f32>,
 }
 
 impl ReasonerMeta {

@@ -58,6 +58,7 @@ pub struct ReasonerTrainer {
     varmap: VarMap,
     encoders: Encoders,
     device: Device,
+    table_brightness: Option<f32>,
 }
 
 impl std::fmt::Debug for ReasonerTrainer {
@@ -111,7 +112,15 @@ impl ReasonerTrainer {
             varmap,
             encoders,
             device: device.clone(),
+            table_brightness: None,
         })
+    }
+
+    /// Records the open table's brightness in the renders this run trains
+    /// on ([`ReasonerMeta::table_brightness`]).
+    pub fn with_table_brightness(mut self, brightness: f32) -> Self {
+        self.table_brightness = Some(brightness);
+        self
     }
 
     /// The model and encoders of the checkpoint in `dir`, which must have
@@ -182,6 +191,7 @@ impl ReasonerTrainer {
             varmap,
             encoders,
             device: device.clone(),
+            table_brightness: meta.table_brightness,
         })
     }
 
@@ -260,6 +270,7 @@ impl ReasonerTrainer {
             reasoner: self.model_config.clone(),
             encoder: self.encoders.spec(),
             run: self.run.record(),
+            table_brightness: self.table_brightness,
         }
     }
 
