@@ -2,13 +2,19 @@
 //! profile, and its colour in CIELAB after white balance against the open
 //! table.
 //!
-//! The open table is the one surface every scene shows, and it is neutral
-//! in colour wherever it stands: a tinted light or camera moves its colour
-//! and every object's alike. [`WhiteBalance`] measures the table's median
-//! colour and scales each channel so that the table becomes neutral grey
-//! of its own brightness (von Kries adaptation on the table). It keeps the
-//! brightness as measured: nothing tells a darker table from a dimmer
-//! light, and no renderer's table brightness is assumed.
+//! The open table is the one surface every scene shows: a tinted light or
+//! camera moves its colour and every object's alike. [`WhiteBalance`]
+//! measures the table's median colour and scales each channel so that the
+//! table becomes neutral grey of its own brightness (von Kries adaptation
+//! on the table). A table is not always grey, though: a beige table moves
+//! its own colour alone, and balancing it turns every grey object blue. So
+//! the balance is bounded ([`WhiteBalance::bounded`]), and the default
+//! bound, [`DEFAULT_MAX_WHITE_BALANCE`], is 0: on validation scenes the
+//! naming holds a tinted light as well without it (the naming's chroma
+//! floor keeps near-neutral colours neutral) and a recoloured table far
+//! better. It keeps the brightness as measured: nothing tells a darker
+//! table from a dimmer light, and no renderer's table brightness is
+//! assumed.
 //!
 //! ```
 //! use ssr_core::{Grid, Heightmap, HeightmapGrid};
@@ -34,16 +40,27 @@ use crate::denoise::table_level;
 /// table (the segmenting detector's default object threshold).
 pub const TABLE_MARGIN_M: f32 = 0.004;
 
+/// How far (a fraction, per channel) the table's white balance may move a
+/// colour by default ([`WhiteBalance::bounded`]): not at all. Chosen on
+/// validation scenes of both colour splits among 0, 0.03, 0.06, 0.1 and
+/// unbounded, by how often each instruction's colour words name exactly
+/// their objects under a tinted light, per-object colour jitter and a
+/// recoloured table (`cargo run --release --example choose_naming`,
+/// `results/choose-naming.md`: 0 and 0.03 within 0.005 of each other,
+/// unbounded 0.11 below).
+pub const DEFAULT_MAX_WHITE_BALANCE: f32 = 0.0;
+
 /// Measures every object of `objects` on `heightmap` (by its mask) and
 /// attaches its [`Appearance`], with the white balance of the heightmap's
 /// open table (cells less than [`TABLE_MARGIN_M`] above its median
-/// height). For objects that come from elsewhere than a detector (ground
+/// height), bounded by [`DEFAULT_MAX_WHITE_BALANCE`]. For objects that come from elsewhere than a detector (ground
 /// truth, a custom segmenter), so that they carry what a detector would
 /// have measured.
 pub fn measure_objects(heightmap: &Heightmap, objects: &mut [SceneObject]) {
     let (median, _) = table_level(heightmap.height().as_slice());
     let meter = AppearanceMeter {
-        balance: WhiteBalance::from_table(heightmap, median.max(0.0) + TABLE_MARGIN_M),
+        balance: WhiteBalance::from_table(heightmap, median.max(0.0) + TABLE_MARGIN_M)
+            .bounded(DEFAULT_MAX_WHITE_BALANCE),
         kind_rule: KindRule::default(),
     };
     let cols = heightmap.grid().cols();
@@ -130,6 +147,29 @@ impl WhiteBalance {
         let mean = table.iter().sum::<f32>() / 3.0;
         Self {
             gains: table.map(|v| mean / v),
+        }
+    }
+
+    /// The balance with each gain kept within `max_deviation` of 1 (`0.03`:
+    /// 0.97 to 1.03): a correction trusted only as far as a light's tint
+    /// plausibly goes. A negative or non-finite bound leaves the gains as
+    /// they are.
+    ///
+    /// ```
+    /// use ssr_geometry::appearance::WhiteBalance;
+    ///
+    /// let warm = WhiteBalance { gains: [0.8, 1.0, 1.25] };
+    /// assert_eq!(warm.bounded(0.05).gains, [0.95, 1.0, 1.05]);
+    /// assert_eq!(warm.bounded(f32::INFINITY).gains, warm.gains);
+    /// ```
+    pub fn bounded(self, max_deviation: f32) -> Self {
+        if !max_deviation.is_finite() || max_deviation < 0.0 {
+            return self;
+        }
+        Self {
+            gains: self
+                .gains
+                .map(|g| g.clamp(1.0 - max_deviation, 1.0 + max_deviation)),
         }
     }
 

@@ -88,6 +88,14 @@ pub struct SegmentConfig {
     /// cell. `f32::INFINITY` turns it off.
     #[serde(default = "default_max_height_step_m")]
     pub max_height_step_m: f32,
+    /// How far (a fraction, per channel) the white balance read off the
+    /// open table may move a colour
+    /// ([`ssr_geometry::appearance::WhiteBalance::bounded`]; 0 turns it
+    /// off, infinity trusts the table fully): a camera's or a light's tint
+    /// is a few percent, a beige or a blue table's far more, and a table's
+    /// own tint is no reason to move the objects'.
+    #[serde(default = "default_max_white_balance")]
+    pub max_white_balance: f32,
     /// At most this many objects are kept, the largest (the reasoner reads
     /// at most 16; misaligned views or clutter can add fringe components).
     pub max_objects: usize,
@@ -108,6 +116,7 @@ impl Default for SegmentConfig {
             fragment_cells: default_fragment_cells(),
             neck_cells: default_neck_cells(),
             max_height_step_m: default_max_height_step_m(),
+            max_white_balance: default_max_white_balance(),
             max_objects: 16,
             kind_rule: KindRule::default(),
         }
@@ -121,6 +130,12 @@ impl Default for SegmentConfig {
 /// `results/choose-height-step.md`); this is the middle of that plateau.
 fn default_max_height_step_m() -> f32 {
     0.013
+}
+
+/// [`ssr_geometry::appearance::DEFAULT_MAX_WHITE_BALANCE`], chosen on
+/// validation scenes (`cargo run --release --example choose_naming`).
+fn default_max_white_balance() -> f32 {
+    ssr_geometry::appearance::DEFAULT_MAX_WHITE_BALANCE
 }
 
 /// Half the task's smallest object (a block covers about 250 cells of
@@ -162,7 +177,7 @@ impl SegmentingDetector {
         let threshold = cfg.min_height_m + median.max(0.0) + cfg.noise_deviations * mad;
         let occupied: Vec<bool> = height.iter().map(|&h| h >= threshold).collect();
         let meter = AppearanceMeter {
-            balance: WhiteBalance::from_table(heightmap, threshold),
+            balance: WhiteBalance::from_table(heightmap, threshold).bounded(cfg.max_white_balance),
             kind_rule: cfg.kind_rule,
         };
         let level = |a: usize, b: usize| (height[a] - height[b]).abs() <= cfg.max_height_step_m;
