@@ -108,11 +108,68 @@ pub struct CascadeWeights {
     /// CLIP's files, for weights that read CLIP.
     #[command(flatten)]
     pub clip: crate::clip_files::ClipArgs,
+    /// The cascade's settings.
+    #[command(flatten)]
+    pub settings: CascadeSettings,
+}
+
+/// The trained cascade's settings that the commands take (defaults: the
+/// library's, chosen on validation scenes).
+#[derive(Debug, Clone, Copy, clap::Args)]
+pub struct CascadeSettings {
     /// How much of the light's change, measured on the open table, to undo
     /// in the object patches before the reasoner reads them (0: none, 1:
     /// all; see `ssr_pipeline::Exposure`).
-    #[arg(long, default_value_t = ssr_pipeline::Exposure::default().strength)]
+    #[arg(long, default_value_t = ssr_pipeline::DEFAULT_EXPOSURE_STRENGTH)]
     pub exposure_strength: f32,
+    /// How much farther a colour word may lie from a detected colour than
+    /// that colour's own nearest word, for the word to still name it; a
+    /// word that names no detection is refused (see
+    /// `ssr_core::color_match::Naming`).
+    #[arg(long, default_value_t = ssr_core::color_match::DEFAULT_NAMING_MARGIN)]
+    pub naming_margin: f32,
+    /// Detections of one kind whose colours lie within this CIELAB
+    /// distance of each other are one colour.
+    #[arg(long, default_value_t = ssr_core::color_match::DEFAULT_SAME_COLOR_SPREAD)]
+    pub same_color_spread: f32,
+}
+
+impl Default for CascadeSettings {
+    fn default() -> Self {
+        Self {
+            exposure_strength: ssr_pipeline::DEFAULT_EXPOSURE_STRENGTH,
+            naming_margin: ssr_core::color_match::DEFAULT_NAMING_MARGIN,
+            same_color_spread: ssr_core::color_match::DEFAULT_SAME_COLOR_SPREAD,
+        }
+    }
+}
+
+impl CascadeSettings {
+    /// Sets them on `policy`, refusing a value out of range by its flag.
+    pub fn apply<D, R, A>(
+        &self,
+        policy: &mut ssr_pipeline::CascadePolicy<D, R, A>,
+    ) -> anyhow::Result<()> {
+        let strength = self.exposure_strength;
+        anyhow::ensure!(
+            (0.0..=1.0).contains(&strength),
+            "--exposure-strength must lie in 0..=1, found {strength}"
+        );
+        // The reference is the reasoner checkpoint's; the flag sets how
+        // much of the change to undo.
+        if let Some(exposure) = &mut policy.exposure {
+            exposure.strength = strength;
+        }
+        let naming = ssr_core::color_match::Naming {
+            margin: self.naming_margin,
+            same_color_spread: self.same_color_spread,
+        };
+        naming
+            .validate()
+            .context("--naming-margin and --same-color-spread")?;
+        policy.naming = naming;
+        Ok(())
+    }
 }
 
 /// The ssr-detector cascade from an affordance folder (default: the
@@ -134,18 +191,6 @@ pub fn ssr_detector(
     let clip = folders.clip.optional()?;
     let mut policy = TrainedCascade::from_dirs_with_clip(reasoner, &found, clip.as_ref(), device)
         .context("cannot load the ssr-detector cascade")?;
-    policy.exposure = Some(exposure(folders.exposure_strength)?);
+    folders.settings.apply(&mut policy)?;
     Ok((policy, found))
-}
-
-/// The default [`ssr_pipeline::Exposure`] at `strength`, checked.
-fn exposure(strength: f32) -> anyhow::Result<ssr_pipeline::Exposure> {
-    anyhow::ensure!(
-        (0.0..=1.0).contains(&strength),
-        "--exposure-strength must lie in 0..=1, found {strength}"
-    );
-    Ok(ssr_pipeline::Exposure {
-        strength,
-        ..Default::default()
-    })
 }

@@ -13,7 +13,7 @@ use ssr_tabletop::{
     EpisodeSet, Partition, Perturbation, SeedRange,
 };
 
-use crate::agents::{load_affordance, load_reasoner, Agent};
+use crate::agents::{load_affordance, load_reasoner, Agent, CascadeSettings};
 use crate::by_color::ByColor;
 use crate::failure_panels::{Decision, DecisionSlot, FailurePanels};
 
@@ -48,6 +48,9 @@ pub struct EvalArgs {
     /// Checkpoint folder of the reasoner (ssr agents).
     #[arg(long, default_value = DEFAULT_WEIGHTS_DIR)]
     reasoner_weights: PathBuf,
+    /// The cascade's settings (ssr-all-mask, ssr-detector).
+    #[command(flatten)]
+    settings: CascadeSettings,
     /// Write the explanation panel of every failed episode (success at
     /// 0.10 m) to DIR/episode-K.png, K the test scene index that `ssr demo
     /// --scene K` takes.
@@ -191,7 +194,7 @@ pub struct AgentResult {
 /// explanation panel of each failed episode goes there. `guide_place`
 /// keeps the trained cascade's place guide
 /// ([`CascadePolicy::guide_place_sigma_m`]); without it the cascades place
-/// by the affordance network alone.
+/// by the affordance network alone. `settings` are the cascades'.
 #[allow(clippy::too_many_arguments)] // one per axis of the evaluation
 pub fn evaluate_agent(
     agent: Agent,
@@ -205,15 +208,18 @@ pub fn evaluate_agent(
     device: &candle_core::Device,
     panels: Option<&Path>,
     guide_place: bool,
+    settings: &CascadeSettings,
 ) -> anyhow::Result<AgentResult> {
     fn guided<D>(
         mut policy: CascadePolicy<D, TrainedReasoner, TrainedAffordance>,
         guide_place: bool,
-    ) -> CascadePolicy<D, TrainedReasoner, TrainedAffordance> {
+        settings: &CascadeSettings,
+    ) -> anyhow::Result<CascadePolicy<D, TrainedReasoner, TrainedAffordance>> {
         if !guide_place {
             policy.guide_place_sigma_m = None;
         }
-        policy
+        settings.apply(&mut policy)?;
+        Ok(policy)
     }
     let seeds = SeedRange::new(Partition::Test, 0, episodes)?;
     let mut by_color = ByColor::new(split);
@@ -270,7 +276,8 @@ pub fn evaluate_agent(
                         model,
                     )?,
                     guide_place,
-                ),
+                    settings,
+                )?,
                 slot,
             ),
             &mut run,
@@ -284,7 +291,8 @@ pub fn evaluate_agent(
                         model,
                     )?,
                     guide_place,
-                ),
+                    settings,
+                )?,
                 slot,
             ),
             &mut run,
@@ -364,6 +372,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
             args.episodes,
             args.view,
             &device,
+            &args.settings,
             &mut each,
         )?;
         return crate::eval_tasks::print_report(
@@ -390,6 +399,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
         &device,
         args.panels.as_deref(),
         !args.no_place_guide,
+        &args.settings,
     )?;
     if args.json {
         let mut value = serde_json::to_value(report)?;

@@ -8,11 +8,11 @@ use ssr_pipeline::{CascadePolicy, ObjectSource, OracleDetector, SegmentingDetect
 use ssr_reasoner::TrainedReasoner;
 use ssr_tabletop::{run_task_episodes, ColorSplit, Partition, SeedRange, Task, TaskReport};
 
-use crate::agents::{load_reasoner, Agent};
+use crate::agents::{load_reasoner, Agent, CascadeSettings};
 
 /// The closed-loop report of `agent` (a cascade) on the first `episodes`
 /// test scenes of `task` in `split`, observed through `view`; `each` sees
-/// every episode.
+/// every episode; `settings` are the cascade's.
 #[allow(clippy::too_many_arguments)] // one per axis of the evaluation
 pub fn evaluate_task(
     agent: Agent,
@@ -24,17 +24,20 @@ pub fn evaluate_task(
     episodes: u64,
     view: View,
     device: &candle_core::Device,
+    settings: &CascadeSettings,
     each: &mut dyn FnMut(&ssr_tabletop::TaskEpisode),
 ) -> anyhow::Result<TaskReport> {
     let seeds = SeedRange::new(Partition::Test, 0, episodes)?;
     fn run<D: ObjectSource>(
         mut policy: CascadePolicy<D, TrainedReasoner, TrainedAffordance>,
+        settings: &CascadeSettings,
         task: Task,
         split: ColorSplit,
         seeds: SeedRange,
         view: View,
         each: &mut dyn FnMut(&ssr_tabletop::TaskEpisode),
     ) -> anyhow::Result<TaskReport> {
+        settings.apply(&mut policy)?;
         Ok(run_task_episodes(
             &mut policy,
             task,
@@ -48,6 +51,7 @@ pub fn evaluate_task(
     match agent {
         Agent::SsrDetector => run(
             CascadePolicy::from_trained(SegmentingDetector::default(), reasoner()?, model)?,
+            settings,
             task,
             split,
             seeds,
@@ -56,6 +60,7 @@ pub fn evaluate_task(
         ),
         Agent::SsrAllMask => run(
             CascadePolicy::from_trained(OracleDetector, reasoner()?, model)?,
+            settings,
             task,
             split,
             seeds,

@@ -52,10 +52,9 @@ pub struct PredictArgs {
     /// CLIP's files, for weights that read CLIP.
     #[command(flatten)]
     clip: crate::clip_files::ClipArgs,
-    /// How much of the light's change, measured on the open table, to undo
-    /// in the object patches (ssr-detector; 0: none, 1: all).
-    #[arg(long, default_value_t = ssr_pipeline::Exposure::default().strength)]
-    exposure_strength: f32,
+    /// The cascade's settings (ssr-detector).
+    #[command(flatten)]
+    settings: crate::agents::CascadeSettings,
     /// Refuse decisions whose confidence (the lower of the pick and place
     /// peaks) lies below this (ssr-detector; 0 refuses none).
     #[arg(long, default_value_t = ssr_pipeline::DEFAULT_MIN_CONFIDENCE)]
@@ -136,7 +135,7 @@ fn decide_and_print(args: &PredictArgs) -> anyhow::Result<()> {
                 weights: args.weights.clone(),
                 reasoner_weights: args.reasoner_weights.clone(),
                 clip: args.clip.clone(),
-                exposure_strength: args.exposure_strength,
+                settings: args.settings,
             },
             &device,
         )?;

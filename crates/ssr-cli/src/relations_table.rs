@@ -131,6 +131,7 @@ pub fn run(
                     device,
                     None,
                     true,
+                    &crate::agents::CascadeSettings::default(),
                 )
             };
             let seen = run(ColorSplit::Seen)?;
@@ -177,6 +178,7 @@ pub fn run(
                     episodes,
                     view,
                     device,
+                    &crate::agents::CascadeSettings::default(),
                     &mut |_| {},
                 )
             };

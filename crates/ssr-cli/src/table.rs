@@ -238,6 +238,7 @@ pub fn run(args: &TableArgs) -> anyhow::Result<()> {
                 &device,
                 None,
                 true,
+                &crate::agents::CascadeSettings::default(),
             )
         };
         let seen = run(ColorSplit::Seen)?;

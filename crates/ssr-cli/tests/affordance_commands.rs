@@ -141,7 +141,9 @@ fn train_resume_and_evaluate_both_agents() {
         (Some("cameras"), Some(4))
     );
 
-    // The cascades read the shipped reasoner and report relevance_exact.
+    // The cascades read the shipped reasoner and report relevance_exact:
+    // the reasoner, not the four-step network, selects, and it selects the
+    // references of both episodes exactly.
     let reasoner = concat!(env!("CARGO_MANIFEST_DIR"), "/../../weights/reasoner");
     for agent in ["ssr-all-mask", "ssr-detector"] {
         let json = ok(&ssr(&[
@@ -157,8 +159,7 @@ fn train_resume_and_evaluate_both_agents() {
             "--json",
         ]));
         let v: serde_json::Value = serde_json::from_str(json.trim()).unwrap();
-        let r = v["relevance_exact"].as_f64().unwrap();
-        assert!((0.0..=1.0).contains(&r), "{json}");
+        assert_eq!(v["relevance_exact"].as_f64(), Some(1.0), "{agent}: {json}");
     }
 
     // Weights trained with the attention map do not serve the plain agent.

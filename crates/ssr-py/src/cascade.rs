@@ -28,23 +28,56 @@ pub struct Cascade {
     policy: Mutex<TrainedCascade>,
 }
 
+/// The settings a caller may replace when building a cascade (`None`
+/// keeps the checkpoint's or the default).
+#[derive(Debug, Clone, Copy, Default)]
+struct Settings {
+    min_confidence: Option<f32>,
+    exposure_strength: Option<f32>,
+    naming_margin: Option<f32>,
+    same_color_spread: Option<f32>,
+}
+
+impl Settings {
+    /// Applies the given settings to `policy`, naming any out of range.
+    fn apply(self, policy: &mut TrainedCascade) -> PyResult<()> {
+        let unit = |name: &str, v: f32| {
+            if v.is_finite() && (0.0..=1.0).contains(&v) {
+                Ok(v)
+            } else {
+                Err(invalid(format!("`{name}` must lie in [0, 1], found {v}")))
+            }
+        };
+        if let Some(c) = self.min_confidence {
+            policy.min_confidence = unit("min_confidence", c)?;
+        }
+        if let Some(s) = self.exposure_strength {
+            let s = unit("exposure_strength", s)?;
+            if let Some(exposure) = &mut policy.exposure {
+                exposure.strength = s;
+            }
+        }
+        let mut naming = policy.naming;
+        if let Some(m) = self.naming_margin {
+            naming.margin = m;
+        }
+        if let Some(s) = self.same_color_spread {
+            naming.same_color_spread = s;
+        }
+        naming.validate().py_err()?;
+        policy.naming = naming;
+        Ok(())
+    }
+}
+
 impl Cascade {
     fn load(
         py: Python<'_>,
         load: impl FnOnce() -> ssr_core::Result<TrainedCascade> + Send,
-        min_confidence: Option<f32>,
+        settings: Settings,
     ) -> PyResult<Self> {
-        if let Some(c) = min_confidence {
-            if !(c.is_finite() && (0.0..=1.0).contains(&c)) {
-                return Err(invalid(format!(
-                    "`min_confidence` must lie in [0, 1], found {c}"
-                )));
-            }
-        }
         let mut policy = py.detach(load).py_err()?;
-        if let Some(c) = min_confidence {
-            policy.min_confidence = c;
-        }
+        settings.apply(&mut policy)?;
         Ok(Self {
             policy: Mutex::new(policy),
         })
@@ -140,29 +173,54 @@ impl Cascade {
     /// from, or under `$SSR_WEIGHTS`).
     ///
     /// `min_confidence` replaces the default refusal threshold (0.0002; 0
-    /// refuses nothing on confidence).
+    /// refuses nothing on confidence); `exposure_strength` how much of the
+    /// light's change to undo in the patches (0-1); `naming_margin` and
+    /// `same_color_spread` how measured colours are named (see
+    /// `ssr_core::color_match::Naming`).
     #[staticmethod]
-    #[pyo3(signature = (*, min_confidence = None))]
-    fn shipped(py: Python<'_>, min_confidence: Option<f32>) -> PyResult<Self> {
-        Self::load(py, || TrainedCascade::shipped(&Device::Cpu), min_confidence)
+    #[pyo3(signature = (*, min_confidence = None, exposure_strength = None, naming_margin = None, same_color_spread = None))]
+    fn shipped(
+        py: Python<'_>,
+        min_confidence: Option<f32>,
+        exposure_strength: Option<f32>,
+        naming_margin: Option<f32>,
+        same_color_spread: Option<f32>,
+    ) -> PyResult<Self> {
+        let settings = Settings {
+            min_confidence,
+            exposure_strength,
+            naming_margin,
+            same_color_spread,
+        };
+        Self::load(py, || TrainedCascade::shipped(&Device::Cpu), settings)
     }
 
     /// The cascade from a reasoner checkpoint folder and an affordance
     /// checkpoint folder trained with the oracle attention map (as `ssr
     /// train reasoner` and `ssr train affordance --attention oracle` or
     /// `ssr export affordance` write them).
+    /// The settings are `shipped`'s.
     #[staticmethod]
-    #[pyo3(signature = (reasoner, affordance, *, min_confidence = None))]
+    #[pyo3(signature = (reasoner, affordance, *, min_confidence = None, exposure_strength = None, naming_margin = None, same_color_spread = None))]
     fn from_dirs(
         py: Python<'_>,
         reasoner: PathBuf,
         affordance: PathBuf,
         min_confidence: Option<f32>,
+        exposure_strength: Option<f32>,
+        naming_margin: Option<f32>,
+        same_color_spread: Option<f32>,
     ) -> PyResult<Self> {
+        let settings = Settings {
+            min_confidence,
+            exposure_strength,
+            naming_margin,
+            same_color_spread,
+        };
         Self::load(
             py,
             move || TrainedCascade::from_dirs(&reasoner, &affordance, &Device::Cpu),
-            min_confidence,
+            settings,
         )
     }
 
@@ -170,6 +228,26 @@ impl Cascade {
     #[getter]
     fn min_confidence(&self) -> PyResult<f32> {
         Ok(self.lock()?.min_confidence)
+    }
+
+    /// How much of the light's change the patches undo (`None` when the
+    /// reasoner's checkpoint records no table to compensate toward).
+    #[getter]
+    fn exposure_strength(&self) -> PyResult<Option<f32>> {
+        Ok(self.lock()?.exposure.map(|e| e.strength))
+    }
+
+    /// How much farther a colour word may lie from a detected colour than
+    /// its own nearest word, for the word to still name it.
+    #[getter]
+    fn naming_margin(&self) -> PyResult<f32> {
+        Ok(self.lock()?.naming.margin)
+    }
+
+    /// The CIELAB distance within which detections are one colour.
+    #[getter]
+    fn same_color_spread(&self) -> PyResult<f32> {
+        Ok(self.lock()?.naming.same_color_spread)
     }
 
     /// Decides where to pick and place.

@@ -123,12 +123,27 @@ class Cascade:
     """The trained cascade on the CPU; decisions run without the GIL."""
 
     min_confidence: float
+    exposure_strength: Optional[float]
+    naming_margin: float
+    same_color_spread: float
     @staticmethod
-    def shipped(*, min_confidence: Optional[float] = None) -> "Cascade":
+    def shipped(
+        *,
+        min_confidence: Optional[float] = None,
+        exposure_strength: Optional[float] = None,
+        naming_margin: Optional[float] = None,
+        same_color_spread: Optional[float] = None,
+    ) -> "Cascade":
         """The cascade with the shipped weights."""
     @staticmethod
     def from_dirs(
-        reasoner: _Path, affordance: _Path, *, min_confidence: Optional[float] = None
+        reasoner: _Path,
+        affordance: _Path,
+        *,
+        min_confidence: Optional[float] = None,
+        exposure_strength: Optional[float] = None,
+        naming_margin: Optional[float] = None,
+        same_color_spread: Optional[float] = None,
     ) -> "Cascade":
         """The cascade from a reasoner and an affordance checkpoint folder."""
     def plan(self, text: str) -> Program:
