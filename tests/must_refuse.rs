@@ -1,7 +1,8 @@
 //! The must-refuse set: fixed scenes and instructions that the shipped
 //! cascade (segmenting detector, nothing from ground truth) must refuse,
-//! each with the right refusal. Nine families over the same seen test
-//! scenes: an absent colour, an absent kind, an ambiguous reference, three
+//! each with the right refusal. Nine families over scenes of both colour
+//! splits from the set's own seeds ([`MUST_REFUSE_FIRST_SEED`], disjoint
+//! from the training, validation and test seeds): an absent colour, an absent kind, an ambiguous reference, three
 //! references, two actions, a relation the family does not know, a
 //! reference of the wrong kind (`in` a block), two references for a
 //! relation of one, and an anchor that names several objects.
@@ -12,7 +13,20 @@ use std::collections::BTreeMap;
 
 use ssr::core::{Error, HeightmapGrid, ObjectKind, Observation, Refusal, View};
 use ssr::pipeline::TrainedCascade;
-use ssr::tabletop::{render_view, Color, ColorSplit, Scene};
+use ssr::tabletop::{render_view, Color, ColorSplit, Scene, MUST_REFUSE_FIRST_SEED};
+
+/// Scenes per colour split.
+const SCENES: u64 = 12;
+
+/// The must-refuse scenes: [`SCENES`] of each split.
+fn scenes() -> impl Iterator<Item = Scene> {
+    [ColorSplit::Seen, ColorSplit::Unseen]
+        .into_iter()
+        .flat_map(|split| {
+            (MUST_REFUSE_FIRST_SEED..MUST_REFUSE_FIRST_SEED + SCENES)
+                .map(move |seed| Scene::sample(split, seed).unwrap())
+        })
+}
 
 /// The instruction of each family for `scene`, with the refusal kind it
 /// must get.
@@ -99,8 +113,7 @@ fn the_must_refuse_set_is_refused_with_the_right_variant() {
     let grid = HeightmapGrid::ravens();
     let mut right: BTreeMap<&str, (usize, usize)> = BTreeMap::new();
     let mut wrong = Vec::new();
-    for seed in 2_000_000_000..2_000_000_012u64 {
-        let scene = Scene::sample(ColorSplit::Seen, seed).unwrap();
+    for scene in scenes() {
         let heightmap = render_view(&scene.objects, &grid, View::Cameras)
             .unwrap()
             .heightmap;
@@ -123,29 +136,10 @@ fn the_must_refuse_set_is_refused_with_the_right_variant() {
     let (n_right, n): (usize, usize) = right.values().fold((0, 0), |(a, b), (r, n)| (a + r, b + n));
     eprintln!("must-refuse: {n_right} of {n} right, per family {right:?}");
     eprintln!("not refused as they must be: {wrong:#?}");
-    // What the words decide is refused every time.
-    for family in [
-        "ambiguous",
-        "three references",
-        "two actions",
-        "unknown relation",
-        "wrong reference",
-        "two references for one",
-        "ambiguous anchor",
-    ] {
-        let (r, n) = right[family];
-        assert_eq!(r, n, "{family}: {r} of {n}: {wrong:#?}");
-    }
-    // An absent colour or kind is found from the lexicon's colour groups
-    // (measured: 9 and 12 of these 12; the three absent greens acted on
-    // were each given an unclaimed group within the naming margin).
-    let rate = |family: &str| right[family].0 as f64 / right[family].1 as f64;
-    assert!(rate("absent colour") >= 0.75, "{right:?}");
-    assert_eq!(rate("absent kind"), 1.0, "{right:?}");
-    assert!(
-        n_right as f64 >= 0.95 * n as f64,
-        "{n_right} of {n}: {right:?}"
-    );
+    // Every case is refused, with the variant its family names: what the
+    // words decide, and what the table lacks (an absent colour, named from
+    // the lexicon's colour groups, or an absent kind).
+    assert!(wrong.is_empty(), "{n_right} of {n}: {right:?}: {wrong:#?}");
 }
 
 /// The clean instruction of each of those scenes is carried out: the
@@ -154,8 +148,7 @@ fn the_must_refuse_set_is_refused_with_the_right_variant() {
 fn the_same_scenes_worded_plainly_are_not_refused() {
     let policy = TrainedCascade::shipped(&candle_core::Device::Cpu).unwrap();
     let grid = HeightmapGrid::ravens();
-    for seed in 2_000_000_000..2_000_000_012u64 {
-        let scene = Scene::sample(ColorSplit::Seen, seed).unwrap();
+    for scene in scenes() {
         let observation = Observation {
             instruction: scene.instruction(),
             heightmap: render_view(&scene.objects, &grid, View::Cameras)
@@ -174,17 +167,18 @@ fn the_same_scenes_worded_plainly_are_not_refused() {
 fn refusals_name_what_was_wrong() {
     let policy = TrainedCascade::shipped(&candle_core::Device::Cpu).unwrap();
     let grid = HeightmapGrid::ravens();
-    let scene = Scene::sample(ColorSplit::Seen, 2_000_000_000).unwrap();
+    let scene = scenes().next().unwrap();
     let heightmap = render_view(&scene.objects, &grid, View::Cameras)
         .unwrap()
         .heightmap;
-    for (_, instruction, _) in cases(&scene) {
-        let Err(Error::Refused(r)) = policy.decide(&Observation {
+    for (family, instruction, _) in cases(&scene) {
+        let decided = policy.decide(&Observation {
             instruction: instruction.clone(),
             heightmap: heightmap.clone(),
             ground_truth: None,
-        }) else {
-            continue;
+        });
+        let Err(Error::Refused(r)) = decided else {
+            panic!("{family}: {instruction}: not refused ({decided:?})");
         };
         let message = r.to_string();
         let named = match &r {

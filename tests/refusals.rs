@@ -117,8 +117,7 @@ fn a_named_object_missing_from_labelled_detections_is_refused() {
 
 /// Every wording family of a scene reads as the program of its canonical
 /// wording (the reader, not the models, carries the wording), and the
-/// decision on that wording is one the models are sure of: peaks far above
-/// a uniform spread.
+/// decision on that wording is carried out.
 #[test]
 fn every_wording_family_reads_as_the_canonical_program() {
     for seed in 0..40 {
@@ -142,15 +141,16 @@ fn every_wording_family_reads_as_the_canonical_program() {
             assert_eq!(read.steps[0].model_text(), scene.instruction(), "{text}");
         }
     }
+    // The canonical wording's decision is carried out: it selects exactly
+    // the two references, and its move succeeds in the simulator.
     let policy = shipped();
+    let grid = HeightmapGrid::ravens();
     let scene = Scene::sample(ColorSplit::Seen, 0).unwrap();
-    let d = policy
-        .decide(&observation(&scene, scene.instruction()))
-        .unwrap();
+    let mut seen = ssr::tabletop::observe_perturbed(&scene, &grid, &[]).unwrap();
+    let truth = seen.ground_truth.take().unwrap();
+    let d = policy.decide(&seen).unwrap();
     assert!(d.relevance_margin() > 0.0);
-    let cells = d.affordance.pick.probs.as_slice().len();
-    let uniform = 1.0 / cells as f32;
-    assert!(d.affordance.pick_peak() > 50.0 * uniform);
-    let rotations = d.affordance.place.probs.len() as f32;
-    assert!(d.affordance.place_peak() > 50.0 * uniform / rotations);
+    assert!(d.selects_exactly(&truth, ssr::core::Role::Place, &grid, 0.01));
+    let (outcome, _) = ssr::tabletop::execute(&scene, &d.affordance.action).unwrap();
+    assert!(outcome.success_010, "{outcome:?}");
 }

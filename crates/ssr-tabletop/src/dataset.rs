@@ -27,6 +27,10 @@ pub const TRAIN_FIRST_SEED: u64 = 0;
 pub const VALIDATION_FIRST_SEED: u64 = 1_000_000_000;
 /// First seed of the test partition (test episode `i` is this plus `i`).
 pub const TEST_FIRST_SEED: u64 = 2_000_000_000;
+/// First seed of the must-refuse set's scenes (`tests/must_refuse.rs`):
+/// beyond the three partitions, so that no choice made on validation
+/// scenes and no test figure shares a scene with it.
+pub const MUST_REFUSE_FIRST_SEED: u64 = 3_000_000_000;
 /// Number of seeds each partition owns.
 pub const PARTITION_SIZE: u64 = 1_000_000_000;
 /// Size of the paper's test sets (per colour split).

@@ -46,7 +46,9 @@ pub mod task_loop;
 pub mod tasks;
 pub mod view;
 
-pub use dataset::{Partition, ProceduralDataset, Sample, SeedRange, TEST_EPISODES};
+pub use dataset::{
+    Partition, ProceduralDataset, Sample, SeedRange, MUST_REFUSE_FIRST_SEED, TEST_EPISODES,
+};
 pub use disk::{
     relation_episode, scene_episode, task_episode, write_episodes, write_set_episodes, EpisodeSet,
     Shard, WriteSummary,
