@@ -188,5 +188,10 @@ fn refusals_name_what_was_wrong() {
             _ => message.contains(&instruction),
         };
         assert!(named, "{message}");
+        // An absent colour's refusal names the detection it came nearest
+        // to naming, and by how far.
+        if family == "absent colour" {
+            assert!(message.contains("the nearest is the"), "{message}");
+        }
     }
 }
