@@ -29,6 +29,7 @@ set -x
 "$ssr" table --view topdown --episodes 100 --out results/table-topdown
 "$ssr" table --tasks all --view cameras --episodes 100 --out results/table-relations
 cargo run --release --example choose_height_step -- 30
+cargo run --release --example choose_naming -- 40
 for split in seen unseen; do
     to_file "results/eval-ssr-detector-cameras-$split-500.json" \
         "$ssr" eval --agent ssr-detector --view cameras --split "$split" --episodes 500 --json

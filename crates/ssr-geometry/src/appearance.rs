@@ -1,6 +1,6 @@
 //! What a detected object is: its kind from its footprint and height
-//! profile, and its colour in CIELAB after white balance against the open
-//! table.
+//! profile, and its colour in CIELAB, after a bounded white balance against
+//! the open table.
 //!
 //! The open table is the one surface every scene shows: a tinted light or
 //! camera moves its colour and every object's alike. [`WhiteBalance`]
@@ -8,13 +8,12 @@
 //! table becomes neutral grey of its own brightness (von Kries adaptation
 //! on the table). A table is not always grey, though: a beige table moves
 //! its own colour alone, and balancing it turns every grey object blue. So
-//! the balance is bounded ([`WhiteBalance::bounded`]), and the default
-//! bound, [`DEFAULT_MAX_WHITE_BALANCE`], is 0: on validation scenes the
-//! naming holds a tinted light as well without it (the naming's chroma
-//! floor keeps near-neutral colours neutral) and a recoloured table far
-//! better. It keeps the brightness as measured: nothing tells a darker
-//! table from a dimmer light, and no renderer's table brightness is
-//! assumed.
+//! the balance is bounded ([`WhiteBalance::bounded`],
+//! [`DEFAULT_MAX_WHITE_BALANCE`]): it undoes a light's or a camera's tint
+//! of a few percent, and moves the objects by no more than that whatever
+//! the table's own colour. It keeps the brightness as measured: nothing
+//! tells a darker table from a dimmer light, and no renderer's table
+//! brightness is assumed.
 //!
 //! ```
 //! use ssr_core::{Grid, Heightmap, HeightmapGrid};
@@ -41,21 +40,20 @@ use crate::denoise::table_level;
 pub const TABLE_MARGIN_M: f32 = 0.004;
 
 /// How far (a fraction, per channel) the table's white balance may move a
-/// colour by default ([`WhiteBalance::bounded`]): not at all. Chosen on
-/// validation scenes of both colour splits among 0, 0.03, 0.06, 0.1 and
-/// unbounded, by how often each instruction's colour words name exactly
-/// their objects under a tinted light, per-object colour jitter and a
-/// recoloured table (`cargo run --release --example choose_naming`,
-/// `results/choose-naming.md`: 0 and 0.03 within 0.005 of each other,
-/// unbounded 0.11 below).
-pub const DEFAULT_MAX_WHITE_BALANCE: f32 = 0.0;
+/// colour by default ([`WhiteBalance::bounded`]). Chosen on validation
+/// scenes of both colour splits among 0, 0.03, 0.06, 0.1 and unbounded, by
+/// how often each instruction's colour words name exactly their objects
+/// under a tinted light, per-object colour jitter, a recoloured table and
+/// every perturbation at once (`cargo run --release --example
+/// choose_naming`, `results/choose-naming.md`).
+pub const DEFAULT_MAX_WHITE_BALANCE: f32 = 0.03;
 
 /// Measures every object of `objects` on `heightmap` (by its mask) and
 /// attaches its [`Appearance`], with the white balance of the heightmap's
 /// open table (cells less than [`TABLE_MARGIN_M`] above its median
-/// height), bounded by [`DEFAULT_MAX_WHITE_BALANCE`]. For objects that come from elsewhere than a detector (ground
-/// truth, a custom segmenter), so that they carry what a detector would
-/// have measured.
+/// height), bounded by [`DEFAULT_MAX_WHITE_BALANCE`]. For objects that
+/// come from elsewhere than a detector (ground truth, a custom segmenter),
+/// so that they carry what a detector would have measured.
 pub fn measure_objects(heightmap: &Heightmap, objects: &mut [SceneObject]) {
     let (median, _) = table_level(heightmap.height().as_slice());
     let meter = AppearanceMeter {

@@ -1,0 +1,501 @@
+//! Chooses the colour naming's settings on validation scenes, and records
+//! what it tried in `results/choose-naming.md`:
+//!
+//! - the naming coordinates' saturation gain, chroma floor and lightness
+//!   weight (`color_lexicon::MEASURED_SATURATION_GAIN`,
+//!   `SATURATION_CHROMA_FLOOR`, `LIGHTNESS_WEIGHT`): how
+//!   often the nearest of the eleven task words is each detection's own
+//!   colour; among the candidates right for at least 0.98 of the clean
+//!   objects of each split, the one right most often under the colour
+//!   perturbations (below; mean over both splits). (The rest is measured
+//!   with the shipped constants.)
+//! - the detector's white-balance bound
+//!   (`SegmentConfig::max_white_balance`), the naming margin and the
+//!   same-colour spread (`ssr_core::color_match::Naming`): on validation
+//!   scenes of the middle task and two relations, both colour splits, clean
+//!   and under each colour perturbation, how often every colour word of
+//!   the instruction names exactly the detections of its colour and kind,
+//!   and how often a task colour absent from the table, put in place of
+//!   the pick's, names none (is refused). The rule: among the candidates
+//!   that name the clean scenes' words right at least 0.99 of the time and
+//!   refuse at least 0.98 of the clean absent colours, on each split, the
+//!   one whose words are right most often under the colour perturbations
+//!   (lighting, object colours, table colour) and all eleven at once (mean
+//!   over both splits);
+//!   ties go to the larger margin, then the spread nearest 20.
+//! - the exposure strength (`ssr_pipeline::Exposure::strength`): the
+//!   shipped cascade's success on seen and unseen validation scenes of the
+//!   middle task under a changed light, under a recoloured table and under
+//!   all eleven perturbations; the highest mean wins, ties to the strength
+//!   nearest 0.5.
+//!
+//! The must-refuse set (`tests/must_refuse.rs`) and the test episodes
+//! enter no choice: their seeds lie outside the validation partition.
+//!
+//! ```sh
+//! cargo run --release --example choose_naming -- [SCENES_PER_SET]
+//! ```
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+
+use anyhow::Context;
+use candle_core::Device;
+use ssr::core::color_lexicon::{self, NamingCoordinates};
+use ssr::core::color_match::{vocabulary, ColorGroups, Naming};
+use ssr::core::instruction::COLOR_WORDS;
+use ssr::core::{Detector, HeightmapGrid, ObjectKind, Observation, SceneObject};
+use ssr::pipeline::{SegmentingDetector, TrainedCascade};
+use ssr::tabletop::{
+    observe_set_perturbed, ColorSplit, EpisodeSet, Partition, Perturbation, RelationScene,
+    SeedRange,
+};
+
+/// White-balance bounds tried (infinity: the table's full balance).
+const BALANCE_BOUNDS: [f32; 5] = [0.0, 0.03, 0.06, 0.10, f32::INFINITY];
+/// Naming margins tried.
+const MARGINS: [f32; 6] = [2.0, 3.0, 5.0, 8.0, 12.0, 20.0];
+/// Same-colour spreads tried.
+const SPREADS: [f32; 3] = [15.0, 20.0, 25.0];
+/// Saturation gains tried.
+const GAINS: [f32; 5] = [1.0, 1.25, 1.5, 1.75, 2.0];
+/// Chroma floors tried.
+const FLOORS: [f32; 4] = [0.0, 10.0, 20.0, 30.0];
+/// Lightness weights tried.
+const LIGHTNESS_WEIGHTS: [f32; 3] = [0.25, 0.5, 1.0];
+/// Exposure strengths tried.
+const STRENGTHS: [f32; 5] = [0.0, 0.25, 0.5, 0.75, 1.0];
+
+/// The perturbations a colour setting must hold under (none first).
+const ROWS: [(&str, &[Perturbation]); 8] = [
+    ("none", &[]),
+    ("lighting", &[Perturbation::Lighting]),
+    ("object-colors", &[Perturbation::ObjectColors]),
+    ("table-color", &[Perturbation::TableColor]),
+    ("color-noise", &[Perturbation::ColorNoise]),
+    ("shadows", &[Perturbation::Shadows]),
+    ("light-direction", &[Perturbation::LightDirection]),
+    ("all", &Perturbation::ALL),
+];
+
+/// The rows the choice maximises over: each colour perturbation, and
+/// every perturbation at once.
+const CHOSEN_ON: [&str; 4] = ["lighting", "object-colors", "table-color", "all"];
+
+/// A detection and the true colour and kind matched to it (within 2 cm),
+/// if any.
+type Matched = (SceneObject, Option<(String, ObjectKind)>);
+
+/// One observed validation scene: its instruction's colour words and kinds,
+/// the detections under each bound, and each detection's true colour.
+struct Observed {
+    split: ColorSplit,
+    row: &'static str,
+    words: Vec<(String, ObjectKind)>,
+    /// A task colour that no object of the scene has.
+    absent: Option<&'static str>,
+    /// Per bound: the detections, each with its truth.
+    detections: Vec<Vec<Matched>>,
+}
+
+/// The colour words of an instruction, each with the kind its noun names.
+fn colour_words(instruction: &str) -> Vec<(String, ObjectKind)> {
+    let tokens: Vec<String> = instruction
+        .split(|c: char| !c.is_ascii_alphabetic())
+        .filter(|t| !t.is_empty())
+        .map(str::to_lowercase)
+        .collect();
+    let mut out: Vec<(String, ObjectKind)> = Vec::new();
+    for pair in tokens.windows(2) {
+        let kind = match pair[1].as_str() {
+            "block" => ObjectKind::Block,
+            "bowl" => ObjectKind::Bowl,
+            _ => continue,
+        };
+        if COLOR_WORDS.contains(&pair[0].as_str())
+            && !out.iter().any(|(w, k)| *w == pair[0] && *k == kind)
+        {
+            out.push((pair[0].clone(), kind));
+        }
+    }
+    out
+}
+
+fn observe(
+    scene: &RelationScene,
+    split: ColorSplit,
+    grid: &HeightmapGrid,
+) -> anyhow::Result<Vec<Observed>> {
+    let mut out = Vec::new();
+    for (row, perturbations) in ROWS {
+        let observation = observe_set_perturbed(scene, grid, perturbations)?;
+        let truth = observation.ground_truth.clone().unwrap_or_default();
+        let present: Vec<&str> = truth
+            .iter()
+            .filter_map(|t| t.label.as_ref().map(|l| l.color.as_str()))
+            .collect();
+        let absent = COLOR_WORDS.into_iter().find(|c| !present.contains(c));
+        let mut detections = Vec::new();
+        for bound in BALANCE_BOUNDS {
+            let mut detector = SegmentingDetector::default();
+            detector.config.max_white_balance = bound;
+            let found = detector.detect(&observation.heightmap)?;
+            let matched = found
+                .into_iter()
+                .map(|d| {
+                    let p = grid.pixel_to_world(d.center);
+                    let t = truth
+                        .iter()
+                        .find(|t| (grid.pixel_to_world(t.center) - p).norm() < 0.02)
+                        .and_then(|t| t.label.as_ref())
+                        .map(|l| (l.color.clone(), l.kind));
+                    (d, t)
+                })
+                .collect();
+            detections.push(matched);
+        }
+        out.push(Observed {
+            split,
+            row,
+            words: colour_words(&observation.instruction),
+            absent,
+            detections,
+        });
+    }
+    Ok(out)
+}
+
+/// Whether every word names exactly its objects, and (when the scene lacks
+/// a task colour) whether that colour in the pick's place is refused.
+fn judge(o: &Observed, bound: usize, naming: &Naming) -> (bool, Option<bool>) {
+    let detections = &o.detections[bound];
+    let objects: Vec<&SceneObject> = detections.iter().map(|(d, _)| d).collect();
+    let words: Vec<(&str, Option<ObjectKind>)> = o
+        .words
+        .iter()
+        .map(|(w, k)| (w.as_str(), Some(*k)))
+        .collect();
+    let vocab = vocabulary(words.iter().map(|(w, _)| *w));
+    let groups = ColorGroups::new(&objects, &words, &vocab, naming);
+    let right = words.iter().all(|&(w, kind)| {
+        let mut named: Vec<u32> = groups.named(w, kind).to_vec();
+        let mut want: Vec<u32> = detections
+            .iter()
+            .filter(|(_, t)| t.as_ref().is_some_and(|(c, k)| c == w && Some(*k) == kind))
+            .map(|(d, _)| d.id)
+            .collect();
+        named.sort_unstable();
+        want.sort_unstable();
+        named == want
+    });
+    let refused = o.absent.filter(|_| !words.is_empty()).map(|absent| {
+        let mut probe = words.clone();
+        probe[0] = (absent, Some(ObjectKind::Block));
+        let vocab = vocabulary(probe.iter().map(|(w, _)| *w));
+        let groups = ColorGroups::new(&objects, &probe, &vocab, naming);
+        groups.named(absent, Some(ObjectKind::Block)).is_empty()
+    });
+    (right, refused)
+}
+
+/// Rates per (split, row): words right, absent refused.
+type Rates = BTreeMap<(&'static str, &'static str), (f64, f64)>;
+
+fn rates(observed: &[Observed], bound: usize, naming: &Naming) -> Rates {
+    let mut tally: BTreeMap<(&'static str, &'static str), [usize; 4]> = BTreeMap::new();
+    for o in observed {
+        let (right, refused) = judge(o, bound, naming);
+        let t = tally.entry((o.split.name(), o.row)).or_default();
+        t[0] += usize::from(right);
+        t[1] += 1;
+        if let Some(r) = refused {
+            t[2] += usize::from(r);
+            t[3] += 1;
+        }
+    }
+    tally
+        .into_iter()
+        .map(|(k, t)| {
+            (
+                k,
+                (
+                    t[0] as f64 / t[1].max(1) as f64,
+                    t[2] as f64 / t[3].max(1) as f64,
+                ),
+            )
+        })
+        .collect()
+}
+
+/// How often the nearest task word (under `gain` and `weight`) is each
+/// matched detection's own colour, per (split, row), with the shipped
+/// white-balance bound (index `bound`).
+fn nearest_word_rates(
+    observed: &[Observed],
+    bound: usize,
+    gain: f32,
+    floor: f32,
+    weight: f32,
+) -> BTreeMap<(&'static str, &'static str), f64> {
+    let shades: Vec<(&str, Vec<NamingCoordinates>)> = COLOR_WORDS
+        .iter()
+        .map(|&w| {
+            let coordinates = color_lexicon::shades(w)
+                .into_iter()
+                .map(|lab| NamingCoordinates::with(lab, 1.0, floor))
+                .collect();
+            (w, coordinates)
+        })
+        .collect();
+    let mut tally: BTreeMap<(&'static str, &'static str), (usize, usize)> = BTreeMap::new();
+    for o in observed {
+        let t = tally.entry((o.split.name(), o.row)).or_default();
+        for (d, truth) in &o.detections[bound] {
+            let (Some((color, _)), Some(a)) = (truth, d.appearance) else {
+                continue;
+            };
+            let m = NamingCoordinates::with(a.lab, gain, floor);
+            let nearest = shades
+                .iter()
+                .map(|(w, cs)| {
+                    let d = cs
+                        .iter()
+                        .map(|&c| m.distance_weighted(c, weight, color_lexicon::SATURATION_WEIGHT))
+                        .fold(f32::INFINITY, f32::min);
+                    (*w, d)
+                })
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .map(|(w, _)| w);
+            t.0 += usize::from(nearest == Some(color.as_str()));
+            t.1 += 1;
+        }
+    }
+    tally
+        .into_iter()
+        .map(|(k, (right, n))| (k, right as f64 / n.max(1) as f64))
+        .collect()
+}
+
+fn name(v: f32) -> String {
+    if v.is_finite() {
+        format!("{v}")
+    } else {
+        "none (full)".into()
+    }
+}
+
+fn main() -> anyhow::Result<()> {
+    let scenes: u64 = std::env::args()
+        .nth(1)
+        .map_or(Ok(40), |a| a.parse())
+        .context("SCENES_PER_SET")?;
+    let seeds = SeedRange::new(Partition::Validation, 0, scenes)?;
+    let grid = HeightmapGrid::ravens();
+    let sets = [
+        EpisodeSet::Middle,
+        EpisodeSet::from_names(Some("on"), None)?,
+        EpisodeSet::from_names(Some("left-of"), None)?,
+    ];
+    let mut observed = Vec::new();
+    for split in [ColorSplit::Seen, ColorSplit::Unseen] {
+        for set in sets {
+            for seed in seeds.seeds() {
+                observed.extend(observe(&set.scene(split, seed)?, split, &grid)?);
+            }
+            eprintln!("observed {} {}", split.name(), set.name());
+        }
+    }
+
+    let shipped_bound = BALANCE_BOUNDS
+        .iter()
+        .position(|&b| b == ssr::geometry::appearance::DEFAULT_MAX_WHITE_BALANCE)
+        .context("the shipped white-balance bound is among the candidates")?;
+    let mut out = format!(
+        "Naming coordinates: how often the nearest of the eleven task words is a detection's \
+         own colour, on {scenes} validation scenes per colour split of each of middle, on and \
+         left-of through the fused cameras (`cargo run --release --example choose_naming -- \
+         {scenes}`), with the shipped white-balance bound.\n\n\
+         | saturation gain | chroma floor | lightness weight | clean seen / unseen | lighting \
+         seen / unseen | object-colors seen / unseen | table-color seen / unseen |\n\
+         |---|---|---|---|---|---|---|\n"
+    );
+    let mut best_coordinates: Option<((f64, f64), f32, f32, f32)> = None;
+    for (gain, floor, weight) in GAINS.iter().flat_map(|&g| {
+        FLOORS
+            .iter()
+            .flat_map(move |&f| LIGHTNESS_WEIGHTS.iter().map(move |&w| (g, f, w)))
+    }) {
+        {
+            let r = nearest_word_rates(&observed, shipped_bound, gain, floor, weight);
+            let at = |split: &'static str, row: &'static str| r[&(split, row)];
+            writeln!(
+                out,
+                "| {gain} | {floor} | {weight} | {:.3} / {:.3} | {:.3} / {:.3} | {:.3} / {:.3} | {:.3} / {:.3} |",
+                at("seen", "none"),
+                at("unseen", "none"),
+                at("seen", "lighting"),
+                at("unseen", "lighting"),
+                at("seen", "object-colors"),
+                at("unseen", "object-colors"),
+                at("seen", "table-color"),
+                at("unseen", "table-color"),
+            )?;
+            let perturbed = CHOSEN_ON
+                .iter()
+                .flat_map(|row| ["seen", "unseen"].map(|s| at(s, row)))
+                .sum::<f64>()
+                / (2 * CHOSEN_ON.len()) as f64;
+            let clean = at("seen", "none").min(at("unseen", "none"));
+            let key = (perturbed, clean);
+            if clean >= 0.98 && best_coordinates.as_ref().is_none_or(|(k, ..)| key > *k) {
+                best_coordinates = Some((key, gain, floor, weight));
+            }
+        }
+    }
+    if let Some((_, gain, floor, weight)) = best_coordinates {
+        writeln!(
+            out,
+            "\nChosen: saturation gain {gain}, chroma floor {floor}, lightness weight {weight} \
+             (shipped: {}, {}, {}).\n",
+            color_lexicon::MEASURED_SATURATION_GAIN,
+            color_lexicon::SATURATION_CHROMA_FLOOR,
+            color_lexicon::LIGHTNESS_WEIGHT
+        )?;
+    }
+    write!(
+        out,
+        "Colour naming settings chosen on {scenes} validation scenes per colour split of each of \
+         middle, on and left-of, through the fused cameras \
+         (`cargo run --release --example choose_naming -- {scenes}`). `words` is the share of \
+         scenes whose every instruction colour word names exactly the detections of its colour \
+         and kind; `absent` the share of clean scenes where a task colour absent from the table, \
+         in the pick's place, names nothing (is refused).\n\n\
+         | white-balance bound | margin | spread | clean words seen / unseen | clean absent \
+         refused seen / unseen | lighting | object-colors | table-color | all eleven | mean of \
+         the four |\n|---|---|---|---|---|---|---|---|---|---|\n"
+    )?;
+    let mut best: Option<((f64, f32, f32), usize, Naming)> = None;
+    for (b, bound) in BALANCE_BOUNDS.iter().enumerate() {
+        for margin in MARGINS {
+            for spread in SPREADS {
+                let naming = Naming {
+                    margin,
+                    same_color_spread: spread,
+                };
+                let r = rates(&observed, b, &naming);
+                let at = |split: &'static str, row: &'static str| r[&(split, row)];
+                let pair = |row: &'static str, f: fn((f64, f64)) -> f64| {
+                    format!("{:.3} / {:.3}", f(at("seen", row)), f(at("unseen", row)))
+                };
+                let mean = CHOSEN_ON
+                    .iter()
+                    .flat_map(|row| ["seen", "unseen"].map(|s| at(s, row).0))
+                    .sum::<f64>()
+                    / (2 * CHOSEN_ON.len()) as f64;
+                let admissible = ["seen", "unseen"]
+                    .iter()
+                    .all(|s| at(s, "none").0 >= 0.99 && at(s, "none").1 >= 0.98);
+                writeln!(
+                    out,
+                    "| {} | {margin} | {spread} | {} | {} | {} | {} | {} | {} | {mean:.3}{} |",
+                    name(*bound),
+                    pair("none", |v| v.0),
+                    pair("none", |v| v.1),
+                    pair("lighting", |v| v.0),
+                    pair("object-colors", |v| v.0),
+                    pair("table-color", |v| v.0),
+                    pair("all", |v| v.0),
+                    if admissible { "" } else { " (not admissible)" },
+                )?;
+                if admissible {
+                    let key = (mean, margin, -(spread - 20.0).abs());
+                    if best.as_ref().is_none_or(|(k, _, _)| key > *k) {
+                        best = Some((key, b, naming));
+                    }
+                }
+            }
+        }
+    }
+    let Some((_, bound, naming)) = best else {
+        anyhow::bail!("no candidate names the clean scenes right and refuses the absent colours");
+    };
+    writeln!(
+        out,
+        "\nChosen: white-balance bound {}, margin {}, spread {} (shipped: {}, {}, {}). Every row \
+         of the chosen setting:\n\n\
+         | split | perturbation | words | absent refused |\n|---|---|---|---|",
+        name(BALANCE_BOUNDS[bound]),
+        naming.margin,
+        naming.same_color_spread,
+        ssr::geometry::appearance::DEFAULT_MAX_WHITE_BALANCE,
+        Naming::default().margin,
+        Naming::default().same_color_spread,
+    )?;
+    let chosen = rates(&observed, bound, &naming);
+    for ((split, row), (words, absent)) in &chosen {
+        writeln!(out, "| {split} | {row} | {words:.3} | {absent:.3} |")?;
+    }
+
+    // The exposure strength, with the chosen naming, end to end.
+    writeln!(
+        out,
+        "\nExposure strength: the shipped cascade's success (within 0.10 m) on {scenes} \
+         validation scenes per colour split of the middle task.\n\n\
+         | strength | lighting seen / unseen | table-color seen / unseen | all eleven seen / \
+         unseen | mean |\n|---|---|---|---|---|"
+    )?;
+    let mut best_strength: Option<((f64, f32), f32)> = None;
+    for strength in STRENGTHS {
+        let mut policy = TrainedCascade::shipped(&Device::Cpu)?;
+        policy.detector.config.max_white_balance = BALANCE_BOUNDS[bound];
+        policy.naming = naming;
+        let exposure = policy
+            .exposure
+            .as_mut()
+            .context("the shipped reasoner records its table's brightness")?;
+        exposure.strength = strength;
+        let mut cells = Vec::new();
+        let conditions: [&[Perturbation]; 3] = [
+            &[Perturbation::Lighting],
+            &[Perturbation::TableColor],
+            &Perturbation::ALL,
+        ];
+        for perturbations in conditions {
+            for split in [ColorSplit::Seen, ColorSplit::Unseen] {
+                let mut success = 0usize;
+                for seed in seeds.seeds() {
+                    let scene = EpisodeSet::Middle.scene(split, seed)?;
+                    let mut observation: Observation =
+                        observe_set_perturbed(&scene, &grid, perturbations)?;
+                    observation.ground_truth = None;
+                    if let Ok(d) = policy.decide(&observation) {
+                        success += usize::from(scene.execute(&d.affordance.action)?.0.success_010);
+                    }
+                }
+                cells.push(success as f64 / scenes as f64);
+            }
+        }
+        let mean = cells.iter().sum::<f64>() / cells.len() as f64;
+        writeln!(
+            out,
+            "| {strength} | {:.3} / {:.3} | {:.3} / {:.3} | {:.3} / {:.3} | {mean:.3} |",
+            cells[0], cells[1], cells[2], cells[3], cells[4], cells[5]
+        )?;
+        let key = (mean, -(strength - 0.5).abs());
+        if best_strength.as_ref().is_none_or(|(k, _)| key > *k) {
+            best_strength = Some((key, strength));
+        }
+        eprintln!("strength {strength}: {mean:.3}");
+    }
+    if let Some((_, strength)) = best_strength {
+        writeln!(
+            out,
+            "\nChosen: exposure strength {strength} (shipped: {}).",
+            ssr::pipeline::DEFAULT_EXPOSURE_STRENGTH
+        )?;
+    }
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("results/choose-naming.md");
+    std::fs::write(&path, &out).with_context(|| format!("cannot write {}", path.display()))?;
+    println!("{out}");
+    Ok(())
+}
