@@ -527,8 +527,8 @@ mod tests {
     }
 
     /// Every lexicon name lies in exactly one colour group, and a basic
-    /// term names its group's shades: a dull blue is nearer `blue` than
-    /// `gray`, though nominal gray lies nearer than nominal blue.
+    /// term names its group's shades: a dull blue is nearer `blue` (by one
+    /// of its dull shades) than `gray`.
     #[test]
     fn every_name_lies_in_one_group() {
         for (name, _) in entries() {
@@ -552,10 +552,12 @@ mod tests {
             "a name outside the terms is its own colour"
         );
         assert!(shades("mauve").is_empty());
+        // A dull blue lies nearer a dull shade of blue than the nominal
+        // (primary) blue, and nearer blue than gray.
         let dull_blue = srgb_to_lab([72, 112, 160]);
         let nominal = |w: &str| naming_distance(dull_blue, lab(w).unwrap());
-        assert!(nominal("gray") < nominal("blue"));
         let named = |w: &str| word_distance(dull_blue, w).unwrap();
+        assert!(named("blue") < nominal("blue"));
         assert!(
             named("blue") < named("gray"),
             "{} vs {}",

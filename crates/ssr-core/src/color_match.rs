@@ -114,11 +114,8 @@ pub type NamedColor = (String, Option<ObjectKind>);
 /// distinctly (a rendered red and a rendered pink both lie nearest the
 /// red shades, but the red one far more clearly). A word's gap is its
 /// group's distance to it beyond the group's distance to its own nearest
-/// word (0 when the word is that word). Lexicon colours do not
-/// name every group alone (a rendered pink lies nearer the red group's
-/// `lightcoral` than any pink), but beside a red group the pink one is the
-/// better pink. A word whose group's gap exceeds [`Naming::margin`] names
-/// nothing on the table.
+/// word (0 when the word is that word). A word whose group's gap exceeds
+/// [`Naming::margin`] names nothing on the table.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ColorGroups {
     /// Object ids of each group.

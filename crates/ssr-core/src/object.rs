@@ -69,7 +69,7 @@ pub struct SceneObject {
 
 /// What a detector measured an object to be, from the heightmap alone:
 /// its kind from the shape and height profile, and its colour in CIELAB
-/// after white balance against the open table.
+/// (after the detector's white balance against the open table, if any).
 ///
 /// ```
 /// use ssr_core::{object::Appearance, ObjectKind};
@@ -81,8 +81,8 @@ pub struct SceneObject {
 pub struct Appearance {
     /// Block or bowl.
     pub kind: ObjectKind,
-    /// The object's colour: CIELAB (D65) of its median cell colour after
-    /// white balance.
+    /// The object's colour: CIELAB (D65) of its median cell colour (after
+    /// the detector's white balance, if any).
     pub lab: [f32; 3],
     /// Its highest surface above the table (metres, a high percentile).
     pub height_m: f32,

@@ -112,8 +112,9 @@ impl DetectedObject {
         self.object.appearance.map(|a| a.kind.noun())
     }
 
-    /// Its colour in CIELAB (D65) after white balance against the table,
-    /// `(L, a, b)`; `None` when the detector reports no appearance.
+    /// Its colour in CIELAB (D65), after the detector's bounded white
+    /// balance against the table, `(L, a, b)`; `None` when the detector
+    /// reports no appearance.
     #[getter]
     fn lab(&self) -> Option<(f32, f32, f32)> {
         self.object

@@ -35,6 +35,24 @@ def test_a_confidence_threshold_of_one_refuses(scene, observation):
     assert info.value.kind == "low_confidence"
 
 
+def test_the_naming_margin_decides_what_an_absent_colour_gets(observation):
+    absent = "pick the purple block in the middle of the front yellow block and the right cyan bowl"
+    shipped = ssr.Cascade.shipped()
+    assert shipped.naming_margin == 5.0 and shipped.same_color_spread == 20.0
+    assert shipped.exposure_strength == 0.5
+    with pytest.raises(ssr.Refused, match="the nearest is the"):
+        shipped.decide(absent, **observation)
+    # A margin that no colour lies beyond names the nearest unclaimed
+    # group purple, and the cascade acts on it.
+    loose = ssr.Cascade.shipped(naming_margin=1000.0)
+    assert loose.naming_margin == 1000.0
+    loose.decide(absent, **observation)
+    with pytest.raises(ssr.InvalidInput, match="naming margin"):
+        ssr.Cascade.shipped(naming_margin=-1.0)
+    with pytest.raises(ssr.InvalidInput, match="`exposure_strength`"):
+        ssr.Cascade.shipped(exposure_strength=2.0)
+
+
 def _with(observation, **changes):
     args = {key: list(value) for key, value in observation.items()}
     for key, (index, value) in changes.items():

@@ -50,7 +50,7 @@ class DetectedObject:
     kind: Optional[str]
     """``"block"`` or ``"bowl"``, measured from its shape."""
     lab: Optional[Tuple[float, float, float]]
-    """CIELAB colour after white balance against the table."""
+    """CIELAB colour, after the detector's bounded white balance against the table."""
     color: Optional[str]
     """The nearest colour word."""
     height_m: Optional[float]
