@@ -44,6 +44,7 @@ use candle_core::Device;
 use ssr::core::color_lexicon::{self, NamingCoordinates};
 use ssr::core::color_match::{vocabulary, ColorGroups, Naming};
 use ssr::core::instruction::COLOR_WORDS;
+use ssr::core::request::Request;
 use ssr::core::{Detector, HeightmapGrid, ObjectKind, Observation, SceneObject};
 use ssr::pipeline::{SegmentingDetector, TrainedCascade};
 use ssr::tabletop::{
@@ -91,34 +92,22 @@ type Matched = (SceneObject, Option<(String, ObjectKind)>);
 struct Observed {
     split: ColorSplit,
     row: &'static str,
-    words: Vec<(String, ObjectKind)>,
+    words: Vec<(String, Option<ObjectKind>)>,
     /// A task colour that no object of the scene has.
     absent: Option<&'static str>,
     /// Per bound: the detections, each with its truth.
     detections: Vec<Vec<Matched>>,
 }
 
-/// The colour words of an instruction, each with the kind its noun names.
-fn colour_words(instruction: &str) -> Vec<(String, ObjectKind)> {
-    let tokens: Vec<String> = instruction
-        .split(|c: char| !c.is_ascii_alphabetic())
-        .filter(|t| !t.is_empty())
-        .map(str::to_lowercase)
-        .collect();
-    let mut out: Vec<(String, ObjectKind)> = Vec::new();
-    for pair in tokens.windows(2) {
-        let kind = match pair[1].as_str() {
-            "block" => ObjectKind::Block,
-            "bowl" => ObjectKind::Bowl,
-            _ => continue,
-        };
-        if COLOR_WORDS.contains(&pair[0].as_str())
-            && !out.iter().any(|(w, k)| *w == pair[0] && *k == kind)
-        {
-            out.push((pair[0].clone(), kind));
-        }
+/// The distinct colour words of an instruction's phrases, pick first, each
+/// with the kind its phrase names, as the referent checks gather them.
+fn colour_words(instruction: &str) -> anyhow::Result<Vec<(String, Option<ObjectKind>)>> {
+    let request = Request::parse(instruction)?;
+    let mut words = Vec::new();
+    for phrase in std::iter::once(&request.pick).chain(&request.references) {
+        phrase.push_color_words(&mut words);
     }
-    out
+    Ok(words.into_iter().map(|(w, k)| (w.to_string(), k)).collect())
 }
 
 fn observe(
@@ -157,7 +146,7 @@ fn observe(
         out.push(Observed {
             split,
             row,
-            words: colour_words(&observation.instruction),
+            words: colour_words(&observation.instruction)?,
             absent,
             detections,
         });
@@ -170,11 +159,8 @@ fn observe(
 fn judge(o: &Observed, bound: usize, naming: &Naming) -> (bool, Option<bool>) {
     let detections = &o.detections[bound];
     let objects: Vec<&SceneObject> = detections.iter().map(|(d, _)| d).collect();
-    let words: Vec<(&str, Option<ObjectKind>)> = o
-        .words
-        .iter()
-        .map(|(w, k)| (w.as_str(), Some(*k)))
-        .collect();
+    let words: Vec<(&str, Option<ObjectKind>)> =
+        o.words.iter().map(|(w, k)| (w.as_str(), *k)).collect();
     let vocab = vocabulary(words.iter().map(|(w, _)| *w));
     let groups = ColorGroups::new(&objects, &words, &vocab, naming);
     let right = words.iter().all(|&(w, kind)| {

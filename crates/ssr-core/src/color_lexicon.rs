@@ -481,7 +481,13 @@ fn family_shades(word: &str) -> Option<&'static [NamingCoordinates]> {
 /// group as well as its nominal one (a dull blue is nearer `steelblue`
 /// than `slategray`). `None` outside the lexicon.
 pub fn word_distance(measured: [f32; 3], word: &str) -> Option<f32> {
-    let m = NamingCoordinates::measured(measured);
+    measured_word_distance(NamingCoordinates::measured(measured), word)
+}
+
+/// [`word_distance`] from a measured colour's coordinates
+/// ([`NamingCoordinates::measured`]), for a caller that names one colour
+/// against many words and converts it once.
+pub fn measured_word_distance(m: NamingCoordinates, word: &str) -> Option<f32> {
     match family_shades(word) {
         Some(shades) => shades.iter().map(|&n| m.distance(n)).reduce(f32::min),
         None => lab(word).map(|n| m.distance(NamingCoordinates::nominal(n))),

@@ -23,7 +23,7 @@
 //! assert_eq!(groups.named("red", Some(ObjectKind::Block)), [2]);
 //! ```
 
-use crate::color_lexicon;
+use crate::color_lexicon::{self, NamingCoordinates};
 use crate::object::{ObjectKind, SceneObject};
 
 /// How measured colours are matched to an instruction's colour words: the
@@ -185,16 +185,30 @@ impl ColorGroups {
         // own nearest word (0 when w is that word); costs[w][g]: how much
         // farther w lies from g than the nearest other word does (negative
         // when w names g best), offset to keep every cost positive. Each
-        // group's distances to the vocabulary are measured once.
-        let to_vocabulary: Vec<Vec<(&str, f32)>> = labs
+        // group's colour is converted once and its distances to the
+        // vocabulary measured once.
+        let coordinates: Vec<NamingCoordinates> = labs
             .iter()
-            .map(|&lab| {
+            .map(|&lab| NamingCoordinates::measured(lab))
+            .collect();
+        let to_vocabulary: Vec<Vec<(&str, f32)>> = coordinates
+            .iter()
+            .map(|&m| {
                 vocabulary
                     .iter()
-                    .filter_map(|&v| color_lexicon::word_distance(lab, v).map(|d| (v, d)))
+                    .filter_map(|&v| color_lexicon::measured_word_distance(m, v).map(|d| (v, d)))
                     .collect()
             })
             .collect();
+        // A word's distance to a group: the vocabulary's, or measured when
+        // the caller's vocabulary lacks the word.
+        let distance = |g: usize, w: &str| {
+            to_vocabulary[g]
+                .iter()
+                .find(|(v, _)| *v == w)
+                .map(|&(_, d)| d)
+                .or_else(|| color_lexicon::measured_word_distance(coordinates[g], w))
+        };
         let nearest = |g: usize, skip: Option<&str>| {
             to_vocabulary[g]
                 .iter()
@@ -204,11 +218,11 @@ impl ColorGroups {
         let mut gaps = vec![vec![f32::INFINITY; labs.len()]; words.len()];
         let mut costs = gaps.clone();
         for (i, (w, kind)) in words.iter().enumerate() {
-            for (g, (&lab, &k)) in labs.iter().zip(&kinds).enumerate() {
+            for (g, &k) in kinds.iter().enumerate() {
                 if kind.is_some_and(|kind| kind != k) {
                     continue;
                 }
-                if let Some(d) = color_lexicon::word_distance(lab, w) {
+                if let Some(d) = distance(g, w) {
                     gaps[i][g] = d - nearest(g, None).min(d);
                     costs[i][g] = COST_OFFSET + d - nearest(g, Some(w));
                 }
