@@ -9,6 +9,7 @@ mod eval_agent;
 mod eval_reasoner;
 mod eval_tasks;
 mod export;
+mod export_bag;
 mod failure_panels;
 mod generate;
 mod heightmap;
@@ -67,6 +68,9 @@ enum Command {
     /// One decision on a recorded episode: pick and place poses, detected
     /// objects with scores, and the explanation panel (`--png`).
     Predict(predict::PredictArgs),
+    /// Write a recorded episode folder as a ROS 2 recording (MCAP): the
+    /// RealSense driver's topics per camera, poses on /tf_static.
+    ExportBag(export_bag::ExportBagArgs),
     /// Read an instruction into its program (no scene needed), or say why
     /// it is refused, marking the words at fault.
     Parse(parse::ParseArgs),
@@ -128,6 +132,7 @@ fn main() -> std::process::ExitCode {
         Command::EvalReasoner(args) => eval_reasoner::run(&args),
         Command::Eval(args) => eval_agent::run(&args),
         Command::Predict(args) => predict::run(&args),
+        Command::ExportBag(args) => export_bag::run(&args),
         Command::Parse(args) => parse::run(&args),
         Command::Table(args) => table::run(&args),
         Command::Robustness(args) => robustness::run(&args),

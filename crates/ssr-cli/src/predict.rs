@@ -2,7 +2,9 @@
 //! external episode format): the pick and place poses, the detected
 //! objects with their scores, and optionally the explanation panel.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
 
 use clap::Args;
 use serde_json::json;
@@ -13,6 +15,7 @@ use ssr_geometry::Episode;
 use ssr_language::Program;
 use ssr_pipeline::{explanation_panel, PanelInputs};
 use ssr_reasoner::DEFAULT_WEIGHTS_DIR;
+use ssr_ros::{read_bag, BagConfig, BagQuery};
 
 use crate::agents::{load_affordance, ssr_detector, Agent, CascadeWeights};
 
@@ -20,8 +23,21 @@ use crate::agents::{load_affordance, ssr_detector, Agent, CascadeWeights};
 #[derive(Debug, Args)]
 pub struct PredictArgs {
     /// The episode folder (episode.json and one folder per camera).
+    #[arg(long, required_unless_present = "bag", conflicts_with = "bag")]
+    episode: Option<PathBuf>,
+    /// A ROS 2 recording (MCAP): decide on its latest synchronised set of
+    /// frames (colour, aligned depth and calibration per camera, poses on
+    /// /tf_static); see docs/ros.md.
     #[arg(long)]
-    episode: PathBuf,
+    bag: Option<PathBuf>,
+    /// With --bag: seconds after the recording's start; the latest
+    /// synchronised set at or before it is read (default: the last).
+    #[arg(long, requires = "bag")]
+    time: Option<f64>,
+    /// With --bag: the topics and frames (JSON; default: the RealSense
+    /// driver's names for every camera found, base frame base_link).
+    #[arg(long, requires = "bag")]
+    bag_config: Option<PathBuf>,
     /// Replaces the episode's instruction (any wording).
     #[arg(long, conflicts_with = "program")]
     instruction: Option<String>,
@@ -59,6 +75,34 @@ pub struct PredictArgs {
     /// peaks) lies below this (ssr-detector; 0 refuses none).
     #[arg(long, default_value_t = ssr_pipeline::DEFAULT_MIN_CONFIDENCE)]
     min_confidence: f32,
+}
+
+/// The episode of the recording's synchronised frames (the instruction of
+/// `--instruction`, or the recording's own; a program needs none).
+fn read_bag_episode(args: &PredictArgs, bag: &Path, has_program: bool) -> anyhow::Result<Episode> {
+    let config = match &args.bag_config {
+        Some(path) => BagConfig::read(path)?,
+        None => BagConfig::default(),
+    };
+    let query = BagQuery {
+        time_s: args.time,
+        // A program is the instruction; the recording's text is not needed.
+        instruction: args
+            .instruction
+            .clone()
+            .or_else(|| has_program.then(|| "(program)".to_string())),
+    };
+    let frames = read_bag(bag, &config, &query)
+        .with_context(|| format!("reading the recording `{}`", bag.display()))?;
+    if !args.json {
+        eprintln!(
+            "frames at {:.6} s (stamps spread {:.1} ms) from {}",
+            frames.stamp.as_secs_f64(),
+            frames.spread_s * 1e3,
+            bag.display()
+        );
+    }
+    Ok(frames.episode)
 }
 
 /// Prints that nothing is left to do: the program, and no poses.
@@ -110,8 +154,12 @@ fn decide_and_print(args: &PredictArgs) -> anyhow::Result<()> {
         );
     }
     let device = select_device(args.cpu)?;
-    let episode = Episode::read(&args.episode)?;
     let given = args.program.as_ref().map(Program::read).transpose()?;
+    let episode = match (&args.episode, &args.bag) {
+        (Some(dir), _) => Episode::read(dir)?,
+        (None, Some(bag)) => read_bag_episode(args, bag, given.is_some())?,
+        (None, None) => anyhow::bail!("give --episode DIR or --bag FILE.mcap"),
+    };
     let observation = Observation {
         instruction: match (&given, &args.instruction) {
             // Refusals quote the program given.
