@@ -19,6 +19,8 @@ mod progress;
 mod relations_table;
 mod report_files;
 mod robustness;
+#[cfg(feature = "ros")]
+mod ros_node;
 mod schedule_args;
 mod show;
 mod size_plot;
@@ -80,6 +82,10 @@ enum Command {
     /// Success of the ssr-detector cascade per wording family of the
     /// instruction and per visual perturbation of the cameras.
     Robustness(robustness::RobustnessArgs),
+    /// The cascade as a ROS 2 node: cameras in over DDS, pick and place
+    /// poses, status and panel out (feature `ros`; no ROS installation).
+    #[cfg(feature = "ros")]
+    Ros(ros_node::RosArgs),
     /// Many decisions of the ssr-detector cascade in one process: latency
     /// median, p99 and max, and resident memory from start to end.
     Soak(soak::SoakArgs),
@@ -137,6 +143,8 @@ fn main() -> std::process::ExitCode {
         Command::Table(args) => table::run(&args),
         Command::Robustness(args) => robustness::run(&args),
         Command::Soak(args) => soak::run(&args),
+        #[cfg(feature = "ros")]
+        Command::Ros(args) => ros_node::run(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

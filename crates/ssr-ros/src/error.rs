@@ -124,6 +124,15 @@ pub enum RosError {
         /// What is wrong.
         reason: String,
     },
+    /// The DDS client failed (creating the participant, a topic, a reader
+    /// or a writer, or publishing).
+    #[error("ROS 2 middleware: {what}: {reason}")]
+    Middleware {
+        /// What was being done (names the topic where there is one).
+        what: String,
+        /// The client's message.
+        reason: String,
+    },
     /// An episode could not be built from the frames.
     #[error(transparent)]
     Episode(#[from] ssr_core::Error),

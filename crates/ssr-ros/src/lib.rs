@@ -40,6 +40,8 @@ pub mod config;
 pub mod error;
 pub mod frames;
 pub mod msgs;
+#[cfg(feature = "node")]
+pub mod node;
 pub mod sync;
 pub mod tf;
 

@@ -3,11 +3,15 @@
 //! an MCAP bag stores, which any reader of the bag parses).
 //!
 //! Only the fields ROS defines are encoded, in ROS's order; decoding checks
-//! lengths and names the field that is wrong.
+//! lengths and names the field that is wrong. With the `node` feature the
+//! types also implement serde in the same field order, which is what a
+//! DDS client's CDR serialiser needs (checked byte for byte against
+//! [`crate::cdr`]).
 
 use crate::cdr::{CdrError, CdrReader, CdrWriter};
 
 /// `builtin_interfaces/Time`: seconds and nanoseconds since the epoch.
+#[cfg_attr(feature = "node", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Default)]
 pub struct Time {
     /// Whole seconds.
@@ -38,6 +42,7 @@ impl Time {
 }
 
 /// `std_msgs/Header`.
+#[cfg_attr(feature = "node", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Header {
     /// When the data was acquired.
@@ -65,6 +70,7 @@ impl Header {
 }
 
 /// `sensor_msgs/Image`: one camera image, row-major, `step` bytes a row.
+#[cfg_attr(feature = "node", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Image {
     /// Stamp and optical frame.
@@ -80,6 +86,7 @@ pub struct Image {
     /// Bytes per row.
     pub step: u32,
     /// The pixels.
+    #[cfg_attr(feature = "node", serde(with = "serde_bytes"))]
     pub data: Vec<u8>,
 }
 
@@ -121,6 +128,7 @@ impl Image {
 }
 
 /// `sensor_msgs/CameraInfo`: a camera's calibration.
+#[cfg_attr(feature = "node", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct CameraInfo {
     /// Stamp and optical frame.
@@ -201,6 +209,7 @@ impl CameraInfo {
 /// `geometry_msgs/TransformStamped`: the pose of `child_frame_id` in
 /// `header.frame_id` (a point in the child frame maps to the parent as
 /// `rotation * p + translation`).
+#[cfg_attr(feature = "node", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct TransformStamped {
     /// Stamp and parent frame.
@@ -214,6 +223,7 @@ pub struct TransformStamped {
 }
 
 /// `tf2_msgs/TFMessage`: what `/tf` and `/tf_static` carry.
+#[cfg_attr(feature = "node", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct TfMessage {
     /// The transforms.
@@ -257,6 +267,7 @@ impl TfMessage {
 }
 
 /// `std_msgs/String`.
+#[cfg_attr(feature = "node", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct StringMsg {
     /// The text.
@@ -283,6 +294,7 @@ impl StringMsg {
 }
 
 /// `geometry_msgs/PoseStamped`: a pose in `header.frame_id`.
+#[cfg_attr(feature = "node", derive(serde::Serialize, serde::Deserialize))]
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct PoseStamped {
     /// Stamp and frame.
