@@ -115,11 +115,23 @@ def check_parse_only(where, command, ssr, env):
             if f'name = "{name}"' not in manifest or not (REPO / "benches" / f"{name}.rs").is_file():
                 raise SystemExit(f"{where}: bench `{name}` does not exist")
         return
-    if words[:2] == ["cargo", "test"]:
+    if words[:2] in (["cargo", "test"], ["cargo", "build"]):
+        # `-p CRATE` looks in that crate; its `--features` must exist there.
+        crate_dir = REPO
+        if "-p" in words:
+            crate = words[words.index("-p") + 1]
+            crate_dir = REPO / "crates" / crate
+            if not (crate_dir / "Cargo.toml").is_file():
+                raise SystemExit(f"{where}: crate `{crate}` does not exist")
+        if "--features" in words:
+            manifest = (crate_dir / "Cargo.toml").read_text()
+            for feature in words[words.index("--features") + 1].split(","):
+                if not re.search(rf"^{re.escape(feature)} = ", manifest, re.M):
+                    raise SystemExit(f"{where}: feature `{feature}` is not a feature of {crate_dir.name}")
         for i, w in enumerate(words):
             if w == "--test":
                 name = words[i + 1]
-                if not (REPO / "tests" / f"{name}.rs").is_file():
+                if not (crate_dir / "tests" / f"{name}.rs").is_file():
                     raise SystemExit(f"{where}: test `{name}` does not exist")
         return
     if words[0].startswith("scripts/"):

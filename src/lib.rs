@@ -22,7 +22,9 @@
 //!   FFT place transport), its trainer, and the CLIPort agents;
 //! - [`pipeline`]: detectors and the cascade policy;
 //! - [`tabletop`]: the task simulator (scenes, renders, oracle, suction
-//!   execution, datasets, the evaluation harness).
+//!   execution, datasets, the evaluation harness);
+//! - [`ros`]: ROS 2 recordings (MCAP bags) read into episodes and written
+//!   from them, and (feature `ros`) the cascade's ROS 2 node.
 //!
 //! The whole cascade with the shipped weights, on a recorded episode
 //! written by the simulator (any rig in the external episode format reads
@@ -65,6 +67,7 @@ pub use ssr_language as language;
 pub use ssr_nn as nn;
 pub use ssr_pipeline as pipeline;
 pub use ssr_reasoner as reasoner;
+pub use ssr_ros as ros;
 pub use ssr_tabletop as tabletop;
 
 /// The Rust blocks of the README and of the guide under `docs/`, compiled
@@ -92,6 +95,8 @@ mod guide_doctests {
     struct Performance;
     #[doc = include_str!("../docs/reliability.md")]
     struct Reliability;
+    #[doc = include_str!("../docs/ros.md")]
+    struct Ros;
     #[doc = include_str!("../docs/gpu.md")]
     struct Gpu;
     #[doc = include_str!("../docs/CRATES.md")]

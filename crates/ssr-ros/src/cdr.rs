@@ -64,7 +64,7 @@ impl CdrWriter {
 
     fn align(&mut self, n: usize) {
         // Alignment counts from the end of the 4-byte header.
-        while (self.buf.len() - 4) % n != 0 {
+        while !(self.buf.len() - 4).is_multiple_of(n) {
             self.buf.push(0);
         }
     }
