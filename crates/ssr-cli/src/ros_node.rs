@@ -11,7 +11,6 @@ use ssr_core::{select_device, Observation};
 use ssr_geometry::Episode;
 use ssr_language::Program;
 use ssr_pipeline::{explanation_panel, PanelInputs};
-use ssr_reasoner::DEFAULT_WEIGHTS_DIR;
 use ssr_ros::node::{self, Answer, NodeConfig, OutputTopics, DEFAULT_REQUEST_TIMEOUT_S};
 use ssr_ros::tf::pose_from_yaw;
 use ssr_ros::BagConfig;
@@ -42,18 +41,9 @@ pub struct RosArgs {
     /// Do not draw or publish the explanation panel.
     #[arg(long)]
     no_panel: bool,
-    /// Affordance checkpoint folder (default: the shipped oracle network).
-    #[arg(long)]
-    weights: Option<PathBuf>,
-    /// Reasoner checkpoint folder.
-    #[arg(long, default_value = DEFAULT_WEIGHTS_DIR)]
-    reasoner_weights: PathBuf,
-    /// CLIP's files, for weights that read CLIP.
+    /// The cascade's weights and settings.
     #[command(flatten)]
-    clip: crate::clip_files::ClipArgs,
-    /// The cascade's settings.
-    #[command(flatten)]
-    settings: crate::agents::CascadeSettings,
+    cascade: CascadeWeights,
     /// Refuse decisions whose confidence lies below this (0 refuses none).
     #[arg(long, default_value_t = ssr_pipeline::DEFAULT_MIN_CONFIDENCE)]
     min_confidence: f32,
@@ -101,15 +91,7 @@ pub fn run(args: &RosArgs) -> anyhow::Result<()> {
         node_name: "ssr".into(),
     };
     let device = select_device(args.cpu)?;
-    let (mut policy, _) = ssr_detector(
-        &CascadeWeights {
-            weights: args.weights.clone(),
-            reasoner_weights: args.reasoner_weights.clone(),
-            clip: args.clip.clone(),
-            settings: args.settings,
-        },
-        &device,
-    )?;
+    let (mut policy, _) = ssr_detector(&args.cascade, &device)?;
     policy.min_confidence = args.min_confidence;
     let with_panel = !args.no_panel;
     let mut decide = |instruction: &str, episode: &Episode| -> Result<Answer, Value> {

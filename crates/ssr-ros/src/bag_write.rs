@@ -212,17 +212,7 @@ impl Default for ExportOptions {
 
 /// The colour image of a view as `rgb8`.
 pub fn color_image(episode_view: &ssr_geometry::episode::EpisodeView, header: Header) -> Image {
-    let color = &episode_view.frame.color;
-    let (rows, cols) = color.shape();
-    Image {
-        header,
-        height: rows as u32,
-        width: cols as u32,
-        encoding: "rgb8".into(),
-        is_bigendian: 0,
-        step: (cols * 3) as u32,
-        data: color.as_slice().iter().flatten().copied().collect(),
-    }
+    Image::rgb8(&episode_view.frame.color, header)
 }
 
 /// The depth image of a view as `16UC1` millimetres (0 = no reading), the

@@ -149,17 +149,12 @@ impl BagConfig {
     /// to the file's folder.
     pub fn read(path: impl AsRef<Path>) -> Result<Self, RosError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|e| RosError::Io {
-            path: path.to_path_buf(),
-            source: e,
-        })?;
         let field = |field: &str, reason: String| RosError::Config {
             path: path.to_path_buf(),
             field: field.to_string(),
             reason,
         };
-        let file: ConfigFile =
-            serde_json::from_str(&text).map_err(|e| field("(file)", e.to_string()))?;
+        let file: ConfigFile = crate::error::read_json(path)?;
         let mut config = Self::default();
         if let Some(cameras) = file.cameras {
             config.cameras = cameras

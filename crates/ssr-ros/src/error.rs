@@ -5,6 +5,21 @@ use std::path::PathBuf;
 
 use crate::cdr::CdrError;
 
+/// Reads and parses a JSON file, naming the file in either failure.
+pub(crate) fn read_json<T: serde::de::DeserializeOwned>(
+    path: &std::path::Path,
+) -> Result<T, RosError> {
+    let text = std::fs::read_to_string(path).map_err(|e| RosError::Io {
+        path: path.to_path_buf(),
+        source: e,
+    })?;
+    serde_json::from_str(&text).map_err(|e| RosError::Config {
+        path: path.to_path_buf(),
+        field: "(file)".into(),
+        reason: e.to_string(),
+    })
+}
+
 /// An error of this crate.
 #[derive(Debug, thiserror::Error)]
 pub enum RosError {

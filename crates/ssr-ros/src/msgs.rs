@@ -121,6 +121,20 @@ impl Image {
         })
     }
 
+    /// An `rgb8` image of `color` (row-major, no padding).
+    pub fn rgb8(color: &ssr_core::RgbImage, header: Header) -> Self {
+        let (rows, cols) = color.shape();
+        Self {
+            header,
+            height: rows as u32,
+            width: cols as u32,
+            encoding: "rgb8".into(),
+            is_bigendian: 0,
+            step: (cols * 3) as u32,
+            data: color.as_slice().iter().flatten().copied().collect(),
+        }
+    }
+
     /// Decodes only the header, to index a recording without copying pixels.
     pub fn decode_header(buf: &[u8]) -> Result<Header, CdrError> {
         Header::decode(&mut CdrReader::new(buf)?)

@@ -605,17 +605,7 @@ fn serve(
             }
             outputs.status(&status)?;
             if let Some(draw) = answer.panel {
-                let panel = draw();
-                let (rows, cols) = panel.shape();
-                let image = Image {
-                    header: header.clone(),
-                    height: rows as u32,
-                    width: cols as u32,
-                    encoding: "rgb8".into(),
-                    is_bigendian: 0,
-                    step: (cols * 3) as u32,
-                    data: panel.as_slice().iter().flatten().copied().collect(),
-                };
+                let image = Image::rgb8(&draw(), header.clone());
                 outputs
                     .panel
                     .publish(image)

@@ -117,15 +117,7 @@ impl Calibration {
     /// Reads and validates a calibration file.
     pub fn read(path: impl AsRef<Path>) -> Result<Self, RosError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|e| RosError::Io {
-            path: path.to_path_buf(),
-            source: e,
-        })?;
-        let calibration: Self = serde_json::from_str(&text).map_err(|e| RosError::Config {
-            path: path.to_path_buf(),
-            field: "(file)".into(),
-            reason: e.to_string(),
-        })?;
+        let calibration: Self = crate::error::read_json(path)?;
         for (name, pose) in &calibration.cameras {
             Camera::pose_from_position_xyzw(pose.position, pose.rotation).map_err(|reason| {
                 RosError::Config {

@@ -8,7 +8,7 @@ use ssr_core::{Grid, HeightmapGrid};
 use ssr_geometry::episode::EpisodeView;
 use ssr_geometry::{Camera, Episode, Intrinsics, RgbdFrame};
 use ssr_ros::bag_write::{camera_info, color_image, depth_image};
-use ssr_ros::msgs::{Header, Image, StringMsg, TfMessage, Time, TransformStamped};
+use ssr_ros::msgs::{CameraInfo, Header, Image, StringMsg, TfMessage, Time, TransformStamped};
 use ssr_ros::{
     read_bag, write_bag, BagConfig, BagQuery, BagWriter, CameraTopics, ExportOptions, RosError,
 };
@@ -78,6 +78,30 @@ fn tf(names: &[&str]) -> Result<Vec<u8>> {
     .encode())
 }
 
+/// Writes camera `name`'s calibration and colour at `ms`, and its depth if
+/// given, as they are.
+fn write_messages(
+    bag: &mut BagWriter,
+    name: &str,
+    ms: u64,
+    color: &Image,
+    depth: Option<&Image>,
+) -> Result<()> {
+    let t = CameraTopics::realsense(name);
+    let v = view(name, 0)?;
+    bag.write(
+        &t.info_topic,
+        CameraInfo::TYPE,
+        at(ms),
+        &camera_info(&v, header(name, ms)).encode(),
+    )?;
+    bag.write(&t.color_topic, Image::TYPE, at(ms), &color.encode())?;
+    if let Some(depth) = depth {
+        bag.write(&t.depth_topic, Image::TYPE, at(ms), &depth.encode())?;
+    }
+    Ok(())
+}
+
 /// Writes camera `name`'s three messages with colour at `color_ms` and
 /// depth at `depth_ms`.
 fn write_frames(
@@ -88,25 +112,11 @@ fn write_frames(
     depth_ms: u64,
 ) -> Result<()> {
     let v = view(name, shade)?;
-    let t = CameraTopics::realsense(name);
-    bag.write(
-        &t.info_topic,
-        "sensor_msgs/msg/CameraInfo",
-        at(color_ms),
-        &camera_info(&v, header(name, color_ms)).encode(),
-    )?;
-    bag.write(
-        &t.color_topic,
-        Image::TYPE,
-        at(color_ms),
-        &color_image(&v, header(name, color_ms)).encode(),
-    )?;
-    bag.write(
-        &t.depth_topic,
-        Image::TYPE,
-        at(depth_ms),
-        &depth_image(&v, header(name, depth_ms)).encode(),
-    )?;
+    let color = color_image(&v, header(name, color_ms));
+    write_messages(bag, name, color_ms, &color, None)?;
+    let depth = depth_image(&v, header(name, depth_ms));
+    let topic = CameraTopics::realsense(name).depth_topic;
+    bag.write(&topic, Image::TYPE, at(depth_ms), &depth.encode())?;
     Ok(())
 }
 
@@ -236,7 +246,6 @@ fn bgr_and_metre_depth_read_as_rgb_and_millimetres_do() -> Result<()> {
     let dir = tempfile::tempdir()?;
     let (mut bag, path) = new_bag(dir.path(), "enc.mcap", &["a"])?;
     let v = view("a", 99)?;
-    let t = CameraTopics::realsense("a");
     let mut color = color_image(&v, header("a", 0));
     color.encoding = "bgr8".into();
     for px in color.data.chunks_mut(3) {
@@ -254,14 +263,7 @@ fn bgr_and_metre_depth_read_as_rgb_and_millimetres_do() -> Result<()> {
         data: metres,
         ..depth_mm
     };
-    bag.write(
-        &t.info_topic,
-        "sensor_msgs/msg/CameraInfo",
-        at(0),
-        &camera_info(&v, header("a", 0)).encode(),
-    )?;
-    bag.write(&t.color_topic, Image::TYPE, at(0), &color.encode())?;
-    bag.write(&t.depth_topic, Image::TYPE, at(0), &depth.encode())?;
+    write_messages(&mut bag, "a", 0, &color, Some(&depth))?;
     bag.finish()?;
     let read = read_bag(&path, &BagConfig::default(), &BagQuery::default())?;
     let expected = ssr_geometry::episode::depth_to_mm;
@@ -284,18 +286,7 @@ fn bad_recordings_name_their_topic() -> Result<()> {
     let (mut bag, missing) = new_bag(dir.path(), "missing.mcap", &["a"])?;
     let v = view("a", 1)?;
     let t = CameraTopics::realsense("a");
-    bag.write(
-        &t.info_topic,
-        "sensor_msgs/msg/CameraInfo",
-        at(0),
-        &camera_info(&v, header("a", 0)).encode(),
-    )?;
-    bag.write(
-        &t.color_topic,
-        Image::TYPE,
-        at(0),
-        &color_image(&v, header("a", 0)).encode(),
-    )?;
+    write_messages(&mut bag, "a", 0, &color_image(&v, header("a", 0)), None)?;
     bag.finish()?;
     let err = read(&missing).unwrap_err();
     assert!(
@@ -307,19 +298,8 @@ fn bad_recordings_name_their_topic() -> Result<()> {
     let (mut bag, yuv) = new_bag(dir.path(), "yuv.mcap", &["a"])?;
     let mut color = color_image(&v, header("a", 0));
     color.encoding = "yuv422".into();
-    bag.write(
-        &t.info_topic,
-        "sensor_msgs/msg/CameraInfo",
-        at(0),
-        &camera_info(&v, header("a", 0)).encode(),
-    )?;
-    bag.write(&t.color_topic, Image::TYPE, at(0), &color.encode())?;
-    bag.write(
-        &t.depth_topic,
-        Image::TYPE,
-        at(0),
-        &depth_image(&v, header("a", 0)).encode(),
-    )?;
+    let depth = depth_image(&v, header("a", 0));
+    write_messages(&mut bag, "a", 0, &color, Some(&depth))?;
     bag.finish()?;
     let err = read(&yuv).unwrap_err();
     assert!(
@@ -356,19 +336,13 @@ fn bad_recordings_name_their_topic() -> Result<()> {
     let mut depth = depth_image(&v, header("a", 0));
     depth.height = 3;
     depth.data.truncate((depth.step * 3) as usize);
-    bag.write(
-        &t.info_topic,
-        "sensor_msgs/msg/CameraInfo",
-        at(0),
-        &camera_info(&v, header("a", 0)).encode(),
+    write_messages(
+        &mut bag,
+        "a",
+        0,
+        &color_image(&v, header("a", 0)),
+        Some(&depth),
     )?;
-    bag.write(
-        &t.color_topic,
-        Image::TYPE,
-        at(0),
-        &color_image(&v, header("a", 0)).encode(),
-    )?;
-    bag.write(&t.depth_topic, Image::TYPE, at(0), &depth.encode())?;
     bag.finish()?;
     let err = read(&sizes).unwrap_err();
     assert!(
