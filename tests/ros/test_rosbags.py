@@ -87,6 +87,21 @@ def test_an_exported_recording_opens_with_rosbags(exported):
         assert 0 < np.count_nonzero(depth_mm) and depth_mm.max() < 10_000
 
 
+def test_compressed_chunks_open_with_rosbags(exported, tmp_path):
+    folder, bag = exported
+    plain = read_all(bag)
+    for compression in ("zstd", "lz4"):
+        packed = tmp_path / f"{compression}.mcap"
+        ssr("export-bag", "--episode", folder, "--out", packed, "--compression", compression)
+        assert packed.stat().st_size < bag.stat().st_size
+        seen = read_all(packed)
+        assert seen.keys() == plain.keys()
+        for topic in seen:
+            a, b = seen[topic][1], plain[topic][1]
+            if hasattr(a, "data") and not isinstance(a.data, str):
+                assert bytes(a.data) == bytes(b.data), topic
+
+
 def quat_mul(a, b):
     x1, y1, z1, w1 = a
     x2, y2, z2, w2 = b

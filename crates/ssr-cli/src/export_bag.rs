@@ -8,7 +8,7 @@ use anyhow::Context;
 use clap::Args;
 use ssr_geometry::Episode;
 use ssr_ros::msgs::Time;
-use ssr_ros::{write_bag, ExportOptions};
+use ssr_ros::{write_bag, ChunkCompression, ExportOptions};
 
 /// Arguments of `ssr export-bag`.
 #[derive(Debug, Args)]
@@ -25,6 +25,20 @@ pub struct ExportBagArgs {
     /// The frame the camera poses are given in on /tf_static.
     #[arg(long, default_value = ssr_ros::config::DEFAULT_BASE_FRAME)]
     base_frame: String,
+    /// How the recording's chunks are compressed.
+    #[arg(long, value_enum, default_value = "none")]
+    compression: Compression,
+}
+
+/// `--compression`.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+enum Compression {
+    /// Uncompressed chunks.
+    None,
+    /// Zstandard.
+    Zstd,
+    /// LZ4.
+    Lz4,
 }
 
 /// Runs the command.
@@ -40,6 +54,11 @@ pub fn run(args: &ExportBagArgs) -> anyhow::Result<()> {
         stamp: Time::from_nanos((args.stamp * 1e9).round() as u64),
         base_frame: args.base_frame.clone(),
         with_instruction: true,
+        compression: match args.compression {
+            Compression::None => ChunkCompression::None,
+            Compression::Zstd => ChunkCompression::Zstd,
+            Compression::Lz4 => ChunkCompression::Lz4,
+        },
     };
     let path = write_bag(&episode, &args.out, &options)
         .with_context(|| format!("writing `{}`", args.out.display()))?;

@@ -70,15 +70,19 @@ fn decode_err(topic: &str, log_time: u64, source: crate::cdr::CdrError) -> RosEr
     }
 }
 
+/// Whether schema name `found` is ROS type `expected` (`ros2 bag record`
+/// names types `pkg/msg/Type`; older tools `pkg/Type`).
+fn same_type(found: &str, expected: &str) -> bool {
+    found == expected || found == expected.replacen("/msg/", "/", 1)
+}
+
 /// Checks that `channel` carries CDR messages of `expected`.
 fn check_channel(channel: &mcap::Channel<'_>, expected: &str) -> Result<(), RosError> {
     let found = channel
         .schema
         .as_ref()
         .map_or("(no schema)", |s| s.name.as_str());
-    // `ros2 bag record` names types `pkg/msg/Type`; older tools `pkg/Type`.
-    let same = found == expected || found == expected.replacen("/msg/", "/", 1);
-    if !same {
+    if !same_type(found, expected) {
         return Err(RosError::WrongType {
             topic: channel.topic.clone(),
             expected: expected.into(),
@@ -177,7 +181,7 @@ pub fn read_bag(
                 .map_err(|e| decode_err(topic, message.log_time, e))?;
             instructions.push((message.log_time, s.data));
             message.log_time
-        } else if ty == Image::TYPE || ty == "sensor_msgs/Image" || ty == CameraInfo::TYPE {
+        } else if same_type(&ty, Image::TYPE) || same_type(&ty, CameraInfo::TYPE) {
             // Image and CameraInfo both open with a header.
             Image::decode_header(&message.data)
                 .map_err(|e| decode_err(topic, message.log_time, e))?

@@ -51,10 +51,40 @@ impl std::fmt::Debug for BagWriter {
     }
 }
 
+/// How a recording's chunks are compressed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ChunkCompression {
+    /// Stored as they are: the quickest to write and to read.
+    #[default]
+    None,
+    /// Zstandard, as `ros2 bag record` writes with a zstd storage preset.
+    Zstd,
+    /// LZ4.
+    Lz4,
+}
+
+impl ChunkCompression {
+    fn mcap(self) -> Option<mcap::Compression> {
+        match self {
+            Self::None => None,
+            Self::Zstd => Some(mcap::Compression::Zstd),
+            Self::Lz4 => Some(mcap::Compression::Lz4),
+        }
+    }
+}
+
 impl BagWriter {
-    /// Starts a recording that [`BagWriter::finish`] writes to `path`;
-    /// fails if `path` exists.
+    /// Starts a recording with uncompressed chunks that
+    /// [`BagWriter::finish`] writes to `path`; fails if `path` exists.
     pub fn create(path: impl AsRef<Path>) -> Result<Self, RosError> {
+        Self::create_with(path, ChunkCompression::None)
+    }
+
+    /// [`BagWriter::create`] with chunks compressed by `compression`.
+    pub fn create_with(
+        path: impl AsRef<Path>,
+        compression: ChunkCompression,
+    ) -> Result<Self, RosError> {
         let path = path.as_ref().to_path_buf();
         if path.exists() {
             return Err(RosError::Io {
@@ -79,7 +109,7 @@ impl BagWriter {
         let writer = mcap::WriteOptions::new()
             .profile("ros2")
             .library(concat!("ssr-ros ", env!("CARGO_PKG_VERSION")))
-            .compression(None)
+            .compression(compression.mcap())
             .create(BufWriter::new(file))
             .map_err(|e| container(&tmp, e))?;
         Ok(Self {
@@ -194,6 +224,8 @@ pub struct ExportOptions {
     pub base_frame: String,
     /// Whether to record the instruction on [`DEFAULT_INSTRUCTION_TOPIC`].
     pub with_instruction: bool,
+    /// How the chunks are compressed.
+    pub compression: ChunkCompression,
 }
 
 impl Default for ExportOptions {
@@ -206,6 +238,7 @@ impl Default for ExportOptions {
             },
             base_frame: DEFAULT_BASE_FRAME.into(),
             with_instruction: true,
+            compression: ChunkCompression::None,
         }
     }
 }
@@ -274,7 +307,7 @@ pub fn write_bag(
     path: impl AsRef<Path>,
     options: &ExportOptions,
 ) -> Result<PathBuf, RosError> {
-    let mut bag = BagWriter::create(path)?;
+    let mut bag = BagWriter::create_with(path, options.compression)?;
     let stamp = options.stamp;
     let transforms = episode
         .views()

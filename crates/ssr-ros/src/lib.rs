@@ -46,7 +46,7 @@ pub mod sync;
 pub mod tf;
 
 pub use bag_read::{read_bag, BagFrames, BagQuery};
-pub use bag_write::{write_bag, BagWriter, ExportOptions, EPISODE_METADATA};
+pub use bag_write::{write_bag, BagWriter, ChunkCompression, ExportOptions, EPISODE_METADATA};
 pub use config::{BagConfig, CameraTopics};
 pub use error::RosError;
 pub use tf::{Calibration, TransformTree};

@@ -10,7 +10,8 @@ use ssr_geometry::{Camera, Episode, Intrinsics, RgbdFrame};
 use ssr_ros::bag_write::{camera_info, color_image, depth_image};
 use ssr_ros::msgs::{CameraInfo, Header, Image, StringMsg, TfMessage, Time, TransformStamped};
 use ssr_ros::{
-    read_bag, write_bag, BagConfig, BagQuery, BagWriter, CameraTopics, ExportOptions, RosError,
+    read_bag, write_bag, BagConfig, BagQuery, BagWriter, CameraTopics, ChunkCompression,
+    ExportOptions, RosError,
 };
 
 type Result<T> = std::result::Result<T, Box<dyn std::error::Error>>;
@@ -184,6 +185,19 @@ fn an_episode_reads_back_as_the_same_frames_and_grid() -> Result<()> {
     }
     // Writing over an existing recording is refused.
     assert!(write_bag(&episode, &path, &ExportOptions::default()).is_err());
+
+    // Compressed chunks (as `ros2 bag record` can write them) read the same.
+    for compression in [ChunkCompression::Zstd, ChunkCompression::Lz4] {
+        let packed = dir.path().join(format!("{compression:?}.mcap"));
+        let options = ExportOptions {
+            compression,
+            ..ExportOptions::default()
+        };
+        write_bag(&episode, &packed, &options)?;
+        assert!(std::fs::metadata(&packed)?.len() < std::fs::metadata(&path)?.len());
+        let again = read_bag(&packed, &BagConfig::default(), &BagQuery::default())?;
+        assert_eq!(again.episode, read.episode, "{compression:?}");
+    }
     Ok(())
 }
 
