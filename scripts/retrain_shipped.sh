@@ -19,11 +19,10 @@
 # atomically).
 #
 # Prints the wall time of each lane and of the whole retrain; each lane's
-# log is OUT/LANE.log. Before the relations the retrain took 3024 s on a
-# 2-core AMD EPYC (Zen 3); the relations links add about 2200-2900 s to
-# the oracle's lane by the step times measured for the shipped networks
-# (docs/training.md), so about 85-100 minutes in all, not yet timed end
-# to end. Then evaluate, for example:
+# log is OUT/LANE.log. Its last run took 2661 s of wall time on a 2-core
+# AMD EPYC (Zen 3): 1841 s for the reasoner and the baseline, 2661 s for
+# the oracle network (docs/training.md compares its networks with the
+# shipped ones). Then evaluate, for example:
 #   ssr eval --agent cliport-oracle --view cameras --episodes 100 --weights OUT/weights/cliport-oracle
 #   ssr eval --agent ssr-detector --view cameras --episodes 100 \
 #       --weights OUT/weights/cliport-oracle --reasoner-weights OUT/weights/reasoner
