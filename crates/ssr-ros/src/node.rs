@@ -338,6 +338,40 @@ fn pose_msg(pose: &Isometry3<f64>, header: &Header) -> PoseStamped {
 
 /// Runs the node until `stop` is set or `max_requests` instructions have
 /// been answered (`None`: no limit), and reports what it did.
+///
+/// A node whose decider picks at the first camera's position and places
+/// 10 cm beside it, on three RealSense cameras under `base_link`, domain
+/// 0 and loopback only (it runs until `stop` is set, so the example is
+/// compiled, not run; `ssr ros` plugs in the cascade instead):
+///
+/// ```no_run
+/// use std::sync::atomic::AtomicBool;
+/// use nalgebra::{Isometry3, Translation3};
+/// use ssr_ros::node::{run, Answer, NodeConfig};
+/// use ssr_ros::{BagConfig, CameraTopics};
+///
+/// let config = NodeConfig {
+///     topics: BagConfig {
+///         cameras: ["cam0", "cam1", "cam2"].map(CameraTopics::realsense).to_vec(),
+///         ..BagConfig::default()
+///     },
+///     only_networks: vec!["127.0.0.1".parse()?],
+///     ..NodeConfig::default()
+/// };
+/// let mut decide = |instruction: &str, episode: &ssr_geometry::Episode| {
+///     let at = episode.views()[0].camera.world_from_camera().translation.vector;
+///     Ok(Answer {
+///         pick: Isometry3::from_parts(Translation3::from(at), Default::default()),
+///         place: Isometry3::from_parts(Translation3::new(at.x + 0.1, at.y, at.z), Default::default()),
+///         status: serde_json::json!({"instruction": instruction}),
+///         panel: None,
+///     })
+/// };
+/// let stop = AtomicBool::new(false);
+/// let report = run(&config, &mut decide, &stop, None)?;
+/// println!("{} decisions", report.decisions);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub fn run(
     config: &NodeConfig,
     decider: &mut dyn Decider,
