@@ -32,7 +32,7 @@ pub struct PredictArgs {
     bag: Option<PathBuf>,
     /// With --bag: seconds after the recording's start; the latest
     /// synchronised set at or before it is read (default: the last).
-    #[arg(long, requires = "bag")]
+    #[arg(long, requires = "bag", allow_negative_numbers = true)]
     time: Option<f64>,
     /// With --bag: the topics and frames (JSON; default: the RealSense
     /// driver's names for every camera found, base frame base_link).
