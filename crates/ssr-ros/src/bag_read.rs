@@ -5,8 +5,11 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
-use mcap::read::LinearReader;
-use mcap::records::Record;
+use std::fs::File;
+use std::io::{BufReader, Read};
+
+use mcap::records::{op, Record};
+use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use serde_json::{Map, Value};
 use ssr_core::{HeightmapGrid, WorkspaceBounds};
 use ssr_geometry::Episode;
@@ -99,19 +102,53 @@ fn check_channel(channel: &mcap::Channel<'_>, expected: &str) -> Result<(), RosE
     Ok(())
 }
 
-/// The recording's [`EPISODE_METADATA`] record, if it has one.
-fn episode_metadata(path: &Path, bytes: &[u8]) -> Result<Option<Value>, RosError> {
-    let reader = LinearReader::new(bytes).map_err(|e| container(path, e))?;
-    for record in reader {
-        match record {
-            Ok(Record::Metadata(m)) if m.name == EPISODE_METADATA => {
-                let text = m.metadata.get("json").map_or("{}", String::as_str);
-                return serde_json::from_str(text)
-                    .map(Some)
-                    .map_err(|e| container(path, format!("metadata `{EPISODE_METADATA}`: {e}")));
+fn open(path: &Path) -> Result<BufReader<File>, RosError> {
+    File::open(path)
+        .map(BufReader::new)
+        .map_err(|e| RosError::Io {
+            path: path.to_path_buf(),
+            source: e,
+        })
+}
+
+/// The recording's messages in file order, streamed from the file: memory
+/// holds one chunk at a time, however long the recording.
+fn messages(
+    path: &Path,
+) -> Result<impl Iterator<Item = Result<mcap::Message<'static>, RosError>>, RosError> {
+    let file = open(path)?;
+    let path = path.to_path_buf();
+    Ok(mcap::io::MessageReader::new(file).map(move |m| m.map_err(|e| container(&path, e))))
+}
+
+/// The recording's [`EPISODE_METADATA`] record, if it has one (chunks are
+/// skipped, not decompressed).
+fn episode_metadata(path: &Path) -> Result<Option<Value>, RosError> {
+    let mut file = open(path)?;
+    let mut reader =
+        LinearReader::new_with_options(LinearReaderOptions::default().with_emit_chunks(true));
+    while let Some(event) = reader.next_event() {
+        match event.map_err(|e| container(path, e))? {
+            LinearReadEvent::ReadRequest(need) => {
+                let n = file.read(reader.insert(need)).map_err(|e| RosError::Io {
+                    path: path.to_path_buf(),
+                    source: e,
+                })?;
+                reader.notify_read(n);
             }
-            Ok(_) => {}
-            Err(e) => return Err(container(path, e)),
+            LinearReadEvent::Record { opcode, data } if opcode == op::METADATA => {
+                let record = mcap::parse_record(opcode, data).map_err(|e| container(path, e))?;
+                let Record::Metadata(m) = record else {
+                    continue;
+                };
+                if m.name == EPISODE_METADATA {
+                    let text = m.metadata.get("json").map_or("{}", String::as_str);
+                    return serde_json::from_str(text).map(Some).map_err(|e| {
+                        container(path, format!("metadata `{EPISODE_METADATA}`: {e}"))
+                    });
+                }
+            }
+            LinearReadEvent::Record { .. } => {}
         }
     }
     Ok(None)
@@ -133,10 +170,6 @@ pub fn read_bag(
     query: &BagQuery,
 ) -> Result<BagFrames, RosError> {
     let path = path.as_ref();
-    let bytes = std::fs::read(path).map_err(|e| RosError::Io {
-        path: path.to_path_buf(),
-        source: e,
-    })?;
     let calibration = config
         .calibration
         .as_ref()
@@ -150,10 +183,9 @@ pub fn read_bag(
     let mut tree = TransformTree::default();
     let mut instructions: Vec<(u64, String)> = Vec::new();
     let mut first_log = u64::MAX;
-    let stream = mcap::MessageStream::new(&bytes).map_err(|e| container(path, e))?;
-    let mut channels: BTreeMap<String, std::sync::Arc<mcap::Channel<'_>>> = BTreeMap::new();
-    for (ordinal, message) in stream.enumerate() {
-        let message = message.map_err(|e| container(path, e))?;
+    let mut channels: BTreeMap<String, std::sync::Arc<mcap::Channel<'static>>> = BTreeMap::new();
+    for (ordinal, message) in messages(path)?.enumerate() {
+        let message = message?;
         let topic = message.channel.topic.as_str();
         first_log = first_log.min(message.log_time);
         let ty = message
@@ -213,7 +245,7 @@ pub fn read_bag(
         present: present(),
     };
 
-    let metadata = episode_metadata(path, &bytes)?;
+    let metadata = episode_metadata(path)?;
     let meta_zrange = |name: &str| -> Option<[f64; 2]> {
         serde_json::from_value(metadata.as_ref()?.get("zrange")?.get(name)?.clone()).ok()
     };
@@ -314,12 +346,11 @@ pub fn read_bag(
     // Pass 2: decode the chosen messages.
     let mut decoded: Vec<(Option<Image>, Option<Image>, Option<CameraInfo>)> =
         vec![(None, None, None); cameras.len()];
-    let stream = mcap::MessageStream::new(&bytes).map_err(|e| container(path, e))?;
-    for (ordinal, message) in stream.enumerate() {
+    for (ordinal, message) in messages(path)?.enumerate() {
+        let message = message?;
         let Some(&(k, role)) = wanted.get(&ordinal) else {
             continue;
         };
-        let message = message.map_err(|e| container(path, e))?;
         let topic = message.channel.topic.as_str();
         let err = |e| decode_err(topic, message.log_time, e);
         match role {
