@@ -272,11 +272,12 @@ struct CameraInput {
     info: Option<CameraInfo>,
 }
 
+/// Takes every message waiting on `sub` into `push`; whether any came.
 fn drain<M: serde::de::DeserializeOwned + 'static>(
     sub: &Subscription<M>,
     topic: &str,
     mut push: impl FnMut(M),
-) -> Result<bool, RosError> {
+) -> bool {
     let mut any = false;
     loop {
         match sub.take() {
@@ -284,8 +285,14 @@ fn drain<M: serde::de::DeserializeOwned + 'static>(
                 push(msg);
                 any = true;
             }
-            Ok(None) => return Ok(any),
-            Err(e) => return Err(middleware(format!("reading `{topic}`"), e)),
+            Ok(None) => return any,
+            // One message that cannot be read (a publisher of another
+            // layout, a corrupt sample) must not stop the node: it is
+            // skipped, and the next pass reads on.
+            Err(e) => {
+                eprintln!("ssr ros: skipped a message on `{topic}` that cannot be read: {e}");
+                return any;
+            }
         }
     }
 }
@@ -318,12 +325,17 @@ struct Outputs {
 }
 
 impl Outputs {
-    fn status(&self, value: &Value) -> Result<(), RosError> {
-        self.status
-            .publish(StringMsg {
-                data: value.to_string(),
-            })
-            .map_err(|e| middleware(format!("publishing `{}`", self.topics.status), e))
+    /// Publishes a status; a failure is reported on stderr, not fatal.
+    fn status(&self, value: &Value) {
+        let sent = self.status.publish(StringMsg {
+            data: value.to_string(),
+        });
+        if let Err(e) = sent {
+            eprintln!(
+                "ssr ros: could not publish on `{}`: {e}",
+                self.topics.status
+            );
+        }
     }
 }
 
@@ -433,19 +445,19 @@ pub fn run(
         let mut busy = false;
         for cam in &mut cameras {
             let (color, depth) = (&mut cam.color, &mut cam.depth);
-            busy |= drain(&cam.color_sub, &cam.topics.color_topic, |m| keep(color, m))?;
-            busy |= drain(&cam.depth_sub, &cam.topics.depth_topic, |m| keep(depth, m))?;
+            busy |= drain(&cam.color_sub, &cam.topics.color_topic, |m| keep(color, m));
+            busy |= drain(&cam.depth_sub, &cam.topics.depth_topic, |m| keep(depth, m));
             let info = &mut cam.info;
-            busy |= drain(&cam.info_sub, &cam.topics.info_topic, |m| *info = Some(m))?;
+            busy |= drain(&cam.info_sub, &cam.topics.info_topic, |m| *info = Some(m));
         }
         let mut bad_tf = None;
         busy |= drain(&tf_sub, &topics.tf_static_topic, |m: TfMessage| {
             if let Err((frame, reason)) = tree.insert(&m.transforms) {
                 bad_tf = Some(format!("transform to `{frame}`: {reason}"));
             }
-        })?;
+        });
         if let Some(reason) = bad_tf {
-            outputs.status(&json!({"refused": {"kind": "bad_transform", "message": reason}}))?;
+            outputs.status(&json!({"refused": {"kind": "bad_transform", "message": reason}}));
         }
         busy |= drain(
             &instruction_sub,
@@ -458,7 +470,7 @@ pub fn run(
                     waiting_for: "frames".into(),
                 });
             },
-        )?;
+        );
 
         if let Some(p) = &mut pending {
             match serve(
@@ -490,7 +502,7 @@ pub fn run(
                                 timeout.as_secs_f64(), p.waiting_for
                             ),
                         },
-                    }))?;
+                    }));
                     report.refusals += 1;
                     pending = None;
                 }
@@ -599,7 +611,7 @@ fn serve(
                 outputs.status(&json!({
                     "instruction": pending.instruction,
                     "refused": {"kind": "bad_frames", "message": e.to_string()},
-                }))?;
+                }));
                 return Ok(Served::Refused);
             }
         }
@@ -610,7 +622,7 @@ fn serve(
             outputs.status(&json!({
                 "instruction": pending.instruction,
                 "refused": {"kind": "bad_frames", "message": e.to_string()},
-            }))?;
+            }));
             return Ok(Served::Refused);
         }
     };
@@ -621,15 +633,25 @@ fn serve(
     let stamps = json!({"stamp": header.stamp.as_secs_f64(), "spread_ms": chosen.spread_s * 1e3});
     match decider.decide(&pending.instruction, &episode) {
         Ok(answer) => {
-            let what = |t: &str| format!("publishing `{t}`");
-            outputs
+            let sent = outputs
                 .pick
                 .publish(pose_msg(&answer.pick, &header))
-                .map_err(|e| middleware(what(&outputs.topics.pick), e))?;
-            outputs
-                .place
-                .publish(pose_msg(&answer.place, &header))
-                .map_err(|e| middleware(what(&outputs.topics.place), e))?;
+                .map_err(|e| (&outputs.topics.pick, e.to_string()))
+                .and_then(|()| {
+                    outputs
+                        .place
+                        .publish(pose_msg(&answer.place, &header))
+                        .map_err(|e| (&outputs.topics.place, e.to_string()))
+                });
+            if let Err((topic, reason)) = sent {
+                let message = format!("could not publish on `{topic}`: {reason}");
+                eprintln!("ssr ros: {message}");
+                outputs.status(&json!({
+                    "instruction": pending.instruction,
+                    "refused": {"kind": "not_published", "message": message},
+                }));
+                return Ok(Served::Refused);
+            }
             let latency_ms = last_received.elapsed().as_secs_f64() * 1e3;
             let mut status = answer.status;
             if let Value::Object(map) = &mut status {
@@ -637,13 +659,15 @@ fn serve(
                 map.insert("frame_id".into(), json!(topics.base_frame));
                 map.insert("latency_ms".into(), json!(latency_ms));
             }
-            outputs.status(&status)?;
+            outputs.status(&status);
             if let Some(draw) = answer.panel {
                 let image = Image::rgb8(&draw(), header.clone());
-                outputs
-                    .panel
-                    .publish(image)
-                    .map_err(|e| middleware(what(&outputs.topics.panel), e))?;
+                if let Err(e) = outputs.panel.publish(image) {
+                    eprintln!(
+                        "ssr ros: could not publish on `{}`: {e}",
+                        outputs.topics.panel
+                    );
+                }
             }
             Ok(Served::Decided(latency_ms))
         }
@@ -652,7 +676,7 @@ fn serve(
                 "instruction": pending.instruction,
                 "refused": refusal,
                 "frames": stamps,
-            }))?;
+            }));
             Ok(Served::Refused)
         }
     }
