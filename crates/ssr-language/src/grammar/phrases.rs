@@ -87,8 +87,10 @@ impl Reader<'_> {
                 let said = list[i + 1..]
                     .iter()
                     .chain(list[..i].iter().rev())
-                    .find(|n| !n.kind_unsaid)
-                    .map(|n| n.objects[0].kind);
+                    // A pronoun's phrase may hold no object yet.
+                    .filter(|n| !n.kind_unsaid)
+                    .find_map(|n| n.objects.first())
+                    .map(|o| o.kind);
                 if let Some(kind) = said {
                     for o in &mut list[i].objects {
                         o.kind = kind;
