@@ -15,8 +15,9 @@
 #     oracle attention) at 100 and 1000 demonstrations through the fused
 #     cameras under every perturbation: 1000 steps at 100 demonstrations,
 #     the shipped recipes' 2500 (CLIPort) and 4500 (oracle) at 1000. Two
-#     seeds where a run takes under 20 minutes (the 100-demonstration
-#     runs), one otherwise.
+#     seeds where a run takes under 20 minutes on one core (all but the
+#     oracle at 1000: about 6-7 minutes at 100 demonstrations, 16 for
+#     CLIPort at 1000, 37 for the oracle at 1000), one otherwise.
 #
 # Two lanes run side by side, each on one core (RAYON_NUM_THREADS=1): the
 # reasoners in one, the affordance networks in the other. Each run records
@@ -68,6 +69,8 @@ affordances() {
     --randomize-all --demos 1000 --steps 2500 --seed 1
   train affordance "$out/oracle-1000-s1" --encoder lexicon --attention oracle --view cameras \
     --randomize-all --demos 1000 --steps 4500 --seed 1
+  train affordance "$out/cliport-1000-s2" --encoder light --attention none --view cameras \
+    --randomize-all --demos 1000 --steps 2500 --seed 2
 }
 
 lane() {
