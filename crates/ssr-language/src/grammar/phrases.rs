@@ -43,11 +43,32 @@ impl Reader<'_> {
         let Some(mut first) = iter.next() else {
             return Err(self.stop("object to pick"));
         };
-        // A list of blocks: one phrase of several objects.
+        // A list of blocks: one phrase of several objects. A pronoun in
+        // the list (`the blue and it`) is one more object to move, though
+        // its phrase holds none yet.
+        let mut pronouns = usize::from(first.pronoun);
+        let mut listed = 1;
         for np in iter {
+            listed += 1;
+            pronouns += usize::from(np.pronoun);
             first.objects.extend(np.objects);
             first.set |= np.set;
             first.trailing_direction = np.trailing_direction;
+        }
+        if pronouns > 0 && listed > 1 {
+            let phrases = first
+                .objects
+                .iter()
+                .map(crate::program::Object::describe)
+                .chain(std::iter::repeat_n("it".to_string(), pronouns))
+                .collect();
+            return Err(self.refuse(
+                Refusal::SeveralPicks {
+                    text: self.text(),
+                    phrases,
+                },
+                vec![self.span_range(first.start, self.pos)],
+            ));
         }
         if first.objects.len() > 1 {
             first.set = false;
