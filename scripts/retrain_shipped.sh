@@ -34,21 +34,8 @@ mkdir -p "$out/weights"
 cargo build --release -p ssr-cli
 ssr=$PWD/target/release/ssr
 
-# train KIND DIR ARGS...: a fresh run into DIR, or its resumption when DIR
-# already holds a checkpoint (the run's recipe is read from it; --steps
-# only restates its total).
-train() {
-  local kind=$1 dir=$2
-  shift 2
-  local meta=$dir/$kind.json
-  if [ -e "$meta" ]; then
-    local steps
-    steps=$(printf '%s\n' "$@" | grep -A1 -x -- --steps | tail -n1)
-    "$ssr" train "$kind" --resume --steps "$steps" --out "$dir"
-  else
-    "$ssr" train "$kind" "$@" --out "$dir"
-  fi
-}
+# shellcheck source=scripts/train_run.sh
+source scripts/train_run.sh
 
 # The reasoner: 4000 steps of top-down scenes, the middle task's
 # interleaved one for one with every other relation's (the CPU preset

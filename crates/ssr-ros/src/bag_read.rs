@@ -272,6 +272,11 @@ pub fn read_bag(
         config.cameras.clone()
     };
 
+    // Each topic's entries by stamp, once: the streams' stamps and the
+    // synchronised indices both read this order.
+    for entries in by_topic.values_mut() {
+        entries.sort_by_key(|e| e.stamp_ns);
+    }
     // The streams to synchronise: each camera's colour, then its depth.
     let mut streams = Vec::new();
     for c in &cameras {
@@ -294,23 +299,15 @@ pub fn read_bag(
             check_channel(channel, ty)?;
         }
         for topic in [&c.color_topic, &c.depth_topic] {
-            let mut stamps: Vec<u64> = by_topic[topic.as_str()]
-                .iter()
-                .map(|e| e.stamp_ns)
-                .collect();
-            stamps.sort_unstable();
             streams.push(Stream {
                 topic: topic.clone(),
-                stamps,
+                stamps: by_topic[topic.as_str()]
+                    .iter()
+                    .map(|e| e.stamp_ns)
+                    .collect(),
             });
         }
     }
-    // Entries sorted by stamp, so that sync indices map back to messages.
-    let sorted = |topic: &str| -> Vec<Entry> {
-        let mut v = by_topic[topic].clone();
-        v.sort_by_key(|e| e.stamp_ns);
-        v
-    };
     let at_ns = match query.time_s {
         Some(t) if t.is_finite() && t >= 0.0 => first_log.saturating_add((t * 1e9).round() as u64),
         Some(t) => {
@@ -332,11 +329,11 @@ pub fn read_bag(
             (2 * k, &c.color_topic, "color"),
             (2 * k + 1, &c.depth_topic, "depth"),
         ] {
-            let entry = sorted(topic)[chosen.indices[slot]];
+            let entry = by_topic[topic.as_str()][chosen.indices[slot]];
             wanted.insert(entry.ordinal, (k, role));
             stamps.push((topic.clone(), Time::from_nanos(entry.stamp_ns)));
         }
-        let infos = sorted(&c.info_topic);
+        let infos = &by_topic[c.info_topic.as_str()];
         // The latest calibration at or before the anchor, else the first.
         let i = infos.partition_point(|e| e.stamp_ns <= chosen.anchor_ns);
         let entry = infos[i.saturating_sub(1)];
