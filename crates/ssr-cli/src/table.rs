@@ -124,6 +124,10 @@ struct Cell {
     size: usize,
     affordance: String,
     reasoner: Option<String>,
+    /// Training time of the network the size counts (the reasoner for the
+    /// SSR rows, the affordance network otherwise), seconds, as its
+    /// checkpoint records it.
+    training_s: f64,
     seen: EpisodeReport,
     unseen: EpisodeReport,
     seen_relevance_exact: Option<f64>,
@@ -174,8 +178,8 @@ pub fn run(args: &TableArgs) -> anyhow::Result<()> {
         .unwrap_or_else(|| PathBuf::from("results/table"));
     let wanted =
         |family: &str| args.encoders.is_empty() || args.encoders.iter().any(|e| e == family);
-    // (agent, encoder family, size, affordance dir, reasoner dir)
-    let mut plan: Vec<(Agent, &'static str, usize, PathBuf, Option<PathBuf>)> = Vec::new();
+    // (agent, encoder family, size, training seconds, affordance dir, reasoner dir)
+    let mut plan: Vec<(Agent, &'static str, usize, f64, PathBuf, Option<PathBuf>)> = Vec::new();
     let mut oracles: Vec<(&'static str, PathBuf)> = Vec::new();
     for dir in &affordance {
         let meta = ssr_affordance::AffordanceMeta::read(dir)?;
@@ -189,7 +193,7 @@ pub fn run(args: &TableArgs) -> anyhow::Result<()> {
             }
         };
         if wanted(family) {
-            plan.push((agent, family, demos, dir.clone(), None));
+            plan.push((agent, family, demos, meta.run.elapsed_s, dir.clone(), None));
         }
     }
     for r in &reasoners {
@@ -204,7 +208,14 @@ pub fn run(args: &TableArgs) -> anyhow::Result<()> {
             .map(|(_, d)| d.clone());
         if let (Some(oracle), true) = (oracle, wanted(family)) {
             for agent in [Agent::SsrAllMask, Agent::SsrDetector] {
-                plan.push((agent, family, scenes, oracle.clone(), Some(r.clone())));
+                plan.push((
+                    agent,
+                    family,
+                    scenes,
+                    meta.run.elapsed_s,
+                    oracle.clone(),
+                    Some(r.clone()),
+                ));
             }
         }
     }
@@ -219,7 +230,7 @@ pub fn run(args: &TableArgs) -> anyhow::Result<()> {
         );
     }
     let mut cells = Vec::new();
-    for (agent, encoder, size, dir, reasoner) in plan {
+    for (agent, encoder, size, training_s, dir, reasoner) in plan {
         let run = |split| -> anyhow::Result<AgentResult> {
             let model = TrainedAffordance::load(&dir, clip.as_ref(), &device)?;
             let r = reasoner
@@ -255,6 +266,7 @@ pub fn run(args: &TableArgs) -> anyhow::Result<()> {
             size,
             affordance: dir.display().to_string(),
             reasoner: reasoner.map(|r| r.display().to_string()),
+            training_s,
             seen: seen.report,
             unseen: unseen.report,
             seen_relevance_exact: seen.relevance_exact,
@@ -273,8 +285,7 @@ pub fn run(args: &TableArgs) -> anyhow::Result<()> {
         "episodes_per_split": args.episodes,
         "view": args.view.name(),
         "metric": "success_at_0.10",
-        "cells": cells,
-        "summary": summaries,
+        "cells": summaries,
         "paper": paper,
     });
     let (md, json) = write_report(&out, &markdown, &serde_json::to_string_pretty(&value)?)?;
@@ -348,10 +359,11 @@ fn plot(summaries: &[Summary], view: View) -> ssr_core::RgbImage {
     size_plot(&title, &series)
 }
 
-/// Several runs' success at one cell of the table: their mean and range.
+/// Several runs' values at one cell of the table: their count, mean and
+/// range.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 struct Spread {
-    runs: usize,
+    count: usize,
     mean: f64,
     min: f64,
     max: f64,
@@ -369,7 +381,7 @@ impl Spread {
                 (lo.min(v), hi.max(v))
             });
         Some(Self {
-            runs: values.len(),
+            count: values.len(),
             mean: values.iter().sum::<f64>() / values.len() as f64,
             min,
             max,
@@ -377,19 +389,24 @@ impl Spread {
     }
 }
 
-/// Every run of one agent, encoder family and size, summarised per split.
+/// One cell of the table: every run of one agent, encoder family and
+/// size, their success at 0.10 m summarised per split, their training
+/// time, and the runs themselves.
 #[derive(Debug, Serialize)]
-struct Summary {
+struct Summary<'a> {
     agent: &'static str,
     encoder: &'static str,
     size: usize,
     seen: Spread,
     unseen: Spread,
+    /// Seconds each run's network took to train.
+    training_s: Spread,
+    runs: Vec<&'a Cell>,
 }
 
 /// The cells grouped by (agent, encoder, size), in the order they first
-/// appear, each group's success at 0.10 m summarised.
-fn summarize(cells: &[Cell]) -> Vec<Summary> {
+/// appear.
+fn summarize(cells: &[Cell]) -> Vec<Summary<'_>> {
     let mut out: Vec<Summary> = Vec::new();
     for c in cells {
         if out
@@ -402,10 +419,11 @@ fn summarize(cells: &[Cell]) -> Vec<Summary> {
             .iter()
             .filter(|d| (d.agent, d.encoder, d.size) == (c.agent, c.encoder, c.size))
             .collect();
-        let rates = |f: fn(&Cell) -> f64| group.iter().map(|d| f(d)).collect::<Vec<_>>();
-        if let (Some(seen), Some(unseen)) = (
-            Spread::of(&rates(|d| d.seen.success_010)),
-            Spread::of(&rates(|d| d.unseen.success_010)),
+        let values = |f: fn(&Cell) -> f64| group.iter().map(|d| f(d)).collect::<Vec<_>>();
+        if let (Some(seen), Some(unseen), Some(training_s)) = (
+            Spread::of(&values(|d| d.seen.success_010)),
+            Spread::of(&values(|d| d.unseen.success_010)),
+            Spread::of(&values(|d| d.training_s)),
         ) {
             out.push(Summary {
                 agent: c.agent,
@@ -413,21 +431,86 @@ fn summarize(cells: &[Cell]) -> Vec<Summary> {
                 size: c.size,
                 seen,
                 unseen,
+                training_s,
+                runs: group,
             });
         }
     }
     out
 }
 
+/// The table of how long each cell's networks took to train: minutes per
+/// run (the reasoner for the SSR rows, whose stage two is shared), the
+/// mean over runs with their range.
+fn training_times(summaries: &[Summary], sizes: &[usize], label_families: bool) -> String {
+    let mut out = String::from(
+        "\nTraining time per run, minutes of wall time on the machine that trained it (the \
+         reasoner's for the SSR rows; mean, with the range over runs):\n\n| network |",
+    );
+    for &s in sizes {
+        out += &format!(" {} |", size_label(s));
+    }
+    out += "\n|---|";
+    out += &"---|".repeat(sizes.len());
+    out += "\n";
+    // The two SSR agents share their reasoners: one row for both.
+    let row_of = |agent: &'static str| {
+        if agent == Agent::SsrAllMask.name() || agent == Agent::SsrDetector.name() {
+            "reasoner (ssr rows)"
+        } else {
+            agent
+        }
+    };
+    let mut rows: Vec<(&str, &str)> = Vec::new();
+    for s in summaries {
+        if !rows.contains(&(row_of(s.agent), s.encoder)) {
+            rows.push((row_of(s.agent), s.encoder));
+        }
+    }
+    for (name, family) in rows {
+        if label_families {
+            out += &format!("| {name} ({family}) |");
+        } else {
+            out += &format!("| {name} |");
+        }
+        for &size in sizes {
+            let cell = summaries
+                .iter()
+                .find(|c| row_of(c.agent) == name && c.encoder == family && c.size == size);
+            out += &match cell.map(|c| c.training_s) {
+                None => " - |".to_string(),
+                Some(t) if t.count == 1 => format!(" {:.1} |", t.mean / 60.0),
+                Some(t) => format!(
+                    " {:.1} [{:.1}-{:.1}] |",
+                    t.mean / 60.0,
+                    t.min / 60.0,
+                    t.max / 60.0
+                ),
+            };
+        }
+        out += "\n";
+    }
+    out
+}
+
+/// A size as the table's header writes it (`1k` for 1000).
+fn size_label(n: usize) -> String {
+    if n >= 1000 && n % 1000 == 0 {
+        format!("{}k", n / 1000)
+    } else {
+        n.to_string()
+    }
+}
+
 /// A table entry: the mean, and with several runs their range and count.
 fn entry(s: &Summary) -> String {
     let mean = format!("**{:.2} / {:.2}**", s.seen.mean, s.unseen.mean);
-    if s.seen.runs == 1 {
+    if s.seen.count == 1 {
         return mean;
     }
     format!(
         "{mean} [{:.2}-{:.2} / {:.2}-{:.2}, {} runs]",
-        s.seen.min, s.seen.max, s.unseen.min, s.unseen.max, s.seen.runs
+        s.seen.min, s.seen.max, s.unseen.min, s.unseen.max, s.seen.count
     )
 }
 
@@ -438,10 +521,6 @@ fn render(cells: &[Cell], summaries: &[Summary], episodes: u64, view: View) -> S
     sizes.extend(cells.iter().map(|c| c.size));
     sizes.sort_unstable();
     sizes.dedup();
-    let label = |n: usize| match n {
-        n if n >= 1000 && n % 1000 == 0 => format!("{}k", n / 1000),
-        n => n.to_string(),
-    };
     let mut out = format!(
         "Success at 0.10 m, seen / unseen, {episodes} test episodes per split, {}: **this \
          project** (the paper in parentheses). Sizes count demonstrations for the CLIPort rows and \
@@ -454,7 +533,7 @@ fn render(cells: &[Cell], summaries: &[Summary], episodes: u64, view: View) -> S
         }
     );
     for &s in &sizes {
-        out += &format!(" {} |", label(s));
+        out += &format!(" {} |", size_label(s));
     }
     out += "\n|---|";
     out += &"---|".repeat(sizes.len());
@@ -497,6 +576,7 @@ fn render(cells: &[Cell], summaries: &[Summary], episodes: u64, view: View) -> S
         }
         out += "\n";
     }
+    out += &training_times(summaries, &sizes, families.len() > 1);
     out += "\nEncoders: `light` learns a row per word; `lexicon` embeds colour words as a learned \
             function of their nominal CSS colour (the colour lexicon), so the unseen colours' \
             words get features from the seen ones; `clip` reads frozen CLIP features.\n";
@@ -536,6 +616,7 @@ pub(crate) mod tests {
             size,
             affordance: "a".into(),
             reasoner: None,
+            training_s: 60.0,
             seen: report(seen),
             unseen: report(unseen),
             seen_relevance_exact: None,
@@ -556,7 +637,8 @@ pub(crate) mod tests {
         assert_eq!(s.len(), 2);
         assert_eq!((s[0].size, s[1].size), (1000, 100_000));
         let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
-        assert_eq!(s[0].seen.runs, 3);
+        assert_eq!(s[0].seen.count, 3);
+        assert_eq!(s[0].runs.len(), 3);
         assert!(close(s[0].seen.mean, 0.85) && close(s[0].unseen.mean, 0.50));
         assert_eq!((s[0].seen.min, s[0].seen.max), (0.80, 0.90));
         assert_eq!((s[0].unseen.min, s[0].unseen.max), (0.40, 0.60));
@@ -572,6 +654,14 @@ pub(crate) mod tests {
         );
         // A single run is its value alone.
         assert!(row.contains("**0.97 / 0.64** (0.65 / 0.29)"), "{row}");
+        let times = table
+            .lines()
+            .find(|l| l.starts_with("| reasoner (ssr rows) |"))
+            .unwrap();
+        assert_eq!(
+            times,
+            "| reasoner (ssr rows) | - | 1.0 [1.0-1.0] | - | 1.0 |"
+        );
     }
 
     #[test]

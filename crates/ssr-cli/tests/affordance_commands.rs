@@ -456,7 +456,18 @@ fn the_table_lays_out_every_agent_beside_the_paper_per_encoder() {
         md.contains("Unseen split by colour") && md.contains("| colour |"),
         "{md}"
     );
-    assert!(cells[0]["unseen_by_color"]["colors"].is_object(), "{json}");
+    // Each cell: agent, size, both splits' spread, and its runs in full.
+    for c in cells {
+        for key in ["agent", "size", "seen", "unseen", "training_s"] {
+            assert!(!c[key].is_null(), "{key} missing: {c}");
+        }
+        assert_eq!(c["seen"]["count"], 1, "{c}");
+        let runs = c["runs"].as_array().unwrap();
+        assert_eq!(runs.len(), 1, "{c}");
+        assert!(runs[0]["unseen_by_color"]["colors"].is_object(), "{c}");
+        assert_eq!(runs[0]["seen"]["success_at_0.10"], c["seen"]["mean"], "{c}");
+    }
+    assert!(md.contains("Training time per run"), "{md}");
 
     // One family only: its rows, unlabelled.
     let (md, json) = table(&["--encoders", "lexicon"]);
