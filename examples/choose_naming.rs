@@ -36,20 +36,22 @@
 //! cargo run --release --example choose_naming -- [SCENES_PER_SET]
 //! ```
 
+#[path = "shared/naming_judge.rs"]
+mod naming_judge;
+
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
 use anyhow::Context;
 use candle_core::Device;
+use naming_judge::{observe, rates, Observed};
 use ssr::core::color_lexicon::{self, NamingCoordinates};
-use ssr::core::color_match::{vocabulary, ColorGroups, Naming};
+use ssr::core::color_match::Naming;
 use ssr::core::instruction::COLOR_WORDS;
-use ssr::core::request::Request;
-use ssr::core::{Detector, HeightmapGrid, ObjectKind, Observation, SceneObject};
+use ssr::core::{HeightmapGrid, Observation};
 use ssr::pipeline::{SegmentingDetector, TrainedCascade};
 use ssr::tabletop::{
-    observe_set_perturbed, ColorSplit, EpisodeSet, Partition, Perturbation, RelationScene,
-    SeedRange,
+    observe_set_perturbed, ColorSplit, EpisodeSet, Partition, Perturbation, SeedRange,
 };
 
 /// White-balance bounds tried (infinity: the table's full balance).
@@ -82,136 +84,6 @@ const ROWS: [(&str, &[Perturbation]); 8] = [
 /// The rows the choice maximises over: each colour perturbation, and
 /// every perturbation at once.
 const CHOSEN_ON: [&str; 4] = ["lighting", "object-colors", "table-color", "all"];
-
-/// A detection and the true colour and kind matched to it (within 2 cm),
-/// if any.
-type Matched = (SceneObject, Option<(String, ObjectKind)>);
-
-/// One observed validation scene: its instruction's colour words and kinds,
-/// the detections under each bound, and each detection's true colour.
-struct Observed {
-    split: ColorSplit,
-    row: &'static str,
-    words: Vec<(String, Option<ObjectKind>)>,
-    /// A task colour that no object of the scene has.
-    absent: Option<&'static str>,
-    /// Per bound: the detections, each with its truth.
-    detections: Vec<Vec<Matched>>,
-}
-
-/// The distinct colour words of an instruction's phrases, pick first, each
-/// with the kind its phrase names, as the referent checks gather them.
-fn colour_words(instruction: &str) -> anyhow::Result<Vec<(String, Option<ObjectKind>)>> {
-    let request = Request::parse(instruction)?;
-    let mut words = Vec::new();
-    for phrase in std::iter::once(&request.pick).chain(&request.references) {
-        phrase.push_color_words(&mut words);
-    }
-    Ok(words.into_iter().map(|(w, k)| (w.to_string(), k)).collect())
-}
-
-fn observe(
-    scene: &RelationScene,
-    split: ColorSplit,
-    grid: &HeightmapGrid,
-) -> anyhow::Result<Vec<Observed>> {
-    let mut out = Vec::new();
-    for (row, perturbations) in ROWS {
-        let observation = observe_set_perturbed(scene, grid, perturbations)?;
-        let truth = observation.ground_truth.clone().unwrap_or_default();
-        let present: Vec<&str> = truth
-            .iter()
-            .filter_map(|t| t.label.as_ref().map(|l| l.color.as_str()))
-            .collect();
-        let absent = COLOR_WORDS.into_iter().find(|c| !present.contains(c));
-        let mut detections = Vec::new();
-        for bound in BALANCE_BOUNDS {
-            let mut detector = SegmentingDetector::default();
-            detector.config.max_white_balance = bound;
-            let found = detector.detect(&observation.heightmap)?;
-            let matched = found
-                .into_iter()
-                .map(|d| {
-                    let p = grid.pixel_to_world(d.center);
-                    let t = truth
-                        .iter()
-                        .find(|t| (grid.pixel_to_world(t.center) - p).norm() < 0.02)
-                        .and_then(|t| t.label.as_ref())
-                        .map(|l| (l.color.clone(), l.kind));
-                    (d, t)
-                })
-                .collect();
-            detections.push(matched);
-        }
-        out.push(Observed {
-            split,
-            row,
-            words: colour_words(&observation.instruction)?,
-            absent,
-            detections,
-        });
-    }
-    Ok(out)
-}
-
-/// Whether every word names exactly its objects, and (when the scene lacks
-/// a task colour) whether that colour in the pick's place is refused.
-fn judge(o: &Observed, bound: usize, naming: &Naming) -> (bool, Option<bool>) {
-    let detections = &o.detections[bound];
-    let objects: Vec<&SceneObject> = detections.iter().map(|(d, _)| d).collect();
-    let words: Vec<(&str, Option<ObjectKind>)> =
-        o.words.iter().map(|(w, k)| (w.as_str(), *k)).collect();
-    let vocab = vocabulary(words.iter().map(|(w, _)| *w));
-    let groups = ColorGroups::new(&objects, &words, &vocab, naming);
-    let right = words.iter().all(|&(w, kind)| {
-        let mut named: Vec<u32> = groups.named(w, kind).to_vec();
-        let mut want: Vec<u32> = detections
-            .iter()
-            .filter(|(_, t)| t.as_ref().is_some_and(|(c, k)| c == w && Some(*k) == kind))
-            .map(|(d, _)| d.id)
-            .collect();
-        named.sort_unstable();
-        want.sort_unstable();
-        named == want
-    });
-    let refused = o.absent.filter(|_| !words.is_empty()).map(|absent| {
-        let mut probe = words.clone();
-        probe[0] = (absent, Some(ObjectKind::Block));
-        let vocab = vocabulary(probe.iter().map(|(w, _)| *w));
-        let groups = ColorGroups::new(&objects, &probe, &vocab, naming);
-        groups.named(absent, Some(ObjectKind::Block)).is_empty()
-    });
-    (right, refused)
-}
-
-/// Rates per (split, row): words right, absent refused.
-type Rates = BTreeMap<(&'static str, &'static str), (f64, f64)>;
-
-fn rates(observed: &[Observed], bound: usize, naming: &Naming) -> Rates {
-    let mut tally: BTreeMap<(&'static str, &'static str), [usize; 4]> = BTreeMap::new();
-    for o in observed {
-        let (right, refused) = judge(o, bound, naming);
-        let t = tally.entry((o.split.name(), o.row)).or_default();
-        t[0] += usize::from(right);
-        t[1] += 1;
-        if let Some(r) = refused {
-            t[2] += usize::from(r);
-            t[3] += 1;
-        }
-    }
-    tally
-        .into_iter()
-        .map(|(k, t)| {
-            (
-                k,
-                (
-                    t[0] as f64 / t[1].max(1) as f64,
-                    t[2] as f64 / t[3].max(1) as f64,
-                ),
-            )
-        })
-        .collect()
-}
 
 /// How often the nearest task word (under `gain` and `weight`) is each
 /// matched detection's own colour, per (split, row), with the shipped
@@ -282,11 +154,26 @@ fn main() -> anyhow::Result<()> {
         EpisodeSet::from_names(Some("on"), None)?,
         EpisodeSet::from_names(Some("left-of"), None)?,
     ];
+    // One detector per white-balance bound tried.
+    let detectors: Vec<SegmentingDetector> = BALANCE_BOUNDS
+        .iter()
+        .map(|&bound| {
+            let mut detector = SegmentingDetector::default();
+            detector.config.max_white_balance = bound;
+            detector
+        })
+        .collect();
     let mut observed = Vec::new();
     for split in [ColorSplit::Seen, ColorSplit::Unseen] {
         for set in sets {
             for seed in seeds.seeds() {
-                observed.extend(observe(&set.scene(split, seed)?, split, &grid)?);
+                observed.extend(observe(
+                    &set.scene(split, seed)?,
+                    split,
+                    &grid,
+                    &ROWS,
+                    &detectors,
+                )?);
             }
             eprintln!("observed {} {}", split.name(), set.name());
         }

@@ -48,6 +48,14 @@ pub const TABLE_MARGIN_M: f32 = 0.004;
 /// choose_naming`, `results/choose-naming.md`).
 pub const DEFAULT_MAX_WHITE_BALANCE: f32 = 0.03;
 
+/// How many cells in from its outline an object's colour is measured by
+/// default ([`AppearanceMeter::color_erosion_cells`]). Chosen on
+/// validation scenes of both colour splits among 0 to 3, by how often each
+/// instruction's colour words name exactly their objects, clean, under
+/// depth noise and under the colour perturbations (`cargo run --release
+/// --example choose_color_erosion`, `results/choose-color-erosion.md`).
+pub const DEFAULT_COLOR_EROSION_CELLS: usize = 3;
+
 /// Measures every object of `objects` on `heightmap` (by its mask) and
 /// attaches its [`Appearance`], with the white balance of the heightmap's
 /// open table (cells less than [`TABLE_MARGIN_M`] above its median
@@ -60,6 +68,7 @@ pub fn measure_objects(heightmap: &Heightmap, objects: &mut [SceneObject]) {
         balance: WhiteBalance::from_table(heightmap, median.max(0.0) + TABLE_MARGIN_M)
             .bounded(DEFAULT_MAX_WHITE_BALANCE),
         kind_rule: KindRule::default(),
+        color_erosion_cells: DEFAULT_COLOR_EROSION_CELLS,
     };
     let cols = heightmap.grid().cols();
     for object in objects {
@@ -203,17 +212,73 @@ impl Default for KindRule {
     }
 }
 
+/// For each of `cells` (row-major indices on a grid `cols` wide), how many
+/// 4-connected steps it lies inside the outline of `cells`, counted up to
+/// `max` (a cell whose neighbour is outside the set is at depth 0).
+fn inner_depth(cells: &[usize], cols: usize, max: usize) -> Vec<usize> {
+    if max == 0 || cells.is_empty() {
+        return vec![0; cells.len()];
+    }
+    let (lo, hi) = cells
+        .iter()
+        .fold((usize::MAX, 0), |(lo, hi), &i| (lo.min(i), hi.max(i)));
+    // The cells' bounding rows and columns, with a border of one cell so
+    // that every neighbour lookup stays inside.
+    let (r0, r1) = (lo / cols, hi / cols);
+    let (c0, c1) = cells.iter().fold((usize::MAX, 0), |(a, b), &i| {
+        (a.min(i % cols), b.max(i % cols))
+    });
+    let (h, w) = (r1 - r0 + 3, c1 - c0 + 3);
+    let local = |i: usize| (i / cols - r0 + 1) * w + (i % cols - c0 + 1);
+    let mut inside = vec![false; h * w];
+    for &i in cells {
+        inside[local(i)] = true;
+    }
+    let mut depth = vec![0usize; cells.len()];
+    let mut current = inside.clone();
+    for level in 1..=max {
+        let previous = current.clone();
+        let mut any = false;
+        for (k, &i) in cells.iter().enumerate() {
+            let j = local(i);
+            if previous[j]
+                && previous[j - 1]
+                && previous[j + 1]
+                && previous[j - w]
+                && previous[j + w]
+            {
+                depth[k] = level;
+                any = true;
+            } else {
+                current[j] = false;
+            }
+        }
+        if !any {
+            break;
+        }
+    }
+    depth
+}
+
 /// Measures an object's [`Appearance`] from its cells of a heightmap.
 ///
 /// The colour is the per-channel median of the balanced colours of its
-/// observed cells (a median ignores the fringe and the shaded side a view
-/// adds), converted to CIELAB (D65) with the sRGB formulas.
+/// observed cells away from its outline (a median ignores the fringe and
+/// the shaded side a view adds), converted to CIELAB (D65) with the sRGB
+/// formulas.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AppearanceMeter {
     /// The scene's white balance.
     pub balance: WhiteBalance,
     /// Block or bowl.
     pub kind_rule: KindRule,
+    /// The colour is measured on the cells at least this many 4-connected
+    /// steps inside the object's outline (0: on every cell). Depth noise
+    /// widens an outline by a ring of table and shaded wall (a white
+    /// bowl's median falls from the lit inside to a grey); the ring is a
+    /// cell or two wide. An object too small to keep any cell that deep is
+    /// measured on the deepest cells it has.
+    pub color_erosion_cells: usize,
 }
 
 impl AppearanceMeter {
@@ -235,11 +300,21 @@ impl AppearanceMeter {
     ) -> Appearance {
         let color = heightmap.color().as_slice();
         let height = heightmap.height().as_slice();
+        let depth = inner_depth(cells, heightmap.grid().cols(), self.color_erosion_cells);
+        let colored = |i: usize| color[i] != [0, 0, 0] && own(i);
+        // The deepest level that has a cell to measure.
+        let deepest = cells
+            .iter()
+            .zip(&depth)
+            .filter(|(&i, _)| colored(i))
+            .map(|(_, &d)| d)
+            .max()
+            .unwrap_or(0);
         let mut channels: [Vec<f32>; 3] = Default::default();
         let mut heights: Vec<f32> = Vec::with_capacity(cells.len());
-        for &i in cells {
+        for (&i, &d) in cells.iter().zip(&depth) {
             heights.push(height[i]);
-            if color[i] != [0, 0, 0] && own(i) {
+            if d >= deepest && colored(i) {
                 let c = self.balance.apply(color[i]);
                 for (k, v) in c.into_iter().enumerate() {
                     channels[k].push(v);
@@ -280,5 +355,87 @@ impl AppearanceMeter {
             height_m: top,
             footprint_m2,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ssr_core::{Grid, HeightmapGrid};
+
+    /// A heightmap of the Ravens grid: table grey, with a 9 x 9 object at
+    /// (20, 20) whose outer two rings are `ring` and whose inner 5 x 5 is
+    /// `core`, 3 cm high.
+    fn ringed_object(ring: [u8; 3], core: [u8; 3]) -> (Heightmap, Vec<usize>, usize) {
+        let grid = HeightmapGrid::ravens();
+        let (rows, cols) = grid.shape();
+        let mut color = Grid::new(rows, cols, [147u8; 3]);
+        let mut height = Grid::new(rows, cols, 0.0f32);
+        let mut cells = Vec::new();
+        for r in 20..29 {
+            for c in 20..29 {
+                let inner = (22..27).contains(&r) && (22..27).contains(&c);
+                color[(r, c)] = if inner { core } else { ring };
+                height[(r, c)] = 0.03;
+                cells.push(r * cols + c);
+            }
+        }
+        let heightmap = Heightmap::new(grid, color, height).unwrap();
+        (heightmap, cells, 24 * cols + 24)
+    }
+
+    fn meter(color_erosion_cells: usize) -> AppearanceMeter {
+        AppearanceMeter {
+            balance: WhiteBalance::default(),
+            kind_rule: KindRule::default(),
+            color_erosion_cells,
+        }
+    }
+
+    #[test]
+    fn depth_counts_steps_inside_the_outline() {
+        // A 5 x 5 square: ring 0, ring 1, centre 2.
+        let cols = 10;
+        let cells: Vec<usize> = (0..5)
+            .flat_map(|r| (0..5).map(move |c| r * cols + c))
+            .collect();
+        let depth = inner_depth(&cells, cols, 3);
+        let at = |r: usize, c: usize| depth[cells.iter().position(|&i| i == r * cols + c).unwrap()];
+        assert_eq!(
+            (at(0, 0), at(0, 2), at(1, 1), at(1, 3), at(2, 2)),
+            (0, 0, 1, 1, 2)
+        );
+        // Counting stops at `max`, and 0 measures every cell.
+        assert_eq!(inner_depth(&cells, cols, 1).iter().max(), Some(&1));
+        assert!(inner_depth(&cells, cols, 0).iter().all(|&d| d == 0));
+    }
+
+    #[test]
+    fn a_ring_of_table_around_an_object_does_not_colour_it() {
+        let white = [250u8; 3];
+        let (heightmap, cells, center) = ringed_object([147; 3], white);
+        // 56 ring cells outvote 25 white ones on the whole outline...
+        let all = meter(0).measure(&heightmap, &cells, center).lab;
+        assert!(all[0] < 65.0, "{all:?}");
+        // ... and two cells in, the object is white.
+        let inside = meter(2).measure(&heightmap, &cells, center).lab;
+        assert!(inside[0] > 95.0, "{inside:?}");
+    }
+
+    #[test]
+    fn an_object_thinner_than_the_erosion_is_measured_on_its_deepest_cells() {
+        let red = [220u8, 40, 40];
+        let (heightmap, cells, center) = ringed_object(red, red);
+        let lab = meter(10).measure(&heightmap, &cells, center).lab;
+        assert!(lab[1] > 40.0, "{lab:?}");
+        // Deep cells that are another object's: the object's own deepest.
+        let own = |i: usize| {
+            let (r, c) = (i / heightmap.grid().cols(), i % heightmap.grid().cols());
+            !((23..26).contains(&r) && (23..26).contains(&c))
+        };
+        let lab = meter(3)
+            .measure_colored_by(&heightmap, &cells, &own, center)
+            .lab;
+        assert!(lab[1] > 40.0 && lab[0] > 10.0, "{lab:?}");
     }
 }

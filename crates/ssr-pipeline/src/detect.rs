@@ -96,6 +96,11 @@ pub struct SegmentConfig {
     /// own tint is no reason to move the objects'.
     #[serde(default = "default_max_white_balance")]
     pub max_white_balance: f32,
+    /// How many cells in from its outline an object's colour is measured
+    /// ([`AppearanceMeter::color_erosion_cells`]): depth noise rings an
+    /// outline with table and shaded wall.
+    #[serde(default = "default_color_erosion_cells")]
+    pub color_erosion_cells: usize,
     /// At most this many objects are kept, the largest (the reasoner reads
     /// at most 16; misaligned views or clutter can add fringe components).
     pub max_objects: usize,
@@ -117,6 +122,7 @@ impl Default for SegmentConfig {
             neck_cells: default_neck_cells(),
             max_height_step_m: default_max_height_step_m(),
             max_white_balance: default_max_white_balance(),
+            color_erosion_cells: default_color_erosion_cells(),
             max_objects: 16,
             kind_rule: KindRule::default(),
         }
@@ -136,6 +142,12 @@ fn default_max_height_step_m() -> f32 {
 /// validation scenes (`cargo run --release --example choose_naming`).
 fn default_max_white_balance() -> f32 {
     ssr_geometry::appearance::DEFAULT_MAX_WHITE_BALANCE
+}
+
+/// [`ssr_geometry::appearance::DEFAULT_COLOR_EROSION_CELLS`], chosen on
+/// validation scenes (`cargo run --release --example choose_color_erosion`).
+fn default_color_erosion_cells() -> usize {
+    ssr_geometry::appearance::DEFAULT_COLOR_EROSION_CELLS
 }
 
 /// Half the task's smallest object (a block covers about 250 cells of
@@ -179,6 +191,7 @@ impl SegmentingDetector {
         let meter = AppearanceMeter {
             balance: WhiteBalance::from_table(heightmap, threshold).bounded(cfg.max_white_balance),
             kind_rule: cfg.kind_rule,
+            color_erosion_cells: cfg.color_erosion_cells,
         };
         let level = |a: usize, b: usize| (height[a] - height[b]).abs() <= cfg.max_height_step_m;
         let chroma = |i: usize| {

@@ -1,0 +1,148 @@
+//! Chooses how many cells in from its outline an object's colour is
+//! measured (`ssr_geometry::appearance::DEFAULT_COLOR_EROSION_CELLS`), on
+//! validation scenes, and records what it tried in
+//! `results/choose-color-erosion.md`.
+//!
+//! Depth noise widens a detected outline by a ring of table and shaded
+//! wall, and the median colour of a white bowl falls towards grey. For
+//! each candidate (0 to 3 cells), on validation scenes of the middle task
+//! and two relations, both colour splits, clean, under depth noise and
+//! under each colour perturbation: how often every colour word of the
+//! instruction names exactly the detections of its colour and kind, and
+//! how often a task colour absent from the table, put in place of the
+//! pick's, names none (the shipped naming settings). The rule: among the
+//! candidates that name the clean scenes' words right at least 0.99 of the
+//! time and refuse at least 0.98 of the clean absent colours, on each
+//! split, the one whose words are right most often under depth noise,
+//! lighting, object colours, table colour and all eleven at once (mean
+//! over both splits); ties go to the fewer cells.
+//!
+//! The must-refuse set and the test episodes enter no choice: their seeds
+//! lie outside the validation partition.
+//!
+//! ```sh
+//! cargo run --release --example choose_color_erosion -- [SCENES_PER_SET]
+//! ```
+
+#[path = "shared/naming_judge.rs"]
+mod naming_judge;
+
+use std::fmt::Write as _;
+
+use anyhow::Context;
+use naming_judge::{observe, rates};
+use ssr::core::color_match::Naming;
+use ssr::core::HeightmapGrid;
+use ssr::geometry::appearance::DEFAULT_COLOR_EROSION_CELLS;
+use ssr::pipeline::SegmentingDetector;
+use ssr::tabletop::{ColorSplit, EpisodeSet, Partition, Perturbation, SeedRange};
+
+/// Erosions tried (cells).
+const EROSIONS: [usize; 4] = [0, 1, 2, 3];
+
+/// The conditions observed (none first).
+const ROWS: [(&str, &[Perturbation]); 6] = [
+    ("none", &[]),
+    ("depth-noise", &[Perturbation::DepthNoise]),
+    ("lighting", &[Perturbation::Lighting]),
+    ("object-colors", &[Perturbation::ObjectColors]),
+    ("table-color", &[Perturbation::TableColor]),
+    ("all", &Perturbation::ALL),
+];
+
+fn main() -> anyhow::Result<()> {
+    let scenes: u64 = std::env::args()
+        .nth(1)
+        .map_or(Ok(40), |a| a.parse())
+        .context("SCENES_PER_SET")?;
+    let seeds = SeedRange::new(Partition::Validation, 0, scenes)?;
+    let grid = HeightmapGrid::ravens();
+    let sets = [
+        EpisodeSet::Middle,
+        EpisodeSet::from_names(Some("on"), None)?,
+        EpisodeSet::from_names(Some("left-of"), None)?,
+    ];
+    let detectors: Vec<SegmentingDetector> = EROSIONS
+        .iter()
+        .map(|&cells| {
+            let mut detector = SegmentingDetector::default();
+            detector.config.color_erosion_cells = cells;
+            detector
+        })
+        .collect();
+    let mut observed = Vec::new();
+    for split in [ColorSplit::Seen, ColorSplit::Unseen] {
+        for set in sets {
+            for seed in seeds.seeds() {
+                let scene = set.scene(split, seed)?;
+                observed.extend(observe(&scene, split, &grid, &ROWS, &detectors)?);
+            }
+            eprintln!("observed {} {}", split.name(), set.name());
+        }
+    }
+    let naming = Naming::default();
+    let mut out = format!(
+        "Colour erosion: how many cells in from its outline an object's colour is measured, \
+         chosen on {scenes} validation scenes per colour split of each of middle, on and left-of, \
+         through the fused cameras (`cargo run --release --example choose_color_erosion -- \
+         {scenes}`), with the shipped naming (margin {}, spread {}). `words` is the share of \
+         scenes whose every instruction colour word names exactly the detections of its colour \
+         and kind (seen / unseen); `absent` the share of clean scenes where a task colour absent \
+         from the table, in the pick's place, names nothing.\n\n\
+         | cells | clean words | clean absent refused |",
+        naming.margin, naming.same_color_spread
+    );
+    for (row, _) in &ROWS[1..] {
+        write!(out, " {row} |")?;
+    }
+    out += " mean of the perturbed |\n|---|---|---|";
+    out += &"---|".repeat(ROWS.len());
+    out += "\n";
+    let mut best: Option<((f64, i64), usize)> = None;
+    for (k, cells) in EROSIONS.iter().enumerate() {
+        let r = rates(&observed, k, &naming);
+        let at = |split: &'static str, row: &'static str| r[&(split, row)];
+        let pair = |row: &'static str, f: fn((f64, f64)) -> f64| {
+            format!("{:.3} / {:.3}", f(at("seen", row)), f(at("unseen", row)))
+        };
+        let perturbed: Vec<&str> = ROWS[1..].iter().map(|(row, _)| *row).collect();
+        let mean = perturbed
+            .iter()
+            .flat_map(|row| ["seen", "unseen"].map(|s| at(s, row).0))
+            .sum::<f64>()
+            / (2 * perturbed.len()) as f64;
+        let admissible = ["seen", "unseen"]
+            .iter()
+            .all(|s| at(s, "none").0 >= 0.99 && at(s, "none").1 >= 0.98);
+        write!(
+            out,
+            "| {cells} | {} | {} |",
+            pair("none", |v| v.0),
+            pair("none", |v| v.1)
+        )?;
+        for row in &perturbed {
+            write!(out, " {} |", pair(row, |v| v.0))?;
+        }
+        writeln!(
+            out,
+            " {mean:.3}{} |",
+            if admissible { "" } else { " (not admissible)" }
+        )?;
+        let key = (mean, -(*cells as i64));
+        if admissible && best.as_ref().is_none_or(|(b, _)| key > *b) {
+            best = Some((key, *cells));
+        }
+    }
+    let Some((_, chosen)) = best else {
+        anyhow::bail!("no erosion names the clean scenes right and refuses the absent colours");
+    };
+    writeln!(
+        out,
+        "\nChosen: {chosen} cells (shipped: {DEFAULT_COLOR_EROSION_CELLS})."
+    )?;
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("results/choose-color-erosion.md");
+    std::fs::write(&path, &out).with_context(|| format!("cannot write {}", path.display()))?;
+    println!("{out}");
+    Ok(())
+}

@@ -1,0 +1,145 @@
+//! What the examples that choose the colour naming's settings share:
+//! validation scenes observed under perturbations with several detectors,
+//! and whether each instruction's colour words name exactly their objects.
+//! Included by `choose_naming` and `choose_color_erosion`.
+
+use std::collections::BTreeMap;
+
+use ssr::core::color_match::{vocabulary, ColorGroups, Naming};
+use ssr::core::instruction::COLOR_WORDS;
+use ssr::core::request::Request;
+use ssr::core::{Detector, HeightmapGrid, ObjectKind, SceneObject};
+use ssr::pipeline::SegmentingDetector;
+use ssr::tabletop::{observe_set_perturbed, ColorSplit, Perturbation, RelationScene};
+
+/// A detection and the true colour and kind matched to it (within 2 cm),
+/// if any.
+pub type Matched = (SceneObject, Option<(String, ObjectKind)>);
+
+/// One observed validation scene: its instruction's colour words and kinds,
+/// the detections of each detector tried, and each detection's true colour.
+pub struct Observed {
+    pub split: ColorSplit,
+    pub row: &'static str,
+    pub words: Vec<(String, Option<ObjectKind>)>,
+    /// A task colour that no object of the scene has.
+    pub absent: Option<&'static str>,
+    /// Per detector: the detections, each with its truth.
+    pub detections: Vec<Vec<Matched>>,
+}
+
+/// The distinct colour words of an instruction's phrases, pick first, each
+/// with the kind its phrase names, as the referent checks gather them.
+pub fn colour_words(instruction: &str) -> anyhow::Result<Vec<(String, Option<ObjectKind>)>> {
+    let request = Request::parse(instruction)?;
+    let mut words = Vec::new();
+    for phrase in std::iter::once(&request.pick).chain(&request.references) {
+        phrase.push_color_words(&mut words);
+    }
+    Ok(words.into_iter().map(|(w, k)| (w.to_string(), k)).collect())
+}
+
+/// `scene` observed under each of `rows` (a name and its perturbations),
+/// its objects found by each of `detectors`.
+pub fn observe(
+    scene: &RelationScene,
+    split: ColorSplit,
+    grid: &HeightmapGrid,
+    rows: &[(&'static str, &[Perturbation])],
+    detectors: &[SegmentingDetector],
+) -> anyhow::Result<Vec<Observed>> {
+    let mut out = Vec::new();
+    for &(row, perturbations) in rows {
+        let observation = observe_set_perturbed(scene, grid, perturbations)?;
+        let truth = observation.ground_truth.clone().unwrap_or_default();
+        let present: Vec<&str> = truth
+            .iter()
+            .filter_map(|t| t.label.as_ref().map(|l| l.color.as_str()))
+            .collect();
+        let absent = COLOR_WORDS.into_iter().find(|c| !present.contains(c));
+        let mut detections = Vec::new();
+        for detector in detectors {
+            let found = detector.detect(&observation.heightmap)?;
+            let matched = found
+                .into_iter()
+                .map(|d| {
+                    let p = grid.pixel_to_world(d.center);
+                    let t = truth
+                        .iter()
+                        .find(|t| (grid.pixel_to_world(t.center) - p).norm() < 0.02)
+                        .and_then(|t| t.label.as_ref())
+                        .map(|l| (l.color.clone(), l.kind));
+                    (d, t)
+                })
+                .collect();
+            detections.push(matched);
+        }
+        out.push(Observed {
+            split,
+            row,
+            words: colour_words(&observation.instruction)?,
+            absent,
+            detections,
+        });
+    }
+    Ok(out)
+}
+
+/// Whether every word names exactly its objects, and (when the scene lacks
+/// a task colour) whether that colour in the pick's place is refused.
+pub fn judge(o: &Observed, detector: usize, naming: &Naming) -> (bool, Option<bool>) {
+    let detections = &o.detections[detector];
+    let objects: Vec<&SceneObject> = detections.iter().map(|(d, _)| d).collect();
+    let words: Vec<(&str, Option<ObjectKind>)> =
+        o.words.iter().map(|(w, k)| (w.as_str(), *k)).collect();
+    let vocab = vocabulary(words.iter().map(|(w, _)| *w));
+    let groups = ColorGroups::new(&objects, &words, &vocab, naming);
+    let right = words.iter().all(|&(w, kind)| {
+        let mut named: Vec<u32> = groups.named(w, kind).to_vec();
+        let mut want: Vec<u32> = detections
+            .iter()
+            .filter(|(_, t)| t.as_ref().is_some_and(|(c, k)| c == w && Some(*k) == kind))
+            .map(|(d, _)| d.id)
+            .collect();
+        named.sort_unstable();
+        want.sort_unstable();
+        named == want
+    });
+    let refused = o.absent.filter(|_| !words.is_empty()).map(|absent| {
+        let mut probe = words.clone();
+        probe[0] = (absent, Some(ObjectKind::Block));
+        let vocab = vocabulary(probe.iter().map(|(w, _)| *w));
+        let groups = ColorGroups::new(&objects, &probe, &vocab, naming);
+        groups.named(absent, Some(ObjectKind::Block)).is_empty()
+    });
+    (right, refused)
+}
+
+/// Rates per (split, row): words right, absent refused.
+pub type Rates = BTreeMap<(&'static str, &'static str), (f64, f64)>;
+
+pub fn rates(observed: &[Observed], detector: usize, naming: &Naming) -> Rates {
+    let mut tally: BTreeMap<(&'static str, &'static str), [usize; 4]> = BTreeMap::new();
+    for o in observed {
+        let (right, refused) = judge(o, detector, naming);
+        let t = tally.entry((o.split.name(), o.row)).or_default();
+        t[0] += usize::from(right);
+        t[1] += 1;
+        if let Some(r) = refused {
+            t[2] += usize::from(r);
+            t[3] += 1;
+        }
+    }
+    tally
+        .into_iter()
+        .map(|(k, t)| {
+            (
+                k,
+                (
+                    t[0] as f64 / t[1].max(1) as f64,
+                    t[2] as f64 / t[3].max(1) as f64,
+                ),
+            )
+        })
+        .collect()
+}
