@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Rewrites every file under results/ from the shipped weights: the paper's
 # table through the cameras and top-down, the relations' table, the
-# 500-episode evaluations, the reasoner's selection figures and the
+# choices of the settings (examples/choose_*), the 500-episode
+# evaluations, the reasoner's selection figures and the
 # robustness runs. Each file is written to a temporary sibling and
 # renamed, so an interrupted run leaves the previous files whole. About
 # 90 minutes on two cores.
@@ -30,6 +31,7 @@ set -x
 "$ssr" table --tasks all --view cameras --episodes 100 --out results/table-relations
 cargo run --release --example choose_height_step -- 30
 cargo run --release --example choose_naming -- 40
+cargo run --release --example choose_color_erosion -- 40
 for split in seen unseen; do
     to_file "results/eval-ssr-detector-cameras-$split-500.json" \
         "$ssr" eval --agent ssr-detector --view cameras --split "$split" --episodes 500 --json
