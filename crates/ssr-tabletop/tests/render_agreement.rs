@@ -96,3 +96,44 @@ fn fused_cameras_leave_no_hole_in_the_open_table() {
         );
     }
 }
+
+/// The colour erosion (`AppearanceMeter::color_erosion_cells`) moves no
+/// colour measured on the top-down render, whose outlines are exact: the
+/// reasoner's training features do not depend on it.
+#[test]
+fn the_colour_erosion_moves_no_colour_of_the_top_down_render() {
+    use ssr_geometry::appearance::{AppearanceMeter, KindRule, WhiteBalance};
+    use ssr_tabletop::{ground_truth_objects, Partition, SeedRange};
+    let grid = HeightmapGrid::ravens();
+    let seeds = SeedRange::new(Partition::Train, 0, 20).unwrap();
+    let mut measured = 0;
+    for split in [ColorSplit::Seen, ColorSplit::Unseen] {
+        for seed in seeds.seeds() {
+            let scene = Scene::sample(split, seed).unwrap();
+            let top = render_topdown(&scene.objects, &grid);
+            for object in ground_truth_objects(&scene, &top).unwrap() {
+                let cells: Vec<usize> = (0..object.mask.as_slice().len())
+                    .filter(|&i| object.mask.as_slice()[i])
+                    .collect();
+                let center = object.center.row * grid.cols() + object.center.col;
+                let lab = |color_erosion_cells| {
+                    AppearanceMeter {
+                        balance: WhiteBalance::default(),
+                        kind_rule: KindRule::default(),
+                        color_erosion_cells,
+                    }
+                    .measure(&top.heightmap, &cells, center)
+                    .lab
+                };
+                let (whole, inside) = (lab(0), lab(3));
+                assert!(
+                    whole.iter().zip(inside).all(|(a, b)| (a - b).abs() < 0.5),
+                    "seed {seed}: object {} measured {whole:?} on its outline, {inside:?} inside",
+                    object.id
+                );
+                measured += 1;
+            }
+        }
+    }
+    assert!(measured > 200, "{measured} objects");
+}
