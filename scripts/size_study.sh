@@ -10,7 +10,9 @@
 #   - the reasoner at 100, 1k, 10k and 100k scenes of the middle task,
 #     4000 steps each (the shipped recipe's step budget at every size),
 #     seeds 1 and 2: the SSR rows (ssr-all-mask and ssr-detector), whose
-#     stage two is this study's CLIPort oracle at 1000 demonstrations;
+#     stage two is this study's CLIPort oracle at 100 demonstrations for
+#     the reasoners of 100 scenes and at 1000 above (the paper's: the
+#     affordance network learns from at most 1000);
 #   - CLIPort (light encoder, no attention) and the CLIPort oracle (lexicon,
 #     oracle attention) at 100 and 1000 demonstrations through the fused
 #     cameras under every perturbation: 1000 steps at 100 demonstrations,
@@ -78,9 +80,10 @@ wait "$a" || status=1
 wait "$b" || status=1
 [ "$status" -eq 0 ] || exit "$status"
 
-# The first oracle network given is the SSR rows' stage two.
-args=(--affordance "$out/oracle-1000-s1")
-for dir in "$out"/oracle-100-s* "$out"/cliport-*; do
+# `ssr table` pairs each reasoner with the oracle network of the most
+# demonstrations not above its scenes, the first given among equals: seed 1.
+args=()
+for dir in "$out"/oracle-* "$out"/cliport-*; do
   args+=(--affordance "$dir")
 done
 for dir in "$out"/reasoner-*; do

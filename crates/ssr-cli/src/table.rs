@@ -80,8 +80,12 @@ pub struct TableArgs {
     affordance: Vec<PathBuf>,
     /// Reasoner checkpoint folders (repeatable; default weights/reasoner
     /// and weights/reasoner-light). Each is an entry of both SSR rows at
-    /// its number of training scenes, with the first oracle affordance
-    /// folder of its encoder family as stage two (else the first oracle).
+    /// its number of training scenes. Its stage two is the oracle network
+    /// of its encoder family (else of any) trained on the most
+    /// demonstrations not above its number of scenes, the first given
+    /// among equals (else the one on the fewest): as in the paper, the
+    /// affordance network learns from as many demonstrations as the
+    /// reasoner up to the largest given.
     #[arg(long = "reasoner")]
     reasoner: Vec<PathBuf>,
     /// Test episodes per split.
@@ -115,7 +119,19 @@ pub struct TableArgs {
     clip: crate::clip_files::ClipArgs,
 }
 
-/// One evaluated cell.
+/// One run to evaluate: an agent, its encoder family and training-set
+/// size, how long the network its size counts took to train, and its
+/// checkpoint folders.
+struct Planned {
+    agent: Agent,
+    encoder: &'static str,
+    size: usize,
+    training_s: f64,
+    affordance: PathBuf,
+    reasoner: Option<PathBuf>,
+}
+
+/// One evaluated run (a cell of the table holds one or several).
 #[derive(Debug, Serialize)]
 struct Cell {
     agent: &'static str,
@@ -178,9 +194,9 @@ pub fn run(args: &TableArgs) -> anyhow::Result<()> {
         .unwrap_or_else(|| PathBuf::from("results/table"));
     let wanted =
         |family: &str| args.encoders.is_empty() || args.encoders.iter().any(|e| e == family);
-    // (agent, encoder family, size, training seconds, affordance dir, reasoner dir)
-    let mut plan: Vec<(Agent, &'static str, usize, f64, PathBuf, Option<PathBuf>)> = Vec::new();
-    let mut oracles: Vec<(&'static str, PathBuf)> = Vec::new();
+    let mut plan: Vec<Planned> = Vec::new();
+    // (encoder family, demonstrations, folder) of each oracle network.
+    let mut oracles: Vec<(&'static str, usize, PathBuf)> = Vec::new();
     for dir in &affordance {
         let meta = ssr_affordance::AffordanceMeta::read(dir)?;
         let family = meta.network.family();
@@ -188,34 +204,36 @@ pub fn run(args: &TableArgs) -> anyhow::Result<()> {
         let agent = match meta.attention() {
             AttentionSource::None => Agent::Cliport,
             AttentionSource::Oracle => {
-                oracles.push((family, dir.clone()));
+                oracles.push((family, demos, dir.clone()));
                 Agent::CliportOracle
             }
         };
         if wanted(family) {
-            plan.push((agent, family, demos, meta.run.elapsed_s, dir.clone(), None));
+            plan.push(Planned {
+                agent,
+                encoder: family,
+                size: demos,
+                training_s: meta.run.elapsed_s,
+                affordance: dir.clone(),
+                reasoner: None,
+            });
         }
     }
     for r in &reasoners {
         let meta = ReasonerMeta::read(r)?;
         let family = meta.encoder.family();
         let scenes = meta.run.training.map_or(0, |t| t.scenes);
-        // Stage two: the oracle network of the same family, else the first.
-        let oracle = oracles
-            .iter()
-            .find(|(f, _)| *f == family)
-            .or(oracles.first())
-            .map(|(_, d)| d.clone());
+        let oracle = stage_two(&oracles, family, scenes);
         if let (Some(oracle), true) = (oracle, wanted(family)) {
             for agent in [Agent::SsrAllMask, Agent::SsrDetector] {
-                plan.push((
+                plan.push(Planned {
                     agent,
-                    family,
-                    scenes,
-                    meta.run.elapsed_s,
-                    oracle.clone(),
-                    Some(r.clone()),
-                ));
+                    encoder: family,
+                    size: scenes,
+                    training_s: meta.run.elapsed_s,
+                    affordance: oracle.clone(),
+                    reasoner: Some(r.clone()),
+                });
             }
         }
     }
@@ -230,7 +248,15 @@ pub fn run(args: &TableArgs) -> anyhow::Result<()> {
         );
     }
     let mut cells = Vec::new();
-    for (agent, encoder, size, training_s, dir, reasoner) in plan {
+    for Planned {
+        agent,
+        encoder,
+        size,
+        training_s,
+        affordance: dir,
+        reasoner,
+    } in plan
+    {
         let run = |split| -> anyhow::Result<AgentResult> {
             let model = TrainedAffordance::load(&dir, clip.as_ref(), &device)?;
             let r = reasoner
@@ -298,6 +324,41 @@ pub fn run(args: &TableArgs) -> anyhow::Result<()> {
         png.display()
     );
     Ok(())
+}
+
+/// The SSR rows' stage two for a reasoner of `family` trained on `scenes`:
+/// among the oracle networks of that family (of any, when it has none),
+/// the one trained on the most demonstrations not above `scenes` (the
+/// paper trains the affordance network on at most 1000, and on as many as
+/// the reasoner below that), else the one on the fewest; the first given
+/// among equals.
+fn stage_two(
+    oracles: &[(&'static str, usize, PathBuf)],
+    family: &str,
+    scenes: usize,
+) -> Option<PathBuf> {
+    let same: Vec<&(&str, usize, PathBuf)> =
+        oracles.iter().filter(|(f, _, _)| *f == family).collect();
+    let pool = if same.is_empty() {
+        oracles.iter().collect()
+    } else {
+        same
+    };
+    let within = pool.iter().filter(|(_, demos, _)| *demos <= scenes).fold(
+        None::<&&(&str, usize, PathBuf)>,
+        |best, o| match best {
+            Some(b) if b.1 >= o.1 => Some(b),
+            _ => Some(o),
+        },
+    );
+    let fewest = || {
+        pool.iter()
+            .fold(None::<&&(&str, usize, PathBuf)>, |best, o| match best {
+                Some(b) if b.1 <= o.1 => Some(b),
+                _ => Some(o),
+            })
+    };
+    within.or_else(fewest).map(|(_, _, dir)| dir.clone())
 }
 
 /// The data-efficiency plot of `summaries`: a line per agent and encoder
@@ -444,8 +505,10 @@ fn summarize(cells: &[Cell]) -> Vec<Summary<'_>> {
 /// mean over runs with their range.
 fn training_times(summaries: &[Summary], sizes: &[usize], label_families: bool) -> String {
     let mut out = String::from(
-        "\nTraining time per run, minutes of wall time on the machine that trained it (the \
-         reasoner's for the SSR rows; mean, with the range over runs):\n\n| network |",
+        "\nTraining time per run: minutes in training steps, as each checkpoint records them \
+         on the machine that trained it (the reasoner's for the SSR rows; mean, with the range \
+         over runs; rendering the training data comes before and is not counted):\n\n| \
+         network |",
     );
     for &s in sizes {
         out += &format!(" {} |", size_label(s));
@@ -456,7 +519,7 @@ fn training_times(summaries: &[Summary], sizes: &[usize], label_families: bool) 
     // The two SSR agents share their reasoners: one row for both.
     let row_of = |agent: &'static str| {
         if agent == Agent::SsrAllMask.name() || agent == Agent::SsrDetector.name() {
-            "reasoner (ssr rows)"
+            "reasoner"
         } else {
             agent
         }
@@ -467,6 +530,15 @@ fn training_times(summaries: &[Summary], sizes: &[usize], label_families: bool) 
             rows.push((row_of(s.agent), s.encoder));
         }
     }
+    // In the paper's order of agents (the reasoner's row where the SSR
+    // agents stand), then by family.
+    let rank = |name: &str| {
+        PAPER
+            .iter()
+            .position(|(a, _)| row_of(a.name()) == name)
+            .unwrap_or(PAPER.len())
+    };
+    rows.sort_by_key(|&(name, family)| (rank(name), family));
     for (name, family) in rows {
         if label_families {
             out += &format!("| {name} ({family}) |");
@@ -495,7 +567,7 @@ fn training_times(summaries: &[Summary], sizes: &[usize], label_families: bool) 
 
 /// A size as the table's header writes it (`1k` for 1000).
 fn size_label(n: usize) -> String {
-    if n >= 1000 && n % 1000 == 0 {
+    if n >= 1000 && n.is_multiple_of(1000) {
         format!("{}k", n / 1000)
     } else {
         n.to_string()
@@ -524,8 +596,9 @@ fn render(cells: &[Cell], summaries: &[Summary], episodes: u64, view: View) -> S
     let mut out = format!(
         "Success at 0.10 m, seen / unseen, {episodes} test episodes per split, {}: **this \
          project** (the paper in parentheses). Sizes count demonstrations for the CLIPort rows and \
-         reasoner training scenes for the SSR rows (whose affordance network is the CLIPort \
-         oracle's). Where a size has several runs, the entry is their mean, with their range and \
+         reasoner training scenes for the SSR rows (whose affordance network is a CLIPort \
+         oracle network of as many demonstrations as the reasoner has scenes, up to the most \
+         given). Where a size has several runs, the entry is their mean, with their range and \
          count in brackets.\n\n| agent |",
         match view {
             View::TopDown => "observed by the direct top-down render",
@@ -632,10 +705,11 @@ pub(crate) mod tests {
             cell(Agent::SsrDetector, 100_000, 0.97, 0.64),
             cell(Agent::SsrDetector, 1000, 0.80, 0.50),
             cell(Agent::SsrDetector, 1000, 0.85, 0.40),
+            cell(Agent::CliportOracle, 100, 0.30, 0.20),
         ];
         let s = summarize(&cells);
-        assert_eq!(s.len(), 2);
-        assert_eq!((s[0].size, s[1].size), (1000, 100_000));
+        assert_eq!(s.len(), 3);
+        assert_eq!((s[0].size, s[1].size, s[2].size), (1000, 100_000, 100));
         let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
         assert_eq!(s[0].seen.count, 3);
         assert_eq!(s[0].runs.len(), 3);
@@ -656,12 +730,30 @@ pub(crate) mod tests {
         assert!(row.contains("**0.97 / 0.64** (0.65 / 0.29)"), "{row}");
         let times = table
             .lines()
-            .find(|l| l.starts_with("| reasoner (ssr rows) |"))
+            .find(|l| l.starts_with("| reasoner |"))
             .unwrap();
-        assert_eq!(
-            times,
-            "| reasoner (ssr rows) | - | 1.0 [1.0-1.0] | - | 1.0 |"
-        );
+        assert_eq!(times, "| reasoner | - | 1.0 [1.0-1.0] | - | 1.0 |");
+    }
+
+    #[test]
+    fn stage_two_is_the_family_oracle_of_the_most_demonstrations_within_the_scenes() {
+        let o = |family, demos, dir: &str| (family, demos, PathBuf::from(dir));
+        let oracles = [
+            o("lexicon", 1000, "lex-1000"),
+            o("light", 100, "light-100"),
+            o("lexicon", 100, "lex-100-a"),
+            o("lexicon", 100, "lex-100-b"),
+        ];
+        let pick = |family, scenes| stage_two(&oracles, family, scenes).unwrap();
+        assert_eq!(pick("lexicon", 100), PathBuf::from("lex-100-a"));
+        assert_eq!(pick("lexicon", 999), PathBuf::from("lex-100-a"));
+        assert_eq!(pick("lexicon", 100_000), PathBuf::from("lex-1000"));
+        // Fewer scenes than any network's demonstrations: the fewest.
+        assert_eq!(pick("lexicon", 10), PathBuf::from("lex-100-a"));
+        assert_eq!(pick("light", 100_000), PathBuf::from("light-100"));
+        // A family without an oracle network borrows from the others.
+        assert_eq!(pick("clip", 1000), PathBuf::from("lex-1000"));
+        assert_eq!(stage_two(&[], "lexicon", 1000), None);
     }
 
     #[test]
