@@ -30,12 +30,11 @@ mod naming_judge;
 use std::fmt::Write as _;
 
 use anyhow::Context;
-use naming_judge::{observe, rates};
+use naming_judge::{admissible, mean_words, observe_validation, pair, rates};
 use ssr::core::color_match::Naming;
-use ssr::core::HeightmapGrid;
 use ssr::geometry::appearance::DEFAULT_COLOR_EROSION_CELLS;
 use ssr::pipeline::SegmentingDetector;
-use ssr::tabletop::{ColorSplit, EpisodeSet, Partition, Perturbation, SeedRange};
+use ssr::tabletop::Perturbation;
 
 /// Erosions tried (cells).
 const EROSIONS: [usize; 4] = [0, 1, 2, 3];
@@ -55,13 +54,6 @@ fn main() -> anyhow::Result<()> {
         .nth(1)
         .map_or(Ok(40), |a| a.parse())
         .context("SCENES_PER_SET")?;
-    let seeds = SeedRange::new(Partition::Validation, 0, scenes)?;
-    let grid = HeightmapGrid::ravens();
-    let sets = [
-        EpisodeSet::Middle,
-        EpisodeSet::from_names(Some("on"), None)?,
-        EpisodeSet::from_names(Some("left-of"), None)?,
-    ];
     let detectors: Vec<SegmentingDetector> = EROSIONS
         .iter()
         .map(|&cells| {
@@ -70,16 +62,7 @@ fn main() -> anyhow::Result<()> {
             detector
         })
         .collect();
-    let mut observed = Vec::new();
-    for split in [ColorSplit::Seen, ColorSplit::Unseen] {
-        for set in sets {
-            for seed in seeds.seeds() {
-                let scene = set.scene(split, seed)?;
-                observed.extend(observe(&scene, split, &grid, &ROWS, &detectors)?);
-            }
-            eprintln!("observed {} {}", split.name(), set.name());
-        }
-    }
+    let observed = observe_validation(scenes, &ROWS, &detectors)?;
     let naming = Naming::default();
     let mut out = format!(
         "Colour erosion: how many cells in from its outline an object's colour is measured, \
@@ -101,27 +84,17 @@ fn main() -> anyhow::Result<()> {
     let mut best: Option<((f64, i64), usize)> = None;
     for (k, cells) in EROSIONS.iter().enumerate() {
         let r = rates(&observed, k, &naming);
-        let at = |split: &'static str, row: &'static str| r[&(split, row)];
-        let pair = |row: &'static str, f: fn((f64, f64)) -> f64| {
-            format!("{:.3} / {:.3}", f(at("seen", row)), f(at("unseen", row)))
-        };
         let perturbed: Vec<&str> = ROWS[1..].iter().map(|(row, _)| *row).collect();
-        let mean = perturbed
-            .iter()
-            .flat_map(|row| ["seen", "unseen"].map(|s| at(s, row).0))
-            .sum::<f64>()
-            / (2 * perturbed.len()) as f64;
-        let admissible = ["seen", "unseen"]
-            .iter()
-            .all(|s| at(s, "none").0 >= 0.99 && at(s, "none").1 >= 0.98);
+        let mean = mean_words(&r, &perturbed);
+        let admissible = admissible(&r);
         write!(
             out,
             "| {cells} | {} | {} |",
-            pair("none", |v| v.0),
-            pair("none", |v| v.1)
+            pair(&r, "none", |v| v.0),
+            pair(&r, "none", |v| v.1)
         )?;
         for row in &perturbed {
-            write!(out, " {} |", pair(row, |v| v.0))?;
+            write!(out, " {} |", pair(&r, row, |v| v.0))?;
         }
         writeln!(
             out,

@@ -44,7 +44,7 @@ use std::fmt::Write as _;
 
 use anyhow::Context;
 use candle_core::Device;
-use naming_judge::{observe, rates, Observed};
+use naming_judge::{admissible, mean_words, observe_validation, pair, rates, Observed};
 use ssr::core::color_lexicon::{self, NamingCoordinates};
 use ssr::core::color_match::Naming;
 use ssr::core::instruction::COLOR_WORDS;
@@ -63,7 +63,7 @@ const SPREADS: [f32; 3] = [15.0, 20.0, 25.0];
 /// Saturation gains tried.
 const GAINS: [f32; 5] = [1.0, 1.25, 1.5, 1.75, 2.0];
 /// Chroma floors tried.
-const FLOORS: [f32; 4] = [0.0, 10.0, 20.0, 30.0];
+const FLOORS: [f32; 6] = [0.0, 10.0, 20.0, 30.0, 40.0, 60.0];
 /// Lightness weights tried.
 const LIGHTNESS_WEIGHTS: [f32; 3] = [0.25, 0.5, 1.0];
 /// Exposure strengths tried.
@@ -149,11 +149,6 @@ fn main() -> anyhow::Result<()> {
         .context("SCENES_PER_SET")?;
     let seeds = SeedRange::new(Partition::Validation, 0, scenes)?;
     let grid = HeightmapGrid::ravens();
-    let sets = [
-        EpisodeSet::Middle,
-        EpisodeSet::from_names(Some("on"), None)?,
-        EpisodeSet::from_names(Some("left-of"), None)?,
-    ];
     // One detector per white-balance bound tried.
     let detectors: Vec<SegmentingDetector> = BALANCE_BOUNDS
         .iter()
@@ -163,21 +158,7 @@ fn main() -> anyhow::Result<()> {
             detector
         })
         .collect();
-    let mut observed = Vec::new();
-    for split in [ColorSplit::Seen, ColorSplit::Unseen] {
-        for set in sets {
-            for seed in seeds.seeds() {
-                observed.extend(observe(
-                    &set.scene(split, seed)?,
-                    split,
-                    &grid,
-                    &ROWS,
-                    &detectors,
-                )?);
-            }
-            eprintln!("observed {} {}", split.name(), set.name());
-        }
-    }
+    let observed = observe_validation(scenes, &ROWS, &detectors)?;
 
     let shipped_bound = BALANCE_BOUNDS
         .iter()
@@ -256,28 +237,18 @@ fn main() -> anyhow::Result<()> {
                     same_color_spread: spread,
                 };
                 let r = rates(&observed, b, &naming);
-                let at = |split: &'static str, row: &'static str| r[&(split, row)];
-                let pair = |row: &'static str, f: fn((f64, f64)) -> f64| {
-                    format!("{:.3} / {:.3}", f(at("seen", row)), f(at("unseen", row)))
-                };
-                let mean = CHOSEN_ON
-                    .iter()
-                    .flat_map(|row| ["seen", "unseen"].map(|s| at(s, row).0))
-                    .sum::<f64>()
-                    / (2 * CHOSEN_ON.len()) as f64;
-                let admissible = ["seen", "unseen"]
-                    .iter()
-                    .all(|s| at(s, "none").0 >= 0.99 && at(s, "none").1 >= 0.98);
+                let mean = mean_words(&r, &CHOSEN_ON);
+                let admissible = admissible(&r);
                 writeln!(
                     out,
                     "| {} | {margin} | {spread} | {} | {} | {} | {} | {} | {} | {mean:.3}{} |",
                     name(*bound),
-                    pair("none", |v| v.0),
-                    pair("none", |v| v.1),
-                    pair("lighting", |v| v.0),
-                    pair("object-colors", |v| v.0),
-                    pair("table-color", |v| v.0),
-                    pair("all", |v| v.0),
+                    pair(&r, "none", |v| v.0),
+                    pair(&r, "none", |v| v.1),
+                    pair(&r, "lighting", |v| v.0),
+                    pair(&r, "object-colors", |v| v.0),
+                    pair(&r, "table-color", |v| v.0),
+                    pair(&r, "all", |v| v.0),
                     if admissible { "" } else { " (not admissible)" },
                 )?;
                 if admissible {

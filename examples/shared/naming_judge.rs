@@ -10,7 +10,66 @@ use ssr::core::instruction::COLOR_WORDS;
 use ssr::core::request::Request;
 use ssr::core::{Detector, HeightmapGrid, ObjectKind, SceneObject};
 use ssr::pipeline::SegmentingDetector;
-use ssr::tabletop::{observe_set_perturbed, ColorSplit, Perturbation, RelationScene};
+use ssr::tabletop::{
+    observe_set_perturbed, ColorSplit, EpisodeSet, Partition, Perturbation, RelationScene,
+    SeedRange,
+};
+
+/// `scenes` validation scenes per colour split of each of the middle task,
+/// `on` and `left-of`, observed under each of `rows` and their objects
+/// found by each of `detectors`: what every colour setting is chosen on.
+pub fn observe_validation(
+    scenes: u64,
+    rows: &[(&'static str, &[Perturbation])],
+    detectors: &[SegmentingDetector],
+) -> anyhow::Result<Vec<Observed>> {
+    let seeds = SeedRange::new(Partition::Validation, 0, scenes)?;
+    let grid = HeightmapGrid::ravens();
+    let sets = [
+        EpisodeSet::Middle,
+        EpisodeSet::from_names(Some("on"), None)?,
+        EpisodeSet::from_names(Some("left-of"), None)?,
+    ];
+    let mut observed = Vec::new();
+    for split in [ColorSplit::Seen, ColorSplit::Unseen] {
+        for set in sets {
+            for seed in seeds.seeds() {
+                let scene = set.scene(split, seed)?;
+                observed.extend(observe(&scene, split, &grid, rows, detectors)?);
+            }
+            eprintln!("observed {} {}", split.name(), set.name());
+        }
+    }
+    Ok(observed)
+}
+
+/// Whether a setting's rates pass the admission rule of every choice: on
+/// each split, the clean scenes' words right at least 0.99 of the time and
+/// the clean absent colours refused at least 0.98.
+pub fn admissible(r: &Rates) -> bool {
+    ["seen", "unseen"].iter().all(|s| {
+        let (words, absent) = r[&(*s, "none")];
+        words >= 0.99 && absent >= 0.98
+    })
+}
+
+/// The mean share of words right over `rows`, both splits.
+pub fn mean_words(r: &Rates, rows: &[&'static str]) -> f64 {
+    rows.iter()
+        .flat_map(|row| ["seen", "unseen"].map(|s| r[&(s, *row)].0))
+        .sum::<f64>()
+        / (2 * rows.len()) as f64
+}
+
+/// A row's rate on both splits, `seen / unseen`, of what `f` takes from
+/// (words right, absent refused).
+pub fn pair(r: &Rates, row: &'static str, f: fn((f64, f64)) -> f64) -> String {
+    format!(
+        "{:.3} / {:.3}",
+        f(r[&("seen", row)]),
+        f(r[&("unseen", row)])
+    )
+}
 
 /// A detection and the true colour and kind matched to it (within 2 cm),
 /// if any.
