@@ -230,12 +230,12 @@ fn inner_depth(cells: &[usize], cols: usize, max: usize) -> Vec<usize> {
     });
     let (h, w) = (r1 - r0 + 3, c1 - c0 + 3);
     let local = |i: usize| (i / cols - r0 + 1) * w + (i % cols - c0 + 1);
-    let mut inside = vec![false; h * w];
+    // The cells still inside after each round of peeling the outline.
+    let mut current = vec![false; h * w];
     for &i in cells {
-        inside[local(i)] = true;
+        current[local(i)] = true;
     }
     let mut depth = vec![0usize; cells.len()];
-    let mut current = inside.clone();
     for level in 1..=max {
         let previous = current.clone();
         let mut any = false;
