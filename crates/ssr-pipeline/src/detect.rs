@@ -243,7 +243,7 @@ impl SegmentingDetector {
         }
         let components = merge_fragments(components, rows, cols, cfg.fragment_cells, &level);
         let chroma_of = |i: usize| chroma(i).0;
-        let components = merge_same_hue(components, rows, cols, cfg, &chroma_of);
+        let components = merge_same_hue(components, rows, cols, cfg, &chroma_of, &level);
         let mut components: Vec<Vec<usize>> = components
             .into_iter()
             .flat_map(|cells| split_all_necks(cells, rows, cols, cfg.neck_cells))
@@ -371,13 +371,19 @@ fn merge_fragments(
 /// inside the larger's outline: a shadow's edge across one object, or a
 /// bowl's shaded inside against its rim, is a brightness step the
 /// cell-level join refuses, not a change of hue. Two objects of one hue joined so
-/// part again at their neck ([`split_all_necks`]).
+/// part again at their neck ([`split_all_necks`]). Either join needs a
+/// level border (most of its neighbouring cell pairs within `level`): a
+/// shadow's edge and a bowl's shaded inside lie level with what they
+/// border, a block lying in a bowl stands above the bowl's floor, and a
+/// greyish block in a white bowl differs from it by less than twice the
+/// chroma step.
 fn merge_same_hue(
     components: Vec<Vec<usize>>,
     rows: usize,
     cols: usize,
     cfg: SegmentConfig,
     chroma: &dyn Fn(usize) -> [f32; 3],
+    level: &dyn Fn(usize, usize) -> bool,
 ) -> Vec<Vec<usize>> {
     const SHARED_BORDER: usize = 6;
     if cfg.neck_cells == 0 || components.len() < 2 {
@@ -398,7 +404,9 @@ fn merge_same_hue(
     }
     // Shared border cells per pair of components (each cell counted once
     // per neighbouring component).
-    let mut borders: std::collections::BTreeMap<(usize, usize), usize> = Default::default();
+    // (shared border cells, of them level with their neighbour)
+    let mut borders: std::collections::BTreeMap<(usize, usize), (usize, usize)> =
+        Default::default();
     for (k, cells) in components.iter().enumerate() {
         for &i in cells {
             let (r, c) = (i / cols, i % cols);
@@ -409,7 +417,9 @@ fn merge_same_hue(
             for j in neighbours.into_iter().flatten() {
                 let m = index[j];
                 if m != usize::MAX && m != k {
-                    *borders.entry((k.min(m), k.max(m))).or_default() += 1;
+                    let entry = borders.entry((k.min(m), k.max(m))).or_default();
+                    entry.0 += 1;
+                    entry.1 += usize::from(level(i, j));
                 }
             }
         }
@@ -427,7 +437,7 @@ fn merge_same_hue(
         let outline = Outline::new(&components[outer], rows, cols);
         components[inner].iter().all(|&i| outline.contains(i))
     };
-    for (&(a, b), &n) in &borders {
+    for (&(a, b), &(n, level_cells)) in &borders {
         let step: f32 = means[a]
             .iter()
             .zip(means[b])
@@ -440,7 +450,8 @@ fn merge_same_hue(
         };
         let same_hue = n >= SHARED_BORDER && step <= cfg.max_chroma_step;
         let inside = step <= 2.0 * cfg.max_chroma_step && enclosed(small, large);
-        if same_hue || inside {
+        let level_border = 2 * level_cells > n;
+        if level_border && (same_hue || inside) {
             let (ra, rb) = (root(&mut parent, a), root(&mut parent, b));
             parent[ra.max(rb)] = ra.min(rb);
         }
@@ -918,6 +929,51 @@ mod tests {
                 .unwrap(),
             100
         );
+    }
+
+    #[test]
+    fn a_greyish_block_lying_in_a_white_bowl_is_its_own_object() {
+        // A white bowl (disc of radius 19 cells: floor 0.01 m, its wall
+        // rising to 0.05 m) holding a mauve block (13 x 13 cells, top 0.045 m):
+        // their mean chromaticities differ by less than twice the chroma
+        // step, and the block lies inside the bowl's outline, but it stands
+        // above the bowl's floor.
+        let grid = HeightmapGrid::ravens();
+        let (rows, cols) = grid.shape();
+        let mut hm = Heightmap::new(
+            grid,
+            Grid::new(rows, cols, [120u8, 120, 120]),
+            Grid::new(rows, cols, 0.0f32),
+        )
+        .unwrap();
+        let (cr, cc) = (150.0, 80.0);
+        for (r, c) in disc((cr, cc), 19.0) {
+            // The wall rises 0.01 m a cell from radius 15 to the rim.
+            let d = (r as f64 - cr).hypot(c as f64 - cc);
+            hm.maps_mut().1[(r, c)] = (0.01 + 0.01 * (d - 15.0).max(0.0)) as f32;
+            hm.maps_mut().0[(r, c)] = [245, 245, 245];
+        }
+        for r in 144..157 {
+            for c in 74..87 {
+                hm.maps_mut().1[(r, c)] = 0.045;
+                hm.maps_mut().0[(r, c)] = [176, 122, 161];
+            }
+        }
+        let found = SegmentingDetector::default().segment(&hm).unwrap();
+        assert_eq!(
+            found.len(),
+            2,
+            "{:?}",
+            found.iter().map(|o| o.center).collect::<Vec<_>>()
+        );
+        let block = found
+            .iter()
+            .find(|o| o.area() < 400)
+            .expect("the block, apart from the bowl");
+        assert!(block.center.row.abs_diff(150) <= 1 && block.center.col.abs_diff(80) <= 1);
+        assert!(block
+            .appearance
+            .is_some_and(|a| a.kind == ssr_core::ObjectKind::Block));
     }
 
     #[test]
