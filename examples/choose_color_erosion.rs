@@ -30,10 +30,9 @@ mod naming_judge;
 use std::fmt::Write as _;
 
 use anyhow::Context;
-use naming_judge::{admissible, mean_words, observe_validation, pair, rates};
+use naming_judge::{admissible, detectors_trying, mean_words, observe_validation, pair, rates};
 use ssr::core::color_match::Naming;
 use ssr::geometry::appearance::DEFAULT_COLOR_EROSION_CELLS;
-use ssr::pipeline::SegmentingDetector;
 use ssr::tabletop::Perturbation;
 
 /// Erosions tried (cells).
@@ -54,14 +53,7 @@ fn main() -> anyhow::Result<()> {
         .nth(1)
         .map_or(Ok(40), |a| a.parse())
         .context("SCENES_PER_SET")?;
-    let detectors: Vec<SegmentingDetector> = EROSIONS
-        .iter()
-        .map(|&cells| {
-            let mut detector = SegmentingDetector::default();
-            detector.config.color_erosion_cells = cells;
-            detector
-        })
-        .collect();
+    let detectors = detectors_trying(&EROSIONS, |c, cells| c.color_erosion_cells = cells);
     let observed = observe_validation(scenes, &ROWS, &detectors)?;
     let naming = Naming::default();
     let mut out = format!(

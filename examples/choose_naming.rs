@@ -44,12 +44,14 @@ use std::fmt::Write as _;
 
 use anyhow::Context;
 use candle_core::Device;
-use naming_judge::{admissible, mean_words, observe_validation, pair, rates, Observed};
+use naming_judge::{
+    admissible, detectors_trying, mean_words, observe_validation, pair, rates, Observed,
+};
 use ssr::core::color_lexicon::{self, NamingCoordinates};
 use ssr::core::color_match::Naming;
 use ssr::core::instruction::COLOR_WORDS;
 use ssr::core::{HeightmapGrid, Observation};
-use ssr::pipeline::{SegmentingDetector, TrainedCascade};
+use ssr::pipeline::TrainedCascade;
 use ssr::tabletop::{
     observe_set_perturbed, ColorSplit, EpisodeSet, Partition, Perturbation, SeedRange,
 };
@@ -150,14 +152,7 @@ fn main() -> anyhow::Result<()> {
     let seeds = SeedRange::new(Partition::Validation, 0, scenes)?;
     let grid = HeightmapGrid::ravens();
     // One detector per white-balance bound tried.
-    let detectors: Vec<SegmentingDetector> = BALANCE_BOUNDS
-        .iter()
-        .map(|&bound| {
-            let mut detector = SegmentingDetector::default();
-            detector.config.max_white_balance = bound;
-            detector
-        })
-        .collect();
+    let detectors = detectors_trying(&BALANCE_BOUNDS, |c, bound| c.max_white_balance = bound);
     let observed = observe_validation(scenes, &ROWS, &detectors)?;
 
     let shipped_bound = BALANCE_BOUNDS

@@ -15,6 +15,22 @@ use ssr::tabletop::{
     SeedRange,
 };
 
+/// One shipped detector per candidate of a setting, `set` writing the
+/// candidate into its configuration.
+pub fn detectors_trying<T: Copy>(
+    candidates: &[T],
+    set: fn(&mut ssr::pipeline::SegmentConfig, T),
+) -> Vec<SegmentingDetector> {
+    candidates
+        .iter()
+        .map(|&v| {
+            let mut detector = SegmentingDetector::default();
+            set(&mut detector.config, v);
+            detector
+        })
+        .collect()
+}
+
 /// `scenes` validation scenes per colour split of each of the middle task,
 /// `on` and `left-of`, observed under each of `rows` and their objects
 /// found by each of `detectors`: what every colour setting is chosen on.
