@@ -3,9 +3,10 @@
 //!
 //! - the naming coordinates' saturation gain, chroma floor and lightness
 //!   weight (`color_lexicon::MEASURED_SATURATION_GAIN`,
-//!   `SATURATION_CHROMA_FLOOR`, `LIGHTNESS_WEIGHT`): how
+//!   `SATURATION_CHROMA_FLOOR`, `LIGHTNESS_WEIGHT`), which name every
+//!   word without a measured colour (`ssr_core::word_colors`): how
 //!   often the nearest of the eleven task words is each detection's own
-//!   colour; among the candidates right for at least 0.98 of the clean
+//!   colour, the measured words named by their measured colours; among the candidates right for at least 0.98 of the clean
 //!   objects of each split, the one right most often under the colour
 //!   perturbations (below; mean over both splits). (The rest is measured
 //!   with the shipped constants.)
@@ -50,6 +51,7 @@ use naming_judge::{
 use ssr::core::color_lexicon::{self, NamingCoordinates};
 use ssr::core::color_match::Naming;
 use ssr::core::instruction::COLOR_WORDS;
+use ssr::core::word_colors::WordColors;
 use ssr::core::{HeightmapGrid, Observation};
 use ssr::pipeline::TrainedCascade;
 use ssr::tabletop::{
@@ -59,13 +61,13 @@ use ssr::tabletop::{
 /// White-balance bounds tried (infinity: the table's full balance).
 const BALANCE_BOUNDS: [f32; 5] = [0.0, 0.03, 0.06, 0.10, f32::INFINITY];
 /// Naming margins tried.
-const MARGINS: [f32; 6] = [2.0, 3.0, 5.0, 8.0, 12.0, 20.0];
+const MARGINS: [f32; 7] = [3.0, 5.0, 8.0, 12.0, 15.0, 20.0, 25.0];
 /// Same-colour spreads tried.
 const SPREADS: [f32; 3] = [15.0, 20.0, 25.0];
 /// Saturation gains tried.
 const GAINS: [f32; 5] = [1.0, 1.25, 1.5, 1.75, 2.0];
 /// Chroma floors tried.
-const FLOORS: [f32; 6] = [0.0, 10.0, 20.0, 30.0, 40.0, 60.0];
+const FLOORS: [f32; 7] = [0.0, 10.0, 20.0, 30.0, 40.0, 60.0, 80.0];
 /// Lightness weights tried.
 const LIGHTNESS_WEIGHTS: [f32; 3] = [0.25, 0.5, 1.0];
 /// Exposure strengths tried.
@@ -87,9 +89,12 @@ const ROWS: [(&str, &[Perturbation]); 8] = [
 /// every perturbation at once.
 const CHOSEN_ON: [&str; 4] = ["lighting", "object-colors", "table-color", "all"];
 
-/// How often the nearest task word (under `gain` and `weight`) is each
-/// matched detection's own colour, per (split, row), with the shipped
-/// white-balance bound (index `bound`).
+/// How often the nearest task word is each matched detection's own
+/// colour, per (split, row), with the shipped white-balance bound (index
+/// `bound`): a word with a measured colour
+/// (`ssr_core::word_colors::WordColors::shipped`) by its CIELAB distance,
+/// any other by the lexicon under `gain`, `floor` and `weight`, scaled
+/// by the shipped lexicon scale.
 fn nearest_word_rates(
     observed: &[Observed],
     bound: usize,
@@ -107,6 +112,7 @@ fn nearest_word_rates(
             (w, coordinates)
         })
         .collect();
+    let colors = WordColors::shipped();
     let mut tally: BTreeMap<(&'static str, &'static str), (usize, usize)> = BTreeMap::new();
     for o in observed {
         let t = tally.entry((o.split.name(), o.row)).or_default();
@@ -115,13 +121,26 @@ fn nearest_word_rates(
                 continue;
             };
             let m = NamingCoordinates::with(a.lab, gain, floor);
+            // A measured word by its measured colour, as the naming does;
+            // the coordinates name the others.
             let nearest = shades
                 .iter()
                 .map(|(w, cs)| {
-                    let d = cs
-                        .iter()
-                        .map(|&c| m.distance_weighted(c, weight, color_lexicon::SATURATION_WEIGHT))
-                        .fold(f32::INFINITY, f32::min);
+                    let d = match colors.measured(w, a.kind) {
+                        Some(_) => colors.distance(a.lab, a.kind, w).unwrap_or(f32::INFINITY),
+                        None => {
+                            colors.lexicon_scale
+                                * cs.iter()
+                                    .map(|&c| {
+                                        m.distance_weighted(
+                                            c,
+                                            weight,
+                                            color_lexicon::SATURATION_WEIGHT,
+                                        )
+                                    })
+                                    .fold(f32::INFINITY, f32::min)
+                        }
+                    };
                     (*w, d)
                 })
                 .min_by(|a, b| a.1.total_cmp(&b.1))

@@ -30,6 +30,7 @@ set -x
 "$ssr" table --view topdown --episodes 100 --out results/table-topdown
 "$ssr" table --tasks all --view cameras --episodes 100 --out results/table-relations
 cargo run --release --example choose_height_step -- 30
+cargo run --release --example fit_word_colors -- 40
 cargo run --release --example choose_naming -- 40
 cargo run --release --example choose_color_erosion -- 40
 for split in seen unseen; do

@@ -1,13 +1,17 @@
 //! What the examples that choose the colour naming's settings share:
 //! validation scenes observed under perturbations with several detectors,
 //! and whether each instruction's colour words name exactly their objects.
-//! Included by `choose_naming` and `choose_color_erosion`.
+//! Included by `choose_naming`, `choose_color_erosion` and
+//! `fit_word_colors`, each of which uses part of it.
+
+#![allow(dead_code)]
 
 use std::collections::BTreeMap;
 
 use ssr::core::color_match::{vocabulary, ColorGroups, Naming};
 use ssr::core::instruction::COLOR_WORDS;
 use ssr::core::request::Request;
+use ssr::core::word_colors::WordColors;
 use ssr::core::{Detector, HeightmapGrid, ObjectKind, SceneObject};
 use ssr::pipeline::SegmentingDetector;
 use ssr::tabletop::{
@@ -39,7 +43,24 @@ pub fn observe_validation(
     rows: &[(&'static str, &[Perturbation])],
     detectors: &[SegmentingDetector],
 ) -> anyhow::Result<Vec<Observed>> {
-    let seeds = SeedRange::new(Partition::Validation, 0, scenes)?;
+    observe_partition(
+        Partition::Validation,
+        &[ColorSplit::Seen, ColorSplit::Unseen],
+        scenes,
+        rows,
+        detectors,
+    )
+}
+
+/// [`observe_validation`] on any partition's scenes of `splits`.
+pub fn observe_partition(
+    partition: Partition,
+    splits: &[ColorSplit],
+    scenes: u64,
+    rows: &[(&'static str, &[Perturbation])],
+    detectors: &[SegmentingDetector],
+) -> anyhow::Result<Vec<Observed>> {
+    let seeds = SeedRange::new(partition, 0, scenes)?;
     let grid = HeightmapGrid::ravens();
     let sets = [
         EpisodeSet::Middle,
@@ -47,7 +68,7 @@ pub fn observe_validation(
         EpisodeSet::from_names(Some("left-of"), None)?,
     ];
     let mut observed = Vec::new();
-    for split in [ColorSplit::Seen, ColorSplit::Unseen] {
+    for &split in splits {
         for set in sets {
             for seed in seeds.seeds() {
                 let scene = set.scene(split, seed)?;
@@ -163,12 +184,22 @@ pub fn observe(
 /// Whether every word names exactly its objects, and (when the scene lacks
 /// a task colour) whether that colour in the pick's place is refused.
 pub fn judge(o: &Observed, detector: usize, naming: &Naming) -> (bool, Option<bool>) {
+    judge_with(o, detector, naming, WordColors::shipped())
+}
+
+/// [`judge`] with the words' colours `colors`.
+pub fn judge_with(
+    o: &Observed,
+    detector: usize,
+    naming: &Naming,
+    colors: &WordColors,
+) -> (bool, Option<bool>) {
     let detections = &o.detections[detector];
     let objects: Vec<&SceneObject> = detections.iter().map(|(d, _)| d).collect();
     let words: Vec<(&str, Option<ObjectKind>)> =
         o.words.iter().map(|(w, k)| (w.as_str(), *k)).collect();
     let vocab = vocabulary(words.iter().map(|(w, _)| *w));
-    let groups = ColorGroups::new(&objects, &words, &vocab, naming);
+    let groups = ColorGroups::with_colors(&objects, &words, &vocab, naming, colors);
     let right = words.iter().all(|&(w, kind)| {
         let mut named: Vec<u32> = groups.named(w, kind).to_vec();
         let mut want: Vec<u32> = detections
@@ -184,7 +215,7 @@ pub fn judge(o: &Observed, detector: usize, naming: &Naming) -> (bool, Option<bo
         let mut probe = words.clone();
         probe[0] = (absent, Some(ObjectKind::Block));
         let vocab = vocabulary(probe.iter().map(|(w, _)| *w));
-        let groups = ColorGroups::new(&objects, &probe, &vocab, naming);
+        let groups = ColorGroups::with_colors(&objects, &probe, &vocab, naming, colors);
         groups.named(absent, Some(ObjectKind::Block)).is_empty()
     });
     (right, refused)
@@ -194,9 +225,19 @@ pub fn judge(o: &Observed, detector: usize, naming: &Naming) -> (bool, Option<bo
 pub type Rates = BTreeMap<(&'static str, &'static str), (f64, f64)>;
 
 pub fn rates(observed: &[Observed], detector: usize, naming: &Naming) -> Rates {
+    rates_with(observed, detector, naming, WordColors::shipped())
+}
+
+/// [`rates`] with the words' colours `colors`.
+pub fn rates_with(
+    observed: &[Observed],
+    detector: usize,
+    naming: &Naming,
+    colors: &WordColors,
+) -> Rates {
     let mut tally: BTreeMap<(&'static str, &'static str), [usize; 4]> = BTreeMap::new();
     for o in observed {
-        let (right, refused) = judge(o, detector, naming);
+        let (right, refused) = judge_with(o, detector, naming, colors);
         let t = tally.entry((o.split.name(), o.row)).or_default();
         t[0] += usize::from(right);
         t[1] += 1;

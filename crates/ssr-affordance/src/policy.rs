@@ -173,9 +173,10 @@ struct Identity<'a> {
 ///   than [`MIN_DIRECTION_LEAD_M`].
 ///
 /// A label names its object's colour exactly. A measured colour is
-/// compared with the lexicon colour of the phrase's word
-/// ([`ssr_core::Appearance::color_distance`]) under `naming`'s margin and
-/// spread ([`ssr_core::color_match::Naming`]). An object that says nothing of what it is (a
+/// compared with the colour of the phrase's word
+/// ([`ssr_core::word_colors::WordColors::shipped`]: the colour measured
+/// for a seen colour's word, the lexicon's for any other) under `naming`'s
+/// margin and spread ([`ssr_core::color_match::Naming`]). An object that says nothing of what it is (a
 /// custom detector's) passes the check for every phrase.
 pub fn require_referents(
     instruction: &ParsedInstruction,

@@ -64,14 +64,14 @@ pub fn srgb_to_lab(rgb: [u8; 3]) -> [f32; 3] {
 /// validation scenes of both colour splits, by how often the nearest task
 /// word is the right one (`cargo run --release --example choose_naming`,
 /// `results/choose-naming.md`).
-pub const MEASURED_SATURATION_GAIN: f32 = 1.5;
+pub const MEASURED_SATURATION_GAIN: f32 = 1.0;
 
 /// The least chroma a colour's saturation is measured against
 /// ([`saturation`]): near white and black sRGB holds almost no chroma, and
 /// a near-white surface under a faintly tinted light would otherwise read
 /// as saturated. Chosen with the gain on validation scenes (`cargo run
 /// --release --example choose_naming`).
-pub const SATURATION_CHROMA_FLOOR: f32 = 30.0;
+pub const SATURATION_CHROMA_FLOOR: f32 = 60.0;
 
 /// The weight of a lightness difference in [`naming_distance`], against 1
 /// for a difference of hue (both in CIELAB units).
@@ -492,6 +492,79 @@ pub fn measured_word_distance(m: NamingCoordinates, word: &str) -> Option<f32> {
         Some(shades) => shades.iter().map(|&n| m.distance(n)).reduce(f32::min),
         None => lab(word).map(|n| m.distance(NamingCoordinates::nominal(n))),
     }
+}
+
+/// The three settings of a naming distance: the measured saturation's
+/// gain, the chroma floor and the lightness weight (the saturation weight
+/// stays [`SATURATION_WEIGHT`]). [`NamingSpace::SHIPPED`] is the
+/// constants'; a model whose input was computed in another space (the
+/// reasoner's colour-match features) keeps its own.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NamingSpace {
+    /// The measured saturation's gain ([`MEASURED_SATURATION_GAIN`]).
+    pub saturation_gain: f32,
+    /// The chroma floor ([`SATURATION_CHROMA_FLOOR`]).
+    pub chroma_floor: f32,
+    /// The lightness weight ([`LIGHTNESS_WEIGHT`]).
+    pub lightness_weight: f32,
+}
+
+impl NamingSpace {
+    /// The shipped constants.
+    pub const SHIPPED: Self = Self {
+        saturation_gain: MEASURED_SATURATION_GAIN,
+        chroma_floor: SATURATION_CHROMA_FLOOR,
+        lightness_weight: LIGHTNESS_WEIGHT,
+    };
+}
+
+/// [`word_distance`] in another naming space: the least distance of the
+/// measured colour to a shade of `word`, both converted with `space`'s
+/// chroma floor (the measured one with its gain) and compared with its
+/// lightness weight. The shades are converted once per chroma floor.
+/// `None` outside the lexicon.
+///
+/// ```
+/// use ssr_core::color_lexicon::{word_distance, word_distance_in, NamingSpace};
+///
+/// let lab = [70.0, 2.0, 3.0];
+/// assert_eq!(word_distance_in(lab, "gray", NamingSpace::SHIPPED), word_distance(lab, "gray"));
+/// ```
+pub fn word_distance_in(measured: [f32; 3], word: &str, space: NamingSpace) -> Option<f32> {
+    type Shades = std::sync::Arc<Vec<Vec<NamingCoordinates>>>;
+    static BY_FLOOR: std::sync::Mutex<Vec<(u32, Shades)>> = std::sync::Mutex::new(Vec::new());
+    let m = NamingCoordinates::with(measured, space.saturation_gain, space.chroma_floor);
+    let compare =
+        |n: NamingCoordinates| m.distance_weighted(n, space.lightness_weight, SATURATION_WEIGHT);
+    let Some(i) = FAMILIES.iter().position(|(term, _)| *term == word) else {
+        return lab(word).map(|n| compare(NamingCoordinates::with(n, 1.0, space.chroma_floor)));
+    };
+    let shades = {
+        // A poisoned lock only means another thread panicked mid-insert;
+        // the cache is still a list of whole entries.
+        let mut cache = BY_FLOOR.lock().unwrap_or_else(|e| e.into_inner());
+        let key = space.chroma_floor.to_bits();
+        match cache.iter().find(|(k, _)| *k == key) {
+            Some((_, shades)) => shades.clone(),
+            None => {
+                let shades: Shades = std::sync::Arc::new(
+                    FAMILIES
+                        .iter()
+                        .map(|(_, names)| {
+                            names
+                                .iter()
+                                .filter_map(|n| lab(n))
+                                .map(|n| NamingCoordinates::with(n, 1.0, space.chroma_floor))
+                                .collect()
+                        })
+                        .collect(),
+                );
+                cache.push((key, shades.clone()));
+                shades
+            }
+        }
+    };
+    shades[i].iter().map(|&n| compare(n)).reduce(f32::min)
 }
 
 /// CIELAB coordinates (D65) of an sRGB colour given as floats in 0-1

@@ -1,6 +1,8 @@
 //! Which detected objects an instruction's colour words name, from the
-//! colours a detector measured ([`crate::Appearance`]) and the lexicon's
-//! colours alone (a basic colour word by every shade of its group,
+//! colours a detector measured ([`crate::Appearance`]) and the words'
+//! colours ([`crate::word_colors::WordColors`]: a seen colour's word by the
+//! colour its objects measured on training renders, any other word by the
+//! lexicon, a basic colour word by every shade of its group,
 //! [`crate::color_lexicon::word_distance`]).
 //!
 //! ```
@@ -23,8 +25,9 @@
 //! assert_eq!(groups.named("red", Some(ObjectKind::Block)), [2]);
 //! ```
 
-use crate::color_lexicon::{self, NamingCoordinates};
+use crate::color_lexicon::NamingCoordinates;
 use crate::object::{ObjectKind, SceneObject};
+use crate::word_colors::WordColors;
 
 /// How measured colours are matched to an instruction's colour words: the
 /// two settings of [`ColorGroups`], each chosen on validation scenes of
@@ -32,9 +35,10 @@ use crate::object::{ObjectKind, SceneObject};
 /// which records what it tried in `results/choose-naming.md`).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Naming {
-    /// How much farther (in [`crate::color_lexicon::word_distance`]) the
-    /// named colour may lie from a group than the group's own nearest
-    /// colour word, for the group to still count as being of that colour.
+    /// How much farther (in [`crate::word_colors::WordColors::distance`]:
+    /// CIELAB units for a measured word) the named colour may lie from a
+    /// group than the group's own nearest colour word, for the group to
+    /// still count as being of that colour.
     /// A colour word that the table lacks is given the nearest unclaimed
     /// group, and this margin is what refuses it: a tighter margin refuses
     /// more absent colours and more present ones whose colour a light or a
@@ -47,10 +51,10 @@ pub struct Naming {
 }
 
 /// [`Naming::margin`]'s default.
-pub const DEFAULT_NAMING_MARGIN: f32 = 5.0;
+pub const DEFAULT_NAMING_MARGIN: f32 = 15.0;
 
 /// [`Naming::same_color_spread`]'s default.
-pub const DEFAULT_SAME_COLOR_SPREAD: f32 = 20.0;
+pub const DEFAULT_SAME_COLOR_SPREAD: f32 = 15.0;
 
 impl Default for Naming {
     /// [`DEFAULT_NAMING_MARGIN`] and [`DEFAULT_SAME_COLOR_SPREAD`].
@@ -115,10 +119,15 @@ pub type NamedColor = (String, Option<ObjectKind>);
 /// red shades, but the red one far more clearly). A word's gap is its
 /// group's distance to it beyond the group's distance to its own nearest
 /// word (0 when the word is that word). A word whose group's gap exceeds
-/// [`Naming::margin`] names nothing on the table.
+/// [`Naming::margin`] names nothing on the table. A group that no word
+/// took, and whose nearest word is one of the words, joins that word's
+/// group when it names one: per-object differences of paint and light can
+/// spread one colour's objects wider than the same-colour spread.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ColorGroups {
-    /// Object ids of each group.
+    /// Object ids of each group (empty for a group that joined a word's
+    /// group: one that no word took, whose nearest word took a group of
+    /// its kind).
     pub members: Vec<Vec<u32>>,
     /// Each colour word and kind, the group it names (none beyond the
     /// margin), and the group the assignment gave it, named or not, with
@@ -153,6 +162,19 @@ impl ColorGroups {
         words: &[(&str, Option<ObjectKind>)],
         vocabulary: &[&str],
         naming: &Naming,
+    ) -> Self {
+        Self::with_colors(objects, words, vocabulary, naming, WordColors::shipped())
+    }
+
+    /// [`ColorGroups::new`] with the words' colours given: `colors`
+    /// measures each group's distance to each word
+    /// ([`WordColors::distance`]); `new` uses [`WordColors::shipped`].
+    pub fn with_colors(
+        objects: &[&SceneObject],
+        words: &[(&str, Option<ObjectKind>)],
+        vocabulary: &[&str],
+        naming: &Naming,
+        colors: &WordColors,
     ) -> Self {
         let mut labs: Vec<[f32; 3]> = Vec::new();
         let mut kinds: Vec<ObjectKind> = Vec::new();
@@ -191,12 +213,13 @@ impl ColorGroups {
             .iter()
             .map(|&lab| NamingCoordinates::measured(lab))
             .collect();
-        let to_vocabulary: Vec<Vec<(&str, f32)>> = coordinates
-            .iter()
-            .map(|&m| {
+        let measure =
+            |g: usize, w: &str| colors.distance_from(labs[g], coordinates[g], kinds[g], w);
+        let to_vocabulary: Vec<Vec<(&str, f32)>> = (0..labs.len())
+            .map(|g| {
                 vocabulary
                     .iter()
-                    .filter_map(|&v| color_lexicon::measured_word_distance(m, v).map(|d| (v, d)))
+                    .filter_map(|&v| measure(g, v).map(|d| (v, d)))
                     .collect()
             })
             .collect();
@@ -207,7 +230,7 @@ impl ColorGroups {
                 .iter()
                 .find(|(v, _)| *v == w)
                 .map(|&(_, d)| d)
-                .or_else(|| color_lexicon::measured_word_distance(coordinates[g], w))
+                .or_else(|| measure(g, w))
         };
         let nearest = |g: usize, skip: Option<&str>| {
             to_vocabulary[g]
@@ -238,6 +261,24 @@ impl ColorGroups {
             0.0,
             &mut best,
         );
+        // A group that no word took joins the group of the word it names
+        // best (its nearest word, gap 0), if that word took one of its
+        // kind within the margin: per-object differences of paint and
+        // light can spread one colour's objects wider than the
+        // same-colour spread, and each is still that colour's.
+        for g in 0..labs.len() {
+            if best.1.contains(&Some(g)) {
+                continue;
+            }
+            let taker = (0..words.len()).find(|&i| {
+                best.1[i].is_some_and(|h| kinds[h] == kinds[g] && gaps[i][h] <= naming.margin)
+                    && gaps[i][g] == 0.0
+            });
+            if let Some(h) = taker.and_then(|i| best.1[i]) {
+                let moved = std::mem::take(&mut members[g]);
+                members[h].extend(moved);
+            }
+        }
         let words = words
             .iter()
             .zip(best.1)
@@ -342,6 +383,30 @@ mod tests {
             height_m: 0.04,
             footprint_m2: 0.0017,
         })
+    }
+
+    /// Two yellow blocks whose paints differ by more than the same-colour
+    /// spread form two groups, and the word takes both: each is nearest
+    /// yellow. A blue block nearest blue joins no other word's group.
+    #[test]
+    fn a_colour_spread_wider_than_the_spread_is_still_named_whole() {
+        let (a, b, blue) = (
+            object(1, [70.0, -1.0, 72.0]),
+            object(2, [88.0, -2.0, 56.0]),
+            object(3, [48.0, -1.0, -29.0]),
+        );
+        let block = Some(ObjectKind::Block);
+        let vocabulary = crate::instruction::COLOR_WORDS;
+        let groups = ColorGroups::new(
+            &[&a, &b, &blue],
+            &[("yellow", block)],
+            &vocabulary,
+            &Naming::default(),
+        );
+        assert_eq!(groups.members.len(), 3, "{groups:?}");
+        let mut named = groups.named("yellow", block).to_vec();
+        named.sort_unstable();
+        assert_eq!(named, [1, 2]);
     }
 
     /// A salmon pink and a strong red both lie nearest a red shade; the

@@ -50,6 +50,7 @@ pub mod stage;
 pub mod tensor;
 pub mod view;
 pub mod weights;
+pub mod word_colors;
 
 pub use decision::{Action, AttentionMap, PickHeatmap, PlaceHeatmap, Pose, Relevance};
 pub use error::{Error, Refusal, Result, WordSpan};

@@ -9,7 +9,7 @@ use crate::grid::{Mask, Pixel, RgbImage};
 pub const PATCH_SIZE: usize = 50;
 
 /// What an object is, when known (simulation, or a labelled recording).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ObjectKind {
     /// A 0.04 m cube that the suction gripper can pick.
@@ -92,23 +92,40 @@ pub struct Appearance {
 
 impl Appearance {
     /// The distance of the object's colour to the colour word `word` of
-    /// the [colour lexicon](crate::color_lexicon): to its nearest shade
+    /// the [colour lexicon](crate::color_lexicon) alone: to its nearest shade
     /// ([`color_lexicon::word_distance`](crate::color_lexicon::word_distance));
     /// `None` for a word outside it.
     pub fn color_distance(&self, word: &str) -> Option<f32> {
         crate::color_lexicon::word_distance(self.lab, word)
     }
 
-    /// The word of `candidates` whose lexicon colour is nearest the
-    /// object's ([`Appearance::color_distance`]); words outside the lexicon
-    /// are skipped, and `None` comes back when none is left.
+    /// The word of `candidates` that names the object's colour best, as
+    /// the naming compares them
+    /// ([`WordColors::shipped`](crate::word_colors::WordColors::shipped):
+    /// the seen colours by their measured colours, other words by the
+    /// lexicon); words that are neither are skipped, and `None` comes back
+    /// when none is left.
     pub fn nearest_color<'a>(
         &self,
         candidates: impl IntoIterator<Item = &'a str>,
     ) -> Option<&'a str> {
+        self.nearest_color_by(candidates, crate::word_colors::WordColors::shipped())
+    }
+
+    /// [`Appearance::nearest_color`] by the words' colours `colors`.
+    pub fn nearest_color_by<'a>(
+        &self,
+        candidates: impl IntoIterator<Item = &'a str>,
+        colors: &crate::word_colors::WordColors,
+    ) -> Option<&'a str> {
+        let coordinates = crate::color_lexicon::NamingCoordinates::measured(self.lab);
         candidates
             .into_iter()
-            .filter_map(|w| self.color_distance(w).map(|d| (w, d)))
+            .filter_map(|w| {
+                colors
+                    .distance_from(self.lab, coordinates, self.kind, w)
+                    .map(|d| (w, d))
+            })
             .min_by(|a, b| a.1.total_cmp(&b.1))
             .map(|(w, _)| w)
     }

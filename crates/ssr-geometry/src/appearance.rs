@@ -46,7 +46,7 @@ pub const TABLE_MARGIN_M: f32 = 0.004;
 /// under a tinted light, per-object colour jitter, a recoloured table and
 /// every perturbation at once (`cargo run --release --example
 /// choose_naming`, `results/choose-naming.md`).
-pub const DEFAULT_MAX_WHITE_BALANCE: f32 = 0.03;
+pub const DEFAULT_MAX_WHITE_BALANCE: f32 = 0.0;
 
 /// How many cells in from its outline an object's colour is measured by
 /// default ([`AppearanceMeter::color_erosion_cells`]). Chosen on

@@ -122,7 +122,7 @@ impl DetectedObject {
             .map(|a| (a.lab[0], a.lab[1], a.lab[2]))
     }
 
-    /// The colour word whose lexicon colour lies nearest its measured one.
+    /// The colour word that names its measured colour best (the naming's word colours: measured for the seen colours, the lexicon's for others).
     #[getter]
     fn color(&self) -> Option<&'static str> {
         self.object

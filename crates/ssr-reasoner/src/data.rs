@@ -260,6 +260,17 @@ pub const FEATURE_NAMING: ssr_core::color_match::Naming = ssr_core::color_match:
     same_color_spread: 20.0,
 };
 
+/// The naming space of the colour-match features' gaps
+/// ([`color_match_features`], value `2k + 1`): the lexicon's coordinates
+/// the shipped reasoner was trained with, kept when the cascade's own
+/// naming space moves, so that its input is what it learned on.
+pub const FEATURE_SPACE: ssr_core::color_lexicon::NamingSpace =
+    ssr_core::color_lexicon::NamingSpace {
+        saturation_gain: 1.5,
+        chroma_floor: 30.0,
+        lightness_weight: 0.5,
+    };
+
 /// Each object's colour-match feature for the model text `model_text` (an
 /// instruction's canonical wording): for slot `k` (the pick's phrase, then
 /// each reference's, [`COLOR_SLOTS`] in all):
@@ -272,8 +283,8 @@ pub const FEATURE_NAMING: ssr_core::color_match::Naming = ssr_core::color_match:
 ///   spec's definition, computed from the measured positions, so that the
 ///   form reads the same whichever phrase it qualifies;
 /// - value `2k + 1`: the object's naming gap to the phrase's colour word
-///   (its [`ssr_core::color_lexicon::word_distance`] to the word beyond
-///   that to its own nearest colour word, over 100, clamped to 0-1).
+///   (its lexicon distance to the word beyond that to its own nearest
+///   colour word, in [`FEATURE_SPACE`], over 100, clamped to 0-1).
 ///
 /// Nothing here comes from a label: objects without a measured
 /// [`ssr_core::Appearance`], and slots the text does not fill, get zeros.
@@ -306,13 +317,14 @@ pub fn color_match_features(
         let Some(a) = o.appearance else {
             continue;
         };
+        let distance = |w: &str| ssr_core::color_lexicon::word_distance_in(a.lab, w, FEATURE_SPACE);
         let own = vocabulary
             .iter()
-            .filter_map(|w| a.color_distance(w))
+            .filter_map(|w| distance(w))
             .fold(f32::INFINITY, f32::min);
         for (k, slot) in slots.iter().enumerate() {
             f[2 * k] = f32::from(u8::from(named[k].contains(&o.id)));
-            if let Some(d) = slot.color.as_deref().and_then(|w| a.color_distance(w)) {
+            if let Some(d) = slot.color.as_deref().and_then(distance) {
                 f[2 * k + 1] = ((d - own) / 100.0).clamp(0.0, 1.0);
             }
         }

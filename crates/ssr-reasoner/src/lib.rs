@@ -47,7 +47,9 @@ pub mod train_config;
 pub use checkpoint::CheckpointMeta;
 pub use checkpoint::{ReasonerMeta, TrainedReasoner, DEFAULT_WEIGHTS_DIR};
 pub use config::{LossKind, ReasonerConfig};
-pub use data::{encode_batch, label_batch, ExampleSource, ReasonerExample, FEATURE_NAMING};
+pub use data::{
+    encode_batch, label_batch, ExampleSource, ReasonerExample, FEATURE_NAMING, FEATURE_SPACE,
+};
 #[cfg(feature = "tabletop")]
 pub use data::{CameraExamples, ProceduralExamples, RelationExamples};
 pub use encoders::{EncoderSpec, Encoders};
