@@ -112,11 +112,12 @@ fn kind_and_colour_under_each_perturbation() {
             t.confusions
         );
         // Per-object colour jitter (up to 10% per channel) moves a grey
-        // or a cyan across its nearest word's border (0.83 measured); a
-        // tinted light moves one or two of 72 (0.97); every other
+        // toward purple now and then (0.97 measured: the seen words are
+        // named by their measured colours; 0.83 by the lexicon alone); a
+        // tinted light moves one or two of 72 at most; every other
         // perturbation keeps every name.
         let floor = match p {
-            Perturbation::ObjectColors => 0.75,
+            Perturbation::ObjectColors => 0.93,
             Perturbation::Lighting => 0.95,
             _ => 0.99,
         };
@@ -132,9 +133,10 @@ fn kind_and_colour_under_each_perturbation() {
     assert!(failures.is_empty(), "{failures:?}");
 }
 
-/// The colours never trained on are named from the lexicon alone, pink as
-/// pink (its saturation is measured against what sRGB holds at its
-/// lightness, where a rendered pink is a saturated light red).
+/// The colours never trained on are named from the lexicon alone (no
+/// measured colour of theirs), pink as pink (its saturation is measured
+/// against what sRGB holds at its lightness, where a rendered pink is a
+/// saturated light red).
 #[test]
 fn unseen_colours_are_named_from_the_lexicon() {
     let t = tally(ColorSplit::Unseen, 0..24, &[]);
