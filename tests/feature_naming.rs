@@ -61,5 +61,9 @@ fn colour_match_features_name_the_labelled_objects_of_clean_training_renders() {
         }
     }
     assert!(checked >= 1000, "{checked} checked");
-    assert!(wrong.is_empty(), "{} of {checked} wrong: {wrong:?}", wrong.len());
+    assert!(
+        wrong.is_empty(),
+        "{} of {checked} wrong: {wrong:?}",
+        wrong.len()
+    );
 }
