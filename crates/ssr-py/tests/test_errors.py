@@ -38,7 +38,7 @@ def test_a_confidence_threshold_of_one_refuses(scene, observation):
 def test_the_naming_margin_decides_what_an_absent_colour_gets(observation):
     absent = "pick the purple block in the middle of the front yellow block and the right cyan bowl"
     shipped = ssr.Cascade.shipped()
-    assert shipped.naming_margin == 5.0 and shipped.same_color_spread == 20.0
+    assert shipped.naming_margin == 15.0 and shipped.same_color_spread == 15.0
     assert shipped.exposure_strength == 0.5
     with pytest.raises(ssr.Refused, match="the nearest is the"):
         shipped.decide(absent, **observation)
