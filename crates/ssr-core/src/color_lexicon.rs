@@ -454,23 +454,27 @@ pub fn shades(word: &str) -> Vec<[f32; 3]> {
     }
 }
 
+/// Every group's shades in nominal naming coordinates under
+/// `chroma_floor`, in [`FAMILIES`]' order.
+fn family_coordinates(chroma_floor: f32) -> Vec<Vec<NamingCoordinates>> {
+    FAMILIES
+        .iter()
+        .map(|(_, names)| {
+            names
+                .iter()
+                .filter_map(|n| lab(n))
+                .map(|n| NamingCoordinates::with(n, 1.0, chroma_floor))
+                .collect()
+        })
+        .collect()
+}
+
 /// The shades of the basic colour term `word` in naming coordinates,
 /// converted once (every naming of every detection reads them); `None`
 /// for any other word.
 fn family_shades(word: &str) -> Option<&'static [NamingCoordinates]> {
     static SHADES: std::sync::OnceLock<Vec<Vec<NamingCoordinates>>> = std::sync::OnceLock::new();
-    let all = SHADES.get_or_init(|| {
-        FAMILIES
-            .iter()
-            .map(|(_, names)| {
-                names
-                    .iter()
-                    .filter_map(|n| lab(n))
-                    .map(NamingCoordinates::nominal)
-                    .collect()
-            })
-            .collect()
-    });
+    let all = SHADES.get_or_init(|| family_coordinates(SATURATION_CHROMA_FLOOR));
     let i = FAMILIES.iter().position(|(term, _)| *term == word)?;
     Some(all[i].as_slice())
 }
@@ -547,18 +551,7 @@ pub fn word_distance_in(measured: [f32; 3], word: &str, space: NamingSpace) -> O
         match cache.iter().find(|(k, _)| *k == key) {
             Some((_, shades)) => shades.clone(),
             None => {
-                let shades: Shades = std::sync::Arc::new(
-                    FAMILIES
-                        .iter()
-                        .map(|(_, names)| {
-                            names
-                                .iter()
-                                .filter_map(|n| lab(n))
-                                .map(|n| NamingCoordinates::with(n, 1.0, space.chroma_floor))
-                                .collect()
-                        })
-                        .collect(),
-                );
+                let shades: Shades = std::sync::Arc::new(family_coordinates(space.chroma_floor));
                 cache.push((key, shades.clone()));
                 shades
             }
