@@ -535,29 +535,42 @@ impl NamingSpace {
 /// assert_eq!(word_distance_in(lab, "gray", NamingSpace::SHIPPED), word_distance(lab, "gray"));
 /// ```
 pub fn word_distance_in(measured: [f32; 3], word: &str, space: NamingSpace) -> Option<f32> {
-    type Shades = std::sync::Arc<Vec<Vec<NamingCoordinates>>>;
-    static BY_FLOOR: std::sync::Mutex<Vec<(u32, Shades)>> = std::sync::Mutex::new(Vec::new());
-    let m = NamingCoordinates::with(measured, space.saturation_gain, space.chroma_floor);
-    let compare =
-        |n: NamingCoordinates| m.distance_weighted(n, space.lightness_weight, SATURATION_WEIGHT);
-    let Some(i) = FAMILIES.iter().position(|(term, _)| *term == word) else {
-        return lab(word).map(|n| compare(NamingCoordinates::with(n, 1.0, space.chroma_floor)));
-    };
-    let shades = {
-        // A poisoned lock only means another thread panicked mid-insert;
-        // the cache is still a list of whole entries.
-        let mut cache = BY_FLOOR.lock().unwrap_or_else(|e| e.into_inner());
-        let key = space.chroma_floor.to_bits();
-        match cache.iter().find(|(k, _)| *k == key) {
-            Some((_, shades)) => shades.clone(),
-            None => {
-                let shades: Shades = std::sync::Arc::new(family_coordinates(space.chroma_floor));
-                cache.push((key, shades.clone()));
-                shades
+    space.word_distance(space.measure(measured), word)
+}
+
+impl NamingSpace {
+    /// A measured colour's coordinates in this space (its saturation
+    /// scaled by the gain, against the chroma floor), converted once for
+    /// a caller that names it against many words.
+    pub fn measure(self, measured: [f32; 3]) -> NamingCoordinates {
+        NamingCoordinates::with(measured, self.saturation_gain, self.chroma_floor)
+    }
+
+    /// [`word_distance_in`] from coordinates [`NamingSpace::measure`] gave.
+    pub fn word_distance(self, m: NamingCoordinates, word: &str) -> Option<f32> {
+        type Shades = std::sync::Arc<Vec<Vec<NamingCoordinates>>>;
+        static BY_FLOOR: std::sync::Mutex<Vec<(u32, Shades)>> = std::sync::Mutex::new(Vec::new());
+        let compare =
+            |n: NamingCoordinates| m.distance_weighted(n, self.lightness_weight, SATURATION_WEIGHT);
+        let Some(i) = FAMILIES.iter().position(|(term, _)| *term == word) else {
+            return lab(word).map(|n| compare(NamingCoordinates::with(n, 1.0, self.chroma_floor)));
+        };
+        let shades = {
+            // A poisoned lock only means another thread panicked
+            // mid-insert; the cache is still a list of whole entries.
+            let mut cache = BY_FLOOR.lock().unwrap_or_else(|e| e.into_inner());
+            let key = self.chroma_floor.to_bits();
+            match cache.iter().find(|(k, _)| *k == key) {
+                Some((_, shades)) => shades.clone(),
+                None => {
+                    let shades: Shades = std::sync::Arc::new(family_coordinates(self.chroma_floor));
+                    cache.push((key, shades.clone()));
+                    shades
+                }
             }
-        }
-    };
-    shades[i].iter().map(|&n| compare(n)).reduce(f32::min)
+        };
+        shades[i].iter().map(|&n| compare(n)).reduce(f32::min)
+    }
 }
 
 /// CIELAB coordinates (D65) of an sRGB colour given as floats in 0-1

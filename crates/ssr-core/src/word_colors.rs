@@ -141,7 +141,10 @@ impl WordColors {
     /// colour for that kind, else its scaled lexicon distance; `None` for a
     /// word outside the lexicon and unmeasured.
     pub fn distance(&self, lab: [f32; 3], kind: ObjectKind, word: &str) -> Option<f32> {
-        self.distance_from(lab, NamingCoordinates::measured(lab), kind, word)
+        match self.measured(word, kind) {
+            Some(m) => Some(cielab_distance(lab, m.lab)),
+            None => self.lexicon_distance(NamingCoordinates::measured(lab), word),
+        }
     }
 
     /// [`WordColors::distance`] with the colour's naming coordinates
@@ -155,17 +158,24 @@ impl WordColors {
         word: &str,
     ) -> Option<f32> {
         match self.measured(word, kind) {
-            Some(m) => Some(
-                lab.iter()
-                    .zip(m.lab)
-                    .map(|(x, y)| (x - y).powi(2))
-                    .sum::<f32>()
-                    .sqrt(),
-            ),
-            None => color_lexicon::measured_word_distance(coordinates, word)
-                .map(|d| self.lexicon_scale * d),
+            Some(m) => Some(cielab_distance(lab, m.lab)),
+            None => self.lexicon_distance(coordinates, word),
         }
     }
+
+    /// An unmeasured word's lexicon distance, scaled.
+    fn lexicon_distance(&self, coordinates: NamingCoordinates, word: &str) -> Option<f32> {
+        color_lexicon::measured_word_distance(coordinates, word).map(|d| self.lexicon_scale * d)
+    }
+}
+
+/// The Euclidean distance of two CIELAB colours.
+fn cielab_distance(a: [f32; 3], b: [f32; 3]) -> f32 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).powi(2))
+        .sum::<f32>()
+        .sqrt()
 }
 
 #[cfg(test)]

@@ -317,7 +317,8 @@ pub fn color_match_features(
         let Some(a) = o.appearance else {
             continue;
         };
-        let distance = |w: &str| ssr_core::color_lexicon::word_distance_in(a.lab, w, FEATURE_SPACE);
+        let m = FEATURE_SPACE.measure(a.lab);
+        let distance = |w: &str| FEATURE_SPACE.word_distance(m, w);
         let own = vocabulary
             .iter()
             .filter_map(|w| distance(w))
