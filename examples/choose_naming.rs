@@ -46,11 +46,13 @@ use std::fmt::Write as _;
 use anyhow::Context;
 use candle_core::Device;
 use naming_judge::{
-    admissible, detectors_trying, mean_words, observe_validation, pair, rates, Observed,
+    admissible, detectors_trying, gap_samples, mean_words, observe_validation, pair, rates,
+    Observed,
 };
 use ssr::core::color_lexicon::{self, NamingCoordinates};
 use ssr::core::color_match::Naming;
 use ssr::core::instruction::COLOR_WORDS;
+use ssr::core::naming_calibration::GapCalibration;
 use ssr::core::word_colors::WordColors;
 use ssr::core::{HeightmapGrid, Observation};
 use ssr::pipeline::TrainedCascade;
@@ -63,7 +65,7 @@ const BALANCE_BOUNDS: [f32; 5] = [0.0, 0.03, 0.06, 0.10, f32::INFINITY];
 /// Naming margins tried.
 const MARGINS: [f32; 7] = [3.0, 5.0, 8.0, 12.0, 15.0, 20.0, 25.0];
 /// Same-colour spreads tried.
-const SPREADS: [f32; 3] = [15.0, 20.0, 25.0];
+const SPREADS: [f32; 5] = [10.0, 12.0, 15.0, 20.0, 25.0];
 /// Saturation gains tried.
 const GAINS: [f32; 5] = [1.0, 1.25, 1.5, 1.75, 2.0];
 /// Chroma floors tried.
@@ -294,6 +296,84 @@ fn main() -> anyhow::Result<()> {
         writeln!(out, "| {split} | {row} | {words:.3} | {absent:.3} |")?;
     }
 
+    // What a gap means under the chosen naming: the share of words whose
+    // group was of their colour, as a logistic curve of the gap, over
+    // every row (clean and perturbed) of both splits.
+    let samples: Vec<(f32, bool)> = observed
+        .iter()
+        .flat_map(|o| gap_samples(o, bound, &naming))
+        .collect();
+    let calibration = GapCalibration::fit(
+        &samples,
+        format!(
+            "every colour word of {scenes} validation scenes per colour split of each of middle, \
+             on and left-of through the fused cameras, and one absent task colour per scene, \
+             clean and under {} (`cargo run --release --example choose_naming -- {scenes}`), \
+             under margin {} and spread {}",
+            ROWS[1..]
+                .iter()
+                .map(|(name, _)| *name)
+                .collect::<Vec<_>>()
+                .join(", "),
+            naming.margin,
+            naming.same_color_spread
+        ),
+    )?;
+    writeln!(
+        out,
+        "\nGap calibration (`ssr_core::naming_calibration::GapCalibration`, written to \
+         `crates/ssr-core/data/naming_calibration.json`): a logistic fit of whether a word's \
+         candidate group is of its colour and kind, over {} candidate groups of the chosen \
+         naming (every instruction word and one absent colour per scene, every row): midpoint \
+         {:.2}, scale {:.2}. Observed share beside the fitted probability:\n\n\
+         | gap | groups | of the word's colour | fitted p |\n|---|---|---|---|",
+        calibration.samples, calibration.midpoint, calibration.scale
+    )?;
+    let bins: [(f32, f32); 8] = [
+        (0.0, 0.0),
+        (0.0, 5.0),
+        (5.0, 10.0),
+        (10.0, 15.0),
+        (15.0, 20.0),
+        (20.0, 30.0),
+        (30.0, 50.0),
+        (50.0, f32::INFINITY),
+    ];
+    for (i, (lo, hi)) in bins.into_iter().enumerate() {
+        let inside: Vec<&(f32, bool)> = samples
+            .iter()
+            .filter(|(g, _)| {
+                g.is_finite()
+                    && if i == 0 {
+                        *g == 0.0
+                    } else {
+                        *g > lo && *g <= hi
+                    }
+            })
+            .collect();
+        let right = inside.iter().filter(|(_, t)| *t).count();
+        let mean_gap =
+            inside.iter().map(|(g, _)| f64::from(*g)).sum::<f64>() / inside.len().max(1) as f64;
+        let label = if i == 0 {
+            "0".to_string()
+        } else {
+            format!("({lo}, {hi}]")
+        };
+        writeln!(
+            out,
+            "| {label} | {} | {:.3} | {:.3} |",
+            inside.len(),
+            right as f64 / inside.len().max(1) as f64,
+            calibration.probability(mean_gap as f32)
+        )?;
+    }
+    let data = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("crates/ssr-core/data/naming_calibration.json");
+    ssr::core::io::write_atomic(
+        &data,
+        format!("{}\n", serde_json::to_string_pretty(&calibration)?).as_bytes(),
+    )?;
+
     // The exposure strength, with the chosen naming, end to end.
     writeln!(
         out,
@@ -353,7 +433,7 @@ fn main() -> anyhow::Result<()> {
         )?;
     }
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("results/choose-naming.md");
-    std::fs::write(&path, &out).with_context(|| format!("cannot write {}", path.display()))?;
+    ssr::core::io::write_atomic(&path, out.as_bytes())?;
     println!("{out}");
     Ok(())
 }

@@ -259,3 +259,42 @@ pub fn rates_with(
         })
         .collect()
 }
+
+/// Each colour word's candidate group in `o` and whether that group is of
+/// the word's colour and kind (its first object's truth), as (gap, truth)
+/// pairs: the instruction's words, present on the table, and the scene's
+/// absent task colour in the pick's place (never its colour). What the gap
+/// calibration (`ssr_core::naming_calibration`) is fitted on.
+pub fn gap_samples(o: &Observed, detector: usize, naming: &Naming) -> Vec<(f32, bool)> {
+    let detections = &o.detections[detector];
+    let objects: Vec<&SceneObject> = detections.iter().map(|(d, _)| d).collect();
+    let words: Vec<(&str, Option<ObjectKind>)> =
+        o.words.iter().map(|(w, k)| (w.as_str(), *k)).collect();
+    let truth_of = |id: u32| {
+        detections
+            .iter()
+            .find(|(d, _)| d.id == id)
+            .and_then(|(_, t)| t.clone())
+    };
+    let sample = |groups: &ColorGroups, w: &str, kind: Option<ObjectKind>| {
+        let word = groups.word(w, kind)?;
+        let first = *groups.members.get(word.candidate?)?.first()?;
+        let right =
+            truth_of(first).is_some_and(|(c, k)| c == w && kind.is_none_or(|kind| kind == k));
+        Some((word.gap, right))
+    };
+    let vocab = vocabulary(words.iter().map(|(w, _)| *w));
+    let groups = ColorGroups::new(&objects, &words, &vocab, naming);
+    let mut out: Vec<(f32, bool)> = words
+        .iter()
+        .filter_map(|&(w, kind)| sample(&groups, w, kind))
+        .collect();
+    if let (Some(absent), false) = (o.absent, words.is_empty()) {
+        let mut probe = words.clone();
+        probe[0] = (absent, Some(ObjectKind::Block));
+        let vocab = vocabulary(probe.iter().map(|(w, _)| *w));
+        let groups = ColorGroups::new(&objects, &probe, &vocab, naming);
+        out.extend(sample(&groups, absent, Some(ObjectKind::Block)));
+    }
+    out
+}

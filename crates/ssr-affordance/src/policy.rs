@@ -4,6 +4,7 @@
 use std::borrow::Cow;
 
 use ssr_core::color_match::{self, ColorGroups, Naming};
+use ssr_core::naming_calibration::{format_p, GapCalibration};
 use ssr_core::request::{Distance, Referring, Request};
 use ssr_core::{
     Action, AffordanceModel, AttentionMap, Error, FloatImage, Heightmap, HeightmapGrid, ObjectKind,
@@ -441,12 +442,16 @@ impl<'a> Referents<'a> {
                     .and_then(|(c, w)| {
                         let first = *self.groups.members.get(w.candidate?)?.first()?;
                         let id = self.identities.iter().find(|id| id.object.id == first)?;
+                        let calibration = GapCalibration::shipped();
                         Some(format!(
                             "; the nearest is the {}, {:.1} farther from {c} than from its \
-                             own colour word (the naming margin is {})",
+                             own colour word: {} that it is {c} (the naming margin {} \
+                             stands for {})",
                             id.describe(self.vocabulary),
                             w.gap,
-                            self.margin
+                            format_p(calibration.probability(w.gap)),
+                            self.margin,
+                            format_p(calibration.probability(self.margin)),
                         ))
                     })
                     .unwrap_or_default();

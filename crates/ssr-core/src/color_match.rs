@@ -44,9 +44,10 @@ pub struct Naming {
     /// more absent colours and more present ones whose colour a light or a
     /// paint has shifted.
     pub margin: f32,
-    /// Objects of one colour measure alike: those whose measured colours
-    /// lie within this CIELAB distance of a group's first object join the
-    /// group (the candidates a direction chooses among).
+    /// Objects of one colour measure alike: two objects of one kind whose
+    /// measured colours lie within this CIELAB distance of each other are
+    /// in one group (the candidates a direction chooses among), and so is
+    /// any chain of such pairs.
     pub same_color_spread: f32,
 }
 
@@ -109,8 +110,9 @@ pub type NamedColor = (String, Option<ObjectKind>);
 /// The measured objects grouped by colour, and the instruction's colour
 /// words assigned to the groups.
 ///
-/// Objects of one colour measure alike (within [`Naming::same_color_spread`]), so
-/// they form one group. The instruction's distinct colour words name
+/// Objects of one colour measure alike (within [`Naming::same_color_spread`]
+/// of each other, or linked by a chain of such pairs), so they form one
+/// group, whose colour is its objects' mean. The instruction's distinct colour words name
 /// distinct groups (a colour word with a kind names a group of that kind):
 /// each goes to its own group so that the sum of the words' distances to
 /// their groups, each less the group's distance to its nearest other word
@@ -176,33 +178,7 @@ impl ColorGroups {
         naming: &Naming,
         colors: &WordColors,
     ) -> Self {
-        let mut labs: Vec<[f32; 3]> = Vec::new();
-        let mut kinds: Vec<ObjectKind> = Vec::new();
-        let mut members: Vec<Vec<u32>> = Vec::new();
-        for object in objects {
-            let Some(a) = object.appearance else {
-                continue;
-            };
-            // A bowl's shaded inside measures darker than a block of its
-            // colour: groups are per kind.
-            let near = |g: usize| {
-                let d2: f32 = a
-                    .lab
-                    .iter()
-                    .zip(labs[g])
-                    .map(|(x, y)| (x - y).powi(2))
-                    .sum();
-                kinds[g] == a.kind && d2.sqrt() <= naming.same_color_spread
-            };
-            match (0..labs.len()).position(near) {
-                Some(g) => members[g].push(object.id),
-                None => {
-                    labs.push(a.lab);
-                    kinds.push(a.kind);
-                    members.push(vec![object.id]);
-                }
-            }
-        }
+        let (labs, kinds, mut members) = group_by_color(objects, naming.same_color_spread);
         // gaps[w][g]: how much farther word w lies from group g than g's
         // own nearest word (0 when w is that word); costs[w][g]: how much
         // farther w lies from g than the nearest other word does (negative
@@ -322,6 +298,64 @@ impl ColorGroups {
     }
 }
 
+/// The measured objects (those with an [`crate::Appearance`]) grouped by
+/// colour: two objects of one kind whose measured colours lie within
+/// `spread` CIELAB units of each other are in one group, and so is any
+/// chain of such pairs (single linkage), so that the groups do not depend
+/// on the order of the objects, and a colour whose objects a light or a
+/// paint spreads wider than `spread` stays one group while its objects are
+/// linked. Returns each group's mean colour, its kind and its object ids
+/// (groups in the order of their first object).
+fn group_by_color(
+    objects: &[&SceneObject],
+    spread: f32,
+) -> (Vec<[f32; 3]>, Vec<ObjectKind>, Vec<Vec<u32>>) {
+    let measured: Vec<(u32, crate::Appearance)> = objects
+        .iter()
+        .filter_map(|o| o.appearance.map(|a| (o.id, a)))
+        .collect();
+    // Each object's group, merged pair by pair (a few dozen objects at
+    // most: the pairs are cheap).
+    let mut group: Vec<usize> = (0..measured.len()).collect();
+    for i in 0..measured.len() {
+        for j in 0..i {
+            let (a, b) = (&measured[i].1, &measured[j].1);
+            let d2: f32 = a.lab.iter().zip(b.lab).map(|(x, y)| (x - y).powi(2)).sum();
+            // A bowl's shaded inside measures darker than a block of its
+            // colour: groups are per kind.
+            if a.kind == b.kind && d2.sqrt() <= spread {
+                let (from, to) = (group[i].max(group[j]), group[i].min(group[j]));
+                for g in group.iter_mut().filter(|g| **g == from) {
+                    *g = to;
+                }
+            }
+        }
+    }
+    let mut labs: Vec<[f32; 3]> = Vec::new();
+    let mut kinds = Vec::new();
+    let mut members: Vec<Vec<u32>> = Vec::new();
+    let mut roots = Vec::new();
+    for (&(id, a), &root) in measured.iter().zip(&group) {
+        match roots.iter().position(|&r| r == root) {
+            Some(g) => {
+                members[g].push(id);
+                // The running mean of the group's colours.
+                let n = members[g].len() as f32;
+                for (m, x) in labs[g].iter_mut().zip(a.lab) {
+                    *m += (x - *m) / n;
+                }
+            }
+            None => {
+                roots.push(root);
+                labs.push(a.lab);
+                kinds.push(a.kind);
+                members.push(vec![id]);
+            }
+        }
+    }
+    (labs, kinds, members)
+}
+
 /// Exhaustive search of distinct groups for the words (at most a handful
 /// of each), least total cost first; a word without a group left gets none.
 fn assign(
@@ -407,6 +441,35 @@ mod tests {
         let mut named = groups.named("yellow", block).to_vec();
         named.sort_unstable();
         assert_eq!(named, [1, 2]);
+    }
+
+    /// Three gray blocks whose paints drift in a line, each within the
+    /// spread of the next but the two ends 22 apart: one group, its colour
+    /// their mean, in whichever order the detector found them.
+    #[test]
+    fn a_chain_of_close_colours_is_one_group_in_any_order() {
+        let labs = [[66.0, 2.0, -6.0], [70.0, 1.0, 5.5], [73.0, -1.0, 16.0]];
+        let objects: Vec<SceneObject> = labs
+            .iter()
+            .enumerate()
+            .map(|(i, &lab)| object(i as u32 + 1, lab))
+            .collect();
+        for order in [[0, 1, 2], [0, 2, 1], [2, 0, 1], [1, 2, 0]] {
+            let ordered: Vec<&SceneObject> = order.iter().map(|&i| &objects[i]).collect();
+            let (means, _, members) = group_by_color(&ordered, DEFAULT_SAME_COLOR_SPREAD);
+            assert_eq!(members.len(), 1, "{order:?}: {members:?}");
+            let mut ids = members[0].clone();
+            ids.sort_unstable();
+            assert_eq!(ids, [1, 2, 3]);
+            for (c, m) in means[0].iter().enumerate() {
+                let want = labs.iter().map(|l| l[c]).sum::<f32>() / 3.0;
+                assert!((m - want).abs() < 1e-4, "{order:?}: {:?}", means[0]);
+            }
+        }
+        // Without the middle one the ends are two groups.
+        let (_, _, members) =
+            group_by_color(&[&objects[0], &objects[2]], DEFAULT_SAME_COLOR_SPREAD);
+        assert_eq!(members, [vec![1], vec![3]]);
     }
 
     /// A salmon pink and a strong red both lie nearest a red shade; the

@@ -42,6 +42,7 @@ pub mod heightmap;
 pub mod hub;
 pub mod instruction;
 pub mod io;
+pub mod naming_calibration;
 pub mod object;
 pub mod relation;
 pub mod request;
