@@ -251,6 +251,7 @@ fn main() -> anyhow::Result<()> {
                 let naming = Naming {
                     margin,
                     same_color_spread: spread,
+                    colors: None,
                 };
                 let r = rates(&observed, b, &naming);
                 let mean = mean_words(&r, &CHOSEN_ON);
@@ -386,7 +387,7 @@ fn main() -> anyhow::Result<()> {
     for strength in STRENGTHS {
         let mut policy = TrainedCascade::shipped(&Device::Cpu)?;
         policy.detector.config.max_white_balance = BALANCE_BOUNDS[bound];
-        policy.naming = naming;
+        policy.naming = naming.clone();
         let exposure = policy
             .exposure
             .as_mut()

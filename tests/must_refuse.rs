@@ -189,9 +189,32 @@ fn refusals_name_what_was_wrong() {
         };
         assert!(named, "{message}");
         // An absent colour's refusal names the detection it came nearest
-        // to naming, and by how far.
+        // to naming, how far, and what that distance means: a probability
+        // below the one the margin stands for.
         if family == "absent colour" {
             assert!(message.contains("the nearest is the"), "{message}");
+            let reported = reported_probabilities(&message);
+            assert_eq!(reported.len(), 2, "{message}");
+            assert!(reported[0] <= reported[1], "{message}");
         }
     }
+}
+
+/// The probabilities a refusal prints (`p = 0.03`, `p = 5e-3`; `p < 1e-6`
+/// read as 1e-6), in order.
+fn reported_probabilities(message: &str) -> Vec<f64> {
+    message
+        .match_indices("p ")
+        .filter_map(|(i, _)| {
+            let rest = &message[i + 2..];
+            let value = rest
+                .strip_prefix("= ")
+                .or_else(|| rest.strip_prefix("< "))?;
+            let token: String = value
+                .chars()
+                .take_while(|c| c.is_ascii_digit() || matches!(c, '.' | 'e' | '-'))
+                .collect();
+            token.parse().ok()
+        })
+        .collect()
 }

@@ -6,6 +6,7 @@ use std::borrow::Cow;
 use ssr_core::color_match::{self, ColorGroups, Naming};
 use ssr_core::naming_calibration::{format_p, GapCalibration};
 use ssr_core::request::{Distance, Referring, Request};
+use ssr_core::word_colors::WordColors;
 use ssr_core::{
     Action, AffordanceModel, AttentionMap, Error, FloatImage, Heightmap, HeightmapGrid, ObjectKind,
     Observation, ParsedInstruction, PickHeatmap, Pixel, PlaceHeatmap, Policy, Pose, Refusal,
@@ -383,6 +384,7 @@ fn with_referents<T>(
         vocabulary: &vocabulary,
         grid,
         margin: naming.margin,
+        colors: naming.colors(),
     };
     f(&referents).map(Some)
 }
@@ -394,6 +396,7 @@ struct Referents<'a> {
     vocabulary: &'a [&'a str],
     grid: &'a HeightmapGrid,
     margin: f32,
+    colors: &'a WordColors,
 }
 
 impl<'a> Referents<'a> {
@@ -430,7 +433,7 @@ impl<'a> Referents<'a> {
                 let mut found: Vec<String> = self
                     .identities
                     .iter()
-                    .map(|id| id.describe(self.vocabulary))
+                    .map(|id| id.describe(self.vocabulary, self.colors))
                     .collect();
                 found.sort();
                 found.dedup();
@@ -447,7 +450,7 @@ impl<'a> Referents<'a> {
                             "; the nearest is the {}, {:.1} farther from {c} than from its \
                              own colour word: {} that it is {c} (the naming margin {} \
                              stands for {})",
-                            id.describe(self.vocabulary),
+                            id.describe(self.vocabulary, self.colors),
                             w.gap,
                             format_p(calibration.probability(w.gap)),
                             self.margin,
@@ -611,12 +614,12 @@ fn color_matches<'a>(
 
 impl Identity<'_> {
     /// `red block`: the label's colour, or the nearest word of
-    /// `vocabulary` to the measured one.
-    fn describe(&self, vocabulary: &[&str]) -> String {
+    /// `vocabulary` to the measured one by the words' `colors`.
+    fn describe(&self, vocabulary: &[&str], colors: &WordColors) -> String {
         let color = match (self.label_color, &self.object.appearance) {
             (Some(c), _) => c,
             (None, Some(a)) => a
-                .nearest_color(vocabulary.iter().copied())
+                .nearest_color_by(vocabulary.iter().copied(), colors)
                 .unwrap_or("unnamed"),
             (None, None) => "unnamed",
         };

@@ -115,7 +115,7 @@ pub struct CascadeWeights {
 
 /// The trained cascade's settings that the commands take (defaults: the
 /// library's, chosen on validation scenes).
-#[derive(Debug, Clone, Copy, clap::Args)]
+#[derive(Debug, Clone, clap::Args)]
 pub struct CascadeSettings {
     /// How much of the light's change, measured on the open table, to undo
     /// in the object patches before the reasoner reads them (0: none, 1:
@@ -132,6 +132,13 @@ pub struct CascadeSettings {
     /// distance of each other are one colour.
     #[arg(long, default_value_t = ssr_core::color_match::DEFAULT_SAME_COLOR_SPREAD)]
     pub same_color_spread: f32,
+    /// The colour words' measured colours for another renderer or camera:
+    /// a JSON file in the form of `crates/ssr-core/data/word_colors.json`
+    /// (which the `fit_word_colors` example writes from the task
+    /// simulator's training renders, the default; see
+    /// `ssr_core::word_colors`).
+    #[arg(long, value_name = "FILE")]
+    pub word_colors: Option<std::path::PathBuf>,
 }
 
 impl Default for CascadeSettings {
@@ -140,6 +147,7 @@ impl Default for CascadeSettings {
             exposure_strength: ssr_pipeline::DEFAULT_EXPOSURE_STRENGTH,
             naming_margin: ssr_core::color_match::DEFAULT_NAMING_MARGIN,
             same_color_spread: ssr_core::color_match::DEFAULT_SAME_COLOR_SPREAD,
+            word_colors: None,
         }
     }
 }
@@ -160,9 +168,20 @@ impl CascadeSettings {
         if let Some(exposure) = &mut policy.exposure {
             exposure.strength = strength;
         }
+        let colors = match &self.word_colors {
+            Some(path) => {
+                let text = std::fs::read_to_string(path)
+                    .with_context(|| format!("--word-colors: cannot read {}", path.display()))?;
+                let colors = ssr_core::word_colors::WordColors::from_json(&text)
+                    .with_context(|| format!("--word-colors {}", path.display()))?;
+                Some(std::sync::Arc::new(colors))
+            }
+            None => None,
+        };
         let naming = ssr_core::color_match::Naming {
             margin: self.naming_margin,
             same_color_spread: self.same_color_spread,
+            colors,
         };
         naming
             .validate()

@@ -183,7 +183,7 @@ fn decide_and_print(args: &PredictArgs) -> anyhow::Result<()> {
                 weights: args.weights.clone(),
                 reasoner_weights: args.reasoner_weights.clone(),
                 clip: args.clip.clone(),
-                settings: args.settings,
+                settings: args.settings.clone(),
             },
             &device,
         )?;
@@ -205,7 +205,10 @@ fn decide_and_print(args: &PredictArgs) -> anyhow::Result<()> {
                     json!({
                         "kind": a.kind.noun(),
                         "lab": a.lab,
-                        "color": a.nearest_color(ssr_core::instruction::COLOR_WORDS),
+                        "color": a.nearest_color_by(
+                            ssr_core::instruction::COLOR_WORDS,
+                            policy.naming.colors(),
+                        ),
                     })
                 });
                 json!({

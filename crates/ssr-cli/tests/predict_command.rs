@@ -257,3 +257,65 @@ fn a_short_soak_keeps_memory_flat() {
         "resident memory grew by {growth} after warm-up: {v}"
     );
 }
+
+/// `--word-colors FILE` replaces the colour words' measured colours: the
+/// shipped file gives the default decision, a file that is not word
+/// colours (or is absent) is refused naming the flag and the file, and a
+/// file that moves the pick's colour far from its objects makes the pick's
+/// phrase name nothing.
+#[test]
+fn predict_takes_the_word_colours_from_a_file() {
+    let tmp = tempfile::tempdir().unwrap();
+    let scene = Scene::sample(ColorSplit::Seen, 4).unwrap();
+    let episode = tmp.path().join("episode");
+    scene_episode(&scene, &Camera::ravens_rig(), HeightmapGrid::ravens())
+        .unwrap()
+        .write(&episode)
+        .unwrap();
+    let shipped = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../ssr-core/data/word_colors.json"
+    );
+    let default = predict_json(&episode, &[]);
+    let same = predict_json(&episode, &["--word-colors".as_ref(), shipped.as_ref()]);
+    assert_eq!(default["pick"], same["pick"]);
+    assert_eq!(default["place"], same["place"]);
+
+    let ssr = env!("CARGO_BIN_EXE_ssr");
+    let run = |file: &std::path::Path| {
+        Command::new(ssr)
+            .args(["predict", "--cpu", "--episode"])
+            .arg(&episode)
+            .arg("--word-colors")
+            .arg(file)
+            .output()
+            .unwrap()
+    };
+    let bad = tmp.path().join("bad.json");
+    std::fs::write(&bad, "{\"measured\": 3}").unwrap();
+    for file in [bad.clone(), tmp.path().join("absent.json")] {
+        let out = run(&file);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{stderr}");
+        assert!(
+            stderr.contains("--word-colors") && stderr.contains(&*file.to_string_lossy()),
+            "{stderr}"
+        );
+    }
+    // The pick's colour measured as a colour no object has: its phrase
+    // names nothing, and the refusal says so.
+    let pick = scene.slots.pick_color.name();
+    let mut colors: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(shipped).unwrap()).unwrap();
+    for m in colors["measured"].as_array_mut().unwrap() {
+        if m["word"] == pick {
+            m["lab"] = serde_json::json!([0.0, 0.0, 0.0]);
+        }
+    }
+    let moved = tmp.path().join("moved.json");
+    std::fs::write(&moved, colors.to_string()).unwrap();
+    let out = run(&moved);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{stderr}");
+    assert!(stderr.contains("no detected object matches"), "{stderr}");
+}

@@ -32,8 +32,9 @@ use crate::word_colors::WordColors;
 /// How measured colours are matched to an instruction's colour words: the
 /// two settings of [`ColorGroups`], each chosen on validation scenes of
 /// both colour splits (`cargo run --release --example choose_naming`,
-/// which records what it tried in `results/choose-naming.md`).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+/// which records what it tried in `results/choose-naming.md`), and the
+/// words' colours (the shipped ones unless given).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Naming {
     /// How much farther (in [`crate::word_colors::WordColors::distance`]:
     /// CIELAB units for a measured word) the named colour may lie from a
@@ -49,6 +50,14 @@ pub struct Naming {
     /// in one group (the candidates a direction chooses among), and so is
     /// any chain of such pairs.
     pub same_color_spread: f32,
+    /// What each colour word looks like to the detector: `None` for
+    /// [`WordColors::shipped`] (measured on the task simulator's training
+    /// renders); another renderer's or camera's measured colours
+    /// otherwise ([`WordColors::from_json`], in the form the
+    /// `fit_word_colors` example writes for the simulator's renders). Not
+    /// serialised: a file of its own.
+    #[serde(skip)]
+    pub colors: Option<std::sync::Arc<WordColors>>,
 }
 
 /// [`Naming::margin`]'s default.
@@ -63,14 +72,27 @@ impl Default for Naming {
         Self {
             margin: DEFAULT_NAMING_MARGIN,
             same_color_spread: DEFAULT_SAME_COLOR_SPREAD,
+            colors: None,
         }
     }
 }
 
 impl Naming {
-    /// Checks that both settings are finite and not negative, naming the
-    /// one that is not.
+    /// The words' colours this naming compares measured colours with:
+    /// [`Naming::colors`], or [`WordColors::shipped`].
+    pub fn colors(&self) -> &WordColors {
+        match &self.colors {
+            Some(colors) => colors,
+            None => WordColors::shipped(),
+        }
+    }
+
+    /// Checks that both settings are finite and not negative, and any
+    /// given word colours valid, naming the one that is not.
     pub fn validate(&self) -> crate::Result<()> {
+        if let Some(colors) = &self.colors {
+            colors.validate()?;
+        }
         for (name, v) in [
             ("naming margin", self.margin),
             ("same-colour spread", self.same_color_spread),
@@ -158,19 +180,19 @@ impl ColorGroups {
     /// out) and assigns them `words`, each a colour word and the kind its
     /// phrase names; the gaps are measured against `vocabulary` (the
     /// task's colour words and the instruction's), under `naming`'s
-    /// margin and spread.
+    /// margin and spread, by its words' colours ([`Naming::colors`]).
     pub fn new(
         objects: &[&SceneObject],
         words: &[(&str, Option<ObjectKind>)],
         vocabulary: &[&str],
         naming: &Naming,
     ) -> Self {
-        Self::with_colors(objects, words, vocabulary, naming, WordColors::shipped())
+        Self::with_colors(objects, words, vocabulary, naming, naming.colors())
     }
 
     /// [`ColorGroups::new`] with the words' colours given: `colors`
     /// measures each group's distance to each word
-    /// ([`WordColors::distance`]); `new` uses [`WordColors::shipped`].
+    /// ([`WordColors::distance`]) in place of [`Naming::colors`].
     pub fn with_colors(
         objects: &[&SceneObject],
         words: &[(&str, Option<ObjectKind>)],
@@ -470,6 +492,45 @@ mod tests {
         let (_, _, members) =
             group_by_color(&[&objects[0], &objects[2]], DEFAULT_SAME_COLOR_SPREAD);
         assert_eq!(members, [vec![1], vec![3]]);
+    }
+
+    /// The naming's own word colours replace the shipped ones: a camera
+    /// whose gray blocks measure purple-tinted names them gray by its own
+    /// file, and the shipped colours refuse the word for them.
+    #[test]
+    fn a_namings_word_colours_replace_the_shipped_ones() {
+        let tinted = object(1, [55.0, 30.0, -25.0]);
+        let block = Some(ObjectKind::Block);
+        let vocabulary = crate::instruction::COLOR_WORDS;
+        let words = [("gray", block)];
+        let shipped = ColorGroups::new(&[&tinted], &words, &vocabulary, &Naming::default());
+        assert!(shipped.named("gray", block).is_empty(), "{shipped:?}");
+        let camera = WordColors {
+            source: "a camera's own renders".into(),
+            lexicon_scale: 1.0,
+            measured: vec![crate::word_colors::MeasuredWord {
+                word: "gray".into(),
+                kind: ObjectKind::Block,
+                lab: [56.0, 28.0, -24.0],
+                spread: [2.0; 3],
+                count: 50,
+            }],
+        };
+        let naming = Naming {
+            colors: Some(std::sync::Arc::new(camera)),
+            ..Naming::default()
+        };
+        naming.validate().unwrap();
+        let own = ColorGroups::new(&[&tinted], &words, &vocabulary, &naming);
+        assert_eq!(own.named("gray", block), [1]);
+        // A file with a non-finite colour is refused by the validation.
+        let mut broken = naming.colors().clone();
+        broken.measured[0].lab[0] = f32::NAN;
+        let naming = Naming {
+            colors: Some(std::sync::Arc::new(broken)),
+            ..Naming::default()
+        };
+        assert!(naming.validate().is_err());
     }
 
     /// A salmon pink and a strong red both lie nearest a red shade; the

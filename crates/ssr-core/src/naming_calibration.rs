@@ -152,7 +152,7 @@ impl GapCalibration {
                 break;
             }
         }
-        if !(b < 0.0) || !a.is_finite() {
+        if b >= 0.0 || !b.is_finite() || !a.is_finite() {
             return Err(crate::Error::invalid_argument(
                 "naming calibration samples",
                 format!("the fitted log-odds do not fall with the gap (slope {b} per 10)"),

@@ -679,7 +679,10 @@ fn after_move(
         .filter_map(|o| {
             let (kind, color) = match (&o.label, &o.appearance) {
                 (Some(l), _) => (l.kind, Some(l.color.as_str())),
-                (None, Some(a)) => (a.kind, a.nearest_color(ssr_core::instruction::COLOR_WORDS)),
+                (None, Some(a)) => (
+                    a.kind,
+                    a.nearest_color_by(ssr_core::instruction::COLOR_WORDS, naming.colors()),
+                ),
                 (None, None) => return None,
             };
             let distance = (grid.pixel_to_world(o.center) - target).norm();

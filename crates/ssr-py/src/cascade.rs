@@ -30,12 +30,13 @@ pub struct Cascade {
 
 /// The settings a caller may replace when building a cascade (`None`
 /// keeps the checkpoint's or the default).
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Default)]
 struct Settings {
     min_confidence: Option<f32>,
     exposure_strength: Option<f32>,
     naming_margin: Option<f32>,
     same_color_spread: Option<f32>,
+    word_colors: Option<PathBuf>,
 }
 
 impl Settings {
@@ -57,7 +58,18 @@ impl Settings {
                 exposure.strength = s;
             }
         }
-        let mut naming = policy.naming;
+        let mut naming = policy.naming.clone();
+        if let Some(path) = &self.word_colors {
+            let text = std::fs::read_to_string(path).map_err(|e| {
+                invalid(format!(
+                    "`word_colors`: cannot read {}: {e}",
+                    path.display()
+                ))
+            })?;
+            let colors = ssr_core::word_colors::WordColors::from_json(&text)
+                .map_err(|e| invalid(format!("`word_colors` {}: {e}", path.display())))?;
+            naming.colors = Some(std::sync::Arc::new(colors));
+        }
         if let Some(m) = self.naming_margin {
             naming.margin = m;
         }
@@ -176,21 +188,26 @@ impl Cascade {
     /// refuses nothing on confidence); `exposure_strength` how much of the
     /// light's change to undo in the patches (0-1); `naming_margin` and
     /// `same_color_spread` how measured colours are named (see
-    /// `ssr_core::color_match::Naming`).
+    /// `ssr_core::color_match::Naming`); `word_colors` a JSON file of the
+    /// colour words' measured colours for another renderer or camera, in
+    /// the form of `crates/ssr-core/data/word_colors.json` (default: that
+    /// file, measured on the task simulator's training renders).
     #[staticmethod]
-    #[pyo3(signature = (*, min_confidence = None, exposure_strength = None, naming_margin = None, same_color_spread = None))]
+    #[pyo3(signature = (*, min_confidence = None, exposure_strength = None, naming_margin = None, same_color_spread = None, word_colors = None))]
     fn shipped(
         py: Python<'_>,
         min_confidence: Option<f32>,
         exposure_strength: Option<f32>,
         naming_margin: Option<f32>,
         same_color_spread: Option<f32>,
+        word_colors: Option<PathBuf>,
     ) -> PyResult<Self> {
         let settings = Settings {
             min_confidence,
             exposure_strength,
             naming_margin,
             same_color_spread,
+            word_colors,
         };
         Self::load(py, || TrainedCascade::shipped(&Device::Cpu), settings)
     }
@@ -201,7 +218,8 @@ impl Cascade {
     /// `ssr export affordance` write them).
     /// The settings are `shipped`'s.
     #[staticmethod]
-    #[pyo3(signature = (reasoner, affordance, *, min_confidence = None, exposure_strength = None, naming_margin = None, same_color_spread = None))]
+    #[pyo3(signature = (reasoner, affordance, *, min_confidence = None, exposure_strength = None, naming_margin = None, same_color_spread = None, word_colors = None))]
+    #[allow(clippy::too_many_arguments)] // one per Python keyword
     fn from_dirs(
         py: Python<'_>,
         reasoner: PathBuf,
@@ -210,12 +228,14 @@ impl Cascade {
         exposure_strength: Option<f32>,
         naming_margin: Option<f32>,
         same_color_spread: Option<f32>,
+        word_colors: Option<PathBuf>,
     ) -> PyResult<Self> {
         let settings = Settings {
             min_confidence,
             exposure_strength,
             naming_margin,
             same_color_spread,
+            word_colors,
         };
         Self::load(
             py,

@@ -1,5 +1,6 @@
 """Refusals and malformed input raise typed exceptions, never crash."""
 
+import pathlib
 import threading
 import time
 
@@ -40,7 +41,7 @@ def test_the_naming_margin_decides_what_an_absent_colour_gets(observation):
     shipped = ssr.Cascade.shipped()
     assert shipped.naming_margin == 15.0 and shipped.same_color_spread == 15.0
     assert shipped.exposure_strength == 0.5
-    with pytest.raises(ssr.Refused, match="the nearest is the"):
+    with pytest.raises(ssr.Refused, match=r"the nearest is the .* that it is purple \(the naming margin 15 stands for p = "):
         shipped.decide(absent, **observation)
     # A margin that no colour lies beyond names the nearest unclaimed
     # group purple, and the cascade acts on it.
@@ -137,3 +138,16 @@ def test_a_decision_releases_the_gil(cascade, scene, observation):
     assert done.is_set()
     ratio = (beside / beside_s) / (alone / alone_s)
     assert ratio > 0.05, f"the loop ran at {ratio:.3f} of its rate alone beside the decisions"
+
+
+def test_word_colours_come_from_a_file_or_are_refused_naming_it(tmp_path, scene, observation):
+    shipped = pathlib.Path(__file__).resolve().parents[3] / "crates/ssr-core/data/word_colors.json"
+    default = ssr.Cascade.shipped().decide(scene.instruction, **observation)
+    same = ssr.Cascade.shipped(word_colors=shipped).decide(scene.instruction, **observation)
+    assert same.pick.position == default.pick.position
+    assert same.place.position == default.place.position
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"measured": 3}')
+    for path in [bad, tmp_path / "absent.json"]:
+        with pytest.raises(ssr.InvalidInput, match="`word_colors`"):
+            ssr.Cascade.shipped(word_colors=path)

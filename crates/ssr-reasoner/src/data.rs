@@ -251,13 +251,20 @@ pub fn masked_colors(text: &str) -> String {
 }
 
 /// The naming of the colour-match features ([`color_match_features`]): the
-/// margin and spread the shipped reasoner was trained with. Its features
-/// are its input, whatever naming a cascade refuses by
-/// (`CascadePolicy::naming`); a looser margin than a cascade's names a
-/// shifted colour's objects for the model rather than none.
+/// library's default margin and spread
+/// ([`ssr_core::color_match::DEFAULT_NAMING_MARGIN`],
+/// [`ssr_core::color_match::DEFAULT_SAME_COLOR_SPREAD`], chosen on
+/// validation scenes by `choose_naming`) and the shipped word colours,
+/// whatever naming a cascade refuses by (`CascadePolicy::naming`): the
+/// features are the model's input. On the clean renders the shipped
+/// reasoner was trained on they name exactly the labelled objects, as the
+/// margin 10 and spread 20 it was trained with did
+/// (`tests/feature_naming.rs`); under per-object colour jitter they keep one
+/// colour's objects together more often.
 pub const FEATURE_NAMING: ssr_core::color_match::Naming = ssr_core::color_match::Naming {
-    margin: 10.0,
-    same_color_spread: 20.0,
+    margin: ssr_core::color_match::DEFAULT_NAMING_MARGIN,
+    same_color_spread: ssr_core::color_match::DEFAULT_SAME_COLOR_SPREAD,
+    colors: None,
 };
 
 /// The naming space of the colour-match features' gaps

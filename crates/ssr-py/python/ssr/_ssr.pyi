@@ -133,6 +133,7 @@ class Cascade:
         exposure_strength: Optional[float] = None,
         naming_margin: Optional[float] = None,
         same_color_spread: Optional[float] = None,
+        word_colors: Optional[_Path] = None,
     ) -> "Cascade":
         """The cascade with the shipped weights."""
     @staticmethod
@@ -144,6 +145,7 @@ class Cascade:
         exposure_strength: Optional[float] = None,
         naming_margin: Optional[float] = None,
         same_color_spread: Optional[float] = None,
+        word_colors: Optional[_Path] = None,
     ) -> "Cascade":
         """The cascade from a reasoner and an affordance checkpoint folder."""
     def plan(self, text: str) -> Program:
