@@ -170,9 +170,7 @@ impl CascadeSettings {
         }
         let colors = match &self.word_colors {
             Some(path) => {
-                let text = std::fs::read_to_string(path)
-                    .with_context(|| format!("--word-colors: cannot read {}", path.display()))?;
-                let colors = ssr_core::word_colors::WordColors::from_json(&text)
+                let colors = ssr_core::word_colors::WordColors::from_file(path)
                     .with_context(|| format!("--word-colors {}", path.display()))?;
                 Some(std::sync::Arc::new(colors))
             }

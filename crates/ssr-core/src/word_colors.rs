@@ -103,6 +103,14 @@ impl WordColors {
         Ok(colors)
     }
 
+    /// Reads word colours from a JSON file (the form of
+    /// `crates/ssr-core/data/word_colors.json`), naming the file when it
+    /// cannot be read and what is wrong when it is not word colours.
+    pub fn from_file(path: &std::path::Path) -> crate::Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| crate::Error::io(path, e))?;
+        Self::from_json(&text)
+    }
+
     /// Checks the scale and every measured colour are finite (the scale
     /// positive), naming the entry that is not.
     pub fn validate(&self) -> crate::Result<()> {

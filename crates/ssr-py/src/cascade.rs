@@ -60,13 +60,7 @@ impl Settings {
         }
         let mut naming = policy.naming.clone();
         if let Some(path) = &self.word_colors {
-            let text = std::fs::read_to_string(path).map_err(|e| {
-                invalid(format!(
-                    "`word_colors`: cannot read {}: {e}",
-                    path.display()
-                ))
-            })?;
-            let colors = ssr_core::word_colors::WordColors::from_json(&text)
+            let colors = ssr_core::word_colors::WordColors::from_file(path)
                 .map_err(|e| invalid(format!("`word_colors` {}: {e}", path.display())))?;
             naming.colors = Some(std::sync::Arc::new(colors));
         }
