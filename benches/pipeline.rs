@@ -84,6 +84,7 @@ fn bench_pipeline(c: &mut Criterion) {
         exposure: Some(Exposure::new(147.0)),
         min_confidence: 0.0,
         guide_pick: false,
+        pick_innermost: false,
         guide_place_sigma_m: None,
         naming: ssr::core::color_match::Naming::default(),
     };

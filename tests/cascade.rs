@@ -53,6 +53,7 @@ fn the_cascade_runs_on_an_episode_read_back_from_disk() {
         exposure: Some(Exposure::new(147.0)),
         min_confidence: 0.0,
         guide_pick: false,
+        pick_innermost: false,
         guide_place_sigma_m: None,
         naming: ssr::core::color_match::Naming::default(),
     };
@@ -126,6 +127,7 @@ fn the_oracle_detector_reads_ground_truth_and_refuses_without_it() {
         exposure: Some(Exposure::new(147.0)),
         min_confidence: 0.0,
         guide_pick: false,
+        pick_innermost: false,
         guide_place_sigma_m: None,
         naming: ssr::core::color_match::Naming::default(),
     };
@@ -161,6 +163,7 @@ fn the_selected_reference_guides_the_place_to_the_relations_target() {
         exposure: Some(Exposure::new(147.0)),
         min_confidence: 0.0,
         guide_pick: true,
+        pick_innermost: false,
         guide_place_sigma_m: Some(0.01),
         naming: ssr::core::color_match::Naming::default(),
     };
@@ -197,4 +200,67 @@ fn the_selected_reference_guides_the_place_to_the_relations_target() {
         let place = unguided.affordance.action.place.position;
         assert!(off([place.x, place.y]) > 0.02, "{relation:?}: {place:?}");
     }
+}
+
+/// With [`CascadePolicy::pick_innermost`], the pick lands on the innermost
+/// cells of the block the reasoner selected to pick (an untrained
+/// affordance network chooses among them), and at most two cells from the
+/// block's detected centre; without it, the untrained network may choose
+/// any of the block's cells.
+#[test]
+fn the_innermost_option_picks_the_middle_of_the_selected_block() {
+    use ssr::geometry::appearance::innermost_cells;
+    use ssr::tabletop::{render_view, EpisodeSet, Partition};
+    let grid = HeightmapGrid::ravens();
+    let mut policy = CascadePolicy {
+        detector: SegmentingDetector::default(),
+        reasoner: reasoner(),
+        affordance: untrained_affordance(),
+        selection: Selection::AboveMean,
+        exposure: Some(Exposure::new(147.0)),
+        min_confidence: 0.0,
+        guide_pick: true,
+        pick_innermost: true,
+        guide_place_sigma_m: None,
+        naming: ssr::core::color_match::Naming::default(),
+    };
+    let mut away_from_middle = 0;
+    for k in 0..4 {
+        let scene = EpisodeSet::Middle
+            .scene(ColorSplit::Seen, Partition::Validation.first_seed() + k)
+            .unwrap();
+        let observation = Observation {
+            instruction: scene.instruction(),
+            heightmap: render_view(&scene.objects, &grid, ssr::core::View::Cameras)
+                .unwrap()
+                .heightmap,
+            ground_truth: None,
+        };
+        policy.pick_innermost = true;
+        let d = policy.decide(&observation).unwrap();
+        let id = d
+            .pick_object
+            .expect("the reasoner selected a block to pick");
+        let block = d.objects.iter().find(|o| o.id == id).unwrap();
+        let cell = d.affordance.pick_cell;
+        assert_eq!(
+            innermost_cells(&block.mask).get(cell),
+            Some(&true),
+            "scene {k}: pick {cell:?} is not among the innermost cells"
+        );
+        let off = (cell.row as f64 - block.center.row as f64)
+            .hypot(cell.col as f64 - block.center.col as f64);
+        assert!(
+            off <= 2.0,
+            "scene {k}: pick {cell:?} vs centre {:?}",
+            block.center
+        );
+        policy.pick_innermost = false;
+        let edge = policy.decide(&observation).unwrap();
+        assert_eq!(block.mask.get(edge.affordance.pick_cell), Some(&true));
+        away_from_middle += usize::from(edge.affordance.pick_cell != cell);
+    }
+    // The untrained network's own choice on the whole block is elsewhere
+    // on at least one of the four.
+    assert!(away_from_middle > 0);
 }

@@ -31,7 +31,7 @@
 //! ```
 
 use serde::{Deserialize, Serialize};
-use ssr_core::{color_lexicon, Appearance, Heightmap, ObjectKind, SceneObject};
+use ssr_core::{color_lexicon, Appearance, Heightmap, Mask, ObjectKind, SceneObject};
 
 use crate::denoise::table_level;
 
@@ -258,6 +258,42 @@ fn inner_depth(cells: &[usize], cols: usize, max: usize) -> Vec<usize> {
         }
     }
     depth
+}
+
+/// The innermost cells of `mask`: those the most 4-connected steps inside
+/// its outline (its centre for a block's square, a ring's middle for a
+/// bowl's rim). A suction cup holds a block best away from its edges, and
+/// a detection's outline is its least certain part (a view's fringe,
+/// depth noise). Empty only when `mask` is.
+///
+/// ```
+/// use ssr_core::Grid;
+/// use ssr_geometry::appearance::innermost_cells;
+///
+/// // A 5 x 5 square: its centre cell is two steps inside, the deepest.
+/// let mask = Grid::from_fn(7, 7, |p| (1..6).contains(&p.row) && (1..6).contains(&p.col));
+/// let inner = innermost_cells(&mask);
+/// assert_eq!(inner.as_slice().iter().filter(|&&m| m).count(), 1);
+/// assert_eq!(inner.get(ssr_core::Pixel::new(3, 3)), Some(&true));
+/// ```
+pub fn innermost_cells(mask: &Mask) -> Mask {
+    let cols = mask.cols();
+    let cells: Vec<usize> = mask
+        .as_slice()
+        .iter()
+        .enumerate()
+        .filter_map(|(i, &m)| m.then_some(i))
+        .collect();
+    // No cell of a mask lies deeper than half its smaller side.
+    let depth = inner_depth(&cells, cols, mask.rows().min(cols));
+    let deepest = depth.iter().copied().max().unwrap_or(0);
+    let mut inner = Mask::new(mask.rows(), cols, false);
+    for (&i, &d) in cells.iter().zip(&depth) {
+        if d == deepest {
+            inner.as_mut_slice()[i] = true;
+        }
+    }
+    inner
 }
 
 /// Measures an object's [`Appearance`] from its cells of a heightmap.

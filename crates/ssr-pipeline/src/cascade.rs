@@ -169,6 +169,14 @@ pub struct CascadePolicy<D, R, A> {
     /// selection guides the place. A reasoner without a pick head leaves
     /// the pick to the affordance model alone.
     pub guide_pick: bool,
+    /// Restrict a pick on a selected object (by [`Self::guide_pick`] or a
+    /// direction the referent check resolved) to the object's innermost
+    /// cells ([`ssr_geometry::appearance::innermost_cells`]) rather than all
+    /// of them: a suction cup holds a block best at the middle of its top,
+    /// and a detection's outline is its least certain part (a view's
+    /// fringe, depth noise, a neighbour's edge). The affordance model still
+    /// chooses among them.
+    pub pick_innermost: bool,
     /// Weight the place heatmap by a Gaussian of this standard deviation
     /// (metres) about the target place that RELATIONS_SPEC defines for the
     /// selected references ([`ssr_fusion::selected_target`],
@@ -221,6 +229,7 @@ impl<D, R, A> CascadePolicy<D, R, A> {
             exposure: None,
             min_confidence: 0.0,
             guide_pick: false,
+            pick_innermost: false,
             guide_place_sigma_m: None,
             naming: Naming::default(),
         }
@@ -394,12 +403,19 @@ impl<D: ObjectSource, R: Reasoner, A: AffordanceModel> CascadePolicy<D, R, A> {
             let target = selected_target(hm.grid(), relation, &references)?;
             Some((place_prior(hm.grid(), target, sigma), target))
         });
+        let pick_region = pick_object.map(|o| {
+            if self.pick_innermost {
+                std::borrow::Cow::Owned(ssr_geometry::appearance::innermost_cells(&o.mask))
+            } else {
+                std::borrow::Cow::Borrowed(&o.mask)
+            }
+        });
         let affordance = act_within(
             &self.affordance,
             hm,
             instruction,
             Some(&attention),
-            pick_object.map(|o| &o.mask),
+            pick_region.as_deref(),
             guide.as_ref().map(|(weights, _)| weights),
         )?;
         let place_target = guide.map(|(_, target)| target);

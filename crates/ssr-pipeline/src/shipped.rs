@@ -48,6 +48,7 @@ impl<D: ObjectSource> CascadePolicy<D, TrainedReasoner, TrainedAffordance> {
             exposure: reasoner.meta.table_brightness.map(Exposure::new),
             min_confidence: DEFAULT_MIN_CONFIDENCE,
             guide_pick: true,
+            pick_innermost: true,
             guide_place_sigma_m: Some(DEFAULT_PLACE_SIGMA_M),
             naming: ssr_core::color_match::Naming::default(),
             ..Self::new(detector, reasoner, affordance)
