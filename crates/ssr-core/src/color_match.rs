@@ -146,7 +146,11 @@ pub type NamedColor = (String, Option<ObjectKind>);
 /// [`Naming::margin`] names nothing on the table. A group that no word
 /// took, and whose nearest word is one of the words, joins that word's
 /// group when it names one: per-object differences of paint and light can
-/// spread one colour's objects wider than the same-colour spread.
+/// spread one colour's objects wider than the same-colour spread. When a
+/// word is left naming nothing, a group whose members lie nearest two or
+/// more of the instruction's words is split between them (a dim light can
+/// chain the cyan blocks to the gray ones), and the split stands when it
+/// names more of the words.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ColorGroups {
     /// Object ids of each group (empty for a group that joined a word's
@@ -200,7 +204,38 @@ impl ColorGroups {
         naming: &Naming,
         colors: &WordColors,
     ) -> Self {
-        let (labs, kinds, mut members) = group_by_color(objects, naming.same_color_spread);
+        let groups = group_by_color(objects, naming.same_color_spread);
+        let whole = Self::assign(groups, words, vocabulary, naming, colors);
+        if whole.words.iter().all(|w| w.group.is_some()) {
+            return whole;
+        }
+        // A word names nothing: where the instruction names two colours
+        // of one group's members, the group may be two colours that a dim
+        // light chained together (`split_by_words`). The split stands only
+        // when it names more of the words.
+        let Some(split) =
+            split_by_words(objects, naming.same_color_spread, words, vocabulary, colors)
+        else {
+            return whole;
+        };
+        let parted = Self::assign(split, words, vocabulary, naming, colors);
+        let named = |g: &Self| g.words.iter().filter(|w| w.group.is_some()).count();
+        if named(&parted) > named(&whole) {
+            parted
+        } else {
+            whole
+        }
+    }
+
+    /// The instruction's words assigned to `groups` (each group's mean
+    /// colour, kind and object ids), as [`ColorGroups::new`] describes.
+    fn assign(
+        (labs, kinds, mut members): Groups,
+        words: &[(&str, Option<ObjectKind>)],
+        vocabulary: &[&str],
+        naming: &Naming,
+        colors: &WordColors,
+    ) -> Self {
         // gaps[w][g]: how much farther word w lies from group g than g's
         // own nearest word (0 when w is that word); costs[w][g]: how much
         // farther w lies from g than the nearest other word does (negative
@@ -320,6 +355,100 @@ impl ColorGroups {
     }
 }
 
+/// Groups of measured objects: each group's mean colour, its kind and its
+/// object ids.
+type Groups = (Vec<[f32; 3]>, Vec<ObjectKind>, Vec<Vec<u32>>);
+
+/// [`group_by_color`]'s groups, each split where the instruction names two
+/// of its members' colours: when the members of one group lie nearest
+/// (each by its own colour, among `vocabulary`) to two or more distinct
+/// words of `words` that can name the group's kind, every member goes to
+/// the one of those words it lies nearest, and each part is a group. A
+/// dim light narrows the colours of a scene, so a chain of close pairs can
+/// link the cyan blocks to the gray ones; an instruction that names both
+/// says the table holds both. A group whose members the instruction's
+/// words do not tell apart stays whole, so a colour spread by paint or
+/// light stays one group. `None` when no group is split.
+fn split_by_words(
+    objects: &[&SceneObject],
+    spread: f32,
+    words: &[(&str, Option<ObjectKind>)],
+    vocabulary: &[&str],
+    colors: &WordColors,
+) -> Option<Groups> {
+    let (_, kinds, members) = group_by_color(objects, spread);
+    let before = members.len();
+    let appearance = |id: u32| {
+        objects
+            .iter()
+            .find(|o| o.id == id)
+            .and_then(|o| o.appearance)
+    };
+    let distance = |a: &crate::Appearance, w: &str| {
+        colors.distance_from(a.lab, NamingCoordinates::measured(a.lab), a.kind, w)
+    };
+    // The word of `among` that `a` lies nearest.
+    let nearest = |a: &crate::Appearance, among: &[&str]| -> Option<String> {
+        among
+            .iter()
+            .filter_map(|&w| distance(a, w).map(|d| (w, d)))
+            .min_by(|x, y| x.1.total_cmp(&y.1))
+            .map(|(w, _)| w.to_string())
+    };
+    let mut parts: Vec<Vec<u32>> = Vec::new();
+    for (g, ids) in members.into_iter().enumerate() {
+        let kind = kinds[g];
+        // The instruction's distinct words that can name this kind.
+        let mut naming_words: Vec<&str> = Vec::new();
+        for &(w, k) in words {
+            if k.is_none_or(|k| k == kind) && !naming_words.contains(&w) {
+                naming_words.push(w);
+            }
+        }
+        let mut told: Vec<String> = Vec::new();
+        for &id in &ids {
+            if let Some(w) = appearance(id).and_then(|a| nearest(&a, vocabulary)) {
+                if naming_words.contains(&w.as_str()) && !told.contains(&w) {
+                    told.push(w);
+                }
+            }
+        }
+        if told.len() < 2 {
+            parts.push(ids);
+            continue;
+        }
+        let told: Vec<&str> = told.iter().map(String::as_str).collect();
+        let mut split: Vec<Vec<u32>> = vec![Vec::new(); told.len()];
+        for id in ids {
+            let word = appearance(id).and_then(|a| nearest(&a, &told));
+            let k = word
+                .and_then(|w| told.iter().position(|&t| t == w))
+                .unwrap_or(0);
+            split[k].push(id);
+        }
+        parts.extend(split.into_iter().filter(|p| !p.is_empty()));
+    }
+    // Each part's kind and mean colour.
+    let mut out = (Vec::new(), Vec::new(), Vec::new());
+    for ids in parts {
+        let measured: Vec<crate::Appearance> =
+            ids.iter().filter_map(|&id| appearance(id)).collect();
+        let Some(first) = measured.first() else {
+            continue;
+        };
+        let mut lab = [0f32; 3];
+        for a in &measured {
+            for (m, x) in lab.iter_mut().zip(a.lab) {
+                *m += x / measured.len() as f32;
+            }
+        }
+        out.0.push(lab);
+        out.1.push(first.kind);
+        out.2.push(ids);
+    }
+    (out.2.len() > before).then_some(out)
+}
+
 /// The measured objects (those with an [`crate::Appearance`]) grouped by
 /// colour: two objects of one kind whose measured colours lie within
 /// `spread` CIELAB units of each other are in one group, and so is any
@@ -328,10 +457,7 @@ impl ColorGroups {
 /// paint spreads wider than `spread` stays one group while its objects are
 /// linked. Returns each group's mean colour, its kind and its object ids
 /// (groups in the order of their first object).
-fn group_by_color(
-    objects: &[&SceneObject],
-    spread: f32,
-) -> (Vec<[f32; 3]>, Vec<ObjectKind>, Vec<Vec<u32>>) {
+fn group_by_color(objects: &[&SceneObject], spread: f32) -> Groups {
     let measured: Vec<(u32, crate::Appearance)> = objects
         .iter()
         .filter_map(|o| o.appearance.map(|a| (o.id, a)))
@@ -492,6 +618,41 @@ mod tests {
         let (_, _, members) =
             group_by_color(&[&objects[0], &objects[2]], DEFAULT_SAME_COLOR_SPREAD);
         assert_eq!(members, [vec![1], vec![3]]);
+    }
+
+    /// Under a dim light three cyan blocks and three gray ones chain into
+    /// one group (the darkest cyan lies within the spread of a gray), so
+    /// an instruction naming both leaves one word naming nothing; split
+    /// between the two words, each names its own three.
+    #[test]
+    fn a_group_the_instruction_names_two_colours_of_is_split_between_them() {
+        let labs = [
+            [66.0, -26.0, 6.0],
+            [60.0, -19.0, 4.0],
+            [67.0, -25.0, 7.0],
+            [66.0, -7.0, 3.0],
+            [66.0, -2.0, 4.0],
+            [69.0, -1.0, 9.0],
+        ];
+        let objects: Vec<SceneObject> = labs
+            .iter()
+            .enumerate()
+            .map(|(i, &lab)| object(i as u32 + 1, lab))
+            .collect();
+        let refs: Vec<&SceneObject> = objects.iter().collect();
+        let (_, _, chained) = group_by_color(&refs, DEFAULT_SAME_COLOR_SPREAD);
+        assert_eq!(chained.len(), 1, "{chained:?}");
+        let block = Some(ObjectKind::Block);
+        let vocabulary = crate::instruction::COLOR_WORDS;
+        let words = [("cyan", block), ("gray", block)];
+        let groups = ColorGroups::new(&refs, &words, &vocabulary, &Naming::default());
+        let sorted = |ids: &[u32]| {
+            let mut ids = ids.to_vec();
+            ids.sort_unstable();
+            ids
+        };
+        assert_eq!(sorted(groups.named("cyan", block)), [1, 2, 3], "{groups:?}");
+        assert_eq!(sorted(groups.named("gray", block)), [4, 5, 6], "{groups:?}");
     }
 
     /// The naming's own word colours replace the shipped ones: a camera
