@@ -147,7 +147,7 @@ fn the_oracle_detector_reads_ground_truth_and_refuses_without_it() {
 #[test]
 fn the_selected_reference_guides_the_place_to_the_relations_target() {
     use ssr::core::Relation;
-    use ssr::tabletop::{render_view, EpisodeSet, Partition};
+    use ssr::tabletop::{EpisodeSet, Partition};
     let grid = HeightmapGrid::ravens();
     // An untrained network that reads every relation.
     let mut affordance = untrained_affordance();
@@ -172,13 +172,7 @@ fn the_selected_reference_guides_the_place_to_the_relations_target() {
         let scene = EpisodeSet::Relation(relation)
             .scene(ColorSplit::Seen, seed)
             .unwrap();
-        let observation = Observation {
-            instruction: scene.instruction(),
-            heightmap: render_view(&scene.objects, &grid, ssr::core::View::Cameras)
-                .unwrap()
-                .heightmap,
-            ground_truth: None,
-        };
+        let observation = through_cameras(&scene, &grid);
         policy.guide_place_sigma_m = Some(0.01);
         let d = policy.decide(&observation).unwrap();
         let want = scene.target_place_position;
@@ -210,7 +204,7 @@ fn the_selected_reference_guides_the_place_to_the_relations_target() {
 #[test]
 fn the_innermost_option_picks_the_middle_of_the_selected_block() {
     use ssr::geometry::appearance::innermost_cells;
-    use ssr::tabletop::{render_view, EpisodeSet, Partition};
+    use ssr::tabletop::{EpisodeSet, Partition};
     let grid = HeightmapGrid::ravens();
     let mut policy = CascadePolicy {
         detector: SegmentingDetector::default(),
@@ -229,13 +223,7 @@ fn the_innermost_option_picks_the_middle_of_the_selected_block() {
         let scene = EpisodeSet::Middle
             .scene(ColorSplit::Seen, Partition::Validation.first_seed() + k)
             .unwrap();
-        let observation = Observation {
-            instruction: scene.instruction(),
-            heightmap: render_view(&scene.objects, &grid, ssr::core::View::Cameras)
-                .unwrap()
-                .heightmap,
-            ground_truth: None,
-        };
+        let observation = through_cameras(&scene, &grid);
         policy.pick_innermost = true;
         let d = policy.decide(&observation).unwrap();
         let id = d
@@ -263,4 +251,16 @@ fn the_innermost_option_picks_the_middle_of_the_selected_block() {
     // The untrained network's own choice on the whole block is elsewhere
     // on at least one of the four.
     assert!(away_from_middle > 0);
+}
+
+/// The scene's instruction and its heightmap fused from the three cameras,
+/// without ground truth: what the segmenting detector's cascade reads.
+fn through_cameras(scene: &ssr::tabletop::RelationScene, grid: &HeightmapGrid) -> Observation {
+    Observation {
+        instruction: scene.instruction(),
+        heightmap: ssr::tabletop::render_view(&scene.objects, grid, ssr::core::View::Cameras)
+            .unwrap()
+            .heightmap,
+        ground_truth: None,
+    }
 }
