@@ -204,8 +204,15 @@ impl ColorGroups {
         naming: &Naming,
         colors: &WordColors,
     ) -> Self {
-        let groups = group_by_color(objects, naming.same_color_spread);
-        let whole = Self::assign(groups, words, vocabulary, naming, colors);
+        let measured = measured_colors(objects);
+        let linked = link_by_color(&measured, naming.same_color_spread);
+        let whole = Self::assign(
+            summarise(&measured, &linked),
+            words,
+            vocabulary,
+            naming,
+            colors,
+        );
         if whole.words.iter().all(|w| w.group.is_some()) {
             return whole;
         }
@@ -213,12 +220,16 @@ impl ColorGroups {
         // of one group's members, the group may be two colours that a dim
         // light chained together (`split_by_words`). The split stands only
         // when it names more of the words.
-        let Some(split) =
-            split_by_words(objects, naming.same_color_spread, words, vocabulary, colors)
-        else {
+        let Some(split) = split_by_words(&measured, &linked, words, vocabulary, colors) else {
             return whole;
         };
-        let parted = Self::assign(split, words, vocabulary, naming, colors);
+        let parted = Self::assign(
+            summarise(&measured, &split),
+            words,
+            vocabulary,
+            naming,
+            colors,
+        );
         let named = |g: &Self| g.words.iter().filter(|w| w.group.is_some()).count();
         if named(&parted) > named(&whole) {
             parted
@@ -359,109 +370,84 @@ impl ColorGroups {
 /// object ids.
 type Groups = (Vec<[f32; 3]>, Vec<ObjectKind>, Vec<Vec<u32>>);
 
-/// [`group_by_color`]'s groups, each split where the instruction names two
-/// of its members' colours: when the members of one group lie nearest
-/// (each by its own colour, among `vocabulary`) to two or more distinct
-/// words of `words` that can name the group's kind, every member goes to
-/// the one of those words it lies nearest, and each part is a group. A
-/// dim light narrows the colours of a scene, so a chain of close pairs can
-/// link the cyan blocks to the gray ones; an instruction that names both
-/// says the table holds both. A group whose members the instruction's
-/// words do not tell apart stays whole, so a colour spread by paint or
-/// light stays one group. `None` when no group is split.
+/// The linked groups (indices into `measured`, [`link_by_color`]), each
+/// split where the instruction names two of its members' colours: when the
+/// members of one group lie nearest (each by its own colour, among
+/// `vocabulary`) to two or more distinct words of `words` that can name the
+/// group's kind, every member goes to the one of those words it lies
+/// nearest, and each part is a group. A dim light narrows the colours of a
+/// scene, so a chain of close pairs can link the cyan blocks to the gray
+/// ones; an instruction that names both says the table holds both. A group
+/// whose members the instruction's words do not tell apart stays whole, so
+/// a colour spread by paint or light stays one group. `None` when no group
+/// is split.
 fn split_by_words(
-    objects: &[&SceneObject],
-    spread: f32,
+    measured: &[(u32, crate::Appearance)],
+    linked: &[Vec<usize>],
     words: &[(&str, Option<ObjectKind>)],
     vocabulary: &[&str],
     colors: &WordColors,
-) -> Option<Groups> {
-    let (_, kinds, members) = group_by_color(objects, spread);
-    let before = members.len();
-    let appearance = |id: u32| {
-        objects
-            .iter()
-            .find(|o| o.id == id)
-            .and_then(|o| o.appearance)
-    };
-    let distance = |a: &crate::Appearance, w: &str| {
-        colors.distance_from(a.lab, NamingCoordinates::measured(a.lab), a.kind, w)
-    };
+) -> Option<Vec<Vec<usize>>> {
     // The word of `among` that `a` lies nearest.
-    let nearest = |a: &crate::Appearance, among: &[&str]| -> Option<String> {
+    let nearest = |a: &crate::Appearance, among: &[&str]| -> Option<usize> {
         among
             .iter()
-            .filter_map(|&w| distance(a, w).map(|d| (w, d)))
+            .enumerate()
+            .filter_map(|(k, &w)| {
+                colors
+                    .distance_from(a.lab, NamingCoordinates::measured(a.lab), a.kind, w)
+                    .map(|d| (k, d))
+            })
             .min_by(|x, y| x.1.total_cmp(&y.1))
-            .map(|(w, _)| w.to_string())
+            .map(|(k, _)| k)
     };
-    let mut parts: Vec<Vec<u32>> = Vec::new();
-    for (g, ids) in members.into_iter().enumerate() {
-        let kind = kinds[g];
-        // The instruction's distinct words that can name this kind.
-        let mut naming_words: Vec<&str> = Vec::new();
-        for &(w, k) in words {
-            if k.is_none_or(|k| k == kind) && !naming_words.contains(&w) {
-                naming_words.push(w);
-            }
-        }
-        let mut told: Vec<String> = Vec::new();
-        for &id in &ids {
-            if let Some(w) = appearance(id).and_then(|a| nearest(&a, vocabulary)) {
-                if naming_words.contains(&w.as_str()) && !told.contains(&w) {
-                    told.push(w);
-                }
+    let mut parts: Vec<Vec<usize>> = Vec::new();
+    for members in linked {
+        let kind = measured[members[0]].1.kind;
+        // The instruction's distinct words that can name this kind and
+        // that some member lies nearest to.
+        let mut told: Vec<&str> = Vec::new();
+        for &m in members {
+            let Some(w) = nearest(&measured[m].1, vocabulary).map(|k| vocabulary[k]) else {
+                continue;
+            };
+            let names_kind = words
+                .iter()
+                .any(|&(word, k)| word == w && k.is_none_or(|k| k == kind));
+            if names_kind && !told.contains(&w) {
+                told.push(w);
             }
         }
         if told.len() < 2 {
-            parts.push(ids);
+            parts.push(members.clone());
             continue;
         }
-        let told: Vec<&str> = told.iter().map(String::as_str).collect();
-        let mut split: Vec<Vec<u32>> = vec![Vec::new(); told.len()];
-        for id in ids {
-            let word = appearance(id).and_then(|a| nearest(&a, &told));
-            let k = word
-                .and_then(|w| told.iter().position(|&t| t == w))
-                .unwrap_or(0);
-            split[k].push(id);
+        let mut split: Vec<Vec<usize>> = vec![Vec::new(); told.len()];
+        for &m in members {
+            split[nearest(&measured[m].1, &told).unwrap_or(0)].push(m);
         }
         parts.extend(split.into_iter().filter(|p| !p.is_empty()));
     }
-    // Each part's kind and mean colour.
-    let mut out = (Vec::new(), Vec::new(), Vec::new());
-    for ids in parts {
-        let measured: Vec<crate::Appearance> =
-            ids.iter().filter_map(|&id| appearance(id)).collect();
-        let Some(first) = measured.first() else {
-            continue;
-        };
-        let mut lab = [0f32; 3];
-        for a in &measured {
-            for (m, x) in lab.iter_mut().zip(a.lab) {
-                *m += x / measured.len() as f32;
-            }
-        }
-        out.0.push(lab);
-        out.1.push(first.kind);
-        out.2.push(ids);
-    }
-    (out.2.len() > before).then_some(out)
+    (parts.len() > linked.len()).then_some(parts)
 }
 
-/// The measured objects (those with an [`crate::Appearance`]) grouped by
-/// colour: two objects of one kind whose measured colours lie within
-/// `spread` CIELAB units of each other are in one group, and so is any
-/// chain of such pairs (single linkage), so that the groups do not depend
-/// on the order of the objects, and a colour whose objects a light or a
-/// paint spreads wider than `spread` stays one group while its objects are
-/// linked. Returns each group's mean colour, its kind and its object ids
-/// (groups in the order of their first object).
-fn group_by_color(objects: &[&SceneObject], spread: f32) -> Groups {
-    let measured: Vec<(u32, crate::Appearance)> = objects
+/// The objects that carry a measured [`crate::Appearance`], with their ids,
+/// in the order given.
+fn measured_colors(objects: &[&SceneObject]) -> Vec<(u32, crate::Appearance)> {
+    objects
         .iter()
         .filter_map(|o| o.appearance.map(|a| (o.id, a)))
-        .collect();
+        .collect()
+}
+
+/// The measured objects grouped by colour: two objects of one kind whose
+/// measured colours lie within `spread` CIELAB units of each other are in
+/// one group, and so is any chain of such pairs (single linkage), so that
+/// the groups do not depend on the order of the objects, and a colour whose
+/// objects a light or a paint spreads wider than `spread` stays one group
+/// while its objects are linked. Returns each group's members (indices into
+/// `measured`, in order), the groups in the order of their first member.
+fn link_by_color(measured: &[(u32, crate::Appearance)], spread: f32) -> Vec<Vec<usize>> {
     // Each object's group, merged pair by pair (a few dozen objects at
     // most: the pairs are cheap).
     let mut group: Vec<usize> = (0..measured.len()).collect();
@@ -479,29 +465,37 @@ fn group_by_color(objects: &[&SceneObject], spread: f32) -> Groups {
             }
         }
     }
-    let mut labs: Vec<[f32; 3]> = Vec::new();
-    let mut kinds = Vec::new();
-    let mut members: Vec<Vec<u32>> = Vec::new();
-    let mut roots = Vec::new();
-    for (&(id, a), &root) in measured.iter().zip(&group) {
+    let mut roots: Vec<usize> = Vec::new();
+    let mut members: Vec<Vec<usize>> = Vec::new();
+    for (i, &root) in group.iter().enumerate() {
         match roots.iter().position(|&r| r == root) {
-            Some(g) => {
-                members[g].push(id);
-                // The running mean of the group's colours.
-                let n = members[g].len() as f32;
-                for (m, x) in labs[g].iter_mut().zip(a.lab) {
-                    *m += (x - *m) / n;
-                }
-            }
+            Some(g) => members[g].push(i),
             None => {
                 roots.push(root);
-                labs.push(a.lab);
-                kinds.push(a.kind);
-                members.push(vec![id]);
+                members.push(vec![i]);
             }
         }
     }
-    (labs, kinds, members)
+    members
+}
+
+/// Each group's mean colour (a running mean over its members in order),
+/// its kind and its object ids.
+fn summarise(measured: &[(u32, crate::Appearance)], groups: &[Vec<usize>]) -> Groups {
+    let mut out: Groups = (Vec::new(), Vec::new(), Vec::new());
+    for members in groups {
+        let first = measured[members[0]].1;
+        let mut lab = first.lab;
+        for (n, &m) in members.iter().enumerate().skip(1) {
+            for (mean, x) in lab.iter_mut().zip(measured[m].1.lab) {
+                *mean += (x - *mean) / (n + 1) as f32;
+            }
+        }
+        out.0.push(lab);
+        out.1.push(first.kind);
+        out.2.push(members.iter().map(|&m| measured[m].0).collect());
+    }
+    out
 }
 
 /// Exhaustive search of distinct groups for the words (at most a handful
@@ -548,6 +542,12 @@ fn assign(
 
 #[cfg(test)]
 mod tests {
+    /// [`link_by_color`]'s groups of `objects`, summarised.
+    fn group_by_color(objects: &[&SceneObject], spread: f32) -> Groups {
+        let measured = measured_colors(objects);
+        summarise(&measured, &link_by_color(&measured, spread))
+    }
+
     use super::*;
     use crate::{Appearance, Grid, Pixel};
 
