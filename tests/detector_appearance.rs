@@ -60,8 +60,16 @@ fn validation(i: u64) -> u64 {
 }
 
 fn tally(split: ColorSplit, seeds: std::ops::Range<u64>, perturbations: &[Perturbation]) -> Tally {
+    tally_by(&SegmentingDetector::default(), split, seeds, perturbations)
+}
+
+fn tally_by(
+    detector: &SegmentingDetector,
+    split: ColorSplit,
+    seeds: std::ops::Range<u64>,
+    perturbations: &[Perturbation],
+) -> Tally {
     let grid = HeightmapGrid::ravens();
-    let detector = SegmentingDetector::default();
     let mut tally = Tally::default();
     for seed in seeds.map(validation) {
         let scene = Scene::sample(split, seed).unwrap();
@@ -131,6 +139,38 @@ fn kind_and_colour_under_each_perturbation() {
         }
     }
     assert!(failures.is_empty(), "{failures:?}");
+}
+
+/// A robot arm's shadow darkens the objects under it and the table around
+/// them alike. Read off the table (`SegmentConfig::shade_ring_cells`), the
+/// shade keeps more of their names (0.986 of 30 validation scenes' objects
+/// under the arm and a moved light, against 0.972 without it: a yellow or
+/// a red block in the shadow reads as brown).
+#[test]
+fn the_shade_read_off_the_table_keeps_the_names_in_an_arms_shadow() {
+    let off = SegmentingDetector {
+        config: ssr::pipeline::SegmentConfig {
+            shade_ring_cells: 0,
+            ..Default::default()
+        },
+    };
+    let arm = [Perturbation::Arm, Perturbation::LightDirection];
+    let with = tally(ColorSplit::Seen, 0..30, &arm);
+    let without = tally_by(&off, ColorSplit::Seen, 0..30, &arm);
+    eprintln!(
+        "arm: colour {:.3} with the shade, {:.3} without; {:?}",
+        with.color_rate(),
+        without.color_rate(),
+        with.confusions
+    );
+    assert_eq!(with.matched, without.matched);
+    assert!(
+        with.color_rate() > without.color_rate() && with.color_rate() >= 0.98,
+        "colour {:.3} with the shade, {:.3} without: {:?}",
+        with.color_rate(),
+        without.color_rate(),
+        with.confusions
+    );
 }
 
 /// The colours never trained on are named from the lexicon alone (no

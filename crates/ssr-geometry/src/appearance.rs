@@ -46,7 +46,7 @@ pub const TABLE_MARGIN_M: f32 = 0.004;
 /// under a tinted light, per-object colour jitter, a recoloured table and
 /// every perturbation at once (`cargo run --release --example
 /// choose_naming`, `results/choose-naming.md`).
-pub const DEFAULT_MAX_WHITE_BALANCE: f32 = 0.0;
+pub const DEFAULT_MAX_WHITE_BALANCE: f32 = 0.03;
 
 /// How many cells in from its outline an object's colour is measured by
 /// default ([`AppearanceMeter::color_erosion_cells`]). Chosen on
@@ -59,16 +59,19 @@ pub const DEFAULT_COLOR_EROSION_CELLS: usize = 3;
 /// Measures every object of `objects` on `heightmap` (by its mask) and
 /// attaches its [`Appearance`], with the white balance of the heightmap's
 /// open table (cells less than [`TABLE_MARGIN_M`] above its median
-/// height), bounded by [`DEFAULT_MAX_WHITE_BALANCE`]. For objects that
+/// height), bounded by [`DEFAULT_MAX_WHITE_BALANCE`], and each object's
+/// shadow read off the table around it ([`TableShade`],
+/// [`DEFAULT_SHADE_RING_CELLS`]). For objects that
 /// come from elsewhere than a detector (ground truth, a custom segmenter),
 /// so that they carry what a detector would have measured.
 pub fn measure_objects(heightmap: &Heightmap, objects: &mut [SceneObject]) {
     let (median, _) = table_level(heightmap.height().as_slice());
+    let table = median.max(0.0) + TABLE_MARGIN_M;
     let meter = AppearanceMeter {
-        balance: WhiteBalance::from_table(heightmap, median.max(0.0) + TABLE_MARGIN_M)
-            .bounded(DEFAULT_MAX_WHITE_BALANCE),
+        balance: WhiteBalance::from_table(heightmap, table).bounded(DEFAULT_MAX_WHITE_BALANCE),
         kind_rule: KindRule::default(),
         color_erosion_cells: DEFAULT_COLOR_EROSION_CELLS,
+        shade: TableShade::from_table(heightmap, table, DEFAULT_SHADE_RING_CELLS),
     };
     let cols = heightmap.grid().cols();
     for object in objects {
@@ -104,6 +107,138 @@ pub fn open_table_colors(
         .zip(heightmap.color().as_slice())
         .filter(move |(&h, c)| h < max_table_height_m && **c != [0, 0, 0])
         .map(|(_, c)| c)
+}
+
+/// The median brightness (channel sum, 0-765) of the open table's cells
+/// ([`open_table_colors`]), or `None` when no cell is open table. What the
+/// exposure compensation and the [`TableShade`] measure.
+pub fn open_table_brightness(heightmap: &Heightmap, max_table_height_m: f32) -> Option<f32> {
+    // A histogram of the 766 possible sums: one pass and no allocation
+    // on the decision path.
+    let mut counts = [0u32; 766];
+    let mut total = 0u32;
+    for c in open_table_colors(heightmap, max_table_height_m) {
+        counts[c.iter().map(|&v| usize::from(v)).sum::<usize>()] += 1;
+        total += 1;
+    }
+    // The element at index total / 2 of the sorted sums.
+    let mut seen = 0u32;
+    for (sum, &n) in counts.iter().enumerate() {
+        seen += n;
+        if seen > total / 2 {
+            return Some(sum as f32);
+        }
+    }
+    None
+}
+
+/// [`TableShade::ring_cells`]'s default: how far around an object its
+/// light is read off the table. 0 turns the compensation off. Chosen on
+/// validation scenes among 0 to 12 cells (`cargo run --release
+/// --example choose_shade_ring`, `results/choose-shade-ring.md`).
+pub const DEFAULT_SHADE_RING_CELLS: usize = 1;
+
+/// How few open-table cells around an object still measure its light:
+/// fewer (an object hemmed in by others, or in a bowl) leaves its colour
+/// as measured.
+const MIN_RING_CELLS: usize = 16;
+
+/// The light an object stands in, read off the open table around it.
+///
+/// A shadow (a robot arm's, a neighbour's) darkens an object and the
+/// table around it by one factor, and a dark yellow block reads as brown,
+/// a dark red one as brown. The table is one surface of one paint all
+/// over, so its brightness next to an object against its median over the
+/// whole heightmap measures the object's shadow: the object's colour is
+/// brightened by that ratio before it is named (never darkened: a
+/// textured or a lighter patch of table says nothing about the light).
+/// The table next to an object is read at the upper quartile of its
+/// brightness, so that the object's own shadow, which covers one side of
+/// the ring, does not count as a shadow on the object.
+///
+/// ```
+/// use ssr_core::{Grid, Heightmap, HeightmapGrid};
+/// use ssr_geometry::appearance::TableShade;
+///
+/// let grid = HeightmapGrid::ravens();
+/// let (rows, cols) = grid.shape();
+/// // A table of brightness 150, with a shadow of half that over rows 0-39.
+/// let color = Grid::from_fn(rows, cols, |p| if p.row < 40 { [25u8; 3] } else { [50u8; 3] });
+/// let heightmap = Heightmap::new(grid, color, Grid::new(rows, cols, 0.0f32))?;
+/// let shade = TableShade::from_table(&heightmap, 0.004, 8).unwrap();
+/// // An object at rows 10-19 stands in the shadow; one at rows 100-109 in the light.
+/// let cells = |r0: usize| (r0..r0 + 10).flat_map(move |r| (50..60).map(move |c| r * cols + c));
+/// assert_eq!(shade.gain(&heightmap, &cells(10).collect::<Vec<_>>()), 2.0);
+/// assert_eq!(shade.gain(&heightmap, &cells(100).collect::<Vec<_>>()), 1.0);
+/// # Ok::<(), ssr_core::Error>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TableShade {
+    /// The open table's median brightness over the heightmap
+    /// ([`open_table_brightness`]).
+    pub table_brightness: f32,
+    /// The open-table cells at most this many cells (in rows or columns)
+    /// beyond an object's bounding box measure its light.
+    pub ring_cells: usize,
+    /// Cells lower than this (metres) are open table.
+    pub max_table_height_m: f32,
+}
+
+impl TableShade {
+    /// The shade of `heightmap`'s table: `None` when `ring_cells` is 0 or
+    /// no cell is open table.
+    pub fn from_table(
+        heightmap: &Heightmap,
+        max_table_height_m: f32,
+        ring_cells: usize,
+    ) -> Option<Self> {
+        if ring_cells == 0 {
+            return None;
+        }
+        let table_brightness = open_table_brightness(heightmap, max_table_height_m)?;
+        (table_brightness >= 1.0).then_some(Self {
+            table_brightness,
+            ring_cells,
+            max_table_height_m,
+        })
+    }
+
+    /// The gain on the colour of the object made of `cells` (row-major
+    /// indices of `heightmap`): the table's median brightness over the
+    /// upper quartile of the open table's brightness around it, at least
+    /// 1; 1 with fewer than 16 open-table cells around it.
+    pub fn gain(&self, heightmap: &Heightmap, cells: &[usize]) -> f32 {
+        let (rows, cols) = heightmap.color().shape();
+        let Some((r0, r1, c0, c1)) =
+            cells
+                .iter()
+                .fold(None::<(usize, usize, usize, usize)>, |b, &i| {
+                    let (r, c) = (i / cols, i % cols);
+                    Some(match b {
+                        None => (r, r, c, c),
+                        Some((r0, r1, c0, c1)) => (r0.min(r), r1.max(r), c0.min(c), c1.max(c)),
+                    })
+                })
+        else {
+            return 1.0;
+        };
+        let k = self.ring_cells;
+        let (r0, r1) = (r0.saturating_sub(k), (r1 + k).min(rows - 1));
+        let (c0, c1) = (c0.saturating_sub(k), (c1 + k).min(cols - 1));
+        let color = heightmap.color().as_slice();
+        let height = heightmap.height().as_slice();
+        let mut ring: Vec<u16> = (r0..=r1)
+            .flat_map(|r| (c0..=c1).map(move |c| r * cols + c))
+            .filter(|&i| height[i] < self.max_table_height_m && color[i] != [0, 0, 0])
+            .map(|i| color[i].iter().map(|&v| u16::from(v)).sum())
+            .collect();
+        if ring.len() < MIN_RING_CELLS {
+            return 1.0;
+        }
+        let upper = (ring.len() * 3) / 4;
+        let lit = f32::from(*ring.select_nth_unstable(upper).1).max(1.0);
+        (self.table_brightness / lit).max(1.0)
+    }
 }
 
 /// Per-channel gains that make the open table neutral.
@@ -300,8 +435,8 @@ pub fn innermost_cells(mask: &Mask) -> Mask {
 ///
 /// The colour is the per-channel median of the balanced colours of its
 /// observed cells away from its outline (a median ignores the fringe and
-/// the shaded side a view adds), converted to CIELAB (D65) with the sRGB
-/// formulas.
+/// the shaded side a view adds), brightened by the shadow it stands in
+/// ([`TableShade`]), converted to CIELAB (D65) with the sRGB formulas.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AppearanceMeter {
     /// The scene's white balance.
@@ -315,6 +450,9 @@ pub struct AppearanceMeter {
     /// cell or two wide. An object too small to keep any cell that deep is
     /// measured on the deepest cells it has.
     pub color_erosion_cells: usize,
+    /// The light around each object, read off the table; `None` measures
+    /// colours as they are.
+    pub shade: Option<TableShade>,
 }
 
 impl AppearanceMeter {
@@ -364,7 +502,8 @@ impl AppearanceMeter {
             let mid = v.len() / 2;
             *v.select_nth_unstable_by(mid, f32::total_cmp).1
         };
-        let rgb = [0, 1, 2].map(|k| median(&mut channels[k]).clamp(0.0, 255.0));
+        let gain = self.shade.map_or(1.0, |shade| shade.gain(heightmap, cells));
+        let rgb = [0, 1, 2].map(|k| (gain * median(&mut channels[k])).clamp(0.0, 255.0));
         let lab = color_lexicon::srgb_f32_to_lab(rgb.map(|v| v / 255.0));
         // The rim or top: a high percentile, robust to a few tall outliers.
         let top = if heights.is_empty() {
@@ -425,6 +564,7 @@ mod tests {
             balance: WhiteBalance::default(),
             kind_rule: KindRule::default(),
             color_erosion_cells,
+            shade: None,
         }
     }
 
@@ -473,5 +613,64 @@ mod tests {
             .measure_colored_by(&heightmap, &cells, &own, center)
             .lab;
         assert!(lab[1] > 40.0 && lab[0] > 10.0, "{lab:?}");
+    }
+
+    /// A yellow block in a shadow that also covers the table around it
+    /// (the ambient share 0.58 of the light): measured as it is it is a
+    /// dark yellow; with the shade read off the table it measures as the
+    /// same block in the light, within rounding. Out of the shadow the
+    /// shade changes nothing.
+    #[test]
+    fn a_shadow_on_an_object_and_its_table_is_undone() {
+        let lit = [200u8, 180, 40];
+        let dim = |c: [u8; 3]| c.map(|v| (f32::from(v) * 0.58).round() as u8);
+        let grid = HeightmapGrid::ravens();
+        let (rows, cols) = grid.shape();
+        // A shadow over rows 0-59, a block at rows 20-33.
+        let shadowed = |r: usize| r < 60;
+        let at = |r0: usize| {
+            let mut color = Grid::from_fn(rows, cols, |p| {
+                if shadowed(p.row) {
+                    dim([147; 3])
+                } else {
+                    [147; 3]
+                }
+            });
+            let mut height = Grid::new(rows, cols, 0.0f32);
+            let mut cells = Vec::new();
+            for r in r0..r0 + 14 {
+                for c in 40..54 {
+                    color[(r, c)] = if shadowed(r) { dim(lit) } else { lit };
+                    height[(r, c)] = 0.04;
+                    cells.push(r * cols + c);
+                }
+            }
+            let heightmap = Heightmap::new(grid, color, height).unwrap();
+            let center = (r0 + 7) * cols + 47;
+            (heightmap, cells, center)
+        };
+        let measure = |(heightmap, cells, center): &(Heightmap, Vec<usize>, usize), ring| {
+            AppearanceMeter {
+                shade: TableShade::from_table(heightmap, TABLE_MARGIN_M, ring),
+                ..meter(3)
+            }
+            .measure(heightmap, cells, *center)
+            .lab
+        };
+        let want = color_lexicon::srgb_f32_to_lab(lit.map(|v| f32::from(v) / 255.0));
+        let close = |a: [f32; 3], b: [f32; 3]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1.5);
+        let in_shadow = at(20);
+        assert!(
+            !close(measure(&in_shadow, 0), want),
+            "{:?}",
+            measure(&in_shadow, 0)
+        );
+        assert!(
+            close(measure(&in_shadow, 1), want),
+            "{:?} vs {want:?}",
+            measure(&in_shadow, 1)
+        );
+        let in_light = at(100);
+        assert_eq!(measure(&in_light, 1), measure(&in_light, 0));
     }
 }

@@ -8,7 +8,7 @@ use ssr_core::{
 };
 use ssr_geometry::{crop_patch, table_level};
 
-use crate::appearance::{AppearanceMeter, KindRule, WhiteBalance};
+use crate::appearance::{AppearanceMeter, KindRule, TableShade, WhiteBalance};
 
 /// The objects a cascade works on, from an observation: any [`Detector`]
 /// (the heightmap only), or [`OracleDetector`] (the ground truth).
@@ -101,6 +101,11 @@ pub struct SegmentConfig {
     /// outline with table and shaded wall.
     #[serde(default = "default_color_erosion_cells")]
     pub color_erosion_cells: usize,
+    /// How far around an object (cells beyond its bounding box) the open
+    /// table's brightness is read to undo a shadow on the object
+    /// ([`ssr_geometry::appearance::TableShade`]); 0 turns it off.
+    #[serde(default = "default_shade_ring_cells")]
+    pub shade_ring_cells: usize,
     /// At most this many objects are kept, the largest (the reasoner reads
     /// at most 16; misaligned views or clutter can add fringe components).
     pub max_objects: usize,
@@ -123,6 +128,7 @@ impl Default for SegmentConfig {
             max_height_step_m: default_max_height_step_m(),
             max_white_balance: default_max_white_balance(),
             color_erosion_cells: default_color_erosion_cells(),
+            shade_ring_cells: default_shade_ring_cells(),
             max_objects: 16,
             kind_rule: KindRule::default(),
         }
@@ -148,6 +154,12 @@ fn default_max_white_balance() -> f32 {
 /// validation scenes (`cargo run --release --example choose_color_erosion`).
 fn default_color_erosion_cells() -> usize {
     ssr_geometry::appearance::DEFAULT_COLOR_EROSION_CELLS
+}
+
+/// [`ssr_geometry::appearance::DEFAULT_SHADE_RING_CELLS`], chosen on
+/// validation scenes (`cargo run --release --example choose_shade_ring`).
+fn default_shade_ring_cells() -> usize {
+    ssr_geometry::appearance::DEFAULT_SHADE_RING_CELLS
 }
 
 /// Half the task's smallest object (a block covers about 250 cells of
@@ -192,6 +204,7 @@ impl SegmentingDetector {
             balance: WhiteBalance::from_table(heightmap, threshold).bounded(cfg.max_white_balance),
             kind_rule: cfg.kind_rule,
             color_erosion_cells: cfg.color_erosion_cells,
+            shade: TableShade::from_table(heightmap, threshold, cfg.shade_ring_cells),
         };
         let level = |a: usize, b: usize| (height[a] - height[b]).abs() <= cfg.max_height_step_m;
         let chroma = |i: usize| {

@@ -19,7 +19,7 @@
 
 use serde::{Deserialize, Serialize};
 use ssr_core::{Heightmap, SceneObject};
-use ssr_geometry::appearance::open_table_colors;
+use ssr_geometry::appearance::open_table_brightness;
 
 /// [`Exposure::strength`]'s default: chosen on seen and unseen validation
 /// scenes under a changed light and a recoloured table, among 0 to 1
@@ -79,23 +79,7 @@ impl Exposure {
     /// observed cells (not black) below [`Exposure::max_table_height_m`].
     /// `None` when no cell is open table.
     pub fn table_brightness(&self, heightmap: &Heightmap) -> Option<f32> {
-        // A histogram of the 766 possible sums: one pass and no allocation
-        // on the decision path.
-        let mut counts = [0u32; 766];
-        let mut total = 0u32;
-        for c in open_table_colors(heightmap, self.max_table_height_m) {
-            counts[c.iter().map(|&v| usize::from(v)).sum::<usize>()] += 1;
-            total += 1;
-        }
-        // The element at index total / 2 of the sorted sums.
-        let mut seen = 0u32;
-        for (sum, &n) in counts.iter().enumerate() {
-            seen += n;
-            if seen > total / 2 {
-                return Some(sum as f32);
-            }
-        }
-        None
+        open_table_brightness(heightmap, self.max_table_height_m)
     }
 
     /// The gain for `heightmap`'s patches: `(reference / table) ^

@@ -56,7 +56,7 @@ pub mod panel;
 pub mod raster;
 pub mod shipped;
 
-pub use appearance::{AppearanceMeter, KindRule, WhiteBalance};
+pub use appearance::{AppearanceMeter, KindRule, TableShade, WhiteBalance};
 pub use cascade::{CascadeDecision, CascadePolicy, DEFAULT_MIN_CONFIDENCE, DEFAULT_PLACE_SIGMA_M};
 pub use closed_loop::{square_yaw, LoopDecision, BLOCK_HEIGHT_M, IN_BOWL_RADIUS_M};
 pub use detect::{ObjectSource, OracleDetector, SegmentConfig, SegmentingDetector};

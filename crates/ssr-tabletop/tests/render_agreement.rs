@@ -121,6 +121,7 @@ fn the_colour_erosion_moves_no_colour_of_the_top_down_render() {
                         balance: WhiteBalance::default(),
                         kind_rule: KindRule::default(),
                         color_erosion_cells,
+                        shade: None,
                     }
                     .measure(&top.heightmap, &cells, center)
                     .lab
@@ -136,4 +137,59 @@ fn the_colour_erosion_moves_no_colour_of_the_top_down_render() {
         }
     }
     assert!(measured > 200, "{measured} objects");
+}
+
+/// The shade read off the table (`AppearanceMeter::shade`, the shipped
+/// ring) moves no colour measured on the top-down renders the reasoner
+/// trains on, clean or under the colour perturbations it is randomised
+/// with (a tinted light, sensor noise, per-object colours, a recoloured
+/// and textured table): none of them casts a shadow, so the reasoner's
+/// training features do not depend on it.
+#[test]
+fn the_shade_moves_no_colour_of_the_top_down_renders() {
+    use ssr_geometry::appearance::{
+        AppearanceMeter, KindRule, TableShade, WhiteBalance, DEFAULT_SHADE_RING_CELLS,
+        TABLE_MARGIN_M,
+    };
+    use ssr_tabletop::{
+        ground_truth_objects, perturb_topdown_colors, Partition, Perturbation, SeedRange,
+    };
+    let grid = HeightmapGrid::ravens();
+    let seeds = SeedRange::new(Partition::Train, 0, 20).unwrap();
+    let mut measured = 0;
+    for split in [ColorSplit::Seen, ColorSplit::Unseen] {
+        for seed in seeds.seeds() {
+            let scene = Scene::sample(split, seed).unwrap();
+            let clean = render_topdown(&scene.objects, &grid);
+            let mut perturbed = clean.clone();
+            perturb_topdown_colors(&mut perturbed, &Perturbation::PHOTOMETRIC, seed).unwrap();
+            for (top, name) in [(&clean, "clean"), (&perturbed, "perturbed")] {
+                let shade = TableShade::from_table(
+                    &top.heightmap,
+                    TABLE_MARGIN_M,
+                    DEFAULT_SHADE_RING_CELLS,
+                );
+                for object in ground_truth_objects(&scene, top).unwrap() {
+                    let cells: Vec<usize> = (0..object.mask.as_slice().len())
+                        .filter(|&i| object.mask.as_slice()[i])
+                        .collect();
+                    let center = object.center.row * grid.cols() + object.center.col;
+                    let lab = |shade| {
+                        AppearanceMeter {
+                            balance: WhiteBalance::default(),
+                            kind_rule: KindRule::default(),
+                            color_erosion_cells: 3,
+                            shade,
+                        }
+                        .measure(&top.heightmap, &cells, center)
+                        .lab
+                    };
+                    let (plain, shaded) = (lab(None), lab(shade));
+                    assert_eq!(plain, shaded, "{name} seed {seed} object {}", object.id);
+                    measured += 1;
+                }
+            }
+        }
+    }
+    assert!(measured > 400, "{measured} objects");
 }
