@@ -1,8 +1,9 @@
 //! What the examples that choose the colour naming's settings share:
 //! validation scenes observed under perturbations with several detectors,
 //! and whether each instruction's colour words name exactly their objects.
-//! Included by `choose_naming`, `choose_color_erosion` and
-//! `fit_word_colors`, each of which uses part of it.
+//! Included by `choose_naming`, `choose_color_erosion`,
+//! `choose_shade_ring` and `fit_word_colors`, each of which uses part of
+//! it.
 
 #![allow(dead_code)]
 
