@@ -30,7 +30,7 @@ mod naming_judge;
 use std::fmt::Write as _;
 
 use anyhow::Context;
-use naming_judge::{admissible, detectors_trying, mean_words, observe_validation, pair, rates};
+use naming_judge::{candidate_table, detectors_trying, observe_validation};
 use ssr::core::color_match::Naming;
 use ssr::geometry::appearance::DEFAULT_COLOR_EROSION_CELLS;
 use ssr::tabletop::Perturbation;
@@ -63,42 +63,10 @@ fn main() -> anyhow::Result<()> {
          {scenes}`), with the shipped naming (margin {}, spread {}). `words` is the share of \
          scenes whose every instruction colour word names exactly the detections of its colour \
          and kind (seen / unseen); `absent` the share of clean scenes where a task colour absent \
-         from the table, in the pick's place, names nothing.\n\n\
-         | cells | clean words | clean absent refused |",
+         from the table, in the pick's place, names nothing.\n\n",
         naming.margin, naming.same_color_spread
     );
-    for (row, _) in &ROWS[1..] {
-        write!(out, " {row} |")?;
-    }
-    out += " mean of the perturbed |\n|---|---|---|";
-    out += &"---|".repeat(ROWS.len());
-    out += "\n";
-    let mut best: Option<((f64, i64), usize)> = None;
-    for (k, cells) in EROSIONS.iter().enumerate() {
-        let r = rates(&observed, k, &naming);
-        let perturbed: Vec<&str> = ROWS[1..].iter().map(|(row, _)| *row).collect();
-        let mean = mean_words(&r, &perturbed);
-        let admissible = admissible(&r);
-        write!(
-            out,
-            "| {cells} | {} | {} |",
-            pair(&r, "none", |v| v.0),
-            pair(&r, "none", |v| v.1)
-        )?;
-        for row in &perturbed {
-            write!(out, " {} |", pair(&r, row, |v| v.0))?;
-        }
-        writeln!(
-            out,
-            " {mean:.3}{} |",
-            if admissible { "" } else { " (not admissible)" }
-        )?;
-        let key = (mean, -(*cells as i64));
-        if admissible && best.as_ref().is_none_or(|(b, _)| key > *b) {
-            best = Some((key, *cells));
-        }
-    }
-    let Some((_, chosen)) = best else {
+    let Some(chosen) = candidate_table(&mut out, &observed, &EROSIONS, &ROWS, &naming) else {
         anyhow::bail!("no erosion names the clean scenes right and refuses the absent colours");
     };
     writeln!(

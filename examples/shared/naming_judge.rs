@@ -109,6 +109,57 @@ pub fn pair(r: &Rates, row: &'static str, f: fn((f64, f64)) -> f64) -> String {
     )
 }
 
+/// The table of a detector setting's candidates (one detector each, in
+/// ascending order of the setting, as [`detectors_trying`] made them) and
+/// the one chosen: a header of `rows` (the first is the clean one), then
+/// per candidate its clean words and clean absent colours refused, each
+/// perturbed row's words and their mean over both splits. The choice:
+/// among the [`admissible`] candidates, the one right most often under the
+/// perturbed rows; ties go to the smaller setting. `None` when none is
+/// admissible.
+pub fn candidate_table<T: Copy + std::fmt::Display>(
+    out: &mut String,
+    observed: &[Observed],
+    candidates: &[T],
+    rows: &[(&'static str, &[Perturbation])],
+    naming: &Naming,
+) -> Option<T> {
+    use std::fmt::Write as _;
+    out.push_str("| cells | clean words | clean absent refused |");
+    for (row, _) in &rows[1..] {
+        let _ = write!(out, " {row} |");
+    }
+    out.push_str(" mean of the perturbed |\n|---|---|---|");
+    out.push_str(&"---|".repeat(rows.len()));
+    out.push('\n');
+    let perturbed: Vec<&str> = rows[1..].iter().map(|(row, _)| *row).collect();
+    let mut best: Option<(f64, T)> = None;
+    for (k, &candidate) in candidates.iter().enumerate() {
+        let r = rates(observed, k, naming);
+        let mean = mean_words(&r, &perturbed);
+        let admissible = admissible(&r);
+        let _ = write!(
+            out,
+            "| {candidate} | {} | {} |",
+            pair(&r, "none", |v| v.0),
+            pair(&r, "none", |v| v.1)
+        );
+        for row in &perturbed {
+            let _ = write!(out, " {} |", pair(&r, row, |v| v.0));
+        }
+        let _ = writeln!(
+            out,
+            " {mean:.3}{} |",
+            if admissible { "" } else { " (not admissible)" }
+        );
+        // Strictly higher only: the first (smallest) of equals stays.
+        if admissible && best.is_none_or(|(b, _)| mean > b) {
+            best = Some((mean, candidate));
+        }
+    }
+    best.map(|(_, chosen)| chosen)
+}
+
 /// A detection and the true colour and kind matched to it (within 2 cm),
 /// if any.
 pub type Matched = (SceneObject, Option<(String, ObjectKind)>);
