@@ -97,6 +97,15 @@ fn fused_cameras_leave_no_hole_in_the_open_table() {
     }
 }
 
+/// An object's cells (row-major indices of its mask) and its centre's
+/// index, as a detector hands them to the appearance meter.
+fn cells_and_center(object: &ssr_core::SceneObject, grid: &HeightmapGrid) -> (Vec<usize>, usize) {
+    let cells = (0..object.mask.as_slice().len())
+        .filter(|&i| object.mask.as_slice()[i])
+        .collect();
+    (cells, object.center.row * grid.cols() + object.center.col)
+}
+
 /// The colour erosion (`AppearanceMeter::color_erosion_cells`) moves no
 /// colour measured on the top-down render, whose outlines are exact: the
 /// reasoner's training features do not depend on it.
@@ -112,10 +121,7 @@ fn the_colour_erosion_moves_no_colour_of_the_top_down_render() {
             let scene = Scene::sample(split, seed).unwrap();
             let top = render_topdown(&scene.objects, &grid);
             for object in ground_truth_objects(&scene, &top).unwrap() {
-                let cells: Vec<usize> = (0..object.mask.as_slice().len())
-                    .filter(|&i| object.mask.as_slice()[i])
-                    .collect();
-                let center = object.center.row * grid.cols() + object.center.col;
+                let (cells, center) = cells_and_center(&object, &grid);
                 let lab = |color_erosion_cells| {
                     AppearanceMeter {
                         balance: WhiteBalance::default(),
@@ -170,10 +176,7 @@ fn the_shade_moves_no_colour_of_the_top_down_renders() {
                     DEFAULT_SHADE_RING_CELLS,
                 );
                 for object in ground_truth_objects(&scene, top).unwrap() {
-                    let cells: Vec<usize> = (0..object.mask.as_slice().len())
-                        .filter(|&i| object.mask.as_slice()[i])
-                        .collect();
-                    let center = object.center.row * grid.cols() + object.center.col;
+                    let (cells, center) = cells_and_center(&object, &grid);
                     let lab = |shade| {
                         AppearanceMeter {
                             balance: WhiteBalance::default(),
