@@ -97,13 +97,27 @@ fn fused_cameras_leave_no_hole_in_the_open_table() {
     }
 }
 
-/// An object's cells (row-major indices of its mask) and its centre's
-/// index, as a detector hands them to the appearance meter.
-fn cells_and_center(object: &ssr_core::SceneObject, grid: &HeightmapGrid) -> (Vec<usize>, usize) {
-    let cells = (0..object.mask.as_slice().len())
+/// The CIELAB colour of `object` on `heightmap`, as the meter measures it
+/// with no white balance, `color_erosion_cells` and `shade`.
+fn measured_lab(
+    heightmap: &ssr_core::Heightmap,
+    object: &ssr_core::SceneObject,
+    color_erosion_cells: usize,
+    shade: Option<ssr_geometry::appearance::TableShade>,
+) -> [f32; 3] {
+    use ssr_geometry::appearance::{AppearanceMeter, KindRule, WhiteBalance};
+    let cells: Vec<usize> = (0..object.mask.as_slice().len())
         .filter(|&i| object.mask.as_slice()[i])
         .collect();
-    (cells, object.center.row * grid.cols() + object.center.col)
+    let center = object.center.row * heightmap.grid().cols() + object.center.col;
+    AppearanceMeter {
+        balance: WhiteBalance::default(),
+        kind_rule: KindRule::default(),
+        color_erosion_cells,
+        shade,
+    }
+    .measure(heightmap, &cells, center)
+    .lab
 }
 
 /// The colour erosion (`AppearanceMeter::color_erosion_cells`) moves no
@@ -111,7 +125,6 @@ fn cells_and_center(object: &ssr_core::SceneObject, grid: &HeightmapGrid) -> (Ve
 /// reasoner's training features do not depend on it.
 #[test]
 fn the_colour_erosion_moves_no_colour_of_the_top_down_render() {
-    use ssr_geometry::appearance::{AppearanceMeter, KindRule, WhiteBalance};
     use ssr_tabletop::{ground_truth_objects, Partition, SeedRange};
     let grid = HeightmapGrid::ravens();
     let seeds = SeedRange::new(Partition::Train, 0, 20).unwrap();
@@ -121,17 +134,7 @@ fn the_colour_erosion_moves_no_colour_of_the_top_down_render() {
             let scene = Scene::sample(split, seed).unwrap();
             let top = render_topdown(&scene.objects, &grid);
             for object in ground_truth_objects(&scene, &top).unwrap() {
-                let (cells, center) = cells_and_center(&object, &grid);
-                let lab = |color_erosion_cells| {
-                    AppearanceMeter {
-                        balance: WhiteBalance::default(),
-                        kind_rule: KindRule::default(),
-                        color_erosion_cells,
-                        shade: None,
-                    }
-                    .measure(&top.heightmap, &cells, center)
-                    .lab
-                };
+                let lab = |cells| measured_lab(&top.heightmap, &object, cells, None);
                 let (whole, inside) = (lab(0), lab(3));
                 assert!(
                     whole.iter().zip(inside).all(|(a, b)| (a - b).abs() < 0.5),
@@ -153,10 +156,7 @@ fn the_colour_erosion_moves_no_colour_of_the_top_down_render() {
 /// training features do not depend on it.
 #[test]
 fn the_shade_moves_no_colour_of_the_top_down_renders() {
-    use ssr_geometry::appearance::{
-        AppearanceMeter, KindRule, TableShade, WhiteBalance, DEFAULT_SHADE_RING_CELLS,
-        TABLE_MARGIN_M,
-    };
+    use ssr_geometry::appearance::{TableShade, DEFAULT_SHADE_RING_CELLS, TABLE_MARGIN_M};
     use ssr_tabletop::{
         ground_truth_objects, perturb_topdown_colors, Partition, Perturbation, SeedRange,
     };
@@ -176,17 +176,7 @@ fn the_shade_moves_no_colour_of_the_top_down_renders() {
                     DEFAULT_SHADE_RING_CELLS,
                 );
                 for object in ground_truth_objects(&scene, top).unwrap() {
-                    let (cells, center) = cells_and_center(&object, &grid);
-                    let lab = |shade| {
-                        AppearanceMeter {
-                            balance: WhiteBalance::default(),
-                            kind_rule: KindRule::default(),
-                            color_erosion_cells: 3,
-                            shade,
-                        }
-                        .measure(&top.heightmap, &cells, center)
-                        .lab
-                    };
+                    let lab = |shade| measured_lab(&top.heightmap, &object, 3, shade);
                     let (plain, shaded) = (lab(None), lab(shade));
                     assert_eq!(plain, shaded, "{name} seed {seed} object {}", object.id);
                     measured += 1;
