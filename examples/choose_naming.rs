@@ -251,7 +251,7 @@ fn main() -> anyhow::Result<()> {
                 let naming = Naming {
                     margin,
                     same_color_spread: spread,
-                    colors: None,
+                    ..Naming::default()
                 };
                 let r = rates(&observed, b, &naming);
                 let mean = mean_words(&r, &CHOSEN_ON);

@@ -171,8 +171,10 @@ struct Identity<'a> {
 /// - [`Refusal::ReferentNotFound`]: no object has the phrase's kind and
 ///   colour;
 /// - [`Refusal::Ambiguous`]: several have, and the phrase names no
-///   direction, or its direction's extreme object leads the next by less
-///   than [`MIN_DIRECTION_LEAD_M`].
+///   direction (and its colour word names surely none or several of them,
+///   [`ssr_core::color_match::ColorGroups::named_surely`]), or its
+///   direction's extreme object leads the next by less than
+///   [`MIN_DIRECTION_LEAD_M`].
 ///
 /// A label names its object's colour exactly. A measured colour is
 /// compared with the colour of the phrase's word
@@ -514,12 +516,35 @@ impl<'a> Referents<'a> {
                 }
                 Ok(best)
             }
-            (_, None, None) => Err(ambiguous("no direction chooses among them".to_string())),
+            // Nothing else chooses: the one object the colour word names
+            // surely, when it names one so (`ColorGroups::named_surely`).
+            (_, None, None) => match self.named_surely(phrase, &matches).as_slice() {
+                [one] => Ok(one),
+                _ => Err(ambiguous("no direction chooses among them".to_string())),
+            },
         }
     }
 }
 
 impl<'a> Referents<'a> {
+    /// The measured objects of `matches` that `phrase`'s colour word names
+    /// surely ([`ColorGroups::named_surely`]); none without a colour word.
+    fn named_surely(
+        &self,
+        phrase: &Referring,
+        matches: &[&'a Identity<'a>],
+    ) -> Vec<&'a Identity<'a>> {
+        let Some(color) = phrase.color.as_deref() else {
+            return Vec::new();
+        };
+        let surely = self.groups.named_surely(color, phrase.kind);
+        matches
+            .iter()
+            .filter(|id| id.label_color.is_none() && surely.contains(&id.object.id))
+            .copied()
+            .collect()
+    }
+
     /// The `k`th (1-based) of `matches` counted from `side`: refused when
     /// fewer than `k` match ([`Refusal::ReferentNotFound`]), or when the
     /// `k`th lies within [`MIN_DIRECTION_LEAD_M`] of a neighbour along the
@@ -1104,6 +1129,57 @@ mod tests {
         assert!(
             refused.starts_with("ambiguous") && refused.contains("red bowl"),
             "{refused}"
+        );
+    }
+
+    /// A measured object at world `(x, y)`: a block of CIELAB colour `lab`.
+    fn measured(id: u32, lab: [f32; 3], x: f64, y: f64) -> SceneObject {
+        let mut object = at(id, ObjectKind::Block, "", x, y);
+        object.label = None;
+        object.with_appearance(ssr_core::Appearance {
+            kind: ObjectKind::Block,
+            lab,
+            height_m: 0.04,
+            footprint_m2: 0.0017,
+        })
+    }
+
+    /// A red block in deep shade reads a hair nearer brown than red and
+    /// joins the brown block's colour group: a bare `brown block` takes the
+    /// brown block, which its word names surely, while a direction still
+    /// chooses among every object the word names, and two blocks that are
+    /// plainly brown stay ambiguous.
+    #[test]
+    fn a_bare_phrase_takes_the_one_object_its_word_names_surely() {
+        let (brown, shaded_red, red) = ([49.0, 9.7, 15.6], [33.3, 33.7, 19.4], [59.6, 56.6, 34.4]);
+        let objects = [
+            measured(1, brown, 0.45, 0.10),
+            measured(2, shaded_red, 0.60, 0.10),
+            measured(3, red, 0.40, -0.20),
+        ];
+        let resolve = |text: &str, objects: &[SceneObject]| {
+            let request = Request::parse(text).unwrap_or_else(|e| panic!("{text}: {e}"));
+            resolve_request_referents(
+                &request,
+                objects,
+                &HeightmapGrid::ravens(),
+                &Naming::default(),
+            )
+        };
+        let ids = resolve("put the brown block to the left of the red block", &objects);
+        assert_eq!(ids.ok().flatten(), Some(vec![1, 3]));
+        // `back` is larger x: the shaded red block is the back one of the two.
+        let ids = resolve("put the back brown block to the left of the red block", &objects);
+        assert_eq!(ids.ok().flatten(), Some(vec![2, 3]));
+        let two_browns = [
+            measured(1, brown, 0.45, 0.10),
+            measured(2, [47.0, 10.5, 17.0], 0.60, 0.10),
+            measured(3, red, 0.40, -0.20),
+        ];
+        let refused = resolve("put the brown block to the left of the red block", &two_browns);
+        assert!(
+            matches!(refused, Err(Error::Refused(Refusal::Ambiguous { .. }))),
+            "{refused:?}"
         );
     }
 }

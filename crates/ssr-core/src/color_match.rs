@@ -50,6 +50,19 @@ pub struct Naming {
     /// in one group (the candidates a direction chooses among), and so is
     /// any chain of such pairs.
     pub same_color_spread: f32,
+    /// How much nearer a group that joined a word's group (one that no
+    /// word took, whose nearest word this is) must lie to the word than
+    /// to any other word of the vocabulary, in the words' distance, to
+    /// count among what the word names surely
+    /// ([`ColorGroups::named_surely`]). A phrase with nothing but its
+    /// colour and kind to choose by (no direction, anchor or ordinal)
+    /// takes the one object the word names surely, when it names one
+    /// surely and others only possibly: a red block in deep shade can lie
+    /// nearest brown by a hair, while a second object that is plainly the
+    /// word's colour keeps the phrase ambiguous. 0 counts every joined
+    /// group (such a phrase is then refused as ambiguous).
+    #[serde(default = "default_joined_lead")]
+    pub joined_lead: f32,
     /// What each colour word looks like to the detector: `None` for
     /// [`WordColors::shipped`] (measured on the task simulator's training
     /// renders); another renderer's or camera's measured colours
@@ -66,12 +79,25 @@ pub const DEFAULT_NAMING_MARGIN: f32 = 15.0;
 /// [`Naming::same_color_spread`]'s default.
 pub const DEFAULT_SAME_COLOR_SPREAD: f32 = 15.0;
 
+/// [`Naming::joined_lead`]'s default, chosen on validation scenes of the
+/// middle task and three relations under the perturbations that move
+/// colours, among the leads that act on no more ambiguous instructions
+/// than 0 does (`cargo run --release --example choose_joined_lead`,
+/// `results/choose-joined-lead.md`).
+pub const DEFAULT_JOINED_LEAD: f32 = 6.0;
+
+fn default_joined_lead() -> f32 {
+    DEFAULT_JOINED_LEAD
+}
+
 impl Default for Naming {
-    /// [`DEFAULT_NAMING_MARGIN`] and [`DEFAULT_SAME_COLOR_SPREAD`].
+    /// [`DEFAULT_NAMING_MARGIN`], [`DEFAULT_SAME_COLOR_SPREAD`] and
+    /// [`DEFAULT_JOINED_LEAD`].
     fn default() -> Self {
         Self {
             margin: DEFAULT_NAMING_MARGIN,
             same_color_spread: DEFAULT_SAME_COLOR_SPREAD,
+            joined_lead: DEFAULT_JOINED_LEAD,
             colors: None,
         }
     }
@@ -87,7 +113,7 @@ impl Naming {
         }
     }
 
-    /// Checks that both settings are finite and not negative, and any
+    /// Checks that the three settings are finite and not negative, and any
     /// given word colours valid, naming the one that is not.
     pub fn validate(&self) -> crate::Result<()> {
         if let Some(colors) = &self.colors {
@@ -96,6 +122,7 @@ impl Naming {
         for (name, v) in [
             ("naming margin", self.margin),
             ("same-colour spread", self.same_color_spread),
+            ("joined lead", self.joined_lead),
         ] {
             if !v.is_finite() || v < 0.0 {
                 return Err(crate::Error::invalid_argument(
@@ -157,6 +184,10 @@ pub struct ColorGroups {
     /// group: one that no word took, whose nearest word took a group of
     /// its kind).
     pub members: Vec<Vec<u32>>,
+    /// Object ids of each group without the groups that joined it less
+    /// surely than [`Naming::joined_lead`]: what its colour word names
+    /// surely ([`ColorGroups::named_surely`]).
+    pub sure_members: Vec<Vec<u32>>,
     /// Each colour word and kind, the group it names (none beyond the
     /// margin), and the group the assignment gave it, named or not, with
     /// that group's gap.
@@ -305,6 +336,7 @@ impl ColorGroups {
             0.0,
             &mut best,
         );
+        let mut sure_members = members.clone();
         // A group that no word took joins the group of the word it names
         // best (its nearest word, gap 0), if that word took one of its
         // kind within the margin: per-object differences of paint and
@@ -318,8 +350,16 @@ impl ColorGroups {
                 best.1[i].is_some_and(|h| kinds[h] == kinds[g] && gaps[i][h] <= naming.margin)
                     && gaps[i][g] == 0.0
             });
-            if let Some(h) = taker.and_then(|i| best.1[i]) {
+            if let Some((i, h)) = taker.and_then(|i| best.1[i].map(|h| (i, h))) {
+                // How much nearer the word than any other word the group
+                // lies: a joined group that is nearly another colour is
+                // named only possibly.
+                let lead = distance(g, words[i].0).map_or(0.0, |d| nearest(g, Some(words[i].0)) - d);
                 let moved = std::mem::take(&mut members[g]);
+                if lead >= naming.joined_lead {
+                    sure_members[h].extend(moved.iter().copied());
+                }
+                sure_members[g].clear();
                 members[h].extend(moved);
             }
         }
@@ -337,7 +377,11 @@ impl ColorGroups {
                 }
             })
             .collect();
-        Self { members, words }
+        Self {
+            members,
+            sure_members,
+            words,
+        }
     }
 
     /// The group assigned to `word` with `kind`, if one is (within
@@ -357,6 +401,17 @@ impl ColorGroups {
     pub fn named(&self, word: &str, kind: Option<ObjectKind>) -> &[u32] {
         self.assigned(word, kind)
             .map_or(&[], |g| self.members[g].as_slice())
+    }
+
+    /// The ids of the objects that `word` with `kind` names surely: its
+    /// group's, without the groups that joined it while lying within
+    /// [`Naming::joined_lead`] of another word (empty when it names none).
+    /// A joined group is only nearer this word than any other; one that is
+    /// nearly another colour (a red block in deep shade, a hair nearer
+    /// brown) names a phrase's object only possibly.
+    pub fn named_surely(&self, word: &str, kind: Option<ObjectKind>) -> &[u32] {
+        self.assigned(word, kind)
+            .map_or(&[], |g| self.sure_members[g].as_slice())
     }
 
     /// The gap of the group assigned to `word` with `kind`, assigned or
@@ -589,6 +644,45 @@ mod tests {
         let mut named = groups.named("yellow", block).to_vec();
         named.sort_unstable();
         assert_eq!(named, [1, 2]);
+    }
+
+    /// A red block in deep shade reads a hair nearer brown than red and
+    /// joins the brown block's group, yet the brown word names surely the
+    /// brown block alone (the colours a validation scene of the relations
+    /// measured under all eleven perturbations).
+    #[test]
+    fn a_group_that_is_nearly_another_colour_joins_only_possibly() {
+        let (brown, shaded_red, red) = (
+            object(1, [49.0, 9.7, 15.6]),
+            object(2, [33.3, 33.7, 19.4]),
+            object(3, [59.6, 56.6, 34.4]),
+        );
+        let block = Some(ObjectKind::Block);
+        let groups = ColorGroups::new(
+            &[&brown, &shaded_red, &red],
+            &[("brown", block)],
+            &crate::instruction::COLOR_WORDS,
+            &Naming::default(),
+        );
+        let mut named = groups.named("brown", block).to_vec();
+        named.sort_unstable();
+        assert_eq!(named, [1, 2], "{groups:?}");
+        assert_eq!(groups.named_surely("brown", block), [1], "{groups:?}");
+        assert!(groups.named_surely("red", block).is_empty());
+        // With a lead of 0 every joined group counts.
+        let every = Naming {
+            joined_lead: 0.0,
+            ..Naming::default()
+        };
+        let groups = ColorGroups::new(
+            &[&brown, &shaded_red, &red],
+            &[("brown", block)],
+            &crate::instruction::COLOR_WORDS,
+            &every,
+        );
+        let mut surely = groups.named_surely("brown", block).to_vec();
+        surely.sort_unstable();
+        assert_eq!(surely, [1, 2], "{groups:?}");
     }
 
     /// Three gray blocks whose paints drift in a line, each within the

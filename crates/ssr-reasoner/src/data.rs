@@ -254,7 +254,9 @@ pub fn masked_colors(text: &str) -> String {
 /// library's default margin and spread
 /// ([`ssr_core::color_match::DEFAULT_NAMING_MARGIN`],
 /// [`ssr_core::color_match::DEFAULT_SAME_COLOR_SPREAD`], chosen on
-/// validation scenes by `choose_naming`) and the shipped word colours,
+/// validation scenes by `choose_naming`; and
+/// [`ssr_core::color_match::DEFAULT_JOINED_LEAD`], by `choose_joined_lead`)
+/// and the shipped word colours,
 /// whatever naming a cascade refuses by (`CascadePolicy::naming`): the
 /// features are the model's input. On the clean renders the shipped
 /// reasoner was trained on they name exactly the labelled objects, as the
@@ -264,6 +266,7 @@ pub fn masked_colors(text: &str) -> String {
 pub const FEATURE_NAMING: ssr_core::color_match::Naming = ssr_core::color_match::Naming {
     margin: ssr_core::color_match::DEFAULT_NAMING_MARGIN,
     same_color_spread: ssr_core::color_match::DEFAULT_SAME_COLOR_SPREAD,
+    joined_lead: ssr_core::color_match::DEFAULT_JOINED_LEAD,
     colors: None,
 };
 
@@ -341,14 +344,27 @@ pub fn color_match_features(
 }
 
 /// The ids of the measured objects of `phrase`'s kind that its colour word
-/// names (every one of its kind without a colour word).
+/// names (every one of its kind without a colour word). A phrase with
+/// nothing but its colour and kind to choose by takes the one object its
+/// word names surely, when it names one so
+/// (`ColorGroups::named_surely`), as the referent check does.
 fn members(
     phrase: &ssr_core::request::Referring,
     objects: &[SceneObject],
     groups: &ssr_core::color_match::ColorGroups,
 ) -> Vec<u32> {
     match phrase.color.as_deref() {
-        Some(c) => groups.named(c, phrase.kind).to_vec(),
+        Some(c) => {
+            let named = groups.named(c, phrase.kind);
+            let surely = groups.named_surely(c, phrase.kind);
+            let bare =
+                phrase.direction.is_none() && phrase.anchor.is_none() && phrase.ordinal.is_none();
+            if bare && named.len() > 1 && surely.len() == 1 {
+                surely.to_vec()
+            } else {
+                named.to_vec()
+            }
+        }
         None => objects
             .iter()
             .filter(|o| {
