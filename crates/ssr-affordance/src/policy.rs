@@ -1169,14 +1169,20 @@ mod tests {
         let ids = resolve("put the brown block to the left of the red block", &objects);
         assert_eq!(ids.ok().flatten(), Some(vec![1, 3]));
         // `back` is larger x: the shaded red block is the back one of the two.
-        let ids = resolve("put the back brown block to the left of the red block", &objects);
+        let ids = resolve(
+            "put the back brown block to the left of the red block",
+            &objects,
+        );
         assert_eq!(ids.ok().flatten(), Some(vec![2, 3]));
         let two_browns = [
             measured(1, brown, 0.45, 0.10),
             measured(2, [47.0, 10.5, 17.0], 0.60, 0.10),
             measured(3, red, 0.40, -0.20),
         ];
-        let refused = resolve("put the brown block to the left of the red block", &two_browns);
+        let refused = resolve(
+            "put the brown block to the left of the red block",
+            &two_browns,
+        );
         assert!(
             matches!(refused, Err(Error::Refused(Refusal::Ambiguous { .. }))),
             "{refused:?}"

@@ -132,6 +132,12 @@ pub struct CascadeSettings {
     /// distance of each other are one colour.
     #[arg(long, default_value_t = ssr_core::color_match::DEFAULT_SAME_COLOR_SPREAD)]
     pub same_color_spread: f32,
+    /// How much nearer its word than any other a detection that joined
+    /// the word's colour must lie for a phrase with nothing but colour and
+    /// kind to choose by to count it (see
+    /// `ssr_core::color_match::Naming::joined_lead`; 0 counts every one).
+    #[arg(long, default_value_t = ssr_core::color_match::DEFAULT_JOINED_LEAD)]
+    pub joined_lead: f32,
     /// The colour words' measured colours for another renderer or camera:
     /// a JSON file in the form of `crates/ssr-core/data/word_colors.json`
     /// (which the `fit_word_colors` example writes from the task
@@ -147,6 +153,7 @@ impl Default for CascadeSettings {
             exposure_strength: ssr_pipeline::DEFAULT_EXPOSURE_STRENGTH,
             naming_margin: ssr_core::color_match::DEFAULT_NAMING_MARGIN,
             same_color_spread: ssr_core::color_match::DEFAULT_SAME_COLOR_SPREAD,
+            joined_lead: ssr_core::color_match::DEFAULT_JOINED_LEAD,
             word_colors: None,
         }
     }
@@ -179,11 +186,12 @@ impl CascadeSettings {
         let naming = ssr_core::color_match::Naming {
             margin: self.naming_margin,
             same_color_spread: self.same_color_spread,
+            joined_lead: self.joined_lead,
             colors,
         };
         naming
             .validate()
-            .context("--naming-margin and --same-color-spread")?;
+            .context("--naming-margin, --same-color-spread and --joined-lead")?;
         policy.naming = naming;
         Ok(())
     }

@@ -354,7 +354,8 @@ impl ColorGroups {
                 // How much nearer the word than any other word the group
                 // lies: a joined group that is nearly another colour is
                 // named only possibly.
-                let lead = distance(g, words[i].0).map_or(0.0, |d| nearest(g, Some(words[i].0)) - d);
+                let lead =
+                    distance(g, words[i].0).map_or(0.0, |d| nearest(g, Some(words[i].0)) - d);
                 let moved = std::mem::take(&mut members[g]);
                 if lead >= naming.joined_lead {
                     sure_members[h].extend(moved.iter().copied());

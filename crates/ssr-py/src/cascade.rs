@@ -36,6 +36,7 @@ struct Settings {
     exposure_strength: Option<f32>,
     naming_margin: Option<f32>,
     same_color_spread: Option<f32>,
+    joined_lead: Option<f32>,
     word_colors: Option<PathBuf>,
 }
 
@@ -69,6 +70,9 @@ impl Settings {
         }
         if let Some(s) = self.same_color_spread {
             naming.same_color_spread = s;
+        }
+        if let Some(l) = self.joined_lead {
+            naming.joined_lead = l;
         }
         naming.validate().py_err()?;
         policy.naming = naming;
@@ -180,20 +184,21 @@ impl Cascade {
     ///
     /// `min_confidence` replaces the default refusal threshold (0.0002; 0
     /// refuses nothing on confidence); `exposure_strength` how much of the
-    /// light's change to undo in the patches (0-1); `naming_margin` and
-    /// `same_color_spread` how measured colours are named (see
+    /// light's change to undo in the patches (0-1); `naming_margin`,
+    /// `same_color_spread` and `joined_lead` how measured colours are named (see
     /// `ssr_core::color_match::Naming`); `word_colors` a JSON file of the
     /// colour words' measured colours for another renderer or camera, in
     /// the form of `crates/ssr-core/data/word_colors.json` (default: that
     /// file, measured on the task simulator's training renders).
     #[staticmethod]
-    #[pyo3(signature = (*, min_confidence = None, exposure_strength = None, naming_margin = None, same_color_spread = None, word_colors = None))]
+    #[pyo3(signature = (*, min_confidence = None, exposure_strength = None, naming_margin = None, same_color_spread = None, joined_lead = None, word_colors = None))]
     fn shipped(
         py: Python<'_>,
         min_confidence: Option<f32>,
         exposure_strength: Option<f32>,
         naming_margin: Option<f32>,
         same_color_spread: Option<f32>,
+        joined_lead: Option<f32>,
         word_colors: Option<PathBuf>,
     ) -> PyResult<Self> {
         let settings = Settings {
@@ -201,6 +206,7 @@ impl Cascade {
             exposure_strength,
             naming_margin,
             same_color_spread,
+            joined_lead,
             word_colors,
         };
         Self::load(py, || TrainedCascade::shipped(&Device::Cpu), settings)
@@ -212,7 +218,7 @@ impl Cascade {
     /// `ssr export affordance` write them).
     /// The settings are `shipped`'s.
     #[staticmethod]
-    #[pyo3(signature = (reasoner, affordance, *, min_confidence = None, exposure_strength = None, naming_margin = None, same_color_spread = None, word_colors = None))]
+    #[pyo3(signature = (reasoner, affordance, *, min_confidence = None, exposure_strength = None, naming_margin = None, same_color_spread = None, joined_lead = None, word_colors = None))]
     #[allow(clippy::too_many_arguments)] // one per Python keyword
     fn from_dirs(
         py: Python<'_>,
@@ -222,6 +228,7 @@ impl Cascade {
         exposure_strength: Option<f32>,
         naming_margin: Option<f32>,
         same_color_spread: Option<f32>,
+        joined_lead: Option<f32>,
         word_colors: Option<PathBuf>,
     ) -> PyResult<Self> {
         let settings = Settings {
@@ -229,6 +236,7 @@ impl Cascade {
             exposure_strength,
             naming_margin,
             same_color_spread,
+            joined_lead,
             word_colors,
         };
         Self::load(
@@ -262,6 +270,14 @@ impl Cascade {
     #[getter]
     fn same_color_spread(&self) -> PyResult<f32> {
         Ok(self.lock()?.naming.same_color_spread)
+    }
+
+    /// How much nearer its word than any other a detection that joined a
+    /// word's colour must lie to count for a phrase with nothing but colour
+    /// and kind to choose by.
+    #[getter]
+    fn joined_lead(&self) -> PyResult<f32> {
+        Ok(self.lock()?.naming.joined_lead)
     }
 
     /// Decides where to pick and place.

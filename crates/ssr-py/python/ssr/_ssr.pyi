@@ -126,6 +126,7 @@ class Cascade:
     exposure_strength: Optional[float]
     naming_margin: float
     same_color_spread: float
+    joined_lead: float
     @staticmethod
     def shipped(
         *,
@@ -133,6 +134,7 @@ class Cascade:
         exposure_strength: Optional[float] = None,
         naming_margin: Optional[float] = None,
         same_color_spread: Optional[float] = None,
+        joined_lead: Optional[float] = None,
         word_colors: Optional[_Path] = None,
     ) -> "Cascade":
         """The cascade with the shipped weights."""
@@ -145,6 +147,7 @@ class Cascade:
         exposure_strength: Optional[float] = None,
         naming_margin: Optional[float] = None,
         same_color_spread: Optional[float] = None,
+        joined_lead: Optional[float] = None,
         word_colors: Optional[_Path] = None,
     ) -> "Cascade":
         """The cascade from a reasoner and an affordance checkpoint folder."""
