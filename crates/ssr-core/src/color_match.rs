@@ -82,8 +82,8 @@ pub const DEFAULT_SAME_COLOR_SPREAD: f32 = 15.0;
 /// [`Naming::joined_lead`]'s default, chosen on validation scenes of the
 /// middle task and three relations under the perturbations that move
 /// colours, among the leads that act on no more ambiguous instructions
-/// than 0 does (`cargo run --release --example choose_joined_lead`,
-/// `results/choose-joined-lead.md`).
+/// than 0 does, ties to the larger (`cargo run --release --example
+/// choose_joined_lead`, `results/choose-joined-lead.md`).
 pub const DEFAULT_JOINED_LEAD: f32 = 6.0;
 
 fn default_joined_lead() -> f32 {
