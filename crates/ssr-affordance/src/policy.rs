@@ -171,8 +171,9 @@ struct Identity<'a> {
 /// - [`Refusal::ReferentNotFound`]: no object has the phrase's kind and
 ///   colour;
 /// - [`Refusal::Ambiguous`]: several have, and the phrase names no
-///   direction (and its colour word names surely none or several of them,
-///   [`ssr_core::color_match::ColorGroups::named_surely`]), or its
+///   direction (and its colour word does not name one of them surely and
+///   the rest only possibly,
+///   [`ssr_core::color_match::ColorGroups::sole_sure`]), or its
 ///   direction's extreme object leads the next by less than
 ///   [`MIN_DIRECTION_LEAD_M`].
 ///
@@ -517,34 +518,24 @@ impl<'a> Referents<'a> {
                 Ok(best)
             }
             // Nothing else chooses: the one object the colour word names
-            // surely, when it names one so (`ColorGroups::named_surely`).
-            (_, None, None) => match self.named_surely(phrase, &matches).as_slice() {
-                [one] => Ok(one),
-                _ => Err(ambiguous("no direction chooses among them".to_string())),
-            },
+            // surely, when it names others only possibly
+            // (`ColorGroups::sole_sure`).
+            (_, None, None) => phrase
+                .color
+                .as_deref()
+                .and_then(|c| self.groups.sole_sure(c, phrase.kind))
+                .and_then(|id| {
+                    matches
+                        .iter()
+                        .find(|m| m.label_color.is_none() && m.object.id == id)
+                })
+                .copied()
+                .ok_or_else(|| ambiguous("no direction chooses among them".to_string())),
         }
     }
 }
 
 impl<'a> Referents<'a> {
-    /// The measured objects of `matches` that `phrase`'s colour word names
-    /// surely ([`ColorGroups::named_surely`]); none without a colour word.
-    fn named_surely(
-        &self,
-        phrase: &Referring,
-        matches: &[&'a Identity<'a>],
-    ) -> Vec<&'a Identity<'a>> {
-        let Some(color) = phrase.color.as_deref() else {
-            return Vec::new();
-        };
-        let surely = self.groups.named_surely(color, phrase.kind);
-        matches
-            .iter()
-            .filter(|id| id.label_color.is_none() && surely.contains(&id.object.id))
-            .copied()
-            .collect()
-    }
-
     /// The `k`th (1-based) of `matches` counted from `side`: refused when
     /// fewer than `k` match ([`Refusal::ReferentNotFound`]), or when the
     /// `k`th lies within [`MIN_DIRECTION_LEAD_M`] of a neighbour along the

@@ -415,6 +415,17 @@ impl ColorGroups {
             .map_or(&[], |g| self.sure_members[g].as_slice())
     }
 
+    /// The one object `word` with `kind` names surely, when it names
+    /// others only possibly ([`ColorGroups::named_surely`]): what a phrase
+    /// with nothing but its colour and kind to choose by takes. `None`
+    /// when the word names one object, none, or several surely.
+    pub fn sole_sure(&self, word: &str, kind: Option<ObjectKind>) -> Option<u32> {
+        match (self.named(word, kind), self.named_surely(word, kind)) {
+            ([_, _, ..], &[one]) => Some(one),
+            _ => None,
+        }
+    }
+
     /// The gap of the group assigned to `word` with `kind`, assigned or
     /// not (infinite without a group).
     pub fn gap(&self, word: &str, kind: Option<ObjectKind>) -> f32 {
@@ -669,6 +680,7 @@ mod tests {
         named.sort_unstable();
         assert_eq!(named, [1, 2], "{groups:?}");
         assert_eq!(groups.named_surely("brown", block), [1], "{groups:?}");
+        assert_eq!(groups.sole_sure("brown", block), Some(1));
         assert!(groups.named_surely("red", block).is_empty());
         // With a lead of 0 every joined group counts.
         let every = Naming {

@@ -346,8 +346,8 @@ pub fn color_match_features(
 /// The ids of the measured objects of `phrase`'s kind that its colour word
 /// names (every one of its kind without a colour word). A phrase with
 /// nothing but its colour and kind to choose by takes the one object its
-/// word names surely, when it names one so
-/// (`ColorGroups::named_surely`), as the referent check does.
+/// word names surely while it names others only possibly
+/// (`ColorGroups::sole_sure`), as the referent check does.
 fn members(
     phrase: &ssr_core::request::Referring,
     objects: &[SceneObject],
@@ -355,14 +355,11 @@ fn members(
 ) -> Vec<u32> {
     match phrase.color.as_deref() {
         Some(c) => {
-            let named = groups.named(c, phrase.kind);
-            let surely = groups.named_surely(c, phrase.kind);
             let bare =
                 phrase.direction.is_none() && phrase.anchor.is_none() && phrase.ordinal.is_none();
-            if bare && named.len() > 1 && surely.len() == 1 {
-                surely.to_vec()
-            } else {
-                named.to_vec()
+            match groups.sole_sure(c, phrase.kind).filter(|_| bare) {
+                Some(one) => vec![one],
+                None => groups.named(c, phrase.kind).to_vec(),
             }
         }
         None => objects
