@@ -179,7 +179,8 @@ fn default_neck_cells() -> usize {
 /// colours separate). A real rig's defects are then undone: fringes join
 /// the object they border, neighbours of one hue join across a shadow's
 /// edge, and components split at their necks (touching objects of one
-/// colour); small components are dropped (see [`SegmentConfig`]). Each
+/// colour); a patch of a bowl's floor that depth noise lifted joins its
+/// bowl; small components are dropped (see [`SegmentConfig`]). Each
 /// object gets its mask, the cell nearest its centroid inside the mask,
 /// and the 50 x 50 colour patch around that cell. Works on any rig's fused
 /// heightmap.
@@ -257,11 +258,12 @@ impl SegmentingDetector {
         let components = merge_fragments(components, rows, cols, cfg.fragment_cells, &level);
         let chroma_of = |i: usize| chroma(i).0;
         let components = merge_same_hue(components, rows, cols, cfg, &chroma_of, &level);
-        let mut components: Vec<Vec<usize>> = components
+        let components: Vec<Vec<usize>> = components
             .into_iter()
             .flat_map(|cells| split_all_necks(cells, rows, cols, cfg.neck_cells))
             .filter(|cells| cells.len() >= cfg.min_cells)
             .collect();
+        let mut components = merge_floors(components, cols, height, cfg.kind_rule);
         // Merges and splits reorder: back to row-major order of the first cell.
         components.sort_by_key(|cells| cells.iter().min().copied());
         if components.len() > cfg.max_objects {
@@ -323,6 +325,80 @@ fn object(
     let appearance =
         meter.measure_colored_by(heightmap, &filled, &own, center.row * cols + center.col);
     Ok(SceneObject::new(id, mask, center, patch)?.with_appearance(appearance))
+}
+
+/// Joins each component lying within another's bounding box, and lower
+/// than [`KindRule::hollow_fraction`] of that one's top, to it (to the one
+/// with the nearest centroid, if several): a bowl's floor (3 mm above the
+/// table) rises above the occupancy threshold in patches where depth noise
+/// lifts it, and such a patch, cut off from the wall by the floor around
+/// it, would otherwise be a flat object of the bowl's colour inside the
+/// bowl. The bounding box, not the filled outline, since a bowl at the
+/// heightmap's edge has an open rim. A block, in a bowl or beside one,
+/// stands above that fraction of a rim and stays an object. The result
+/// keeps the original order, merged ones removed.
+fn merge_floors(
+    mut components: Vec<Vec<usize>>,
+    cols: usize,
+    height: &[f32],
+    kind_rule: KindRule,
+) -> Vec<Vec<usize>> {
+    struct Extent {
+        top: f32,
+        rows: (usize, usize),
+        cols: (usize, usize),
+        centroid: (f64, f64),
+    }
+    let extents: Vec<Extent> = components
+        .iter()
+        .map(|cells| {
+            let mut e = Extent {
+                top: f32::NEG_INFINITY,
+                rows: (usize::MAX, 0),
+                cols: (usize::MAX, 0),
+                centroid: (0.0, 0.0),
+            };
+            for &i in cells {
+                let (r, c) = (i / cols, i % cols);
+                e.top = e.top.max(height[i]);
+                e.rows = (e.rows.0.min(r), e.rows.1.max(r));
+                e.cols = (e.cols.0.min(c), e.cols.1.max(c));
+                e.centroid.0 += r as f64;
+                e.centroid.1 += c as f64;
+            }
+            let n = cells.len().max(1) as f64;
+            e.centroid = (e.centroid.0 / n, e.centroid.1 / n);
+            e
+        })
+        .collect();
+    let within = |a: &Extent, b: &Extent| {
+        b.rows.0 <= a.rows.0 && a.rows.1 <= b.rows.1 && b.cols.0 <= a.cols.0 && a.cols.1 <= b.cols.1
+    };
+    let into: Vec<Option<usize>> = extents
+        .iter()
+        .enumerate()
+        .map(|(k, a)| {
+            let distance =
+                |b: &Extent| (a.centroid.0 - b.centroid.0).hypot(a.centroid.1 - b.centroid.1);
+            (0..extents.len())
+                .filter(|&b| {
+                    b != k
+                        && components[b].len() > components[k].len()
+                        && a.top < kind_rule.hollow_fraction * extents[b].top
+                        && within(a, &extents[b])
+                })
+                .min_by(|&x, &y| distance(&extents[x]).total_cmp(&distance(&extents[y])))
+        })
+        .collect();
+    for k in 0..components.len() {
+        // A floor joins a component that is not itself a floor.
+        if let Some(b) = into[k].filter(|&b| into[b].is_none()) {
+            let moved = std::mem::take(&mut components[k]);
+            components[b].extend(moved);
+        }
+    }
+    components.retain(|cells| !cells.is_empty());
+    components
 }
 
 /// Joins each component smaller than `fragment_cells` to the larger
@@ -987,6 +1063,63 @@ mod tests {
         assert!(block
             .appearance
             .is_some_and(|a| a.kind == ssr_core::ObjectKind::Block));
+    }
+
+    #[test]
+    fn a_patch_of_a_bowls_floor_lifted_by_noise_joins_its_bowl() {
+        // A red bowl (disc of radius 19 cells): its floor at 0.003 m, under
+        // the occupancy threshold, its wall rising from radius 15 to
+        // 0.035 m; an 8 x 8 patch of the floor, away from the wall, lifted
+        // to 0.006 m as depth noise does. The patch is the bowl's, not a
+        // flat red object inside it: in the open, and at the heightmap's
+        // edge, where the rim is cut open.
+        let grid = HeightmapGrid::ravens();
+        let (rows, cols) = grid.shape();
+        for (cr, cc) in [(150.0, 80.0), (150.0, cols as f64 - 6.0)] {
+            let mut hm = Heightmap::new(
+                grid,
+                Grid::new(rows, cols, [120u8, 120, 120]),
+                Grid::new(rows, cols, 0.0f32),
+            )
+            .unwrap();
+            for (r, c) in disc((cr, cc), 19.0) {
+                let d = (r as f64 - cr).hypot(c as f64 - cc);
+                hm.maps_mut().1[(r, c)] = (0.003 + 0.008 * (d - 15.0).max(0.0)).min(0.035) as f32;
+                hm.maps_mut().0[(r, c)] = [200, 40, 40];
+            }
+            let (pr, pc) = (cr as usize - 6, cc as usize - 4);
+            let patch: Vec<usize> = (pr..pr + 8)
+                .flat_map(|r| (pc..pc + 8).map(move |c| r * cols + c))
+                .collect();
+            for &i in &patch {
+                hm.maps_mut().1.as_mut_slice()[i] = 0.006;
+            }
+            let found = SegmentingDetector::default().segment(&hm).unwrap();
+            assert_eq!(
+                found.len(),
+                1,
+                "bowl at {cc}: {:?}",
+                found
+                    .iter()
+                    .map(|o| (o.center, o.area()))
+                    .collect::<Vec<_>>()
+            );
+            assert!(found[0]
+                .appearance
+                .is_some_and(|a| a.kind == ssr_core::ObjectKind::Bowl));
+            // Without the merge the patch is an object of its own.
+            let wall: Vec<usize> = (0..rows * cols)
+                .filter(|&i| hm.height().as_slice()[i] > 0.01)
+                .collect();
+            let merged = merge_floors(
+                vec![wall.clone(), patch],
+                cols,
+                hm.height().as_slice(),
+                KindRule::default(),
+            );
+            assert_eq!(merged.len(), 1);
+            assert_eq!(merged[0].len(), wall.len() + 64);
+        }
     }
 
     #[test]
