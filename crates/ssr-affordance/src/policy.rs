@@ -175,7 +175,9 @@ struct Identity<'a> {
 ///   the rest only possibly,
 ///   [`ssr_core::color_match::ColorGroups::sole_sure`]), or its
 ///   direction's extreme object leads the next by less than
-///   [`MIN_DIRECTION_LEAD_M`].
+///   [`MIN_DIRECTION_LEAD_M`] (unless the objects it ties with are ones
+///   its colour word names only possibly, and the one it names surely
+///   leads the other sure ones by that much).
 ///
 /// A label names its object's colour exactly. A measured colour is
 /// compared with the colour of the phrase's word
@@ -473,7 +475,7 @@ impl<'a> Referents<'a> {
             }
             ([one], _, _) => Ok(one),
             (_, Some(direction), _) => {
-                let (best, lead) = ranked(&matches, |id| {
+                let score = |id: &Identity| {
                     let p = self.grid.pixel_to_world(id.object.center);
                     match direction.as_str() {
                         "front" => -p.x,
@@ -482,18 +484,25 @@ impl<'a> Referents<'a> {
                         "right" => -p.y,
                         _ => f64::NAN,
                     }
-                });
+                };
+                let (best, lead) = ranked(&matches, score);
                 if lead.is_nan() {
                     // An unknown direction word chooses nothing.
                     return Err(ambiguous(format!("`{direction}` is not a direction")));
                 }
-                if lead < MIN_DIRECTION_LEAD_M {
-                    return Err(ambiguous(format!(
-                        "the {direction}most leads the next by {lead:.3} m, under \
-                         {MIN_DIRECTION_LEAD_M} m"
-                    )));
+                if lead >= MIN_DIRECTION_LEAD_M {
+                    return Ok(best);
                 }
-                Ok(best)
+                // The extreme is a tie. Among the objects the colour word
+                // names surely, one may still be the extreme: tied with
+                // the overall extreme and leading the next sure one.
+                self.surely_extreme(phrase, &matches, score(best), score)
+                    .ok_or_else(|| {
+                        ambiguous(format!(
+                            "the {direction}most leads the next by {lead:.3} m, under \
+                             {MIN_DIRECTION_LEAD_M} m"
+                        ))
+                    })
             }
             (_, None, Some((distance, anchor, anchor_object))) => {
                 let from = self.grid.pixel_to_world(anchor_object.object.center);
@@ -536,6 +545,40 @@ impl<'a> Referents<'a> {
 }
 
 impl<'a> Referents<'a> {
+    /// Where `matches`' extreme by `score` (`extreme`) is a tie: the
+    /// extreme of the matches that `phrase`'s colour word names surely
+    /// ([`ColorGroups::named_surely`]; a labelled match is sure), when it
+    /// lies within [`MIN_DIRECTION_LEAD_M`] of `extreme` and leads the next
+    /// sure match by at least that. The objects it ties with are then
+    /// named only possibly: one of a neighbouring colour that the light
+    /// brought a hair nearer the word (a cyan block that reads blue).
+    fn surely_extreme(
+        &self,
+        phrase: &Referring,
+        matches: &[&'a Identity<'a>],
+        extreme: f64,
+        score: impl Fn(&Identity) -> f64,
+    ) -> Option<&'a Identity<'a>> {
+        let surely = self
+            .groups
+            .named_surely(phrase.color.as_deref()?, phrase.kind);
+        let sure: Vec<&'a Identity<'a>> = matches
+            .iter()
+            .filter(|m| m.label_color.is_some() || surely.contains(&m.object.id))
+            .copied()
+            .collect();
+        if sure.len() == matches.len() {
+            return None;
+        }
+        let (best, lead) = match sure.as_slice() {
+            [] => return None,
+            [one] => (*one, f64::INFINITY),
+            _ => ranked(&sure, &score),
+        };
+        (extreme - score(best) < MIN_DIRECTION_LEAD_M && lead >= MIN_DIRECTION_LEAD_M)
+            .then_some(best)
+    }
+
     /// The `k`th (1-based) of `matches` counted from `side`: refused when
     /// fewer than `k` match ([`Refusal::ReferentNotFound`]), or when the
     /// `k`th lies within [`MIN_DIRECTION_LEAD_M`] of a neighbour along the
@@ -1174,6 +1217,53 @@ mod tests {
             "put the brown block to the left of the red block",
             &two_browns,
         );
+        assert!(
+            matches!(refused, Err(Error::Refused(Refusal::Ambiguous { .. }))),
+            "{refused:?}"
+        );
+    }
+
+    #[test]
+    fn a_direction_tied_with_an_object_named_only_possibly_takes_the_sure_one() {
+        let (brown, shaded_red, red) = ([49.0, 9.7, 15.6], [33.3, 33.7, 19.4], [59.6, 56.6, 34.4]);
+        let resolve = |text: &str, objects: &[SceneObject]| {
+            let request = Request::parse(text).unwrap_or_else(|e| panic!("{text}: {e}"));
+            resolve_request_referents(
+                &request,
+                objects,
+                &HeightmapGrid::ravens(),
+                &Naming::default(),
+            )
+        };
+        let text = "put the back brown block to the left of the red block";
+        // The shaded red block, named brown only possibly, lies 5 mm
+        // behind the brown one: under the direction lead, a tie; the brown
+        // block is the back one of those it names surely.
+        let tied = [
+            measured(1, brown, 0.45, 0.10),
+            measured(2, shaded_red, 0.455, 0.10),
+            measured(3, red, 0.40, -0.20),
+        ];
+        assert_eq!(resolve(text, &tied).ok().flatten(), Some(vec![1, 3]));
+        // The sure one far in front of the tie is not the back one.
+        let behind = [
+            measured(1, brown, 0.30, 0.10),
+            measured(2, shaded_red, 0.455, 0.10),
+            measured(4, shaded_red, 0.46, 0.25),
+            measured(3, red, 0.40, -0.20),
+        ];
+        let refused = resolve(text, &behind);
+        assert!(
+            matches!(refused, Err(Error::Refused(Refusal::Ambiguous { .. }))),
+            "{refused:?}"
+        );
+        // Two plainly brown blocks 5 mm apart stay a tie.
+        let two_browns = [
+            measured(1, brown, 0.45, 0.10),
+            measured(2, [47.0, 10.5, 17.0], 0.455, 0.10),
+            measured(3, red, 0.40, -0.20),
+        ];
+        let refused = resolve(text, &two_browns);
         assert!(
             matches!(refused, Err(Error::Refused(Refusal::Ambiguous { .. }))),
             "{refused:?}"
