@@ -1178,6 +1178,18 @@ mod tests {
         })
     }
 
+    /// The ids the referent check resolves `text`'s phrases to among
+    /// `objects`, under the default naming.
+    fn resolve(text: &str, objects: &[SceneObject]) -> Result<Option<Vec<u32>>> {
+        let request = Request::parse(text).unwrap_or_else(|e| panic!("{text}: {e}"));
+        resolve_request_referents(
+            &request,
+            objects,
+            &HeightmapGrid::ravens(),
+            &Naming::default(),
+        )
+    }
+
     /// A red block in deep shade reads a hair nearer brown than red and
     /// joins the brown block's colour group: a bare `brown block` takes the
     /// brown block, which its word names surely, while a direction still
@@ -1191,15 +1203,6 @@ mod tests {
             measured(2, shaded_red, 0.60, 0.10),
             measured(3, red, 0.40, -0.20),
         ];
-        let resolve = |text: &str, objects: &[SceneObject]| {
-            let request = Request::parse(text).unwrap_or_else(|e| panic!("{text}: {e}"));
-            resolve_request_referents(
-                &request,
-                objects,
-                &HeightmapGrid::ravens(),
-                &Naming::default(),
-            )
-        };
         let ids = resolve("put the brown block to the left of the red block", &objects);
         assert_eq!(ids.ok().flatten(), Some(vec![1, 3]));
         // `back` is larger x: the shaded red block is the back one of the two.
@@ -1226,15 +1229,6 @@ mod tests {
     #[test]
     fn a_direction_tied_with_an_object_named_only_possibly_takes_the_sure_one() {
         let (brown, shaded_red, red) = ([49.0, 9.7, 15.6], [33.3, 33.7, 19.4], [59.6, 56.6, 34.4]);
-        let resolve = |text: &str, objects: &[SceneObject]| {
-            let request = Request::parse(text).unwrap_or_else(|e| panic!("{text}: {e}"));
-            resolve_request_referents(
-                &request,
-                objects,
-                &HeightmapGrid::ravens(),
-                &Naming::default(),
-            )
-        };
         let text = "put the back brown block to the left of the red block";
         // The shaded red block, named brown only possibly, lies 5 mm
         // behind the brown one: under the direction lead, a tie; the brown
