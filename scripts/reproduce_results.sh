@@ -32,6 +32,7 @@ set -x
 cargo run --release --example choose_height_step -- 30
 cargo run --release --example fit_word_colors -- 40
 cargo run --release --example choose_naming -- 40
+cargo run --release --example choose_min_light -- 40
 cargo run --release --example choose_color_erosion -- 40
 cargo run --release --example choose_shade_ring -- 40
 cargo run --release --example choose_joined_lead -- 40
@@ -51,6 +52,9 @@ for split in seen unseen; do
             "$ssr" eval-reasoner "$set" --split "$split" --episodes 100 --json
     done
 done
-for task in in on left-of right-of in-front-of behind; do
-    "$ssr" robustness --task "$task" --split seen --episodes 50 --out "results/robustness-$task-seen"
+for split in seen unseen; do
+    for task in in on left-of right-of in-front-of behind; do
+        "$ssr" robustness --task "$task" --split "$split" --episodes 50 \
+            --out "results/robustness-$task-$split"
+    done
 done

@@ -2,8 +2,8 @@
 //! validation scenes observed under perturbations with several detectors,
 //! and whether each instruction's colour words name exactly their objects.
 //! Included by `choose_naming`, `choose_color_erosion`,
-//! `choose_shade_ring` and `fit_word_colors`, each of which uses part of
-//! it.
+//! `choose_shade_ring`, `choose_min_light` and `fit_word_colors`, each of
+//! which uses part of it.
 
 #![allow(dead_code)]
 
@@ -124,8 +124,24 @@ pub fn candidate_table<T: Copy + std::fmt::Display>(
     rows: &[(&'static str, &[Perturbation])],
     naming: &Naming,
 ) -> Option<T> {
+    setting_table(out, "cells", candidates, rows, |k, _| {
+        rates(observed, k, naming)
+    })
+}
+
+/// The table of any setting's candidates, each judged by `rates_of` (its
+/// index and value), headed `setting`, as [`candidate_table`] lays it out
+/// and chooses: among the [`admissible`] candidates, the one right most
+/// often under the perturbed rows; ties go to the earlier candidate.
+pub fn setting_table<T: Copy + std::fmt::Display>(
+    out: &mut String,
+    setting: &str,
+    candidates: &[T],
+    rows: &[(&'static str, &[Perturbation])],
+    rates_of: impl Fn(usize, T) -> Rates,
+) -> Option<T> {
     use std::fmt::Write as _;
-    out.push_str("| cells | clean words | clean absent refused |");
+    let _ = write!(out, "| {setting} | clean words | clean absent refused |");
     for (row, _) in &rows[1..] {
         let _ = write!(out, " {row} |");
     }
@@ -135,7 +151,7 @@ pub fn candidate_table<T: Copy + std::fmt::Display>(
     let perturbed: Vec<&str> = rows[1..].iter().map(|(row, _)| *row).collect();
     let mut best: Option<(f64, T)> = None;
     for (k, &candidate) in candidates.iter().enumerate() {
-        let r = rates(observed, k, naming);
+        let r = rates_of(k, candidate);
         let mean = mean_words(&r, &perturbed);
         let admissible = admissible(&r);
         let _ = write!(
@@ -152,7 +168,7 @@ pub fn candidate_table<T: Copy + std::fmt::Display>(
             " {mean:.3}{} |",
             if admissible { "" } else { " (not admissible)" }
         );
-        // Strictly higher only: the first (smallest) of equals stays.
+        // Strictly higher only: the first of equals stays.
         if admissible && best.is_none_or(|(b, _)| mean > b) {
             best = Some((mean, candidate));
         }

@@ -390,6 +390,7 @@ fn with_referents<T>(
         grid,
         margin: naming.margin,
         colors: naming.colors(),
+        min_light: naming.min_light,
     };
     f(&referents).map(Some)
 }
@@ -402,6 +403,8 @@ struct Referents<'a> {
     grid: &'a HeightmapGrid,
     margin: f32,
     colors: &'a WordColors,
+    /// [`Naming::min_light`]: how the refusal names a detection.
+    min_light: f32,
 }
 
 impl<'a> Referents<'a> {
@@ -438,7 +441,7 @@ impl<'a> Referents<'a> {
                 let mut found: Vec<String> = self
                     .identities
                     .iter()
-                    .map(|id| id.describe(self.vocabulary, self.colors))
+                    .map(|id| id.describe(self.vocabulary, self.colors, self.min_light))
                     .collect();
                 found.sort();
                 found.dedup();
@@ -455,7 +458,7 @@ impl<'a> Referents<'a> {
                             "; the nearest is the {}, {:.1} farther from {c} than from its \
                              own colour word: {} that it is {c} (the naming margin {} \
                              stands for {})",
-                            id.describe(self.vocabulary, self.colors),
+                            id.describe(self.vocabulary, self.colors, self.min_light),
                             w.gap,
                             format_p(calibration.probability(w.gap)),
                             self.margin,
@@ -673,12 +676,13 @@ fn color_matches<'a>(
 
 impl Identity<'_> {
     /// `red block`: the label's colour, or the nearest word of
-    /// `vocabulary` to the measured one by the words' `colors`.
-    fn describe(&self, vocabulary: &[&str], colors: &WordColors) -> String {
+    /// `vocabulary` to the measured one by the words' `colors`, seen in as
+    /// little as `min_light` of the light.
+    fn describe(&self, vocabulary: &[&str], colors: &WordColors, min_light: f32) -> String {
         let color = match (self.label_color, &self.object.appearance) {
             (Some(c), _) => c,
             (None, Some(a)) => a
-                .nearest_color_by(vocabulary.iter().copied(), colors)
+                .nearest_color_in_shade(vocabulary.iter().copied(), colors, min_light)
                 .unwrap_or("unnamed"),
             (None, None) => "unnamed",
         };

@@ -138,6 +138,12 @@ pub struct CascadeSettings {
     /// `ssr_core::color_match::Naming::joined_lead`; 0 counts every one).
     #[arg(long, default_value_t = ssr_core::color_match::DEFAULT_JOINED_LEAD)]
     pub joined_lead: f32,
+    /// The least share of the light (above 0, at most 1) a colour word's
+    /// objects may be seen in: a detection is measured against the
+    /// nearest dimming of each measured word's colour down to that share
+    /// (see `ssr_core::color_match::Naming::min_light`; 1 allows none).
+    #[arg(long, default_value_t = ssr_core::color_match::DEFAULT_MIN_LIGHT)]
+    pub min_light: f32,
     /// The colour words' measured colours for another renderer or camera:
     /// a JSON file in the form of `crates/ssr-core/data/word_colors.json`
     /// (which the `fit_word_colors` example writes from the task
@@ -154,6 +160,7 @@ impl Default for CascadeSettings {
             naming_margin: ssr_core::color_match::DEFAULT_NAMING_MARGIN,
             same_color_spread: ssr_core::color_match::DEFAULT_SAME_COLOR_SPREAD,
             joined_lead: ssr_core::color_match::DEFAULT_JOINED_LEAD,
+            min_light: ssr_core::color_match::DEFAULT_MIN_LIGHT,
             word_colors: None,
         }
     }
@@ -187,11 +194,12 @@ impl CascadeSettings {
             margin: self.naming_margin,
             same_color_spread: self.same_color_spread,
             joined_lead: self.joined_lead,
+            min_light: self.min_light,
             colors,
         };
         naming
             .validate()
-            .context("--naming-margin, --same-color-spread and --joined-lead")?;
+            .context("--naming-margin, --same-color-spread, --joined-lead and --min-light")?;
         policy.naming = naming;
         Ok(())
     }

@@ -205,9 +205,10 @@ fn decide_and_print(args: &PredictArgs) -> anyhow::Result<()> {
                     json!({
                         "kind": a.kind.noun(),
                         "lab": a.lab,
-                        "color": a.nearest_color_by(
+                        "color": a.nearest_color_in_shade(
                             ssr_core::instruction::COLOR_WORDS,
                             policy.naming.colors(),
+                            policy.naming.min_light,
                         ),
                     })
                 });

@@ -42,6 +42,13 @@ pub fn is_color(word: &str) -> bool {
     srgb(word).is_some()
 }
 
+/// Whether the colour called `word` has a hue: its nominal sRGB value is
+/// not a neutral (red, green and blue equal, as `white`, `gray`, `black`
+/// and `silver` are). `false` for a word outside the lexicon.
+pub fn has_hue(word: &str) -> bool {
+    srgb(word).is_some_and(|[r, g, b]| !(r == g && g == b))
+}
+
 /// CIELAB coordinates (D65 white, `L` in 0-100, `a` and `b` roughly -128 to
 /// 127) of the colour called `word`.
 pub fn lab(word: &str) -> Option<[f32; 3]> {

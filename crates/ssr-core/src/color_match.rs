@@ -63,6 +63,15 @@ pub struct Naming {
     /// group (such a phrase is then refused as ambiguous).
     #[serde(default = "default_joined_lead")]
     pub joined_lead: f32,
+    /// The least share of the light (above 0, at most 1) that a measured
+    /// colour word's objects may be seen in: a shadow, a dim light or a
+    /// bowl's shaded inside darkens a colour while keeping its hue and its
+    /// chroma in proportion to its lightness, and a group is measured
+    /// against the nearest such dimming of each word's colour
+    /// ([`WordColors::distance_in_shade`]). 1 measures every colour as it
+    /// is.
+    #[serde(default = "default_min_light")]
+    pub min_light: f32,
     /// What each colour word looks like to the detector: `None` for
     /// [`WordColors::shipped`] (measured on the task simulator's training
     /// renders); another renderer's or camera's measured colours
@@ -90,14 +99,26 @@ fn default_joined_lead() -> f32 {
     DEFAULT_JOINED_LEAD
 }
 
+/// [`Naming::min_light`]'s default, chosen on validation scenes of the
+/// middle task and two relations under the perturbations that move
+/// colours, among the shares that keep the clean scenes' words and absent
+/// colours right (`cargo run --release --example choose_min_light`,
+/// `results/choose-min-light.md`).
+pub const DEFAULT_MIN_LIGHT: f32 = 0.4;
+
+fn default_min_light() -> f32 {
+    DEFAULT_MIN_LIGHT
+}
+
 impl Default for Naming {
-    /// [`DEFAULT_NAMING_MARGIN`], [`DEFAULT_SAME_COLOR_SPREAD`] and
-    /// [`DEFAULT_JOINED_LEAD`].
+    /// [`DEFAULT_NAMING_MARGIN`], [`DEFAULT_SAME_COLOR_SPREAD`],
+    /// [`DEFAULT_JOINED_LEAD`] and [`DEFAULT_MIN_LIGHT`].
     fn default() -> Self {
         Self {
             margin: DEFAULT_NAMING_MARGIN,
             same_color_spread: DEFAULT_SAME_COLOR_SPREAD,
             joined_lead: DEFAULT_JOINED_LEAD,
+            min_light: DEFAULT_MIN_LIGHT,
             colors: None,
         }
     }
@@ -113,11 +134,21 @@ impl Naming {
         }
     }
 
-    /// Checks that the three settings are finite and not negative, and any
-    /// given word colours valid, naming the one that is not.
+    /// Checks that the three distances are finite and not negative, the
+    /// least light a share above 0 and at most 1, and any given word
+    /// colours valid, naming the one that is not.
     pub fn validate(&self) -> crate::Result<()> {
         if let Some(colors) = &self.colors {
             colors.validate()?;
+        }
+        if !(self.min_light > 0.0 && self.min_light <= 1.0) {
+            return Err(crate::Error::invalid_argument(
+                "least light",
+                format!(
+                    "expected a share of the light above 0 and at most 1, found {}",
+                    self.min_light
+                ),
+            ));
         }
         for (name, v) in [
             ("naming margin", self.margin),
@@ -251,7 +282,8 @@ impl ColorGroups {
         // of one group's members, the group may be two colours that a dim
         // light chained together (`split_by_words`). The split stands only
         // when it names more of the words.
-        let Some(split) = split_by_words(&measured, &linked, words, vocabulary, colors) else {
+        let Some(split) = split_by_words(&measured, &linked, words, vocabulary, naming, colors)
+        else {
             return whole;
         };
         let parted = Self::assign(
@@ -288,8 +320,9 @@ impl ColorGroups {
             .iter()
             .map(|&lab| NamingCoordinates::measured(lab))
             .collect();
-        let measure =
-            |g: usize, w: &str| colors.distance_from(labs[g], coordinates[g], kinds[g], w);
+        let measure = |g: usize, w: &str| {
+            colors.distance_in_shade(labs[g], coordinates[g], kinds[g], w, naming.min_light)
+        };
         let to_vocabulary: Vec<Vec<(&str, f32)>> = (0..labs.len())
             .map(|g| {
                 vocabulary
@@ -453,16 +486,18 @@ fn split_by_words(
     linked: &[Vec<usize>],
     words: &[(&str, Option<ObjectKind>)],
     vocabulary: &[&str],
+    naming: &Naming,
     colors: &WordColors,
 ) -> Option<Vec<Vec<usize>>> {
     // The word of `among` that `a` lies nearest.
     let nearest = |a: &crate::Appearance, among: &[&str]| -> Option<usize> {
+        let coordinates = NamingCoordinates::measured(a.lab);
         among
             .iter()
             .enumerate()
             .filter_map(|(k, &w)| {
                 colors
-                    .distance_from(a.lab, NamingCoordinates::measured(a.lab), a.kind, w)
+                    .distance_in_shade(a.lab, coordinates, a.kind, w, naming.min_light)
                     .map(|d| (k, d))
             })
             .min_by(|x, y| x.1.total_cmp(&y.1))
@@ -632,6 +667,54 @@ mod tests {
             height_m: 0.04,
             footprint_m2: 0.0017,
         })
+    }
+
+    /// A red block in deep shade (the shipped red dimmed to a quarter of
+    /// the light) measures nearer brown than red; allowed that little
+    /// light, the word `red` names it with the lit red block, and `brown`
+    /// still names the brown block alone. A least light of 0 is refused.
+    #[test]
+    fn a_colour_in_deep_shade_is_named_by_its_word_when_that_little_light_is_allowed() {
+        let k = 0.25f32.cbrt();
+        let [l, a, b] = [57.89, 60.46, 32.4];
+        let (red, shaded, brown) = (
+            object(1, [l, a, b]),
+            object(2, [k * (l + 16.0) - 16.0, k * a, k * b]),
+            object(3, [50.76, 11.78, 17.1]),
+        );
+        let block = Some(ObjectKind::Block);
+        let vocabulary = crate::instruction::COLOR_WORDS;
+        let words = [("red", block), ("brown", block)];
+        let lit = Naming {
+            min_light: 1.0,
+            ..Naming::default()
+        };
+        let groups = ColorGroups::new(&[&red, &shaded, &brown], &words, &vocabulary, &lit);
+        assert_eq!(groups.named("red", block), [1], "{groups:?}");
+        let dim = Naming {
+            min_light: 0.25,
+            ..Naming::default()
+        };
+        let groups = ColorGroups::new(&[&red, &shaded, &brown], &words, &vocabulary, &dim);
+        let sorted = |ids: &[u32]| {
+            let mut ids = ids.to_vec();
+            ids.sort_unstable();
+            ids
+        };
+        assert_eq!(sorted(groups.named("red", block)), [1, 2], "{groups:?}");
+        assert_eq!(sorted(groups.named_surely("red", block)), [1, 2]);
+        assert_eq!(groups.named("brown", block), [3]);
+        for bad in [0.0, -0.5, 1.5, f32::NAN] {
+            let e = Naming {
+                min_light: bad,
+                ..Naming::default()
+            };
+            assert!(e
+                .validate()
+                .unwrap_err()
+                .to_string()
+                .contains("least light"));
+        }
     }
 
     /// Two yellow blocks whose paints differ by more than the same-colour

@@ -118,12 +118,25 @@ impl Appearance {
         candidates: impl IntoIterator<Item = &'a str>,
         colors: &crate::word_colors::WordColors,
     ) -> Option<&'a str> {
+        self.nearest_color_in_shade(candidates, colors, 1.0)
+    }
+
+    /// [`Appearance::nearest_color_by`] allowing a measured word's objects
+    /// to be seen in as little as `min_light` of the light
+    /// ([`crate::word_colors::WordColors::distance_in_shade`]), as a
+    /// [`crate::color_match::Naming`] with that least light names them.
+    pub fn nearest_color_in_shade<'a>(
+        &self,
+        candidates: impl IntoIterator<Item = &'a str>,
+        colors: &crate::word_colors::WordColors,
+        min_light: f32,
+    ) -> Option<&'a str> {
         let coordinates = crate::color_lexicon::NamingCoordinates::measured(self.lab);
         candidates
             .into_iter()
             .filter_map(|w| {
                 colors
-                    .distance_from(self.lab, coordinates, self.kind, w)
+                    .distance_in_shade(self.lab, coordinates, self.kind, w, min_light)
                     .map(|d| (w, d))
             })
             .min_by(|a, b| a.1.total_cmp(&b.1))

@@ -66,6 +66,22 @@ pub struct MeasuredWord {
     pub count: usize,
 }
 
+impl MeasuredWord {
+    /// Whether the measured colour has a hue: its chroma lies more than
+    /// three standard deviations of its measurements (over `a` and `b`)
+    /// from 0. A gray's does not (chroma 3.6, deviation 4.3 on the shipped
+    /// renders), a brown's does (20.8 against 3.4).
+    pub fn has_hue(&self) -> bool {
+        let chroma = self.lab[1].hypot(self.lab[2]);
+        chroma > 3.0 * self.spread[1].hypot(self.spread[2])
+    }
+}
+
+/// The step of the scale `k` by which [`WordColors::distance_in_shade`]
+/// lifts a colour for an unmeasured word (0.02 of `L + 16`, finer than
+/// the measured spread of one colour's objects).
+const LIFT_STEP: f32 = 0.02;
+
 /// The shipped measurements ([`WordColors::shipped`]).
 const SHIPPED: &str = include_str!("../data/word_colors.json");
 
@@ -171,10 +187,80 @@ impl WordColors {
         }
     }
 
+    /// [`WordColors::distance_from`] allowing for shade: a measured word's
+    /// objects may be seen in as little as `min_light` of the light its
+    /// colour was measured in (0-1; 1 allows none). Dimming a colour's
+    /// light by a factor `s` scales its CIELAB `(L + 16, a, b)` by the cube
+    /// root of `s` (exactly, above the darkest 1 % of luminance), keeping
+    /// its hue and its chroma's ratio to `L + 16`, so the distance is to
+    /// the nearest such dimming of the word's colour, by a factor between
+    /// `min_light` and 1. A dark red bowl (L 33 where red measures 58,
+    /// chroma in proportion) is then red, not brown; a brown object stays
+    /// brown, whose hue and ratio no dimmed red or yellow has. An
+    /// unmeasured word is the least of its lexicon distances from the
+    /// colour lifted back by each such factor (in steps of 0.02 of the
+    /// scale, never past white), so that a dim orange stays nearer orange
+    /// than a dimmed yellow. A word without a hue
+    /// ([`MeasuredWord::has_hue`], [`color_lexicon::has_hue`]: a gray, a
+    /// white) keeps its plain distance: it is told from a darker paint by
+    /// its lightness alone, which dimming takes away (a dimmed gray lies
+    /// near every dull dark colour, a dimmed white is a gray).
+    pub fn distance_in_shade(
+        &self,
+        lab: [f32; 3],
+        coordinates: NamingCoordinates,
+        kind: ObjectKind,
+        word: &str,
+        min_light: f32,
+    ) -> Option<f32> {
+        match self.measured(word, kind) {
+            Some(m) if m.has_hue() => Some(shaded_distance(lab, m.lab, min_light)),
+            Some(m) => Some(cielab_distance(lab, m.lab)),
+            None if color_lexicon::has_hue(word) && min_light < 1.0 => {
+                // The lexicon's distance has no closed form: the colour is
+                // lifted back toward full light in steps of the scale, up
+                // to the least light's or to white.
+                let mut best = self.lexicon_distance(coordinates, word)?;
+                let lowest = min_light.max(0.0).cbrt();
+                let mut k = 1.0 - LIFT_STEP;
+                while k > lowest - LIFT_STEP {
+                    let k_step = k.max(lowest).max(f32::EPSILON);
+                    let lifted = [
+                        (lab[0] + 16.0) / k_step - 16.0,
+                        lab[1] / k_step,
+                        lab[2] / k_step,
+                    ];
+                    if lifted[0] > 100.0 {
+                        break;
+                    }
+                    let at = self.lexicon_distance(NamingCoordinates::measured(lifted), word);
+                    best = at.map_or(best, |d| best.min(d));
+                    k -= LIFT_STEP;
+                }
+                Some(best)
+            }
+            None => self.lexicon_distance(coordinates, word),
+        }
+    }
+
     /// An unmeasured word's lexicon distance, scaled.
     fn lexicon_distance(&self, coordinates: NamingCoordinates, word: &str) -> Option<f32> {
         color_lexicon::measured_word_distance(coordinates, word).map(|d| self.lexicon_scale * d)
     }
+}
+
+/// The CIELAB distance from `lab` to the nearest colour `word` takes under
+/// a light dimmed by a factor between `min_light` and 1
+/// ([`WordColors::distance_in_shade`]): `(L + 16, a, b)` scaled by `k`,
+/// `k` between the cube root of `min_light` and 1, the least-squares `k`
+/// clamped to that range.
+fn shaded_distance(lab: [f32; 3], word: [f32; 3], min_light: f32) -> f32 {
+    let lift = |c: [f32; 3]| [c[0] + 16.0, c[1], c[2]];
+    let (x, v) = (lift(lab), lift(word));
+    let dot = |a: [f32; 3], b: [f32; 3]| a.iter().zip(b).map(|(p, q)| p * q).sum::<f32>();
+    let lowest = min_light.clamp(0.0, 1.0).cbrt();
+    let k = (dot(x, v) / dot(v, v).max(f32::EPSILON)).clamp(lowest, 1.0);
+    cielab_distance(x, v.map(|c| k * c))
 }
 
 /// The Euclidean distance of two CIELAB colours.
@@ -233,6 +319,94 @@ mod tests {
         assert_eq!(
             alone.distance(lab, ObjectKind::Block, "gray"),
             Some(lexicon)
+        );
+    }
+
+    /// The CIELAB colour of linear sRGB `rgb` (palette's conversion, the
+    /// reference for the cube-root scaling).
+    fn lab_of_linear(rgb: [f32; 3]) -> [f32; 3] {
+        use palette::{FromColor, Lab, LinSrgb};
+        let lab = Lab::from_color(LinSrgb::new(rgb[0], rgb[1], rgb[2]));
+        [lab.l, lab.a, lab.b]
+    }
+
+    #[test]
+    fn a_colour_in_shade_is_its_words_colour_dimmed() {
+        // A red paint in full light and under 30 % of it, converted by
+        // palette: dimming the light scales (L + 16, a, b) by its cube root.
+        let red = lab_of_linear([0.55, 0.06, 0.04]);
+        let shaded = lab_of_linear([0.55 * 0.3, 0.06 * 0.3, 0.04 * 0.3]);
+        let brown = lab_of_linear([0.13, 0.06, 0.035]);
+        let word = |word: &str, lab: [f32; 3]| MeasuredWord {
+            word: word.into(),
+            kind: ObjectKind::Bowl,
+            lab,
+            spread: [2.0; 3],
+            count: 10,
+        };
+        let colors = WordColors {
+            source: "test".into(),
+            lexicon_scale: 1.0,
+            measured: vec![word("red", red), word("brown", brown)],
+        };
+        let d = |lab: [f32; 3], w: &str, min_light: f32| {
+            let coordinates = NamingCoordinates::measured(lab);
+            colors
+                .distance_in_shade(lab, coordinates, ObjectKind::Bowl, w, min_light)
+                .unwrap()
+        };
+        // As it is, the shaded red lies nearer brown than red.
+        assert!(d(shaded, "brown", 1.0) < d(shaded, "red", 1.0));
+        // Allowed a quarter of the light, it is red dimmed (to within the
+        // rounding of the conversion), far from any dimmed brown.
+        assert!(d(shaded, "red", 0.25) < 0.05, "{}", d(shaded, "red", 0.25));
+        assert!(d(shaded, "brown", 0.25) > 20.0);
+        // Allowed only half the light, it is not red dimmed.
+        assert!(d(shaded, "red", 0.5) > 5.0);
+        // A brown stays brown: no dimming of red has its hue.
+        assert!(d(brown, "red", 0.25) > 20.0 && d(brown, "brown", 0.25) < 1e-4);
+        // Full light allows no shade: the plain CIELAB distance. Shade
+        // never brightens: a colour lighter than the word's is measured as
+        // it is.
+        for lab in [shaded, brown, [80.0, 40.0, 20.0]] {
+            let plain = colors.distance(lab, ObjectKind::Bowl, "red").unwrap();
+            assert!((d(lab, "red", 1.0) - plain).abs() < 1e-4);
+        }
+        let lighter = [70.0, 60.0, 30.0];
+        let plain = colors.distance(lighter, ObjectKind::Bowl, "red").unwrap();
+        assert!((d(lighter, "red", 0.25) - plain).abs() < 1e-4);
+        // A measured gray has no hue and is measured as it is: a dimmed
+        // gray would be any dull dark colour.
+        let hueless = WordColors {
+            measured: vec![word("gray", [70.0, 2.0, 2.0])],
+            ..colors.clone()
+        };
+        let dark = [45.0, 6.0, 4.0];
+        let coordinates = NamingCoordinates::measured(dark);
+        assert_eq!(
+            hueless.distance_in_shade(dark, coordinates, ObjectKind::Bowl, "gray", 0.25),
+            hueless.distance(dark, ObjectKind::Bowl, "gray")
+        );
+        // An unmeasured word with a hue is its lexicon distance from the
+        // colour lifted back: a dim orange is orange.
+        let orange = lab_of_linear([0.9, 0.25, 0.02]);
+        let dim_orange = lab_of_linear([0.9 * 0.35, 0.25 * 0.35, 0.02 * 0.35]);
+        let coordinates = NamingCoordinates::measured(dim_orange);
+        let lifted = |m: f32| {
+            colors
+                .distance_in_shade(dim_orange, coordinates, ObjectKind::Bowl, "orange", m)
+                .unwrap()
+        };
+        let lit = colors.distance(orange, ObjectKind::Bowl, "orange").unwrap();
+        assert!(lifted(0.3) < lifted(1.0), "{} {}", lifted(0.3), lifted(1.0));
+        assert!(lifted(0.3) <= lit + 1.0, "{} {lit}", lifted(0.3));
+        // An unmeasured word without a hue keeps its lexicon distance: a
+        // white dimmed is a gray.
+        let gray = [60.0, 0.0, 0.0];
+        let coordinates = NamingCoordinates::measured(gray);
+        assert_eq!(
+            colors.distance_in_shade(gray, coordinates, ObjectKind::Bowl, "white", 0.25),
+            colors.distance(gray, ObjectKind::Bowl, "white")
         );
     }
 

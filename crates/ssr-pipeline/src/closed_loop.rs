@@ -681,7 +681,11 @@ fn after_move(
                 (Some(l), _) => (l.kind, Some(l.color.as_str())),
                 (None, Some(a)) => (
                     a.kind,
-                    a.nearest_color_by(ssr_core::instruction::COLOR_WORDS, naming.colors()),
+                    a.nearest_color_in_shade(
+                        ssr_core::instruction::COLOR_WORDS,
+                        naming.colors(),
+                        naming.min_light,
+                    ),
                 ),
                 (None, None) => return None,
             };

@@ -37,6 +37,7 @@ struct Settings {
     naming_margin: Option<f32>,
     same_color_spread: Option<f32>,
     joined_lead: Option<f32>,
+    min_light: Option<f32>,
     word_colors: Option<PathBuf>,
 }
 
@@ -73,6 +74,9 @@ impl Settings {
         }
         if let Some(l) = self.joined_lead {
             naming.joined_lead = l;
+        }
+        if let Some(l) = self.min_light {
+            naming.min_light = l;
         }
         naming.validate().py_err()?;
         policy.naming = naming;
@@ -185,13 +189,14 @@ impl Cascade {
     /// `min_confidence` replaces the default refusal threshold (0.0002; 0
     /// refuses nothing on confidence); `exposure_strength` how much of the
     /// light's change to undo in the patches (0-1); `naming_margin`,
-    /// `same_color_spread` and `joined_lead` how measured colours are named (see
-    /// `ssr_core::color_match::Naming`); `word_colors` a JSON file of the
+    /// `same_color_spread`, `joined_lead` and `min_light` how measured
+    /// colours are named (see `ssr_core::color_match::Naming`); `word_colors` a JSON file of the
     /// colour words' measured colours for another renderer or camera, in
     /// the form of `crates/ssr-core/data/word_colors.json` (default: that
     /// file, measured on the task simulator's training renders).
     #[staticmethod]
-    #[pyo3(signature = (*, min_confidence = None, exposure_strength = None, naming_margin = None, same_color_spread = None, joined_lead = None, word_colors = None))]
+    #[pyo3(signature = (*, min_confidence = None, exposure_strength = None, naming_margin = None, same_color_spread = None, joined_lead = None, min_light = None, word_colors = None))]
+    #[allow(clippy::too_many_arguments)] // one per Python keyword
     fn shipped(
         py: Python<'_>,
         min_confidence: Option<f32>,
@@ -199,6 +204,7 @@ impl Cascade {
         naming_margin: Option<f32>,
         same_color_spread: Option<f32>,
         joined_lead: Option<f32>,
+        min_light: Option<f32>,
         word_colors: Option<PathBuf>,
     ) -> PyResult<Self> {
         let settings = Settings {
@@ -207,6 +213,7 @@ impl Cascade {
             naming_margin,
             same_color_spread,
             joined_lead,
+            min_light,
             word_colors,
         };
         Self::load(py, || TrainedCascade::shipped(&Device::Cpu), settings)
@@ -218,7 +225,7 @@ impl Cascade {
     /// `ssr export affordance` write them).
     /// The settings are `shipped`'s.
     #[staticmethod]
-    #[pyo3(signature = (reasoner, affordance, *, min_confidence = None, exposure_strength = None, naming_margin = None, same_color_spread = None, joined_lead = None, word_colors = None))]
+    #[pyo3(signature = (reasoner, affordance, *, min_confidence = None, exposure_strength = None, naming_margin = None, same_color_spread = None, joined_lead = None, min_light = None, word_colors = None))]
     #[allow(clippy::too_many_arguments)] // one per Python keyword
     fn from_dirs(
         py: Python<'_>,
@@ -229,6 +236,7 @@ impl Cascade {
         naming_margin: Option<f32>,
         same_color_spread: Option<f32>,
         joined_lead: Option<f32>,
+        min_light: Option<f32>,
         word_colors: Option<PathBuf>,
     ) -> PyResult<Self> {
         let settings = Settings {
@@ -237,6 +245,7 @@ impl Cascade {
             naming_margin,
             same_color_spread,
             joined_lead,
+            min_light,
             word_colors,
         };
         Self::load(
@@ -278,6 +287,13 @@ impl Cascade {
     #[getter]
     fn joined_lead(&self) -> PyResult<f32> {
         Ok(self.lock()?.naming.joined_lead)
+    }
+
+    /// The least share of the light a colour word's objects may be seen
+    /// in (1: colours are measured as they are).
+    #[getter]
+    fn min_light(&self) -> PyResult<f32> {
+        Ok(self.lock()?.naming.min_light)
     }
 
     /// Decides where to pick and place.

@@ -53,6 +53,9 @@ def test_the_naming_margin_decides_what_an_absent_colour_gets(observation):
     with pytest.raises(ssr.InvalidInput, match="joined lead"):
         ssr.Cascade.shipped(joined_lead=float("inf"))
     assert ssr.Cascade.shipped(joined_lead=0.0).joined_lead == 0.0
+    with pytest.raises(ssr.InvalidInput, match="least light"):
+        ssr.Cascade.shipped(min_light=0.0)
+    assert ssr.Cascade.shipped(min_light=1.0).min_light == 1.0
     with pytest.raises(ssr.InvalidInput, match="`exposure_strength`"):
         ssr.Cascade.shipped(exposure_strength=2.0)
 

@@ -267,6 +267,7 @@ pub const FEATURE_NAMING: ssr_core::color_match::Naming = ssr_core::color_match:
     margin: ssr_core::color_match::DEFAULT_NAMING_MARGIN,
     same_color_spread: ssr_core::color_match::DEFAULT_SAME_COLOR_SPREAD,
     joined_lead: ssr_core::color_match::DEFAULT_JOINED_LEAD,
+    min_light: ssr_core::color_match::DEFAULT_MIN_LIGHT,
     colors: None,
 };
 

@@ -127,6 +127,7 @@ class Cascade:
     naming_margin: float
     same_color_spread: float
     joined_lead: float
+    min_light: float
     @staticmethod
     def shipped(
         *,
@@ -135,6 +136,7 @@ class Cascade:
         naming_margin: Optional[float] = None,
         same_color_spread: Optional[float] = None,
         joined_lead: Optional[float] = None,
+        min_light: Optional[float] = None,
         word_colors: Optional[_Path] = None,
     ) -> "Cascade":
         """The cascade with the shipped weights."""
@@ -148,6 +150,7 @@ class Cascade:
         naming_margin: Optional[float] = None,
         same_color_spread: Optional[float] = None,
         joined_lead: Optional[float] = None,
+        min_light: Optional[float] = None,
         word_colors: Optional[_Path] = None,
     ) -> "Cascade":
         """The cascade from a reasoner and an affordance checkpoint folder."""
