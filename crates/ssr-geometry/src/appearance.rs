@@ -11,7 +11,10 @@
 //! the balance is bounded ([`WhiteBalance::bounded`],
 //! [`DEFAULT_MAX_WHITE_BALANCE`]): it undoes a light's or a camera's tint
 //! of a few percent, and moves the objects by no more than that whatever
-//! the table's own colour. It keeps the brightness as measured: nothing
+//! the table's own colour. The default bound is 0, no balance: with the
+//! colour words measured on training renders and named allowing for
+//! shade, the balance no longer names more of the validation scenes'
+//! words right; a camera with a strong tint may want one. It keeps the brightness as measured: nothing
 //! tells a darker table from a dimmer light, and no renderer's table
 //! brightness is assumed.
 //!
@@ -46,7 +49,7 @@ pub const TABLE_MARGIN_M: f32 = 0.004;
 /// under a tinted light, per-object colour jitter, a recoloured table and
 /// every perturbation at once (`cargo run --release --example
 /// choose_naming`, `results/choose-naming.md`).
-pub const DEFAULT_MAX_WHITE_BALANCE: f32 = 0.03;
+pub const DEFAULT_MAX_WHITE_BALANCE: f32 = 0.0;
 
 /// How many cells in from its outline an object's colour is measured by
 /// default ([`AppearanceMeter::color_erosion_cells`]). Chosen on
