@@ -1194,22 +1194,23 @@ mod tests {
         )
     }
 
-    /// A red block in deep shade reads a hair nearer brown than red and
-    /// joins the brown block's colour group: a bare `brown block` takes the
-    /// brown block, which its word names surely, while a direction still
-    /// chooses among every object the word names, and two blocks that are
-    /// plainly brown stay ambiguous.
+    /// A reddish-brown block reads a hair nearer brown than red (16 against
+    /// 21; not a red in shade, whose chroma would keep a red's proportion
+    /// to its lightness) and joins the brown block's colour group: a bare
+    /// `brown block` takes the brown block, which its word names surely,
+    /// while a direction still chooses among every object the word names,
+    /// and two blocks that are plainly brown stay ambiguous.
     #[test]
     fn a_bare_phrase_takes_the_one_object_its_word_names_surely() {
-        let (brown, shaded_red, red) = ([49.0, 9.7, 15.6], [33.3, 33.7, 19.4], [59.6, 56.6, 34.4]);
+        let (brown, reddish, red) = ([49.0, 9.7, 15.6], [50.0, 28.0, 21.0], [59.6, 56.6, 34.4]);
         let objects = [
             measured(1, brown, 0.45, 0.10),
-            measured(2, shaded_red, 0.60, 0.10),
+            measured(2, reddish, 0.60, 0.10),
             measured(3, red, 0.40, -0.20),
         ];
         let ids = resolve("put the brown block to the left of the red block", &objects);
         assert_eq!(ids.ok().flatten(), Some(vec![1, 3]));
-        // `back` is larger x: the shaded red block is the back one of the two.
+        // `back` is larger x: the reddish block is the back one of the two.
         let ids = resolve(
             "put the back brown block to the left of the red block",
             &objects,
@@ -1232,22 +1233,22 @@ mod tests {
 
     #[test]
     fn a_direction_tied_with_an_object_named_only_possibly_takes_the_sure_one() {
-        let (brown, shaded_red, red) = ([49.0, 9.7, 15.6], [33.3, 33.7, 19.4], [59.6, 56.6, 34.4]);
+        let (brown, reddish, red) = ([49.0, 9.7, 15.6], [50.0, 28.0, 21.0], [59.6, 56.6, 34.4]);
         let text = "put the back brown block to the left of the red block";
-        // The shaded red block, named brown only possibly, lies 5 mm
+        // The reddish block, named brown only possibly, lies 5 mm
         // behind the brown one: under the direction lead, a tie; the brown
         // block is the back one of those it names surely.
         let tied = [
             measured(1, brown, 0.45, 0.10),
-            measured(2, shaded_red, 0.455, 0.10),
+            measured(2, reddish, 0.455, 0.10),
             measured(3, red, 0.40, -0.20),
         ];
         assert_eq!(resolve(text, &tied).ok().flatten(), Some(vec![1, 3]));
         // The sure one far in front of the tie is not the back one.
         let behind = [
             measured(1, brown, 0.30, 0.10),
-            measured(2, shaded_red, 0.455, 0.10),
-            measured(4, shaded_red, 0.46, 0.25),
+            measured(2, reddish, 0.455, 0.10),
+            measured(4, reddish, 0.46, 0.25),
             measured(3, red, 0.40, -0.20),
         ];
         let refused = resolve(text, &behind);

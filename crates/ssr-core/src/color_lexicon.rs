@@ -605,6 +605,17 @@ mod tests {
     /// table, so that a dependency update that changes a nominal colour
     /// (and so what a trained model reads) cannot pass unnoticed.
     #[test]
+    fn a_neutral_name_has_no_hue() {
+        for word in ["white", "gray", "grey", "black", "silver"] {
+            assert!(!has_hue(word), "{word}");
+        }
+        for word in ["orange", "pink", "purple", "brown", "ivory"] {
+            assert!(has_hue(word), "{word}");
+        }
+        assert!(!has_hue("nonsense"));
+    }
+
+    #[test]
     fn the_table_is_pinned() {
         let all = entries();
         assert_eq!(all.len(), LEN);

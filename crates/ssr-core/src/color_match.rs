@@ -741,20 +741,20 @@ mod tests {
         assert_eq!(named, [1, 2]);
     }
 
-    /// A red block in deep shade reads a hair nearer brown than red and
-    /// joins the brown block's group, yet the brown word names surely the
-    /// brown block alone (the colours a validation scene of the relations
-    /// measured under all eleven perturbations).
+    /// A reddish-brown block reads a hair nearer brown than red (not a red
+    /// in shade: its chroma is not in a red's proportion to its lightness)
+    /// and joins the brown block's group, yet the brown word names surely
+    /// the brown block alone.
     #[test]
     fn a_group_that_is_nearly_another_colour_joins_only_possibly() {
-        let (brown, shaded_red, red) = (
+        let (brown, reddish, red) = (
             object(1, [49.0, 9.7, 15.6]),
-            object(2, [33.3, 33.7, 19.4]),
+            object(2, [50.0, 28.0, 21.0]),
             object(3, [59.6, 56.6, 34.4]),
         );
         let block = Some(ObjectKind::Block);
         let groups = ColorGroups::new(
-            &[&brown, &shaded_red, &red],
+            &[&brown, &reddish, &red],
             &[("brown", block)],
             &crate::instruction::COLOR_WORDS,
             &Naming::default(),
@@ -771,7 +771,7 @@ mod tests {
             ..Naming::default()
         };
         let groups = ColorGroups::new(
-            &[&brown, &shaded_red, &red],
+            &[&brown, &reddish, &red],
             &[("brown", block)],
             &crate::instruction::COLOR_WORDS,
             &every,

@@ -774,8 +774,8 @@ mod tests {
     /// anchor's, and the anchor itself fills no slot.
     #[test]
     fn an_anchored_phrase_names_the_nearest_or_farthest_alone() {
-        const BROWN: [f32; 3] = [45.0, 20.0, 35.0];
-        const RED: [f32; 3] = [50.0, 70.0, 50.0];
+        const BROWN: [f32; 3] = [50.8, 11.8, 17.1];
+        const RED: [f32; 3] = [57.6, 60.6, 32.3];
         const GREEN: [f32; 3] = [60.0, -60.0, 50.0];
         let objects = [
             at(1, ObjectKind::Block, BROWN, 10, 10),
