@@ -49,10 +49,7 @@ const ROWS: [(&str, &[Perturbation]); 6] = [
 ];
 
 fn main() -> anyhow::Result<()> {
-    let scenes: u64 = std::env::args()
-        .nth(1)
-        .map_or(Ok(40), |a| a.parse())
-        .context("SCENES_PER_SET")?;
+    let scenes = naming_judge::scenes_per_set()?;
     let detectors = detectors_trying(&EROSIONS, |c, cells| c.color_erosion_cells = cells);
     let observed = observe_validation(scenes, &ROWS, &detectors)?;
     let naming = Naming::default();

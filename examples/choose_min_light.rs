@@ -33,7 +33,6 @@ mod naming_judge;
 
 use std::fmt::Write as _;
 
-use anyhow::Context;
 use naming_judge::{observe_validation, pair, rates, setting_table};
 use ssr::core::color_match::{Naming, DEFAULT_MIN_LIGHT};
 use ssr::pipeline::SegmentingDetector;
@@ -55,10 +54,7 @@ const ROWS: [(&str, &[Perturbation]); 8] = [
 ];
 
 fn main() -> anyhow::Result<()> {
-    let scenes: u64 = std::env::args()
-        .nth(1)
-        .map_or(Ok(40), |a| a.parse())
-        .context("SCENES_PER_SET")?;
+    let scenes = naming_judge::scenes_per_set()?;
     let observed = observe_validation(scenes, &ROWS, &[SegmentingDetector::default()])?;
     let naming_with = |min_light: f32| Naming {
         min_light,

@@ -166,10 +166,7 @@ fn name(v: f32) -> String {
 }
 
 fn main() -> anyhow::Result<()> {
-    let scenes: u64 = std::env::args()
-        .nth(1)
-        .map_or(Ok(40), |a| a.parse())
-        .context("SCENES_PER_SET")?;
+    let scenes = naming_judge::scenes_per_set()?;
     let seeds = SeedRange::new(Partition::Validation, 0, scenes)?;
     let grid = HeightmapGrid::ravens();
     // One detector per white-balance bound tried.

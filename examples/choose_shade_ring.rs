@@ -30,7 +30,6 @@ mod naming_judge;
 
 use std::fmt::Write as _;
 
-use anyhow::Context;
 use naming_judge::{candidate_table, detectors_trying, observe_validation};
 use ssr::core::color_match::Naming;
 use ssr::geometry::appearance::DEFAULT_SHADE_RING_CELLS;
@@ -51,10 +50,7 @@ const ROWS: [(&str, &[Perturbation]); 7] = [
 ];
 
 fn main() -> anyhow::Result<()> {
-    let scenes: u64 = std::env::args()
-        .nth(1)
-        .map_or(Ok(40), |a| a.parse())
-        .context("SCENES_PER_SET")?;
+    let scenes = naming_judge::scenes_per_set()?;
     let detectors = detectors_trying(&RINGS, |c, cells| c.shade_ring_cells = cells);
     let observed = observe_validation(scenes, &ROWS, &detectors)?;
     let naming = Naming::default();

@@ -20,6 +20,16 @@ use ssr::tabletop::{
     SeedRange,
 };
 
+/// The scenes per set and split a chooser observes: its first argument,
+/// 40 without one.
+pub fn scenes_per_set() -> anyhow::Result<u64> {
+    use anyhow::Context as _;
+    std::env::args()
+        .nth(1)
+        .map_or(Ok(40), |a| a.parse())
+        .context("SCENES_PER_SET")
+}
+
 /// One shipped detector per candidate of a setting, `set` writing the
 /// candidate into its configuration.
 pub fn detectors_trying<T: Copy>(
