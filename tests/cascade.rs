@@ -264,3 +264,38 @@ fn through_cameras(scene: &ssr::tabletop::RelationScene, grid: &HeightmapGrid) -
         ground_truth: None,
     }
 }
+
+/// A cascade's joined gap and lead move the reasoner's colour-match
+/// features with the referent check; its margin, spread and least light
+/// leave the features as the reasoner learned them.
+#[test]
+fn the_naming_moves_the_features_joining_and_nothing_else() {
+    use ssr::core::color_match::Naming;
+    let mut policy = CascadePolicy::from_trained(
+        SegmentingDetector::default(),
+        reasoner(),
+        untrained_affordance(),
+    )
+    .unwrap();
+    let naming = Naming {
+        margin: 40.0,
+        same_color_spread: 5.0,
+        min_light: 1.0,
+        joined_gap: 7.0,
+        joined_lead: 3.0,
+        colors: None,
+    };
+    policy.set_naming(naming.clone());
+    assert_eq!(policy.naming, naming);
+    let features = policy.reasoner.model.feature_naming();
+    assert_eq!((features.joined_gap, features.joined_lead), (7.0, 3.0));
+    let learned = ssr::reasoner::FEATURE_NAMING;
+    assert_eq!(
+        (
+            features.margin,
+            features.same_color_spread,
+            features.min_light
+        ),
+        (learned.margin, learned.same_color_spread, learned.min_light)
+    );
+}

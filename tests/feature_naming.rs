@@ -10,6 +10,7 @@ use ssr::core::instruction::model_text;
 use ssr::core::request::Request;
 use ssr::core::Relation;
 use ssr::reasoner::data::{color_match_features, COLOR_SLOTS};
+use ssr::reasoner::FEATURE_NAMING;
 use ssr::reasoner::{ExampleSource, ProceduralExamples, RelationExamples};
 use ssr::tabletop::{ColorSplit, EpisodeSet, Partition, ProceduralDataset, SeedRange};
 
@@ -40,7 +41,7 @@ fn colour_match_features_name_the_labelled_objects_of_clean_training_renders() {
             let e = source.example(index, 0).unwrap();
             let text = model_text(&e.instruction);
             let request = Request::parse(&text).unwrap();
-            let features = color_match_features(&text, &e.objects);
+            let features = color_match_features(&text, &e.objects, &FEATURE_NAMING);
             let phrases = std::iter::once(&request.pick).chain(&request.references);
             for (k, phrase) in phrases.take(COLOR_SLOTS).enumerate() {
                 // An anchored phrase names one object by position: the

@@ -1184,22 +1184,31 @@ mod tests {
 
     /// The ids the referent check resolves `text`'s phrases to among
     /// `objects`, under the default naming.
-    fn resolve(text: &str, objects: &[SceneObject]) -> Result<Option<Vec<u32>>> {
+    fn resolve_by(
+        text: &str,
+        objects: &[SceneObject],
+        naming: &Naming,
+    ) -> Result<Option<Vec<u32>>> {
         let request = Request::parse(text).unwrap_or_else(|e| panic!("{text}: {e}"));
-        resolve_request_referents(
-            &request,
-            objects,
-            &HeightmapGrid::ravens(),
-            &Naming::default(),
-        )
+        resolve_request_referents(&request, objects, &HeightmapGrid::ravens(), naming)
     }
 
-    /// A reddish-brown block reads a hair nearer brown than red (16 against
-    /// 21; not a red in shade, whose chroma would keep a red's proportion
-    /// to its lightness) and joins the brown block's colour group: a bare
-    /// `brown block` takes the brown block, which its word names surely,
-    /// while a direction still chooses among every object the word names,
-    /// and two blocks that are plainly brown stay ambiguous.
+    /// A joined lead of 6: the reddish-brown block (4.4 nearer brown than
+    /// red) joins the brown group only possibly whatever lead is shipped.
+    fn lead_six() -> Naming {
+        Naming {
+            joined_lead: 6.0,
+            ..Naming::default()
+        }
+    }
+
+    /// A reddish-brown block reads a hair nearer brown than red (16.3
+    /// against 20.7; not a red in shade, whose chroma would keep a red's
+    /// proportion to its lightness) and joins the brown block's colour
+    /// group: under a lead of 6 a bare `brown block` takes the brown block,
+    /// which its word names surely, while a direction still chooses among
+    /// every object the word names, and two blocks that are plainly brown
+    /// stay ambiguous.
     #[test]
     fn a_bare_phrase_takes_the_one_object_its_word_names_surely() {
         let (brown, reddish, red) = ([49.0, 9.7, 15.6], [50.0, 28.0, 21.0], [59.6, 56.6, 34.4]);
@@ -1208,12 +1217,17 @@ mod tests {
             measured(2, reddish, 0.60, 0.10),
             measured(3, red, 0.40, -0.20),
         ];
-        let ids = resolve("put the brown block to the left of the red block", &objects);
+        let ids = resolve_by(
+            "put the brown block to the left of the red block",
+            &objects,
+            &lead_six(),
+        );
         assert_eq!(ids.ok().flatten(), Some(vec![1, 3]));
         // `back` is larger x: the reddish block is the back one of the two.
-        let ids = resolve(
+        let ids = resolve_by(
             "put the back brown block to the left of the red block",
             &objects,
+            &lead_six(),
         );
         assert_eq!(ids.ok().flatten(), Some(vec![2, 3]));
         let two_browns = [
@@ -1221,9 +1235,10 @@ mod tests {
             measured(2, [47.0, 10.5, 17.0], 0.60, 0.10),
             measured(3, red, 0.40, -0.20),
         ];
-        let refused = resolve(
+        let refused = resolve_by(
             "put the brown block to the left of the red block",
             &two_browns,
+            &lead_six(),
         );
         assert!(
             matches!(refused, Err(Error::Refused(Refusal::Ambiguous { .. }))),
@@ -1243,7 +1258,10 @@ mod tests {
             measured(2, reddish, 0.455, 0.10),
             measured(3, red, 0.40, -0.20),
         ];
-        assert_eq!(resolve(text, &tied).ok().flatten(), Some(vec![1, 3]));
+        assert_eq!(
+            resolve_by(text, &tied, &lead_six()).ok().flatten(),
+            Some(vec![1, 3])
+        );
         // The sure one far in front of the tie is not the back one.
         let behind = [
             measured(1, brown, 0.30, 0.10),
@@ -1251,7 +1269,7 @@ mod tests {
             measured(4, reddish, 0.46, 0.25),
             measured(3, red, 0.40, -0.20),
         ];
-        let refused = resolve(text, &behind);
+        let refused = resolve_by(text, &behind, &lead_six());
         assert!(
             matches!(refused, Err(Error::Refused(Refusal::Ambiguous { .. }))),
             "{refused:?}"
@@ -1262,7 +1280,7 @@ mod tests {
             measured(2, [47.0, 10.5, 17.0], 0.455, 0.10),
             measured(3, red, 0.40, -0.20),
         ];
-        let refused = resolve(text, &two_browns);
+        let refused = resolve_by(text, &two_browns, &lead_six());
         assert!(
             matches!(refused, Err(Error::Refused(Refusal::Ambiguous { .. }))),
             "{refused:?}"

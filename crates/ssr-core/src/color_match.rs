@@ -72,6 +72,17 @@ pub struct Naming {
     /// is.
     #[serde(default = "default_min_light")]
     pub min_light: f32,
+    /// How much nearer another word of the vocabulary a group that no
+    /// word took may lie than an instruction's word, in the words'
+    /// distance, and still join that word's group, named only possibly
+    /// (never surely, [`ColorGroups::named_surely`]). Per-object
+    /// differences of paint can carry one of a colour's objects a hair
+    /// past the border with a neighbouring colour (a yellow block that
+    /// reads orange, a gray bowl that reads white) while its fellows stay
+    /// plainly the word's: a direction or an anchor then still chooses
+    /// among them all. 0 joins only groups whose nearest word it is.
+    #[serde(default = "default_joined_gap")]
+    pub joined_gap: f32,
     /// What each colour word looks like to the detector: `None` for
     /// [`WordColors::shipped`] (measured on the task simulator's training
     /// renders); another renderer's or camera's measured colours
@@ -91,9 +102,10 @@ pub const DEFAULT_SAME_COLOR_SPREAD: f32 = 15.0;
 /// [`Naming::joined_lead`]'s default, chosen on validation scenes of the
 /// middle task and three relations under the perturbations that move
 /// colours, among the leads that act on no more ambiguous instructions
-/// than 0 does, ties to the larger (`cargo run --release --example
-/// choose_joined_lead`, `results/choose-joined-lead.md`).
-pub const DEFAULT_JOINED_LEAD: f32 = 6.0;
+/// than 0 does, ties to the larger, at the chosen [`DEFAULT_JOINED_GAP`]
+/// (`cargo run --release --example choose_joined`,
+/// `results/choose-joined.md`).
+pub const DEFAULT_JOINED_LEAD: f32 = 2.0;
 
 fn default_joined_lead() -> f32 {
     DEFAULT_JOINED_LEAD
@@ -110,15 +122,28 @@ fn default_min_light() -> f32 {
     DEFAULT_MIN_LIGHT
 }
 
+/// [`Naming::joined_gap`]'s default, chosen on validation scenes of the
+/// middle task and three relations under the perturbations that move
+/// colours, among the gaps that act on no more ambiguous instructions
+/// than 0 does, ties to the smaller (`cargo run --release --example
+/// choose_joined`, `results/choose-joined.md`).
+pub const DEFAULT_JOINED_GAP: f32 = 3.0;
+
+fn default_joined_gap() -> f32 {
+    DEFAULT_JOINED_GAP
+}
+
 impl Default for Naming {
     /// [`DEFAULT_NAMING_MARGIN`], [`DEFAULT_SAME_COLOR_SPREAD`],
-    /// [`DEFAULT_JOINED_LEAD`] and [`DEFAULT_MIN_LIGHT`].
+    /// [`DEFAULT_JOINED_LEAD`], [`DEFAULT_MIN_LIGHT`] and
+    /// [`DEFAULT_JOINED_GAP`].
     fn default() -> Self {
         Self {
             margin: DEFAULT_NAMING_MARGIN,
             same_color_spread: DEFAULT_SAME_COLOR_SPREAD,
             joined_lead: DEFAULT_JOINED_LEAD,
             min_light: DEFAULT_MIN_LIGHT,
+            joined_gap: DEFAULT_JOINED_GAP,
             colors: None,
         }
     }
@@ -154,6 +179,7 @@ impl Naming {
             ("naming margin", self.margin),
             ("same-colour spread", self.same_color_spread),
             ("joined lead", self.joined_lead),
+            ("joined gap", self.joined_gap),
         ] {
             if !v.is_finite() || v < 0.0 {
                 return Err(crate::Error::invalid_argument(
@@ -371,18 +397,21 @@ impl ColorGroups {
         );
         let mut sure_members = members.clone();
         // A group that no word took joins the group of the word it names
-        // best (its nearest word, gap 0), if that word took one of its
-        // kind within the margin: per-object differences of paint and
-        // light can spread one colour's objects wider than the
-        // same-colour spread, and each is still that colour's.
+        // best (its nearest word, gap 0, or one within the joined gap of
+        // its nearest), if that word took one of its kind within the
+        // margin: per-object differences of paint and light can spread one
+        // colour's objects wider than the same-colour spread, and each is
+        // still that colour's.
         for g in 0..labs.len() {
             if best.1.contains(&Some(g)) {
                 continue;
             }
-            let taker = (0..words.len()).find(|&i| {
-                best.1[i].is_some_and(|h| kinds[h] == kinds[g] && gaps[i][h] <= naming.margin)
-                    && gaps[i][g] == 0.0
-            });
+            let taker = (0..words.len())
+                .filter(|&i| {
+                    best.1[i].is_some_and(|h| kinds[h] == kinds[g] && gaps[i][h] <= naming.margin)
+                        && gaps[i][g] <= naming.joined_gap
+                })
+                .min_by(|&a, &b| gaps[a][g].total_cmp(&gaps[b][g]));
             if let Some((i, h)) = taker.and_then(|i| best.1[i].map(|h| (i, h))) {
                 // How much nearer the word than any other word the group
                 // lies: a joined group that is nearly another colour is
@@ -741,10 +770,10 @@ mod tests {
         assert_eq!(named, [1, 2]);
     }
 
-    /// A reddish-brown block reads a hair nearer brown than red (not a red
-    /// in shade: its chroma is not in a red's proportion to its lightness)
-    /// and joins the brown block's group, yet the brown word names surely
-    /// the brown block alone.
+    /// A reddish-brown block reads a hair nearer brown than red (4.4; not
+    /// a red in shade: its chroma is not in a red's proportion to its
+    /// lightness) and joins the brown block's group, yet under a lead of 6
+    /// the brown word names surely the brown block alone.
     #[test]
     fn a_group_that_is_nearly_another_colour_joins_only_possibly() {
         let (brown, reddish, red) = (
@@ -757,7 +786,10 @@ mod tests {
             &[&brown, &reddish, &red],
             &[("brown", block)],
             &crate::instruction::COLOR_WORDS,
-            &Naming::default(),
+            &Naming {
+                joined_lead: 6.0,
+                ..Naming::default()
+            },
         );
         let mut named = groups.named("brown", block).to_vec();
         named.sort_unstable();
@@ -779,6 +811,44 @@ mod tests {
         let mut surely = groups.named_surely("brown", block).to_vec();
         surely.sort_unstable();
         assert_eq!(surely, [1, 2], "{groups:?}");
+    }
+
+    /// Per-object paint carries one yellow block a hair past the border
+    /// with orange (nearer orange by 8): within the joined gap it joins
+    /// the plainly yellow block's group, only possibly, so that a
+    /// direction chooses among both and a bare `yellow block` still names
+    /// the plain one; a plainly orange block joins at no gap.
+    #[test]
+    fn a_detection_a_hair_past_a_neighbouring_colour_joins_within_the_joined_gap() {
+        let (yellow, orangey, orange) = (
+            object(1, [76.2, -1.6, 58.4]),
+            object(2, [78.5, 14.6, 63.8]),
+            object(3, [66.0, 38.0, 68.0]),
+        );
+        let block = Some(ObjectKind::Block);
+        let groups_at = |joined_gap: f32| {
+            ColorGroups::new(
+                &[&yellow, &orangey, &orange],
+                &[("yellow", block)],
+                &crate::instruction::COLOR_WORDS,
+                &Naming {
+                    joined_gap,
+                    ..Naming::default()
+                },
+            )
+        };
+        let off = groups_at(0.0);
+        assert_eq!(off.named("yellow", block), [1], "{off:?}");
+        let near = groups_at(10.0);
+        let mut named = near.named("yellow", block).to_vec();
+        named.sort_unstable();
+        assert_eq!(named, [1, 2], "{near:?}");
+        assert_eq!(near.named_surely("yellow", block), [1], "{near:?}");
+        assert_eq!(near.sole_sure("yellow", block), Some(1));
+        let wide = groups_at(1000.0);
+        let mut named = wide.named("yellow", block).to_vec();
+        named.sort_unstable();
+        assert_eq!(named, [1, 2, 3], "{wide:?}");
     }
 
     /// Three gray blocks whose paints drift in a line, each within the

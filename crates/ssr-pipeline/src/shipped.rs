@@ -56,6 +56,26 @@ impl<D: ObjectSource> CascadePolicy<D, TrainedReasoner, TrainedAffordance> {
     }
 }
 
+impl<D, A> CascadePolicy<D, TrainedReasoner, A> {
+    /// Names colours by `naming` ([`CascadePolicy::naming`]); the
+    /// reasoner's colour-match features take its joined gap and lead
+    /// ([`ssr_core::color_match::Naming::joined_gap`],
+    /// [`ssr_core::color_match::Naming::joined_lead`]), so that the
+    /// features and the referent check join the same detections to a
+    /// word's group. The features keep the rest of
+    /// [`ssr_reasoner::FEATURE_NAMING`], which the reasoner learned on.
+    pub fn set_naming(&mut self, naming: ssr_core::color_match::Naming) {
+        self.reasoner
+            .model
+            .set_feature_naming(ssr_core::color_match::Naming {
+                joined_gap: naming.joined_gap,
+                joined_lead: naming.joined_lead,
+                ..ssr_reasoner::FEATURE_NAMING
+            });
+        self.naming = naming;
+    }
+}
+
 impl TrainedCascade {
     /// The cascade from a reasoner checkpoint folder and an affordance
     /// checkpoint folder (trained with the oracle attention map), each

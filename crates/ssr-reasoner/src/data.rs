@@ -119,12 +119,15 @@ impl ExampleSource for Interleaved {
 /// encodes them.
 ///
 /// The features are computed here, inside the autograd graph, so that
-/// encoders trained with the reasoner receive gradient.
+/// encoders trained with the reasoner receive gradient; the colour-match
+/// features name the objects by `feature_naming`
+/// ([`color_match_features`], [`FEATURE_NAMING`] for the model's own).
 pub fn encode_batch(
     text: &dyn TextEncoder,
     image: &dyn ImageEncoder,
     examples: &[ReasonerExample],
     mask_color_words: bool,
+    feature_naming: &ssr_core::color_match::Naming,
 ) -> Result<ReasonerBatch> {
     if examples.is_empty() {
         return Err(Error::invalid_argument(
@@ -181,7 +184,7 @@ pub fn encode_batch(
     let mut color_match = Vec::with_capacity(b * m * COLOR_MATCH_DIM);
     let mut next = 0u32;
     for (e, model_text) in examples.iter().zip(&model_texts) {
-        for f in color_match_features(model_text, &e.objects) {
+        for f in color_match_features(model_text, &e.objects, feature_naming) {
             color_match.extend(f);
         }
         color_match.resize(
@@ -254,11 +257,15 @@ pub fn masked_colors(text: &str) -> String {
 /// library's default margin and spread
 /// ([`ssr_core::color_match::DEFAULT_NAMING_MARGIN`],
 /// [`ssr_core::color_match::DEFAULT_SAME_COLOR_SPREAD`], chosen on
-/// validation scenes by `choose_naming`; and
-/// [`ssr_core::color_match::DEFAULT_JOINED_LEAD`], by `choose_joined_lead`)
-/// and the shipped word colours,
-/// whatever naming a cascade refuses by (`CascadePolicy::naming`): the
-/// features are the model's input. On the clean renders the shipped
+/// validation scenes by `choose_naming`; the least light, by
+/// `choose_min_light`; the joined gap and lead
+/// ([`ssr_core::color_match::DEFAULT_JOINED_GAP`],
+/// [`ssr_core::color_match::DEFAULT_JOINED_LEAD`]), by `choose_joined`)
+/// and the shipped word colours, whatever margin, spread and least light a
+/// cascade refuses by (`CascadePolicy::naming`): the features are the
+/// model's input. A cascade's joined gap and lead, which decide which
+/// detections join a word's group, move the features' too
+/// ([`crate::ReasonerModel::set_feature_naming`]). On the clean renders the shipped
 /// reasoner was trained on they name exactly the labelled objects, as the
 /// margin 10 and spread 20 it was trained with did
 /// (`tests/feature_naming.rs`); under per-object colour jitter they keep one
@@ -268,6 +275,7 @@ pub const FEATURE_NAMING: ssr_core::color_match::Naming = ssr_core::color_match:
     same_color_spread: ssr_core::color_match::DEFAULT_SAME_COLOR_SPREAD,
     joined_lead: ssr_core::color_match::DEFAULT_JOINED_LEAD,
     min_light: ssr_core::color_match::DEFAULT_MIN_LIGHT,
+    joined_gap: ssr_core::color_match::DEFAULT_JOINED_GAP,
     colors: None,
 };
 
@@ -297,11 +305,14 @@ pub const FEATURE_SPACE: ssr_core::color_lexicon::NamingSpace =
 ///   (its lexicon distance to the word beyond that to its own nearest
 ///   colour word, in [`FEATURE_SPACE`], over 100, clamped to 0-1).
 ///
-/// Nothing here comes from a label: objects without a measured
-/// [`ssr_core::Appearance`], and slots the text does not fill, get zeros.
+/// The groups are `naming`'s ([`FEATURE_NAMING`] for what the shipped
+/// reasoner learned on). Nothing here comes from a label: objects without
+/// a measured [`ssr_core::Appearance`], and slots the text does not fill,
+/// get zeros.
 pub fn color_match_features(
     model_text: &str,
     objects: &[SceneObject],
+    naming: &ssr_core::color_match::Naming,
 ) -> Vec<[f32; COLOR_MATCH_DIM]> {
     let mut out = vec![[0f32; COLOR_MATCH_DIM]; objects.len()];
     let Some(mut slots) = color_slots(model_text) else {
@@ -315,8 +326,7 @@ pub fn color_match_features(
     }
     let vocabulary = ssr_core::color_match::vocabulary(words.iter().map(|(c, _)| *c));
     let all: Vec<&SceneObject> = objects.iter().collect();
-    let groups =
-        ssr_core::color_match::ColorGroups::new(&all, &words, &vocabulary, &FEATURE_NAMING);
+    let groups = ssr_core::color_match::ColorGroups::new(&all, &words, &vocabulary, naming);
     let named: Vec<Vec<u32>> = slots
         .iter()
         .map(|slot| match &slot.anchor {
@@ -786,7 +796,7 @@ mod tests {
         ];
         let features = |text: &str| {
             let text = ssr_core::instruction::model_text(text);
-            let f = color_match_features(&text, &objects);
+            let f = color_match_features(&text, &objects, &FEATURE_NAMING);
             (0..objects.len())
                 .map(|o| [f[o][0], f[o][2], f[o][4]])
                 .collect::<Vec<_>>()
@@ -835,7 +845,7 @@ mod tests {
             .unwrap(),
         ];
         let text = "pick the pink block in the middle of left red block and front blue bowl";
-        let f = color_match_features(text, &objects);
+        let f = color_match_features(text, &objects, &FEATURE_NAMING);
         let named = |o: usize| [f[o][0], f[o][2], f[o][4]];
         assert_eq!(named(0), [1.0, 0.0, 0.0]);
         assert_eq!(named(1), [0.0, 1.0, 0.0]);
@@ -846,8 +856,38 @@ mod tests {
         assert_eq!(f[1][3], 0.0);
         assert!(f[0][3] > 0.0 || f[0][1] > 0.0);
         // Text that is not an instruction fills no slot.
-        assert!(color_match_features("zorp", &objects)
+        assert!(color_match_features("zorp", &objects, &FEATURE_NAMING)
             .iter()
             .all(|v| v.iter().all(|&x| x == 0.0)));
+    }
+
+    /// A yellow block that per-object paint carried a hair past the border
+    /// with orange is named by the pick's phrase once the features' naming
+    /// joins within a gap of 10, and not by the naming they learned on
+    /// with no gap.
+    #[test]
+    fn colour_match_features_join_as_their_naming_does() {
+        let objects = [
+            object(1, ObjectKind::Block, [76.2, -1.6, 58.4]),
+            object(2, ObjectKind::Block, [78.5, 14.6, 63.8]),
+            object(3, ObjectKind::Bowl, [58.0, -40.0, 34.0]),
+        ];
+        let text = "put the back yellow block in the green bowl";
+        let picked = |naming: &ssr_core::color_match::Naming| {
+            color_match_features(text, &objects, naming)
+                .iter()
+                .map(|f| f[0])
+                .collect::<Vec<_>>()
+        };
+        let off = ssr_core::color_match::Naming {
+            joined_gap: 0.0,
+            ..FEATURE_NAMING
+        };
+        assert_eq!(picked(&off), [1.0, 0.0, 0.0]);
+        let joining = ssr_core::color_match::Naming {
+            joined_gap: 10.0,
+            ..FEATURE_NAMING
+        };
+        assert_eq!(picked(&joining), [1.0, 1.0, 0.0]);
     }
 }

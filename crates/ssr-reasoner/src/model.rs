@@ -188,6 +188,9 @@ pub struct ReasonerModel {
     /// The last layer norm of a pre-norm stack (PyTorch's encoder `norm`).
     final_norm: Option<(Tensor, Tensor)>,
     heads: Vec<(Role, RoleHead)>,
+    /// How the colour-match features name the objects
+    /// ([`crate::data::color_match_features`]).
+    feature_naming: ssr_core::color_match::Naming,
 }
 
 impl ReasonerModel {
@@ -244,12 +247,29 @@ impl ReasonerModel {
             },
             heads,
             cfg,
+            feature_naming: crate::data::FEATURE_NAMING,
         })
     }
 
     /// The sizes.
     pub fn config(&self) -> &ReasonerConfig {
         &self.cfg
+    }
+
+    /// How the colour-match features name the objects:
+    /// [`crate::data::FEATURE_NAMING`] unless set.
+    pub fn feature_naming(&self) -> &ssr_core::color_match::Naming {
+        &self.feature_naming
+    }
+
+    /// Sets how the colour-match features name the objects. The model
+    /// learned on [`crate::data::FEATURE_NAMING`]'s features; a cascade
+    /// moves only the settings that decide which detections join a word's
+    /// group ([`ssr_core::color_match::Naming::joined_gap`] and
+    /// [`ssr_core::color_match::Naming::joined_lead`]), which on clean
+    /// renders join none.
+    pub fn set_feature_naming(&mut self, naming: ssr_core::color_match::Naming) {
+        self.feature_naming = naming;
     }
 
     /// Raw scores per role (higher is more relevant); padded objects get

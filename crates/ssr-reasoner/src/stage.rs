@@ -19,7 +19,13 @@ pub fn score_examples(
     if examples.is_empty() {
         return Ok(Vec::new());
     }
-    let batch = encode_batch(text, image, examples, model.config().mask_color_words)?;
+    let batch = encode_batch(
+        text,
+        image,
+        examples,
+        model.config().mask_color_words,
+        model.feature_naming(),
+    )?;
     let scores = model.forward(&batch, false)?;
     let mut out: Vec<BTreeMap<Role, Vec<f32>>> = vec![BTreeMap::new(); examples.len()];
     for (role, s) in scores {

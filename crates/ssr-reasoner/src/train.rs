@@ -225,6 +225,7 @@ impl ReasonerTrainer {
             self.encoders.image(),
             examples,
             self.model.config().mask_color_words,
+            self.model.feature_naming(),
         )?;
         let labels = label_batch(examples, &roles, &self.device)?;
         let scores = self.model.forward(&batch, true)?;

@@ -88,7 +88,14 @@ fn gradients_reach_the_encoders_first_layers() {
     let t = trainer(10);
     let source = scenes(Partition::Train, 2, true);
     let examples: Vec<_> = (0..2).map(|i| source.example(i, 3).unwrap()).collect();
-    let batch = encode_batch(t.encoders().text(), t.encoders().image(), &examples, false).unwrap();
+    let batch = encode_batch(
+        t.encoders().text(),
+        t.encoders().image(),
+        &examples,
+        false,
+        &ssr_reasoner::FEATURE_NAMING,
+    )
+    .unwrap();
     let labels = label_batch(&examples, &[Role::Place], &Device::Cpu).unwrap();
     let scores = t.model().forward(&batch, true).unwrap();
     let loss = t
