@@ -144,6 +144,12 @@ pub struct CascadeSettings {
     /// (see `ssr_core::color_match::Naming::min_light`; 1 allows none).
     #[arg(long, default_value_t = ssr_core::color_match::DEFAULT_MIN_LIGHT)]
     pub min_light: f32,
+    /// How much nearer another colour word a detection no word took may
+    /// lie than one of the instruction's words and still be named by it,
+    /// only possibly, for a direction or an anchor to choose among (see
+    /// `ssr_core::color_match::Naming::joined_gap`; 0 joins none).
+    #[arg(long, default_value_t = ssr_core::color_match::DEFAULT_JOINED_GAP)]
+    pub joined_gap: f32,
     /// The colour words' measured colours for another renderer or camera:
     /// a JSON file in the form of `crates/ssr-core/data/word_colors.json`
     /// (which the `fit_word_colors` example writes from the task
@@ -161,6 +167,7 @@ impl Default for CascadeSettings {
             same_color_spread: ssr_core::color_match::DEFAULT_SAME_COLOR_SPREAD,
             joined_lead: ssr_core::color_match::DEFAULT_JOINED_LEAD,
             min_light: ssr_core::color_match::DEFAULT_MIN_LIGHT,
+            joined_gap: ssr_core::color_match::DEFAULT_JOINED_GAP,
             word_colors: None,
         }
     }
@@ -168,9 +175,9 @@ impl Default for CascadeSettings {
 
 impl CascadeSettings {
     /// Sets them on `policy`, refusing a value out of range by its flag.
-    pub fn apply<D, R, A>(
+    pub fn apply<D, A>(
         &self,
-        policy: &mut ssr_pipeline::CascadePolicy<D, R, A>,
+        policy: &mut ssr_pipeline::CascadePolicy<D, TrainedReasoner, A>,
     ) -> anyhow::Result<()> {
         let strength = self.exposure_strength;
         anyhow::ensure!(
@@ -195,12 +202,13 @@ impl CascadeSettings {
             same_color_spread: self.same_color_spread,
             joined_lead: self.joined_lead,
             min_light: self.min_light,
+            joined_gap: self.joined_gap,
             colors,
         };
-        naming
-            .validate()
-            .context("--naming-margin, --same-color-spread, --joined-lead and --min-light")?;
-        policy.naming = naming;
+        naming.validate().context(
+            "--naming-margin, --same-color-spread, --joined-lead, --joined-gap and --min-light",
+        )?;
+        policy.set_naming(naming);
         Ok(())
     }
 }

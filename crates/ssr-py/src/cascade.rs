@@ -38,6 +38,7 @@ struct Settings {
     same_color_spread: Option<f32>,
     joined_lead: Option<f32>,
     min_light: Option<f32>,
+    joined_gap: Option<f32>,
     word_colors: Option<PathBuf>,
 }
 
@@ -78,8 +79,11 @@ impl Settings {
         if let Some(l) = self.min_light {
             naming.min_light = l;
         }
+        if let Some(g) = self.joined_gap {
+            naming.joined_gap = g;
+        }
         naming.validate().py_err()?;
-        policy.naming = naming;
+        policy.set_naming(naming);
         Ok(())
     }
 }
@@ -189,13 +193,13 @@ impl Cascade {
     /// `min_confidence` replaces the default refusal threshold (0.0002; 0
     /// refuses nothing on confidence); `exposure_strength` how much of the
     /// light's change to undo in the patches (0-1); `naming_margin`,
-    /// `same_color_spread`, `joined_lead` and `min_light` how measured
-    /// colours are named (see `ssr_core::color_match::Naming`); `word_colors` a JSON file of the
+    /// `same_color_spread`, `joined_lead`, `min_light` and `joined_gap` how
+    /// measured colours are named (see `ssr_core::color_match::Naming`); `word_colors` a JSON file of the
     /// colour words' measured colours for another renderer or camera, in
     /// the form of `crates/ssr-core/data/word_colors.json` (default: that
     /// file, measured on the task simulator's training renders).
     #[staticmethod]
-    #[pyo3(signature = (*, min_confidence = None, exposure_strength = None, naming_margin = None, same_color_spread = None, joined_lead = None, min_light = None, word_colors = None))]
+    #[pyo3(signature = (*, min_confidence = None, exposure_strength = None, naming_margin = None, same_color_spread = None, joined_lead = None, min_light = None, joined_gap = None, word_colors = None))]
     #[allow(clippy::too_many_arguments)] // one per Python keyword
     fn shipped(
         py: Python<'_>,
@@ -205,6 +209,7 @@ impl Cascade {
         same_color_spread: Option<f32>,
         joined_lead: Option<f32>,
         min_light: Option<f32>,
+        joined_gap: Option<f32>,
         word_colors: Option<PathBuf>,
     ) -> PyResult<Self> {
         let settings = Settings {
@@ -214,6 +219,7 @@ impl Cascade {
             same_color_spread,
             joined_lead,
             min_light,
+            joined_gap,
             word_colors,
         };
         Self::load(py, || TrainedCascade::shipped(&Device::Cpu), settings)
@@ -225,7 +231,7 @@ impl Cascade {
     /// `ssr export affordance` write them).
     /// The settings are `shipped`'s.
     #[staticmethod]
-    #[pyo3(signature = (reasoner, affordance, *, min_confidence = None, exposure_strength = None, naming_margin = None, same_color_spread = None, joined_lead = None, min_light = None, word_colors = None))]
+    #[pyo3(signature = (reasoner, affordance, *, min_confidence = None, exposure_strength = None, naming_margin = None, same_color_spread = None, joined_lead = None, min_light = None, joined_gap = None, word_colors = None))]
     #[allow(clippy::too_many_arguments)] // one per Python keyword
     fn from_dirs(
         py: Python<'_>,
@@ -237,6 +243,7 @@ impl Cascade {
         same_color_spread: Option<f32>,
         joined_lead: Option<f32>,
         min_light: Option<f32>,
+        joined_gap: Option<f32>,
         word_colors: Option<PathBuf>,
     ) -> PyResult<Self> {
         let settings = Settings {
@@ -246,6 +253,7 @@ impl Cascade {
             same_color_spread,
             joined_lead,
             min_light,
+            joined_gap,
             word_colors,
         };
         Self::load(
@@ -294,6 +302,13 @@ impl Cascade {
     #[getter]
     fn min_light(&self) -> PyResult<f32> {
         Ok(self.lock()?.naming.min_light)
+    }
+
+    /// How much nearer another colour word a detection may lie than one of
+    /// the instruction's words and still be named by it, only possibly.
+    #[getter]
+    fn joined_gap(&self) -> PyResult<f32> {
+        Ok(self.lock()?.naming.joined_gap)
     }
 
     /// Decides where to pick and place.

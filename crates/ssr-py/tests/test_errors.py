@@ -56,6 +56,9 @@ def test_the_naming_margin_decides_what_an_absent_colour_gets(observation):
     with pytest.raises(ssr.InvalidInput, match="least light"):
         ssr.Cascade.shipped(min_light=0.0)
     assert ssr.Cascade.shipped(min_light=1.0).min_light == 1.0
+    with pytest.raises(ssr.InvalidInput, match="joined gap"):
+        ssr.Cascade.shipped(joined_gap=-1.0)
+    assert ssr.Cascade.shipped(joined_gap=4.0).joined_gap == 4.0
     with pytest.raises(ssr.InvalidInput, match="`exposure_strength`"):
         ssr.Cascade.shipped(exposure_strength=2.0)
 

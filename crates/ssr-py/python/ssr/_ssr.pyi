@@ -128,6 +128,7 @@ class Cascade:
     same_color_spread: float
     joined_lead: float
     min_light: float
+    joined_gap: float
     @staticmethod
     def shipped(
         *,
@@ -137,6 +138,7 @@ class Cascade:
         same_color_spread: Optional[float] = None,
         joined_lead: Optional[float] = None,
         min_light: Optional[float] = None,
+        joined_gap: Optional[float] = None,
         word_colors: Optional[_Path] = None,
     ) -> "Cascade":
         """The cascade with the shipped weights."""
@@ -151,6 +153,7 @@ class Cascade:
         same_color_spread: Optional[float] = None,
         joined_lead: Optional[float] = None,
         min_light: Optional[float] = None,
+        joined_gap: Optional[float] = None,
         word_colors: Optional[_Path] = None,
     ) -> "Cascade":
         """The cascade from a reasoner and an affordance checkpoint folder."""
