@@ -35,7 +35,7 @@ cargo run --release --example choose_naming -- 40
 cargo run --release --example choose_min_light -- 40
 cargo run --release --example choose_color_erosion -- 40
 cargo run --release --example choose_shade_ring -- 40
-cargo run --release --example choose_joined_lead -- 40
+cargo run --release --example choose_joined -- 40
 cargo run --release --example choose_pick_region -- 25
 for split in seen unseen; do
     to_file "results/eval-ssr-detector-cameras-$split-500.json" \
