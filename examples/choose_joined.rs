@@ -41,9 +41,11 @@
 //! cargo run --release --example choose_joined -- [SCENES_PER_SET]
 //! ```
 
+#[path = "shared/naming_judge.rs"]
+mod naming_judge;
+
 use std::fmt::Write as _;
 
-use anyhow::Context;
 use ssr::core::color_match::{Naming, DEFAULT_JOINED_GAP, DEFAULT_JOINED_LEAD};
 use ssr::core::{Error, HeightmapGrid, Observation};
 use ssr::pipeline::TrainedCascade;
@@ -171,10 +173,7 @@ const HEADER: &str = "| value | clean right | object-colors right | all right | 
                       perturbed | ambiguous acted |\n|---|---|---|---|---|---|\n";
 
 fn main() -> anyhow::Result<()> {
-    let scenes: u64 = std::env::args()
-        .nth(1)
-        .map_or(Ok(40), |a| a.parse())
-        .context("SCENES_PER_SET")?;
+    let scenes = naming_judge::scenes_per_set()?;
     let seeds = SeedRange::new(Partition::Validation, 0, scenes)?;
     let grid = HeightmapGrid::ravens();
     let sets = [

@@ -128,15 +128,11 @@ fn main() -> anyhow::Result<()> {
         println!("\n{} seed {seed}: {}", set.name(), observation.instruction);
         println!("  {outcome}");
         let mut readings = Vec::new();
-        for d in policy.detector.objects(&observation)? {
+        let found = policy.detector.objects(&observation)?;
+        for (d, label) in naming_judge::match_truth(found, &truth, &grid) {
             let Some(appearance) = d.appearance else {
                 continue;
             };
-            let at = grid.pixel_to_world(d.center);
-            let label = truth
-                .iter()
-                .find(|t| (grid.pixel_to_world(t.center) - at).norm() < 0.02)
-                .and_then(|t| t.label.as_ref());
             let nearest = nearest_words(&policy, &appearance);
             let shown: Vec<String> = nearest
                 .iter()
@@ -150,32 +146,30 @@ fn main() -> anyhow::Result<()> {
                 appearance.lab[0],
                 appearance.lab[1],
                 appearance.lab[2],
-                label.map_or("unmatched".to_string(), |l| format!(
-                    "{} {}",
-                    l.color,
-                    l.kind.noun()
-                )),
+                label
+                    .as_ref()
+                    .map_or("unmatched".to_string(), |(color, kind)| format!(
+                        "{color} {}",
+                        kind.noun()
+                    )),
                 shown.join(", ")
             );
-            let (Some(label), Some(&(read, read_distance))) = (label, nearest.first()) else {
+            let (Some((color, _)), Some(&(read, read_distance))) = (label, nearest.first()) else {
                 continue;
             };
             let kind = appearance.kind;
-            if names(&words, &label.color, kind) && read != label.color {
+            if names(&words, &color, kind) && read != color {
                 let own = nearest
                     .iter()
-                    .find(|(w, _)| *w == label.color)
+                    .find(|(w, _)| *w == color)
                     .map_or(f32::INFINITY, |(_, d)| *d);
                 readings.push(Reading::Drifted {
-                    truth: label.color.clone(),
+                    truth: color,
                     read,
                     gap: own - read_distance,
                 });
-            } else if !names(&words, &label.color, kind) && names(&words, read, kind) {
-                readings.push(Reading::Intruder {
-                    truth: label.color.clone(),
-                    read,
-                });
+            } else if !names(&words, &color, kind) && names(&words, read, kind) {
+                readings.push(Reading::Intruder { truth: color, read });
             }
         }
         let mut class = "neither";

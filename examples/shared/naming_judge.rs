@@ -2,8 +2,8 @@
 //! validation scenes observed under perturbations with several detectors,
 //! and whether each instruction's colour words name exactly their objects.
 //! Included by `choose_naming`, `choose_color_erosion`,
-//! `choose_shade_ring`, `choose_min_light` and `fit_word_colors`, each of
-//! which uses part of it.
+//! `choose_shade_ring`, `choose_min_light`, `choose_joined`,
+//! `fit_word_colors` and `explain_misses`, each of which uses part of it.
 
 #![allow(dead_code)]
 
@@ -213,6 +213,27 @@ pub fn colour_words(instruction: &str) -> anyhow::Result<Vec<(String, Option<Obj
     Ok(words.into_iter().map(|(w, k)| (w.to_string(), k)).collect())
 }
 
+/// Each detection with the colour and kind of the ground-truth object
+/// whose centre lies within 2 cm of its own, if any.
+pub fn match_truth(
+    found: Vec<SceneObject>,
+    truth: &[SceneObject],
+    grid: &HeightmapGrid,
+) -> Vec<Matched> {
+    found
+        .into_iter()
+        .map(|d| {
+            let p = grid.pixel_to_world(d.center);
+            let t = truth
+                .iter()
+                .find(|t| (grid.pixel_to_world(t.center) - p).norm() < 0.02)
+                .and_then(|t| t.label.as_ref())
+                .map(|l| (l.color.clone(), l.kind));
+            (d, t)
+        })
+        .collect()
+}
+
 /// `scene` observed under each of `rows` (a name and its perturbations),
 /// its objects found by each of `detectors`.
 pub fn observe(
@@ -234,19 +255,7 @@ pub fn observe(
         let mut detections = Vec::new();
         for detector in detectors {
             let found = detector.detect(&observation.heightmap)?;
-            let matched = found
-                .into_iter()
-                .map(|d| {
-                    let p = grid.pixel_to_world(d.center);
-                    let t = truth
-                        .iter()
-                        .find(|t| (grid.pixel_to_world(t.center) - p).norm() < 0.02)
-                        .and_then(|t| t.label.as_ref())
-                        .map(|l| (l.color.clone(), l.kind));
-                    (d, t)
-                })
-                .collect();
-            detections.push(matched);
+            detections.push(match_truth(found, &truth, grid));
         }
         out.push(Observed {
             split,

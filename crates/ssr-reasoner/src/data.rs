@@ -863,8 +863,8 @@ mod tests {
 
     /// A yellow block that per-object paint carried a hair past the border
     /// with orange is named by the pick's phrase once the features' naming
-    /// joins within a gap of 10, and not by the naming they learned on
-    /// with no gap.
+    /// joins within a gap of 10, and not with no gap (the joining the
+    /// shipped reasoner was trained with).
     #[test]
     fn colour_match_features_join_as_their_naming_does() {
         let objects = [
